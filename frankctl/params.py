@@ -1,0 +1,126 @@
+"""Robot parameters: the one schema of Table I and the extras the paper leaves out.
+
+Every command (simulate, run-hardware, emulate, sysid) loads robot parameters through
+:class:`RobotParams`; the compiled core sees them as a flat float64 vector whose layout is
+fixed by :data:`P_NAMES` (index constants ``P_<name>``), so generated equations and numba
+kernels can index it without Python objects.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+# Layout of the parameter vector handed to compiled code. M_h and W_h are derived (boom on/off)
+# so the equations never branch on the boom flag.
+P_NAMES = (
+    "L0", "m_s", "m_l", "m_e", "J_l", "k", "c_main", "k_p", "c_tension", "K_t", "N", "gamma",
+    "b1", "f1", "b2", "f2", "b3", "L_B", "m_B", "u_max", "g", "d_l", "mu", "M_h", "W_h",
+    "La_min", "La_max", "La_speed_max",
+)
+P = {name: i for i, name in enumerate(P_NAMES)}
+globals().update({f"P_{name}": i for name, i in P.items()})
+N_PARAMS = len(P_NAMES)
+
+_pos = dict(gt=0, allow_inf_nan=False)
+_nonneg = dict(ge=0, allow_inf_nan=False)
+
+
+class RobotParams(BaseModel):
+    """FRANK's physical parameters (Table I of the paper), SI units.
+
+    Table I prints "c" twice; they are the two preloads ``c_main`` and ``c_tension``.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    L0: float = Field(0.543, description="natural leg length (hard stop) [m]", **_pos)
+    m_s: float = Field(7.59, description="sprung (body) mass [kg]", **_pos)
+    m_l: float = Field(0.548, description="unsprung (leg) mass [kg]", **_pos)
+    m_e: float = Field(7.11, description="effective reflected actuator mass [kg]", **_pos)
+    J_l: float = Field(0.015, description="leg inertia about its own centre of mass [kg m^2]", **_nonneg)
+    k: float = Field(2389.0, description="main spring constant [N/m] (Table I 'K')", **_pos)
+    c_main: float = Field(0.002, description="main spring preload [m]", allow_inf_nan=False)
+    k_p: float = Field(245.18, description="tension spring constant [N/m]", **_nonneg)
+    c_tension: float = Field(0.114, description="tension spring preload [m]", allow_inf_nan=False)
+    K_t: float = Field(0.0369, description="motor torque constant [N m/A]", **_pos)
+    N: float = Field(66.0, description="hip motor gear ratio [-]", **_pos)
+    gamma: float = Field(59.1, description="SEA actuator constant [N/A]", **_pos)
+    b1: float = Field(1.74, description="SEA viscous friction [N s/m]", **_nonneg)
+    f1: float = Field(0.91, description="SEA Coulomb friction [N]", **_nonneg)
+    b2: float = Field(1.08, description="leg viscous friction [N s/m]", **_nonneg)
+    f2: float = Field(0.53, description="leg Coulomb friction [N]", **_nonneg)
+    b3: float = Field(1.16, description="hip viscous friction [N m s/rad]", **_nonneg)
+    L_B: float = Field(2.12, description="boom length [m]", **_pos)
+    m_B: float = Field(1.15, description="boom mass [kg]", **_nonneg)
+    u_max: float = Field(15.0, description="current limit, both motors [A]", **_pos)
+    # Not in Table I: documented defaults (docs/model.md).
+    g: float = Field(9.81, description="gravity [m/s^2]", **_pos)
+    d_l: float | None = Field(None, description="leg centre of mass from the foot [m]; default L0/2", **_nonneg)
+    mu: float = Field(0.01, description="Coulomb friction smoothing s(v)=(2/pi)atan(v/mu) [m/s]", **_pos)
+    boom: bool = Field(True, description="boom adds m_B/3 inertia and m_B*g/2 weight at the hip")
+    La_min: float = Field(-0.03, description="SEA lower travel limit [m]", allow_inf_nan=False)
+    La_max: float = Field(0.12, description="SEA upper travel limit [m]", allow_inf_nan=False)
+    La_speed_max: float = Field(0.5, description="SEA maximum speed used by the planners [m/s]", **_pos)
+    ground_mu: float = Field(0.8, description="ground friction coefficient (slip warnings only)", **_pos)
+
+    @model_validator(mode="after")
+    def _check_geometry(self) -> "RobotParams":
+        if self.d_l is not None and self.d_l > self.L0:
+            raise ValueError(f"d_l={self.d_l} must lie on the leg (0 <= d_l <= L0={self.L0})")
+        if self.La_min >= self.La_max:
+            raise ValueError(f"La_min={self.La_min} must be below La_max={self.La_max}")
+        return self
+
+    @property
+    def d_l_value(self) -> float:
+        return self.L0 / 2 if self.d_l is None else self.d_l
+
+    @property
+    def M_h(self) -> float:
+        """Effective mass at the hip [kg]: body plus a third of the boom."""
+        return self.m_s + (self.m_B / 3 if self.boom else 0.0)
+
+    @property
+    def W_h(self) -> float:
+        """Effective weight at the hip [N]: body plus half the boom's weight."""
+        return (self.m_s + (self.m_B / 2 if self.boom else 0.0)) * self.g
+
+    def to_array(self) -> np.ndarray:
+        """The flat parameter vector of compiled code, laid out as :data:`P_NAMES`."""
+        values = self.model_dump()
+        values.update(d_l=self.d_l_value, M_h=self.M_h, W_h=self.W_h)
+        return np.array([float(values[n]) for n in P_NAMES], dtype=np.float64)
+
+    def scaled(self, factors: dict[str, float]) -> "RobotParams":
+        """A copy with named parameters multiplied by factors (plant mismatch)."""
+        data = self.model_dump()
+        data["d_l"] = self.d_l_value
+        for name, f in factors.items():
+            if isinstance(data.get(name), bool) or not isinstance(data.get(name), (int, float)):
+                raise KeyError(f"{name} is not a numeric robot parameter")
+            data[name] = data[name] * f
+        return RobotParams.model_validate(data)
+
+    def params_hash(self) -> str:
+        """Short stable hash of the parameter values, to tell one robot's logs from another's."""
+        blob = json.dumps(self.model_dump(), sort_keys=True).encode()
+        return hashlib.sha256(blob).hexdigest()[:12]
+
+
+def load_params(path: str | Path) -> RobotParams:
+    """Load a robot parameter YAML file (validated; unknown keys rejected)."""
+    with open(path) as fh:
+        data: Any = yaml.safe_load(fh) or {}
+    return RobotParams.model_validate(data)
+
+
+def spring_stance_time(p: RobotParams) -> float:
+    """Half period of the passive spring-mass stance, pi*sqrt(M_h/k) [s]."""
+    return math.pi * math.sqrt(p.M_h / p.k)
