@@ -1,0 +1,121 @@
+"""Reports from run directories: figures (PNG + PDF), report.csv and one self-contained page.
+
+``make_report`` is the one entry point; everything it needs is in the run directories
+(docs/run-format.md), so a report can be made long after the run, on another machine.
+"""
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Sequence
+
+from .figures import FigureFile, make_figures
+from .html import render_html
+from .rundir import MixedKindsError, NotARunError, ReportError, RunDir, load_runs
+from .tables import ROW_KEYS, config_diff, format_config_value, summary_mismatches, summary_row
+
+__all__ = [
+    "make_report",
+    "ReportResult",
+    "ReportError",
+    "NotARunError",
+    "MixedKindsError",
+]
+
+
+@dataclass
+class ReportResult:
+    out_dir: Path
+    html: Path
+    csv: Path
+    files: list[Path]  # every file written, page and CSVs included
+    rows: list[dict[str, Any]]  # one per run, keys tables.ROW_KEYS
+    config_diff: dict[str, list[Any]]  # dotted key -> value per run (tables.MISSING if absent)
+    figures: list[FigureFile] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)  # figures the data cannot support
+    warnings: list[str] = field(default_factory=list)  # incomplete runs, failures, mismatches
+    runs: list[RunDir] = field(default_factory=list)
+
+    @property
+    def incomplete(self) -> list[str]:
+        return [r.name for r in self.runs if r.incomplete]
+
+
+def make_report(
+    run_dirs: Sequence[Path],
+    out_dir: Path,
+    hops: list[int] | None = None,
+    animate: bool = True,
+) -> ReportResult:
+    """Write figures, report.csv and report.html for ``run_dirs`` into ``out_dir``.
+
+    Raises :class:`NotARunError` for a path that is not a run directory and
+    :class:`MixedKindsError` for runs of different experiment kinds. An interrupted or truncated
+    run is reported with what it has and listed in ``warnings`` and ``incomplete``.
+    """
+    runs = load_runs([Path(p) for p in run_dirs])
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    warnings: list[str] = []
+    for run in runs:
+        if run.incomplete:
+            warnings.append(f"{run.name} is incomplete: {'; '.join(run.problems)}")
+        elif run.kind is None:
+            warnings.append(f"{run.name}: experiment kind unknown (no 'kind' in metadata.json)")
+    rows = [summary_row(r) for r in runs]
+    for run, row in zip(runs, rows):
+        warnings.extend(summary_mismatches(run, row))
+    diff = config_diff([r.config for r in runs]) if len(runs) > 1 else {}
+
+    figs = make_figures(runs, out_dir, hops=hops, animate=animate)
+    warnings.extend(figs.warnings)
+
+    files: list[Path] = [p for f in figs.figures for p in f.files]
+    csv_path = out_dir / "report.csv"
+    _write_rows(rows, csv_path)
+    files.append(csv_path)
+    if diff:
+        diff_path = out_dir / "config_diff.csv"
+        _write_diff(runs, diff, diff_path)
+        files.append(diff_path)
+
+    html_path = out_dir / "report.html"
+    html_path.write_text(
+        render_html(
+            runs=runs, rows=rows, diff=diff, figures=figs, warnings=warnings, out_dir=out_dir,
+            generated_utc=datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC"),
+        ),
+        encoding="utf-8",
+    )
+    files.append(html_path)
+    return ReportResult(
+        out_dir=out_dir, html=html_path, csv=csv_path, files=files, rows=rows,
+        config_diff=diff, figures=figs.figures, skipped=figs.skipped, warnings=warnings,
+        runs=runs,
+    )
+
+
+def _cell(value: Any) -> Any:
+    if isinstance(value, float) and math.isnan(value):
+        return "nan"
+    return repr(value) if isinstance(value, float) else value
+
+
+def _write_rows(rows: list[dict[str, Any]], path: Path) -> None:
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(ROW_KEYS), lineterminator="\n")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: _cell(row.get(k)) for k in ROW_KEYS})
+
+
+def _write_diff(runs: list[RunDir], diff: dict[str, list[Any]], path: Path) -> None:
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(["key"] + [r.name for r in runs])
+        for key, values in diff.items():
+            writer.writerow([key] + [format_config_value(v) for v in values])

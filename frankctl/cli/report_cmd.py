@@ -1,0 +1,100 @@
+"""`frankctl report RUN_DIR [RUN_DIR ...]`: figures, table and one page from run directories."""
+from __future__ import annotations
+
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.table import Table
+from rich.text import Text
+
+from frankctl.report import ReportError, make_report
+from frankctl.report.tables import COLUMNS, format_cell
+
+# The short terminal table; the page and report.csv have every column.
+_SHORT = ("run", "controller", "status", "hops", "apex_error_pct_mean", "apex_error_pct_std",
+          "step_length_error_mean", "u_peak_max", "sat_share", "plan_ms_p99")
+
+
+def parse_hops(text: str | None) -> list[int] | None:
+    """'3,5-7' -> [3, 5, 6, 7]; None or '' -> None (the report picks hops itself)."""
+    if text is None or not text.strip():
+        return None
+    hops: list[int] = []
+    for part in text.split(","):
+        part = part.strip()
+        if not part:
+            continue
+        try:
+            if "-" in part[1:]:
+                lo, hi = part.split("-", 1)
+                a, b = int(lo), int(hi)
+                if b < a:
+                    raise ValueError
+                hops.extend(range(a, b + 1))
+            else:
+                hops.append(int(part))
+        except ValueError:
+            raise ValueError(f"--hops: {part!r} is not a hop number or range like 5-7") from None
+    if any(h < 0 for h in hops):
+        raise ValueError("--hops: hop numbers start at 0")
+    return sorted(set(hops))
+
+
+def default_out_dir(run_dirs: list[Path], now: datetime | None = None) -> Path:
+    if len(run_dirs) == 1:
+        return run_dirs[0] / "report"
+    stamp = (now or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%SZ")
+    base = Path("results") / f"report_{stamp}"
+    out, n = base, 1
+    while out.exists():  # a comparison is never written over another
+        out, n = base.with_name(f"{base.name}-{n}"), n + 1
+    return out
+
+
+def report_command(
+    run_dirs: Annotated[
+        list[Path],
+        typer.Argument(help="Run directories (results/<run>); several are compared.",
+                       show_default=False),
+    ],
+    out: Annotated[
+        Optional[Path],
+        typer.Option("--out", "-o", help="Output directory [default: <run>/report for one run, "
+                     "results/report_<timestamp> for several]", show_default=False),
+    ] = None,
+    hops: Annotated[
+        Optional[str],
+        typer.Option("--hops", help="Hops for the stance figures and animation, e.g. '3,5-7'.",
+                     show_default=False),
+    ] = None,
+    no_animation: Annotated[
+        bool, typer.Option("--no-animation", help="Skip the GIF (the slowest part).")
+    ] = False,
+) -> None:
+    """Turn run directories into the paper's figures, a summary table and report.html."""
+    err = Console(stderr=True)
+    try:
+        hop_list = parse_hops(hops)
+        out_dir = out if out is not None else default_out_dir(run_dirs)
+        result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation)
+    except (ReportError, ValueError) as exc:
+        err.print(Text.assemble(("frankctl report: ", "bold red"), str(exc)))
+        raise typer.Exit(2) from None
+    except OSError as exc:
+        err.print(Text.assemble(("frankctl report: ", "bold red"), str(exc)))
+        raise typer.Exit(1) from None
+
+    columns = [c for c in COLUMNS if c.key in _SHORT]
+    table = Table(title="frankctl report", show_lines=False)
+    for c in columns:
+        table.add_column(c.header, justify="left" if c.key in ("run", "controller", "status") else "right")
+    for row in result.rows:
+        style = None if row["complete"] else "yellow"
+        table.add_row(*(format_cell(c, row.get(c.key)) for c in columns), style=style)
+    Console().print(table)
+    for warning in result.warnings:
+        err.print(Text.assemble(("warning: ", "yellow"), warning))
+    typer.echo(f"report: {result.html}")

@@ -1,0 +1,304 @@
+"""Experiment configs: one pydantic schema, `--set` overrides, and validation messages.
+
+A config names its robot parameter file (``robot: frank.yaml``, relative to the config) or
+inlines the parameters; the file is read first, so ``--set robot.k=2400`` overrides a value in
+it. Unknown keys are rejected everywhere. Errors carry the dotted key, the value and the rule.
+"""
+from __future__ import annotations
+
+import copy
+import math
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from frankctl.params import RobotParams
+
+
+class ConfigError(Exception):
+    """A config problem, already phrased for the user: one line per problem."""
+
+    def __init__(self, problems: list[str]):
+        self.problems = problems
+        super().__init__("\n".join(problems))
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+_pos = dict(gt=0, allow_inf_nan=False)
+_nonneg = dict(ge=0, allow_inf_nan=False)
+_fin = dict(allow_inf_nan=False)
+
+
+class PFLPoles(_Strict):
+    """Closed-loop poles of the leg-length error: a pair (omega_n, zeta) and two reals -p3, -p4."""
+
+    omega_n: float = Field(40.0, description="dominant pole pair natural frequency [rad/s]", **_pos)
+    zeta: float = Field(1.0, description="dominant pole pair damping ratio [-]", **_pos)
+    p3: float = Field(100.0, description="fast real pole [1/s]", **_pos)
+    p4: float = Field(100.0, description="fast real pole [1/s]", **_pos)
+
+
+class ControllerCfg(_Strict):
+    kind: Literal["pfl"] = "pfl"
+    variant: Literal["full", "reduced"] = Field("full", description="full 2D eps or reduced (theta terms dropped)")
+    rate_hz: float = Field(1000.0, description="controller rate [Hz]", **_pos)
+    poles: PFLPoles = PFLPoles()
+    feedforward: bool = Field(True, description="add L_ref'''' to v_L")
+    t_blend_s: float = Field(0.1, description="reference start blend duration [s] (0 = none)", **_nonneg)
+    hip_kp: float = Field(20.5, description="flight hip servo gain [A/rad]", **_nonneg)
+    hip_kd: float = Field(0.9, description="flight hip servo damping [A s/rad]", **_nonneg)
+    sea_kp: float = Field(148.0, description="flight SEA reset gain [A/m]", **_nonneg)
+    sea_kd: float = Field(9.6, description="flight SEA reset damping [A s/m]", **_nonneg)
+    La_flight: float = Field(0.02, description="SEA flight set-point [m]; above -c_main so stance can also retract", **_fin)
+
+
+class TouchdownCfg(_Strict):
+    """Paper eq. 6: theta_TD = theta0 + K*(xdot_r - xdot_hip)."""
+
+    theta0_deg: float = Field(-4.2, **_fin)
+    K: float = Field(0.3, description="[rad per m/s]", **_fin)
+    xdot_r: float = Field(0.42, description="forward speed reference [m/s]", **_fin)
+    theta_min_deg: float = Field(-25.0, **_fin)
+    theta_max_deg: float = Field(25.0, **_fin)
+
+
+class PlannerCfg(_Strict):
+    energy: Literal["model_exact", "symmetry"] = Field(
+        "model_exact", description="take-off targeting: model-exact, or the paper's eq. 7 symmetry")
+    replan_at_touchdown: bool = Field(True, description="re-plan from the measured touch-down state")
+    La_speed: float | None = Field(None, description="actuator speed of the profile [m/s]; default robot.La_speed_max", gt=0)
+    La_accel: float = Field(20.0, description="actuator acceleration rounding the profile's corners [m/s^2]", gt=0)
+
+
+class CommandsCfg(_Strict):
+    h_apex: list[float] = Field(description="apex height commands per hop [m] (hip, world y)", min_length=1)
+    hops: int | None = Field(None, description="number of hops; default len(h_apex); commands repeat", gt=0)
+
+    @field_validator("h_apex")
+    @classmethod
+    def _finite(cls, v: list[float]) -> list[float]:
+        for i, h in enumerate(v):
+            if not math.isfinite(h):
+                raise ValueError(f"h_apex[{i}]={h} must be finite")
+        return v
+
+
+class InitialCfg(_Strict):
+    y_apex: float = Field(0.62, description="initial apex height [m]", **_fin)
+    xdot: float = Field(0.42, description="initial forward speed [m/s]", **_fin)
+
+
+class SensorChannel(_Strict):
+    noise_std: float = Field(0.0, description="white noise std [m or rad]", **_nonneg)
+    resolution: float = Field(0.0, description="quantisation step [m or rad] (0 = none)", **_nonneg)
+    delay_ticks: int = Field(0, description="delay in controller ticks", ge=0, le=31)
+
+
+class SensorsCfg(_Strict):
+    theta: SensorChannel = SensorChannel()
+    L: SensorChannel = SensorChannel()
+    La: SensorChannel = SensorChannel()
+    x: SensorChannel = SensorChannel()
+    y: SensorChannel = SensorChannel()
+    contact_delay_ticks: int = Field(0, ge=0, le=31)
+
+
+class EstimatorCfg(_Strict):
+    """alpha-beta correction after a model prediction (frankctl/estimation.py)."""
+
+    alpha: float = Field(1.0, description="position correction gain (0, 1]", gt=0, le=1)
+    beta: float = Field(1.0, description="velocity correction gain (0, 2)", gt=0, lt=2)
+
+
+class GroundCfg(_Strict):
+    kind: Literal["flat", "steps", "random"] = "flat"
+    heights: list[float] = Field(default_factory=list, description="steps: per-foothold heights [m], cycled")
+    std: float = Field(0.0, description="random: height std [m]", **_nonneg)
+    max_abs: float = Field(0.02, description="random: heights clipped to +-max_abs [m]", **_nonneg)
+
+    @model_validator(mode="after")
+    def _steps_need_heights(self) -> "GroundCfg":
+        if self.kind == "steps" and not self.heights:
+            raise ValueError("kind 'steps' needs a non-empty 'heights' list")
+        return self
+
+
+class PlantCfg(_Strict):
+    """The simulated plant's parameters as factors on the controller's (model mismatch)."""
+
+    scale: dict[str, float] = Field(default_factory=dict)
+
+    @field_validator("scale")
+    @classmethod
+    def _known(cls, v: dict[str, float]) -> dict[str, float]:
+        numeric = {n for n, f in RobotParams.model_fields.items() if f.annotation in (float, float | None)}
+        for name, f in v.items():
+            if name not in numeric:
+                raise ValueError(f"'{name}' is not a numeric robot parameter")
+            if not (math.isfinite(f) and f > 0):
+                raise ValueError(f"factor for '{name}' must be a positive number, got {f}")
+        return v
+
+
+class SimCfg(_Strict):
+    substeps: int = Field(4, description="plant RK4 steps per control tick", ge=1, le=100)
+    y_min: float = Field(0.3, description="fall: hip below this [m]", **_fin)
+    theta_max_deg: float = Field(45.0, description="fall: |theta| above this [deg]", **_pos)
+    stance_max_s: float = Field(1.0, **_pos)
+    flight_max_s: float = Field(3.0, **_pos)
+
+
+class ExperimentConfig(_Strict):
+    kind: Literal["apex_height"] = "apex_height"
+    seed: int = Field(0, ge=0)
+    robot: RobotParams
+    plant: PlantCfg = PlantCfg()
+    controller: ControllerCfg = ControllerCfg()
+    touchdown: TouchdownCfg = TouchdownCfg()
+    planner: PlannerCfg = PlannerCfg()
+    commands: CommandsCfg
+    initial: InitialCfg = InitialCfg()
+    sensors: SensorsCfg = SensorsCfg()
+    estimator: EstimatorCfg = EstimatorCfg()
+    ground: GroundCfg = GroundCfg()
+    sim: SimCfg = SimCfg()
+
+    @model_validator(mode="after")
+    def _physical(self) -> "ExperimentConfig":
+        L0 = self.robot.L0
+        for i, h in enumerate(self.commands.h_apex):
+            if h <= L0:
+                raise _KeyedError(f"commands.h_apex.{i}", h, f"apex command must be above L0 = {L0} m")
+        if self.initial.y_apex <= L0:
+            raise _KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
+        return self
+
+    @property
+    def n_hops(self) -> int:
+        return self.commands.hops or len(self.commands.h_apex)
+
+    def h_cmd(self, hop: int) -> float:
+        return self.commands.h_apex[hop % len(self.commands.h_apex)]
+
+    def plant_params(self) -> RobotParams:
+        return self.robot.scaled(self.plant.scale)
+
+
+class _KeyedError(ValueError):
+    """A cross-field rule that knows which dotted key it is about."""
+
+    def __init__(self, key: str, value: Any, rule: str):
+        self.key, self.value, self.rule = key, value, rule
+        super().__init__(f"{key} = {value!r}: {rule}")
+
+
+# --------------------------------------------------------------------------- loading
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        with open(path) as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise ConfigError([f"{path}: file not found"]) from None
+    except yaml.YAMLError as exc:
+        raise ConfigError([f"{path}: not valid YAML: {exc}"]) from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError([f"{path}: top level must be a mapping, got {type(data).__name__}"])
+    return data
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """'a.b.2=value' -> (['a', 'b', '2'], parsed value); the value is read as YAML."""
+    if "=" not in text:
+        raise ConfigError([f"--set {text!r}: expected dotted.key=value"])
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    if not key or any(not part for part in key.split(".")):
+        raise ConfigError([f"--set {text!r}: empty key"])
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError as exc:
+        raise ConfigError([f"--set {key}: value {raw!r} is not valid YAML: {exc}"]) from None
+    return key.split("."), value
+
+
+def apply_override(data: dict, parts: list[str], value: Any) -> None:
+    node: Any = data
+    for i, part in enumerate(parts[:-1]):
+        nxt = node[int(part)] if isinstance(node, list) and part.isdigit() and int(part) < len(node) else (
+            node.get(part) if isinstance(node, dict) else None)
+        if nxt is None:
+            if not isinstance(node, dict):
+                raise ConfigError([f"--set {'.'.join(parts)}: '{'.'.join(parts[:i + 1])}' is not a mapping"])
+            nxt = node[part] = {}
+        node = nxt
+    last = parts[-1]
+    if isinstance(node, list):
+        if not last.isdigit() or int(last) >= len(node):
+            raise ConfigError([f"--set {'.'.join(parts)}: index {last} out of range (list has {len(node)} items)"])
+        node[int(last)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise ConfigError([f"--set {'.'.join(parts)}: parent is not a mapping"])
+
+
+def _resolve_robot(data: dict, base: Path) -> None:
+    robot = data.get("robot")
+    if isinstance(robot, str):
+        data["robot"] = _read_yaml((base / robot).resolve())
+
+
+def format_validation_error(exc: ValidationError, data: dict) -> list[str]:
+    lines = []
+    for err in exc.errors():
+        ctx_err = (err.get("ctx") or {}).get("error")
+        if isinstance(ctx_err, _KeyedError):
+            lines.append(f"{ctx_err.key} = {ctx_err.value!r}: {ctx_err.rule}")
+            continue
+        key = ".".join(str(x) for x in err["loc"]) or "(top level)"
+        value = err.get("input")
+        rule = err["msg"]
+        if err["type"] == "extra_forbidden":
+            rule = "unknown key"
+        elif err["type"] == "missing":
+            lines.append(f"{key}: required key is missing")
+            continue
+        if isinstance(value, dict) and len(repr(value)) > 80:
+            value = "{...}"
+        lines.append(f"{key} = {value!r}: {rule}")
+    return lines
+
+
+def validate(data: dict) -> ExperimentConfig:
+    try:
+        return ExperimentConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, data)) from None
+
+
+def load_experiment(path: str | Path, overrides: list[str] | None = None,
+                    seed: int | None = None) -> tuple[ExperimentConfig, dict]:
+    """Read, resolve, override and validate an experiment config; returns (config, raw dict)."""
+    path = Path(path)
+    data = _read_yaml(path)
+    _resolve_robot(data, path.parent)
+    data = copy.deepcopy(data)
+    for text in overrides or []:
+        parts, value = parse_override(text)
+        apply_override(data, parts, value)
+    if seed is not None:
+        data["seed"] = seed
+    return validate(data), data
+
+
+def dump_config(cfg: ExperimentConfig) -> str:
+    """The resolved config as YAML (every default made explicit)."""
+    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)

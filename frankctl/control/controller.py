@@ -1,0 +1,47 @@
+"""One controller tick: estimate, then command (pure, compiled; shared by every robot).
+
+The simulator calls these from its compiled loop, the hardware robot from its serial loop, so
+both run the same control code. A contact change returns to the caller before any command is
+computed, so the experiment can re-plan on the fresh estimate first.
+"""
+import numpy as np
+from numba import njit
+
+from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LREF,
+                                     C_SAT, C_UHIP, C_ULEG, CG_LA_FLIGHT, E_L, E_LA, E_LAD, E_LD,
+                                     E_PHASE, E_T, E_TH, E_THD, E_THTD_CMD, E_TTD, E_UHIP, E_ULEG)
+from frankctl.control.pfl import pfl_current
+from frankctl.control.servos import flight_currents
+from frankctl.estimation import estimator_update
+from frankctl.model.hybrid import STANCE
+from frankctl.planning.reference import ref_eval, ref_La
+
+
+@njit(cache=True)
+def controller_command(est, ref, cg, p, cout):
+    """Currents for the coming tick from the current estimate; diagnostics into cout."""
+    if int(est[E_PHASE]) == STANCE:
+        tau = est[E_T] - est[E_TTD]
+        r0, r1, r2, r3, r4 = ref_eval(ref, tau)
+        u_leg, Ldd, Lddd, sat = pfl_current(est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD],
+                                            est[E_LAD], r0, r1, r2, r3, r4, cg, p)
+        u_hip = 0.0  # the hip is passive in stance (paper Sec. II)
+        cout[C_LREF], cout[C_LDREF], cout[C_LDDREF], cout[C_LDDDREF] = r0, r1, r2, r3
+        cout[C_LAREF] = ref_La(ref, tau)
+        cout[C_LDD], cout[C_LDDD], cout[C_SAT] = Ldd, Lddd, sat
+    else:
+        u_leg, u_hip = flight_currents(est[E_TH], est[E_THD], est[E_LA], est[E_LAD], est[E_THTD_CMD],
+                                       cg[CG_LA_FLIGHT], cg, p)
+        for i in (C_LREF, C_LDREF, C_LDDREF, C_LDDDREF, C_LAREF, C_LDD, C_LDDD):
+            cout[i] = np.nan
+        cout[C_SAT] = 0.0
+    est[E_ULEG] = u_leg
+    est[E_UHIP] = u_hip
+    cout[C_ULEG] = u_leg
+    cout[C_UHIP] = u_hip
+
+
+@njit(cache=True)
+def controller_estimate(est, meas, cg, p):
+    """Fold in a sensor sample; 1 if the contact state changed (caller re-plans), else 0."""
+    return estimator_update(est, meas, cg, p)

@@ -1,0 +1,32 @@
+"""Layouts of the flat arrays the compiled controller works on.
+
+``cg``: controller configuration (constant over a run). ``est``: estimator and controller state.
+``meas``: one sensor sample. ``cout``: the controller's outputs and diagnostics for one tick.
+"""
+import numpy as np
+
+# cg: controller configuration
+(CG_KP, CG_KD, CG_KDD, CG_KDDD, CG_VARIANT, CG_UMAX, CG_HIP_KP, CG_HIP_KD, CG_SEA_KP, CG_SEA_KD,
+ CG_LA_FLIGHT, CG_THETA0, CG_K_RAIBERT, CG_XDOT_R, CG_TH_MIN, CG_TH_MAX, CG_DT, CG_EST_ALPHA,
+ CG_EST_BETA, CG_T_BLEND, CG_LA_SPEED, CG_ENERGY_MODE, CG_FF, CG_LA_MIN, CG_LA_MAX,
+ CG_LA_ACCEL) = range(26)
+CG_LEN = 26
+VARIANT_FULL, VARIANT_REDUCED = 0, 1
+ENERGY_SYMMETRY, ENERGY_MODEL_EXACT = 0, 1
+
+# est: estimator state (hip position/velocity in flight, joint states in stance)
+(E_PHASE, E_T, E_TH, E_L, E_LA, E_X, E_Y, E_THD, E_LD, E_LAD, E_XD, E_YD, E_FOOTX, E_FOOTY,
+ E_ULEG, E_UHIP, E_TTD, E_THTD_CMD, E_INIT) = range(19)
+E_LEN = 19
+
+# meas: one sensor sample (SI units after encoder scaling)
+M_T, M_TH, M_L, M_LA, M_X, M_Y, M_CONTACT = range(7)
+M_LEN = 7
+
+# cout: per-tick controller outputs
+(C_ULEG, C_UHIP, C_LREF, C_LDREF, C_LDDREF, C_LDDDREF, C_LAREF, C_LDD, C_LDDD, C_SAT) = range(10)
+C_LEN = 10
+
+
+def new(n: int) -> np.ndarray:
+    return np.zeros(n)

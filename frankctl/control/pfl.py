@@ -1,0 +1,31 @@
+"""4th-order partial feedback linearization on the leg length (paper eqs. 4-5)."""
+from numba import njit
+
+from frankctl.control.layout import (CG_FF, CG_KD, CG_KDD, CG_KDDD, CG_KP, CG_UMAX, CG_VARIANT,
+                                     VARIANT_FULL)
+from frankctl.control.servos import clip
+from frankctl.model import _equations as eq
+
+
+@njit(cache=True)
+def pfl_terms(th, L, La, thd, Ld, Lad, cg, p):
+    """(beta, eps, Ldd, Lddd) of the chosen variant on a (estimated) stance state."""
+    if int(cg[CG_VARIANT]) == VARIANT_FULL:
+        return eq.pfl_full(th, L, La, thd, Ld, Lad, 0.0, p)
+    return eq.pfl_reduced(L, La, Ld, Lad, p)
+
+
+@njit(cache=True)
+def pfl_current(th, L, La, thd, Ld, Lad, r0, r1, r2, r3, r4, cg, p):
+    """u_leg = (v_L - eps)/beta, saturated at u_max. Returns (u_leg, Ldd, Lddd, saturated).
+
+    v_L adds the reference's 4th derivative to the paper's error feedback (5) so that a
+    non-polynomial reference is tracked without a steady error; cg[CG_FF] = 0 gives (5) alone.
+    """
+    beta, eps, Ldd, Lddd = pfl_terms(th, L, La, thd, Ld, Lad, cg, p)
+    v = (cg[CG_FF] * r4 + cg[CG_KP] * (r0 - L) + cg[CG_KD] * (r1 - Ld)
+         + cg[CG_KDD] * (r2 - Ldd) + cg[CG_KDDD] * (r3 - Lddd))
+    u = (v - eps) / beta
+    u_max = cg[CG_UMAX]
+    sat = 1.0 if abs(u) >= u_max else 0.0
+    return clip(u, u_max), Ldd, Lddd, sat

@@ -1,0 +1,121 @@
+"""State estimation from encoder samples (pure, compiled).
+
+Each tick the estimate is propagated one control period through the controller's own model with
+the currents it applied (one RK4 step), then corrected by the measured positions with an
+alpha-beta update per channel. With exact sensors and model this reproduces the state; with
+noise and quantisation alpha, beta trade lag against noise. Contact changes re-initialise the
+velocities through the same impact maps as the plant. Ldd and Lddd are not filtered: the
+controller evaluates them from the model on this estimate (paper Sec. III, as on FRANK).
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from frankctl.control.layout import (CG_EST_ALPHA, CG_EST_BETA, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
+                                     E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
+                                     E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
+from frankctl.model.hybrid import FLIGHT, STANCE, rhs, takeoff_map, touchdown_map
+from frankctl.params import P_L0
+
+_S = (E_TH, E_L, E_LA, E_THD, E_LD, E_LAD)
+_F = (E_X, E_Y, E_TH, E_LA, E_XD, E_YD, E_THD, E_LAD)
+
+
+@njit(cache=True)
+def pack(est, phase):
+    if phase == STANCE:
+        X = np.empty(6)
+        X[0], X[1], X[2], X[3], X[4], X[5] = est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD], est[E_LAD]
+    else:
+        X = np.empty(8)
+        X[0], X[1], X[2], X[3] = est[E_X], est[E_Y], est[E_TH], est[E_LA]
+        X[4], X[5], X[6], X[7] = est[E_XD], est[E_YD], est[E_THD], est[E_LAD]
+    return X
+
+
+@njit(cache=True)
+def unpack(est, phase, X):
+    if phase == STANCE:
+        est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD], est[E_LAD] = X[0], X[1], X[2], X[3], X[4], X[5]
+        s, c = math.sin(X[0]), math.cos(X[0])
+        est[E_X] = est[E_FOOTX] + X[1] * s
+        est[E_Y] = est[E_FOOTY] + X[1] * c
+        est[E_XD] = X[4] * s + X[1] * X[3] * c
+        est[E_YD] = X[4] * c - X[1] * X[3] * s
+    else:
+        est[E_X], est[E_Y], est[E_TH], est[E_LA] = X[0], X[1], X[2], X[3]
+        est[E_XD], est[E_YD], est[E_THD], est[E_LAD] = X[4], X[5], X[6], X[7]
+
+
+@njit(cache=True)
+def rk4_step(phase, X, u_leg, u_hip, h, p):
+    n = X.shape[0]
+    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    rhs(phase, X, u_leg, u_hip, p, k1)
+    rhs(phase, X + 0.5 * h * k1, u_leg, u_hip, p, k2)
+    rhs(phase, X + 0.5 * h * k2, u_leg, u_hip, p, k3)
+    rhs(phase, X + h * k3, u_leg, u_hip, p, k4)
+    return X + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
+@njit(cache=True)
+def estimator_init(est, Xf, t, p):
+    """Start in flight from a known hip state Xf (the experiment's initial condition)."""
+    est[:] = 0.0
+    est[E_PHASE] = FLIGHT
+    est[E_T] = t
+    est[E_L] = p[P_L0]
+    unpack(est, FLIGHT, Xf)
+    est[E_INIT] = 1.0
+
+
+@njit(cache=True)
+def estimator_update(est, meas, cg, p):
+    """Fold one sensor sample into est. Returns 1 when the contact state changed, else 0."""
+    phase = int(est[E_PHASE])
+    dt = meas[M_T] - est[E_T]
+    X = pack(est, phase)
+    if dt > 0.0:
+        X = rk4_step(phase, X, est[E_ULEG], est[E_UHIP], dt, p)
+    unpack(est, phase, X)
+    est[E_T] = meas[M_T]
+    contact = STANCE if meas[M_CONTACT] > 0.5 else FLIGHT
+    if contact != phase:
+        if contact == STANCE:
+            Xs = np.empty(6)
+            touchdown_map(X, p, Xs)
+            est[E_FOOTX] = meas[M_X] - meas[M_L] * math.sin(meas[M_TH])
+            est[E_FOOTY] = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
+            Xs[0], Xs[1], Xs[2] = meas[M_TH], meas[M_L], meas[M_LA]
+            est[E_PHASE] = STANCE
+            unpack(est, STANCE, Xs)
+        else:
+            Xf = np.empty(8)
+            takeoff_map(X, est[E_FOOTX], est[E_FOOTY], p, Xf)
+            Xf[0], Xf[1], Xf[2], Xf[3] = meas[M_X], meas[M_Y], meas[M_TH], meas[M_LA]
+            est[E_PHASE] = FLIGHT
+            est[E_L] = p[P_L0]
+            est[E_LD] = 0.0
+            unpack(est, FLIGHT, Xf)
+        return 1
+    a, b = cg[CG_EST_ALPHA], cg[CG_EST_BETA] / dt if dt > 0.0 else 0.0
+    r = meas[M_TH] - est[E_TH]
+    est[E_TH] += a * r
+    est[E_THD] += b * r
+    r = meas[M_LA] - est[E_LA]
+    est[E_LA] += a * r
+    est[E_LAD] += b * r
+    if phase == STANCE:
+        r = meas[M_L] - est[E_L]
+        est[E_L] += a * r
+        est[E_LD] += b * r
+        unpack(est, STANCE, pack(est, STANCE))  # refresh the hip from the corrected joints
+    else:
+        r = meas[M_X] - est[E_X]
+        est[E_X] += a * r
+        est[E_XD] += b * r
+        r = meas[M_Y] - est[E_Y]
+        est[E_Y] += a * r
+        est[E_YD] += b * r
+    return 0

@@ -1,0 +1,79 @@
+"""Config -> the flat arrays of the compiled controller and simulator."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from frankctl.config import ExperimentConfig
+from frankctl.control import layout as lay
+from frankctl.control.gains import pfl_gains
+from frankctl.sim import plant as pl
+
+
+def controller_array(cfg: ExperimentConfig) -> np.ndarray:
+    c, td, r = cfg.controller, cfg.touchdown, cfg.robot
+    k = pfl_gains(c.poles.omega_n, c.poles.zeta, c.poles.p3, c.poles.p4)
+    cg = np.zeros(lay.CG_LEN)
+    cg[lay.CG_KP], cg[lay.CG_KD], cg[lay.CG_KDD], cg[lay.CG_KDDD] = k.Kp, k.Kd, k.Kdd, k.Kddd
+    cg[lay.CG_VARIANT] = lay.VARIANT_FULL if c.variant == "full" else lay.VARIANT_REDUCED
+    cg[lay.CG_UMAX] = r.u_max
+    cg[lay.CG_HIP_KP], cg[lay.CG_HIP_KD] = c.hip_kp, c.hip_kd
+    cg[lay.CG_SEA_KP], cg[lay.CG_SEA_KD] = c.sea_kp, c.sea_kd
+    cg[lay.CG_LA_FLIGHT] = c.La_flight
+    cg[lay.CG_THETA0] = math.radians(td.theta0_deg)
+    cg[lay.CG_K_RAIBERT] = td.K
+    cg[lay.CG_XDOT_R] = td.xdot_r
+    cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX] = math.radians(td.theta_min_deg), math.radians(td.theta_max_deg)
+    cg[lay.CG_DT] = 1.0 / c.rate_hz
+    cg[lay.CG_EST_ALPHA], cg[lay.CG_EST_BETA] = cfg.estimator.alpha, cfg.estimator.beta
+    cg[lay.CG_T_BLEND] = c.t_blend_s
+    cg[lay.CG_LA_SPEED] = cfg.planner.La_speed or r.La_speed_max
+    cg[lay.CG_LA_ACCEL] = cfg.planner.La_accel
+    cg[lay.CG_ENERGY_MODE] = lay.ENERGY_MODEL_EXACT if cfg.planner.energy == "model_exact" else lay.ENERGY_SYMMETRY
+    cg[lay.CG_FF] = 1.0 if c.feedforward else 0.0
+    cg[lay.CG_LA_MIN], cg[lay.CG_LA_MAX] = r.La_min, r.La_max
+    return cg
+
+
+def sensor_array(cfg: ExperimentConfig) -> np.ndarray:
+    s = cfg.sensors
+    sc = np.zeros(pl.SC_LEN)
+    for i, ch in enumerate((s.theta, s.L, s.La, s.x, s.y)):
+        sc[pl.SC_NOISE + i] = ch.noise_std
+        sc[pl.SC_RES + i] = ch.resolution
+        sc[pl.SC_DELAY + i] = ch.delay_ticks
+    sc[pl.SC_DELAY + 5] = s.contact_delay_ticks
+    return sc
+
+
+def sim_array(cfg: ExperimentConfig) -> np.ndarray:
+    s = cfg.sim
+    sg = np.zeros(pl.SG_LEN)
+    sg[pl.SG_DT] = 1.0 / cfg.controller.rate_hz
+    sg[pl.SG_SUBSTEPS] = s.substeps
+    sg[pl.SG_Y_MIN] = s.y_min
+    sg[pl.SG_TH_MAX] = math.radians(s.theta_max_deg)
+    sg[pl.SG_STANCE_MAX], sg[pl.SG_FLIGHT_MAX] = s.stance_max_s, s.flight_max_s
+    sg[pl.SG_GROUND_MU] = cfg.robot.ground_mu
+    return sg
+
+
+def ground_heights(cfg: ExperimentConfig, rng: np.random.Generator) -> np.ndarray:
+    """Ground height under each foothold [m]; the controller never sees these."""
+    n, g = cfg.n_hops, cfg.ground
+    if g.kind == "flat":
+        return np.zeros(n)
+    if g.kind == "steps":
+        return np.array([g.heights[i % len(g.heights)] for i in range(n)], dtype=float)
+    return np.clip(rng.normal(0.0, g.std, n), -g.max_abs, g.max_abs)
+
+
+def initial_flight_state(cfg: ExperimentConfig) -> np.ndarray:
+    """At apex: hip at (0, y_apex) moving forward, leg at theta0, SEA at its flight set-point."""
+    Xf = np.zeros(8)
+    Xf[1] = cfg.initial.y_apex
+    Xf[2] = math.radians(cfg.touchdown.theta0_deg)
+    Xf[3] = cfg.controller.La_flight
+    Xf[4] = cfg.initial.xdot
+    return Xf

@@ -1,0 +1,179 @@
+"""The hop loop of an experiment: the same on every robot (simulator, serial link, emulator).
+
+A robot offers ``reset(Xf0)``, ``new_hop(i)``, ``t`` and ``advance(controller, step)``, which
+runs control ticks with the shared compiled controller until it needs the experiment: a contact
+change (re-plan), an apex (log the hop), a fall, or a full trace buffer.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+
+from frankctl.config import ExperimentConfig
+from frankctl.control import layout as lay
+from frankctl.estimation import estimator_init
+from frankctl.experiments.arrays import controller_array, initial_flight_state
+from frankctl.model.hybrid import STANCE
+from frankctl.planning.hop import plan_at_takeoff, plan_at_touchdown
+from frankctl.planning.reference import R_LD_TO, new_ref
+from frankctl.sim import plant as pl
+
+STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "theta_td_cmd", "theta_td", "theta_to",
+                "xdot_apex", "foot_x", "ground_y", "step_length", "ld_to_des", "ld_to_actual", "u_peak",
+                "sat_share", "L_rms_mm", "grf_min", "slip", "t_td", "t_to", "t_apex", "plan_status",
+                "plan_ms", "replan_ms")
+
+
+class Robot(Protocol):
+    t: float
+
+    def reset(self, Xf0: np.ndarray, t0: float = 0.0) -> None: ...
+
+    def new_hop(self, hop: int) -> None: ...
+
+    def advance(self, ctrl: "Controller", step: int) -> tuple[int, np.ndarray]: ...
+
+
+class Controller:
+    """The controller's arrays (config, estimate, reference) and model parameters."""
+
+    def __init__(self, cfg: ExperimentConfig):
+        self.cfg = cfg
+        self.cg = controller_array(cfg)
+        self.p = cfg.robot.to_array()
+        self.est = np.zeros(lay.E_LEN)
+        self.ref = new_ref()
+        self.dLa = 0.0
+
+    @property
+    def phase(self) -> int:
+        return int(self.est[lay.E_PHASE])
+
+    def start(self, Xf0: np.ndarray, t0: float = 0.0) -> None:
+        estimator_init(self.est, Xf0, t0, self.p)
+
+    def plan_flight(self, h_cmd: float) -> tuple[float, int]:
+        """Plan at take-off (or start); returns (wall ms, status)."""
+        t0 = time.perf_counter()
+        _, dLa, status, _ = plan_at_takeoff(self.est, self.ref, self.cg, self.p, h_cmd, self.dLa)
+        self.dLa = dLa
+        return 1e3 * (time.perf_counter() - t0), int(status)
+
+    def plan_touchdown(self, h_cmd: float) -> tuple[float, int]:
+        t0 = time.perf_counter()
+        if self.cfg.planner.replan_at_touchdown:
+            dLa, status = plan_at_touchdown(self.est, self.ref, self.cg, self.p, h_cmd, self.dLa)
+            self.dLa = dLa
+        else:
+            self.est[lay.E_TTD] = self.est[lay.E_T]
+            status = 0
+        return 1e3 * (time.perf_counter() - t0), int(status)
+
+
+class Sink(Protocol):
+    def trace(self, rows: np.ndarray) -> None: ...
+
+    def step(self, row: dict) -> None: ...
+
+
+class NullSink:
+    def trace(self, rows: np.ndarray) -> None:
+        pass
+
+    def step(self, row: dict) -> None:
+        pass
+
+
+@dataclass
+class LoopResult:
+    steps: list[dict] = field(default_factory=list)
+    status: str = "completed"
+    reason: str = ""
+    sim_time_s: float = 0.0
+    wall_s: float = 0.0
+
+
+def apex_error_pct(h_apex: float, h_cmd: float, L0: float, ground_y: float) -> float:
+    """Paper's apex error: percent of the commanded apex clearance off the ground."""
+    return 100.0 * abs(h_apex - h_cmd) / (h_cmd - L0 - ground_y)
+
+
+def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_foot_x: float) -> dict:
+    h_cmd = cfg.h_cmd(hop)
+    n = hs[pl.HS_N_STANCE]
+    return {
+        "step": hop,
+        "h_cmd": h_cmd,
+        "h_apex": hs[pl.HS_Y_APEX],
+        "apex_error_pct": apex_error_pct(hs[pl.HS_Y_APEX], h_cmd, cfg.robot.L0, hs[pl.HS_GROUND_Y]),
+        "theta_td_cmd": plan.get("theta_td_cmd", math.nan),
+        "theta_td": hs[pl.HS_THETA_TD],
+        "theta_to": hs[pl.HS_THETA_TO],
+        "xdot_apex": hs[pl.HS_XD_APEX],
+        "foot_x": hs[pl.HS_FOOT_X],
+        "ground_y": hs[pl.HS_GROUND_Y],
+        "step_length": hs[pl.HS_FOOT_X] - prev_foot_x,
+        "ld_to_des": plan.get("ld_to_des", math.nan),
+        "ld_to_actual": hs[pl.HS_LD_TO],
+        "u_peak": hs[pl.HS_U_PEAK],
+        "sat_share": hs[pl.HS_N_SAT] / n if n else math.nan,
+        "L_rms_mm": 1e3 * math.sqrt(hs[pl.HS_ERR2] / n) if n else math.nan,
+        "grf_min": hs[pl.HS_GRF_MIN],
+        "slip": int(hs[pl.HS_SLIP]),
+        "t_td": hs[pl.HS_T_TD],
+        "t_to": hs[pl.HS_T_TO],
+        "t_apex": hs[pl.HS_T_APEX],
+        "plan_status": max(plan.get("status_to", 0), plan.get("status_td", 0)),
+        "plan_ms": plan.get("plan_ms", math.nan),
+        "replan_ms": plan.get("replan_ms", math.nan),
+    }
+
+
+def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
+             on_hop: Callable[[int, dict], None] | None = None) -> LoopResult:
+    """Run cfg.n_hops hops of the apex-height experiment on ``robot``."""
+    ctrl = Controller(cfg)
+    Xf0 = initial_flight_state(cfg)
+    robot.reset(Xf0)
+    ctrl.start(Xf0, robot.t)
+    res = LoopResult()
+    wall0 = time.perf_counter()
+    plans: dict[int, dict] = {0: {}}
+    ms, st = ctrl.plan_flight(cfg.h_cmd(0))
+    plans[0].update(plan_ms=ms, status_to=st, theta_td_cmd=ctrl.est[lay.E_THTD_CMD])
+    hop, prev_foot_x = 0, math.nan
+    try:
+        while hop < cfg.n_hops:
+            code, rows = robot.advance(ctrl, hop)
+            sink.trace(rows)
+            if code == pl.EXIT_CONTACT:
+                if ctrl.phase == STANCE:
+                    ms, st = ctrl.plan_touchdown(cfg.h_cmd(hop))
+                    plans[hop].update(replan_ms=ms, status_td=st, ld_to_des=ctrl.ref[R_LD_TO])
+                else:
+                    nxt = plans.setdefault(hop + 1, {})
+                    ms, st = ctrl.plan_flight(cfg.h_cmd(hop + 1))
+                    nxt.update(plan_ms=ms, status_to=st, theta_td_cmd=ctrl.est[lay.E_THTD_CMD],
+                               ld_to_des=ctrl.ref[R_LD_TO])
+            elif code == pl.EXIT_APEX:
+                row = _step_row(hop, cfg, robot.hs, plans.pop(hop), prev_foot_x)
+                prev_foot_x = row["foot_x"]
+                res.steps.append(row)
+                sink.step(row)
+                if on_hop:
+                    on_hop(hop, row)
+                hop += 1
+                robot.new_hop(hop)
+            elif code == pl.EXIT_FELL:
+                res.status = "fell"
+                res.reason = f"hop {hop}: {pl.FALL_REASONS.get(int(robot.hs[pl.HS_FALL]), 'fell')}"
+                break
+    except KeyboardInterrupt:
+        res.status, res.reason = "interrupted", f"interrupted by the user during hop {hop}"
+    res.sim_time_s = robot.t
+    res.wall_s = time.perf_counter() - wall0
+    return res

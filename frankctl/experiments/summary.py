@@ -1,0 +1,48 @@
+"""Run summaries (pure): the figures summary.json and the CLI table report."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from frankctl.config import ExperimentConfig
+
+
+def _stats(values: list[float]) -> tuple[float, float, float]:
+    a = np.array([v for v in values if v == v], dtype=float)
+    if a.size == 0:
+        return math.nan, math.nan, math.nan
+    return float(a.mean()), float(a.std(ddof=1)) if a.size > 1 else 0.0, float(a.max())
+
+
+def _pct(values: list[float], q: float) -> float:
+    a = np.array([v for v in values if v == v], dtype=float)
+    return float(np.percentile(a, q)) if a.size else math.nan
+
+
+def summarize(cfg: ExperimentConfig, res) -> dict:
+    steps = res.steps
+    err_mean, err_std, err_max = _stats([s["apex_error_pct"] for s in steps])
+    rms_mean, _, _ = _stats([s["L_rms_mm"] for s in steps])
+    n_stance = sum(1 for _ in steps)
+    plan = [s["plan_ms"] for s in steps]
+    return {
+        "kind": cfg.kind,
+        "hops": len(steps),
+        "hops_requested": cfg.n_hops,
+        "status": res.status,
+        "reason": res.reason,
+        "apex_error_pct_mean": err_mean,
+        "apex_error_pct_std": err_std,
+        "apex_error_pct_max": err_max,
+        "L_rms_mm_mean": rms_mean,
+        "u_peak_max": max((s["u_peak"] for s in steps), default=math.nan),
+        "sat_share": float(np.nanmean([s["sat_share"] for s in steps])) if n_stance else math.nan,
+        "slip_steps": int(sum(s["slip"] for s in steps)),
+        "plan_ms_p50": _pct(plan, 50),
+        "plan_ms_p99": _pct(plan, 99),
+        "replan_ms_p50": _pct([s["replan_ms"] for s in steps], 50),
+        "sim_time_s": res.sim_time_s,
+        "wall_s": res.wall_s,
+        "realtime_factor": res.sim_time_s / res.wall_s if res.wall_s > 0 else math.nan,
+    }

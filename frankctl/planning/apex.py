@@ -1,0 +1,196 @@
+"""Apex-height planning (paper Sec. IV, Fig. 3), pure and compiled.
+
+Given a (predicted or measured) touch-down state, choose the actuator thrust dLa of a
+piecewise-linear profile (hold La, then at maximum SEA speed move by dLa, centred on the
+compression bottom where the spring force, hence the injected work, is largest) so that the
+coming flight reaches the commanded apex. Two ways to pick the take-off state:
+
+- ``symmetry``: the paper's energy offset with eq. 7 (theta_TO = -theta_TD,
+  thetad_TO = thetad_TD) gives the take-off leg speed, generalised to the boom (effective
+  gravity of hip plus leg) and to the exact take-off kinematics; dLa is bisected for it.
+- ``model_exact``: theta_TO and thetad_TO come from integrating the theta equation along the
+  planned L(t), then the flight is integrated to the apex under the flight servos; dLa is
+  root-found on the predicted apex height itself.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from frankctl.control.layout import (CG_ENERGY_MODE, CG_K_RAIBERT, CG_LA_FLIGHT, CG_LA_MAX,
+                                     CG_LA_ACCEL, CG_LA_MIN, CG_LA_SPEED, CG_T_BLEND, CG_TH_MAX, CG_TH_MIN,
+                                     CG_THETA0, CG_XDOT_R, ENERGY_MODEL_EXACT)
+from frankctl.control.touchdown import theta_td_raibert
+from frankctl.model import _equations as eq
+from frankctl.model.hybrid import takeoff_map
+from frankctl.params import P_L0, P_M_h, P_W_h, P_c_main, P_g, P_m_l
+from frankctl.planning.flight import STOP_APEX, predict_flight
+from frankctl.planning.reference import (R_LD_TO, R_TAU_TO, ref_add_segment, ref_bottom_time,
+                                         ref_closed_form, ref_eval, ref_find_takeoff, ref_init,
+                                         ref_La, ref_set_blend, ref_start)
+
+PLAN_OK, PLAN_CLAMPED, PLAN_NO_TAKEOFF = 0, 1, 2
+THRUST_DURATION_MAX = 0.15  # [s] the ramp must fit inside a stance
+LA_SPRING_MARGIN = 2e-3  # [m] main-spring compression kept at take-off
+
+
+@njit(cache=True)
+def add_move(ref, dLa, t_at, v_max, a_max, centred):
+    """Append an actuator move by dLa [m]: accelerate at a_max, cruise at v_max, decelerate, hold.
+
+    The move starts at t_at, or is centred on t_at when ``centred`` (clipped to start >= 0).
+    """
+    dist = abs(dLa)
+    if dist <= 0.0:
+        return
+    sgn = 1.0 if dLa > 0.0 else -1.0
+    if dist >= v_max * v_max / a_max:
+        t_acc = v_max / a_max
+        t_cruise = (dist - v_max * v_max / a_max) / v_max
+    else:  # too short to reach v_max: triangular speed profile
+        t_acc = math.sqrt(dist / a_max)
+        t_cruise = 0.0
+    t1 = max(0.0, t_at - (t_acc + 0.5 * t_cruise)) if centred else t_at
+    ref_add_segment(ref, t1, 0.5 * sgn * a_max)
+    if t_cruise > 0.0:
+        ref_add_segment(ref, t1 + t_acc, 0.0)
+    ref_add_segment(ref, t1 + t_acc + t_cruise, -0.5 * sgn * a_max)
+    ref_add_segment(ref, t1 + 2.0 * t_acc + t_cruise, 0.0)
+
+
+@njit(cache=True)
+def build_ref(ref, Xs_td, dLa, Ldd_td, Lddd_td, cg, p):
+    """Reference for a thrust dLa [m] from the touch-down state; returns planned tau_TO (NaN if none)."""
+    ref_init(ref, p)
+    L_td, La_td, Ld_td = Xs_td[1], Xs_td[2], Xs_td[4]
+    ref_start(ref, L_td, Ld_td, La_td)
+    add_move(ref, dLa, ref_bottom_time(ref), cg[CG_LA_SPEED], cg[CG_LA_ACCEL], True)
+    tau_to = ref_find_takeoff(ref, p[P_L0], 0.0, 1.0)
+    _, _, Ldd0, Lddd0, _ = ref_closed_form(ref, 0.0)
+    # the blend must be over well before take-off, where the plan's take-off state is read
+    T_blend = cg[CG_T_BLEND] if tau_to != tau_to else min(cg[CG_T_BLEND], 0.6 * tau_to)
+    ref_set_blend(ref, T_blend, 0.0, 0.0, Ldd_td - Ldd0, Lddd_td - Lddd0)
+    ref[R_TAU_TO] = tau_to
+    ref[R_LD_TO] = ref_closed_form(ref, tau_to)[1] if tau_to == tau_to else np.nan
+    return tau_to
+
+
+@njit(cache=True)
+def theta_along_ref(ref, th0, thd0, tau_end, h, p):
+    """Integrate the stance theta equation along the planned L(t) (u_hip = 0); (theta, thetad)."""
+    th, thd = th0, thd0
+    t = 0.0
+    while t < tau_end - 1e-12:
+        dt = min(h, tau_end - t)
+        L1, Ld1, _, _, _ = ref_eval(ref, t)
+        Lm, Ldm, _, _, _ = ref_eval(ref, t + 0.5 * dt)
+        L2, Ld2, _, _, _ = ref_eval(ref, t + dt)
+        a1 = eq.stance_accel(th, L1, 0.0, thd, Ld1, 0.0, 0.0, 0.0, p)[0]
+        th2, thd2 = th + 0.5 * dt * thd, thd + 0.5 * dt * a1
+        a2 = eq.stance_accel(th2, Lm, 0.0, thd2, Ldm, 0.0, 0.0, 0.0, p)[0]
+        th3, thd3 = th + 0.5 * dt * thd2, thd + 0.5 * dt * a2
+        a3 = eq.stance_accel(th3, Lm, 0.0, thd3, Ldm, 0.0, 0.0, 0.0, p)[0]
+        th4, thd4 = th + dt * thd3, thd + dt * a3
+        a4 = eq.stance_accel(th4, L2, 0.0, thd4, Ld2, 0.0, 0.0, 0.0, p)[0]
+        th += dt / 6.0 * (thd + 2 * thd2 + 2 * thd3 + thd4)
+        thd += dt / 6.0 * (a1 + 2 * a2 + 2 * a3 + a4)
+        t += dt
+    return th, thd
+
+
+@njit(cache=True)
+def ld_to_symmetry(h_cmd, theta_td, thetad_td, foot_y, p):
+    """Take-off leg speed for apex h_cmd under eq. 7 (theta_TO = -theta_TD, thetad_TO = thetad_TD)."""
+    L0, M_h, m_l = p[P_L0], p[P_M_h], p[P_m_l]
+    g_eff = (p[P_W_h] + m_l * p[P_g]) / (M_h + m_l)
+    th_to = -theta_td
+    y_to = foot_y + L0 * math.cos(th_to)
+    yd = math.sqrt(2.0 * g_eff * max(h_cmd - y_to, 0.0))
+    v_r = (yd + L0 * thetad_td * math.sin(th_to)) / math.cos(th_to)
+    return v_r * (M_h + m_l) / M_h
+
+
+@njit(cache=True)
+def predicted_apex(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
+    """Model-exact apex height [m] and forward speed at take-off for the current reference."""
+    th_to, thd_to = theta_along_ref(ref, Xs_td[0], Xs_td[3], tau_to, 2e-3, p)
+    Xs_to = np.empty(6)
+    Xs_to[0], Xs_to[1], Xs_to[2] = th_to, p[P_L0], ref_La(ref, tau_to)
+    Xs_to[3], Xs_to[4], Xs_to[5] = thd_to, ref[R_LD_TO], 0.0
+    Xf = np.empty(8)
+    takeoff_map(Xs_to, foot_x, foot_y, p, Xf)
+    th_next = theta_td_raibert(cg[CG_THETA0], cg[CG_K_RAIBERT], cg[CG_XDOT_R], Xf[4], cg[CG_TH_MIN], cg[CG_TH_MAX])
+    Xa, _, ok = predict_flight(Xf, th_next, cg[CG_LA_FLIGHT], -1e9, STOP_APEX, 2.5e-3, 2.0, cg, p)
+    return Xa[1] if ok else Xf[1], th_to, thd_to
+
+
+@njit(cache=True)
+def _objective(ref, Xs_td, foot_x, foot_y, dLa, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p):
+    tau_to = build_ref(ref, Xs_td, dLa, Ldd_td, Lddd_td, cg, p)
+    if tau_to != tau_to:
+        return -1e3  # never takes off: far too little energy
+    if int(cg[CG_ENERGY_MODE]) == ENERGY_MODEL_EXACT:
+        y_apex, _, _ = predicted_apex(ref, Xs_td, foot_x, foot_y, tau_to, cg, p)
+        return y_apex - h_cmd
+    return ref[R_LD_TO] - ld_target
+
+
+@njit(cache=True)
+def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, Ldd_td, Lddd_td, cg, p):
+    """Fill ``ref`` for the stance starting at Xs_td; returns (dLa, status).
+
+    The root of the objective in dLa is bracketed within the SEA's travel and speed limits and
+    found by the Illinois variant of regula falsi, started around dLa_guess (the plan made at
+    the previous take-off) so that a re-plan at the measured touch-down takes few iterations.
+    """
+    La_td = Xs_td[2]
+    span = cg[CG_LA_SPEED] * THRUST_DURATION_MAX  # a move must fit well inside a stance
+    # The main spring only pushes: an actuator below -c_main at take-off would pull the foot
+    # off the ground before the leg reaches its stop, which the stance model cannot represent.
+    lo = max(max(cg[CG_LA_MIN], LA_SPRING_MARGIN - p[P_c_main]) - La_td, -span)
+    hi = min(cg[CG_LA_MAX] - La_td, span)
+    ld_target = ld_to_symmetry(h_cmd, Xs_td[0], Xs_td[3], foot_y, p)
+    a = min(max(dLa_guess - 2e-3, lo), hi)
+    b = min(max(dLa_guess + 2e-3, lo), hi)
+    fa = _objective(ref, Xs_td, foot_x, foot_y, a, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    fb = _objective(ref, Xs_td, foot_x, foot_y, b, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    # widen the bracket geometrically towards the side that holds the root
+    step = 4e-3
+    while fa > 0.0 and a > lo:
+        a = max(a - step, lo)
+        step *= 2.0
+        fa = _objective(ref, Xs_td, foot_x, foot_y, a, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    step = 4e-3
+    while fb < 0.0 and b < hi:
+        b = min(b + step, hi)
+        step *= 2.0
+        fb = _objective(ref, Xs_td, foot_x, foot_y, b, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    status = PLAN_OK
+    if fa > 0.0:
+        x = a
+        status = PLAN_CLAMPED
+    elif fb < 0.0:
+        x = b
+        status = PLAN_CLAMPED
+    else:
+        side = 0
+        x = b
+        for _ in range(60):
+            x = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
+            fx = _objective(ref, Xs_td, foot_x, foot_y, x, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+            if abs(fx) < 1e-9 or b - a < 1e-10:
+                break
+            if fx < 0.0:
+                a, fa = x, fx
+                if side == -1:
+                    fb *= 0.5
+                side = -1
+            else:
+                b, fb = x, fx
+                if side == 1:
+                    fa *= 0.5
+                side = 1
+    tau_to = build_ref(ref, Xs_td, x, Ldd_td, Lddd_td, cg, p)
+    if tau_to != tau_to:
+        status = PLAN_NO_TAKEOFF
+    return x, status

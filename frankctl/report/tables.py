@@ -1,0 +1,253 @@
+"""The report's numbers: one summary row per run, and the config keys that differ between runs.
+
+Pure computation on loaded runs. Row keys reuse summary.json's names so report.csv and
+summary.json can be compared column by column. Statistics skip NaN (step 0 has no step length,
+the first plan may not be timed); a standard deviation is the population one (ddof=0), as the
+paper's "1.6 % ± 1.3 %" spread of the recorded steps.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Sequence
+
+import numpy as np
+
+from .rundir import RunDir
+
+
+@dataclass(frozen=True)
+class Column:
+    key: str
+    header: str  # with unit, for people
+    fmt: str  # format spec for floats
+
+
+COLUMNS: tuple[Column, ...] = (
+    Column("run", "run", ""),
+    Column("controller", "controller", ""),
+    Column("status", "status", ""),
+    Column("complete", "complete", ""),
+    Column("hops", "hops", "d"),
+    Column("apex_error_pct_mean", "apex error mean [%]", ".2f"),
+    Column("apex_error_pct_std", "apex error std [%]", ".2f"),
+    Column("step_length_error_mean", "step-length error mean [m]", ".4f"),
+    Column("step_length_error_std", "step-length error std [m]", ".4f"),
+    Column("u_peak_max", "peak current [A]", ".2f"),
+    Column("sat_share", "saturated share [%]", ".1f"),  # shown as percent, stored as 0..1
+    Column("L_rms_mm_mean", "L RMS error mean [mm]", ".2f"),
+    Column("plan_ms_p50", "plan p50 [ms]", ".2f"),
+    Column("plan_ms_p99", "plan p99 [ms]", ".2f"),
+)
+ROW_KEYS = tuple(c.key for c in COLUMNS) + ("kind",)
+
+# |u_leg| within this fraction of u_max counts as saturated: the clip writes u_max itself, the
+# tolerance only absorbs the CSV's decimal round trip.
+SAT_REL_TOL = 1e-9
+
+
+def _finite(values: np.ndarray | None) -> np.ndarray:
+    if values is None:
+        return np.empty(0)
+    values = np.asarray(values, dtype=float)
+    return values[np.isfinite(values)]
+
+
+def _mean(values: np.ndarray | None) -> float:
+    v = _finite(values)
+    return float(np.mean(v)) if v.size else math.nan
+
+
+def _std(values: np.ndarray | None) -> float:
+    v = _finite(values)
+    return float(np.std(v)) if v.size else math.nan
+
+
+def _max(values: np.ndarray | None) -> float:
+    v = _finite(values)
+    return float(np.max(v)) if v.size else math.nan
+
+
+def _percentile(values: np.ndarray | None, q: float) -> float:
+    v = _finite(values)
+    return float(np.percentile(v, q)) if v.size else math.nan
+
+
+def feasible_mask(run: RunDir) -> np.ndarray | None:
+    """Steps the step-length planner marked feasible; all steps if the column is absent."""
+    if run.steps is None:
+        return None
+    feasible = run.steps.get("feasible")
+    if feasible is None:
+        return np.ones(run.steps.n_rows, dtype=bool)
+    return np.isfinite(feasible) & (feasible > 0.5)
+
+
+def step_length_errors(run: RunDir) -> np.ndarray | None:
+    """step_length_error [m] of feasible steps, or None for runs without the column."""
+    if run.steps is None or "step_length_error" not in run.steps:
+        return None
+    return run.steps["step_length_error"][feasible_mask(run)]
+
+
+def stance_mask(run: RunDir) -> np.ndarray | None:
+    if run.trace is None or "phase" not in run.trace:
+        return None
+    return np.round(run.trace["phase"]) == 1
+
+
+def saturated_share(run: RunDir) -> tuple[float, str]:
+    """Share of stance ticks at |u_leg| = u_max, and where it came from ("trace" or "steps").
+
+    Tick-weighted over the whole run from trace.csv when it has the currents; otherwise the
+    per-step shares weighted by stance duration, which is the same weighting at a fixed rate.
+    """
+    u_max = run.u_max
+    stance = stance_mask(run)
+    if stance is not None and "u_leg" in run.trace and u_max is not None and stance.any():
+        u_leg = np.abs(run.trace["u_leg"][stance])
+        return float(np.mean(u_leg >= u_max * (1.0 - SAT_REL_TOL))), "trace"
+    if run.steps is None or "sat_share" not in run.steps:
+        return math.nan, "none"
+    share = run.steps["sat_share"]
+    weight = np.ones_like(share)
+    if run.steps.has("t_td", "t_to"):
+        weight = run.steps["t_to"] - run.steps["t_td"]
+    ok = np.isfinite(share) & np.isfinite(weight) & (weight > 0)
+    if not ok.any():
+        return math.nan, "none"
+    return float(np.sum(share[ok] * weight[ok]) / np.sum(weight[ok])), "steps"
+
+
+def peak_current(run: RunDir) -> float:
+    """Largest |u_leg| [A] in stance: steps.csv's u_peak, else the trace's stance ticks."""
+    if run.steps is not None and "u_peak" in run.steps and _finite(run.steps["u_peak"]).size:
+        return _max(run.steps["u_peak"])
+    stance = stance_mask(run)
+    if stance is not None and "u_leg" in run.trace and stance.any():
+        return float(np.max(np.abs(run.trace["u_leg"][stance])))
+    return math.nan
+
+
+def summary_row(run: RunDir) -> dict[str, Any]:
+    steps = run.steps
+    col = (lambda name: steps.get(name)) if steps is not None else (lambda name: None)
+    hops = steps.n_rows if steps is not None else int(run.status.get("hops") or 0)
+    sl_err = step_length_errors(run)
+    sat, _ = saturated_share(run)
+    return {
+        "run": run.name,
+        "controller": run.controller_kind or "",
+        "status": run.status_name,
+        "complete": not run.incomplete,
+        "hops": hops,
+        "apex_error_pct_mean": _mean(col("apex_error_pct")),
+        "apex_error_pct_std": _std(col("apex_error_pct")),
+        "step_length_error_mean": _mean(sl_err),
+        "step_length_error_std": _std(sl_err),
+        "u_peak_max": peak_current(run),
+        "sat_share": sat,
+        "L_rms_mm_mean": _mean(col("L_rms_mm")),
+        "plan_ms_p50": _percentile(col("plan_ms"), 50),
+        "plan_ms_p99": _percentile(col("plan_ms"), 99),
+        "kind": run.kind or "",
+    }
+
+
+def summary_mismatches(run: RunDir, row: dict[str, Any]) -> list[str]:
+    """Where summary.json disagrees with what the CSVs give: a sign the two writers drifted.
+
+    Only quantities whose definition is unambiguous are compared (not std or percentiles).
+    """
+    if run.summary is None or run.incomplete:
+        return []
+    out = []
+    for key in ("hops", "apex_error_pct_mean", "u_peak_max"):
+        if key not in run.summary:
+            continue
+        try:
+            theirs = float(run.summary[key])
+        except (TypeError, ValueError):
+            continue
+        ours = float(row[key])
+        if math.isnan(theirs) and math.isnan(ours):
+            continue
+        if not math.isclose(theirs, ours, rel_tol=1e-6, abs_tol=1e-9):
+            out.append(f"{run.name}: summary.json {key}={theirs:g} but steps.csv gives {ours:g}")
+    return out
+
+
+def format_cell(column: Column, value: Any) -> str:
+    if isinstance(value, bool):
+        return "yes" if value else "NO"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "–"
+        if column.key == "sat_share":
+            value = 100.0 * value
+        return format(value, column.fmt or "g")
+    return str(value)
+
+
+# --- config differences ------------------------------------------------------------------
+
+
+class _Missing:
+    """A key absent from one run's config (distinct from an explicit null)."""
+
+    def __repr__(self) -> str:
+        return "<missing>"
+
+    def __bool__(self) -> bool:
+        return False
+
+
+MISSING: Any = _Missing()
+
+
+def flatten(tree: Any, prefix: str = "") -> dict[str, Any]:
+    """Nested mappings to dotted keys; lists stay whole values (a foothold list is one setting)."""
+    if isinstance(tree, dict) and tree:
+        out: dict[str, Any] = {}
+        for key, value in tree.items():
+            dotted = f"{prefix}.{key}" if prefix else str(key)
+            out.update(flatten(value, dotted))
+        return out
+    return {prefix: tree} if prefix else {}
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    if type(a) is not type(b) and not (
+        isinstance(a, (int, float)) and isinstance(b, (int, float))
+        and not isinstance(a, bool) and not isinstance(b, bool)
+    ):
+        return False  # 1 and True, or "1" and 1, are different settings
+    return a == b
+
+
+def config_diff(configs: Sequence[dict[str, Any]]) -> dict[str, list[Any]]:
+    """Dotted keys whose values differ between configs, with each config's value (or MISSING)."""
+    flat = [flatten(c or {}) for c in configs]
+    keys = sorted(set().union(*flat)) if flat else []
+    diff: dict[str, list[Any]] = {}
+    for key in keys:
+        values = [f.get(key, MISSING) for f in flat]
+        first = values[0]
+        if any(
+            (v is MISSING) != (first is MISSING) or (v is not MISSING and not _same(v, first))
+            for v in values[1:]
+        ):
+            diff[key] = values
+    return diff
+
+
+def format_config_value(value: Any) -> str:
+    if value is MISSING:
+        return "(absent)"
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return str(value)

@@ -1,0 +1,177 @@
+"""Run directories: resolved config, overrides, metadata, status, and streaming CSV writers.
+
+Rows are flushed as they are written, so a run that is interrupted keeps every row up to then
+(docs/run-format.md).
+"""
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import math
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import yaml
+
+import frankctl
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, (bool, np.bool_)):
+        return "1" if v else "0"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        f = float(v)
+        if math.isnan(f):
+            return "nan"
+        return repr(f)
+    return str(v)
+
+
+class CsvStream:
+    """A CSV file written row by row and flushed, with a fixed header."""
+
+    def __init__(self, path: Path, columns: Iterable[str]):
+        self.path = path
+        self.columns = list(columns)
+        self._fh = open(path, "w", newline="")
+        self._fh.write(",".join(self.columns) + "\n")
+        self._fh.flush()
+
+    def write_row(self, row: dict) -> None:
+        self._fh.write(",".join(_fmt(row.get(c, float("nan"))) for c in self.columns) + "\n")
+        self._fh.flush()
+
+    def write_array(self, rows: np.ndarray, fmt: str = "%.9g") -> None:
+        if len(rows):
+            np.savetxt(self._fh, rows, fmt=fmt, delimiter=",")
+            self._fh.flush()
+
+    def close(self) -> None:
+        if not self._fh.closed:
+            self._fh.close()
+
+
+def git_state(cwd: Path | None = None) -> tuple[str, bool]:
+    """(commit, dirty) of the checkout holding frankctl, or ('unknown', False) outside git."""
+    cwd = cwd or Path(frankctl.__file__).resolve().parent
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True,
+                                timeout=5).stdout.strip() or "unknown"
+        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
+                                    capture_output=True, text=True, timeout=5).stdout.strip())
+        return commit, dirty
+    except (OSError, subprocess.SubprocessError):
+        return "unknown", False
+
+
+def new_run_dir(root: Path, stem: str, seed: int) -> Path:
+    """A fresh directory under root; never reuses an existing one."""
+    stamp = _dt.datetime.now(_dt.timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    base = root / f"{stamp}_{stem}_s{seed}"
+    path, n = base, 0
+    while True:
+        try:
+            path.mkdir(parents=True, exist_ok=False)
+            return path
+        except FileExistsError:
+            n += 1
+            path = Path(f"{base}-{n}")
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for mod in ("numpy", "scipy", "numba", "pydantic"):
+        try:
+            out[mod] = __import__(mod).__version__
+        except Exception:  # pragma: no cover - version lookup must never stop a run
+            out[mod] = "unknown"
+    return out
+
+
+class RunDir:
+    """One run's directory; every file in it is written here."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.streams: dict[str, CsvStream] = {}
+
+    @classmethod
+    def create(cls, out: Path | None, root: Path, stem: str, seed: int) -> "RunDir":
+        if out is not None:
+            out = Path(out)
+            if out.exists() and any(out.iterdir()):
+                raise FileExistsError(f"{out} exists and is not empty; runs are never overwritten")
+            out.mkdir(parents=True, exist_ok=True)
+            return cls(out)
+        return cls(new_run_dir(root, stem, seed))
+
+    def write_start(self, config_yaml: str, overrides: list[str], seed: int, kind: str,
+                    params_hash: str, plant_params_hash: str, argv: list[str] | None = None) -> None:
+        (self.path / "config.yaml").write_text(config_yaml)
+        (self.path / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
+        commit, dirty = git_state()
+        argv = list(sys.argv if argv is None else argv)
+        meta = {
+            "seed": seed,
+            "command": " ".join(argv),
+            "argv": argv,
+            "frankctl_version": frankctl.__version__,
+            "git_commit": commit,
+            "git_dirty": dirty,
+            **_versions(),
+            "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(),
+            "kind": kind,
+            "params_hash": params_hash,
+            "plant_params_hash": plant_params_hash,
+            "host": platform.node(),
+            "pid": os.getpid(),
+        }
+        self.write_json("metadata.json", meta)
+        self.write_status("running", "", 0)
+
+    def write_json(self, name: str, obj: Any) -> None:
+        tmp = self.path / (name + ".tmp")
+        tmp.write_text(json.dumps(obj, indent=2, default=_json_default) + "\n")
+        tmp.replace(self.path / name)
+
+    def write_status(self, status: str, reason: str, hops: int) -> None:
+        self.write_json("status.json", {"status": status, "reason": reason, "hops": hops})
+
+    def stream(self, name: str, columns: Iterable[str]) -> CsvStream:
+        s = CsvStream(self.path / name, columns)
+        self.streams[name] = s
+        return s
+
+    def close(self) -> None:
+        for s in self.streams.values():
+            s.close()
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, Path):
+        return str(o)
+    raise TypeError(type(o).__name__)
+
+
+def clean_json(obj: Any) -> Any:
+    """NaN/inf -> None so summary.json stays valid JSON."""
+    if isinstance(obj, dict):
+        return {k: clean_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [clean_json(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        f = float(obj)
+        return f if math.isfinite(f) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    return obj

@@ -1,0 +1,55 @@
+"""The simulator as a robot of the experiment loop."""
+from __future__ import annotations
+
+import numpy as np
+
+from frankctl.sim import plant as pl
+
+
+class SimRobot:
+    """FRANK simulated: the plant with its own parameters, sensors and ground.
+
+    ``advance`` runs the compiled tick loop with the experiment's controller arrays until the
+    controller needs the experiment (contact change), a hop ends (apex), the robot falls, or
+    the trace buffer (``chunk`` ticks) is full.
+    """
+
+    def __init__(self, p_plant: np.ndarray, sc: np.ndarray, sg: np.ndarray, ground: np.ndarray,
+                 rng: np.random.Generator, chunk: int = 2048):
+        self.p = p_plant
+        self.sc = sc
+        self.sg = sg
+        self.ground = ground
+        self.rng = rng
+        self.ps = np.zeros(pl.PS_LEN)
+        self.ring = np.zeros((pl.RING, pl.N_CH))
+        self.trace = np.zeros((chunk, pl.N_TRACE))
+        self.hs = np.zeros(pl.HS_LEN)
+        self._resume = 0
+        self._noisy = bool(np.any(sc[pl.SC_NOISE:pl.SC_NOISE + 5] > 0))
+        self._zero_noise = np.zeros((chunk, pl.N_CH))
+
+    def reset(self, Xf0: np.ndarray, t0: float = 0.0) -> None:
+        self.ps[:] = 0.0
+        self.ps[pl.PS_PHASE] = 0
+        self.ps[pl.PS_T] = t0
+        self.ps[pl.PS_XF:pl.PS_XF + 8] = Xf0
+        self.new_hop(0)
+
+    def new_hop(self, hop: int) -> None:
+        self.hs[:] = np.nan
+        for i in (pl.HS_U_PEAK, pl.HS_N_STANCE, pl.HS_N_SAT, pl.HS_ERR2, pl.HS_SLIP, pl.HS_FALL):
+            self.hs[i] = 0.0
+        self.hs[pl.HS_GRF_MIN] = np.inf
+        self.ps[pl.PS_GROUND] = self.ground[min(hop, len(self.ground) - 1)]
+
+    @property
+    def t(self) -> float:
+        return float(self.ps[pl.PS_T])
+
+    def advance(self, ctrl, step: int) -> tuple[int, np.ndarray]:
+        noise = self.rng.standard_normal((self.trace.shape[0], pl.N_CH)) if self._noisy else self._zero_noise
+        code, rows, self._resume = pl.run_ticks(
+            self.ps, self.p, self.sc, self.ring, noise, self.sg, ctrl.est, ctrl.ref, ctrl.cg, ctrl.p,
+            self.hs, self.trace, step, self._resume)
+        return code, self.trace[:rows]
