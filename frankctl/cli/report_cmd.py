@@ -13,9 +13,18 @@ from rich.text import Text
 from frankctl.report import ReportError, make_report
 from frankctl.report.tables import COLUMNS, format_cell
 
-# The short terminal table; the page and report.csv have every column.
-_SHORT = ("run", "controller", "status", "hops", "apex_error_pct_mean", "apex_error_pct_std",
-          "step_length_error_mean", "u_peak_max", "sat_share", "plan_ms_p99")
+_COLUMN = {c.key: c for c in COLUMNS}
+
+
+def _cell(key: str, row: dict) -> str:
+    return format_cell(_COLUMN[key], row.get(key))
+
+
+def _pm(mean: float, std: float, fmt: str) -> str:
+    """mean ± std for the terminal table; the page and report.csv have them apart."""
+    if mean != mean:  # NaN: the run has no such column
+        return "–"
+    return f"{mean:{fmt}} ± {std:{fmt}}"
 
 
 def parse_hops(text: str | None) -> list[int] | None:
@@ -75,26 +84,42 @@ def report_command(
     ] = False,
 ) -> None:
     """Turn run directories into the paper's figures, a summary table and report.html."""
-    err = Console(stderr=True)
     try:
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)
         result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation)
     except (ReportError, ValueError) as exc:
-        err.print(Text.assemble(("frankctl report: ", "bold red"), str(exc)))
+        typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None
     except OSError as exc:
-        err.print(Text.assemble(("frankctl report: ", "bold red"), str(exc)))
+        typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(1) from None
 
-    columns = [c for c in COLUMNS if c.key in _SHORT]
-    table = Table(title="frankctl report", show_lines=False)
-    for c in columns:
-        table.add_column(c.header, justify="left" if c.key in ("run", "controller", "status") else "right")
+    # Metrics down, runs across: a few runs with long names fit an 80-column terminal.
+    table = Table(title="frankctl report")
+    table.add_column("")
     for row in result.rows:
-        style = None if row["complete"] else "yellow"
-        table.add_row(*(format_cell(c, row.get(c.key)) for c in columns), style=style)
+        table.add_column(Text(row["run"]), justify="right", overflow="fold",
+                         style=None if row["complete"] else "yellow")
+    lines = [
+        ("controller", lambda r: r["controller"] or "–"),
+        ("status", lambda r: r["status"] + ("" if r["complete"] else " (incomplete)")),
+        ("hops", lambda r: str(r["hops"])),
+        ("apex error [%]", lambda r: _pm(r["apex_error_pct_mean"], r["apex_error_pct_std"], ".2f")),
+    ]
+    if any(r["step_length_error_mean"] == r["step_length_error_mean"] for r in result.rows):
+        lines.append(("step-length error [m]", lambda r: _pm(
+            r["step_length_error_mean"], r["step_length_error_std"], ".4f")))
+    lines += [
+        ("peak current [A]", lambda r: _cell("u_peak_max", r)),
+        ("saturated share [%]", lambda r: _cell("sat_share", r)),
+        ("plan p50 / p99 [ms]",
+         lambda r: f"{_cell('plan_ms_p50', r)} / {_cell('plan_ms_p99', r)}"),
+    ]
+    for name, cell in lines:
+        # Text, not markup: "[ms]" would otherwise be read as a style tag and vanish.
+        table.add_row(Text(name), *(Text(cell(r)) for r in result.rows))
     Console().print(table)
     for warning in result.warnings:
-        err.print(Text.assemble(("warning: ", "yellow"), warning))
+        typer.echo(f"warning: {warning}", err=True)
     typer.echo(f"report: {result.html}")

@@ -46,11 +46,25 @@ def make_sim_robot(cfg: ExperimentConfig) -> SimRobot:
                     ground_heights(cfg, ground_rng), noise_rng)
 
 
+_WARM = False
+
+
+def warm_up(cfg: ExperimentConfig) -> None:
+    """Compile (or load from numba's cache) the whole loop once per process, outside any timing."""
+    global _WARM
+    if _WARM:
+        return
+    short = cfg.model_copy(update={"commands": cfg.commands.model_copy(update={"hops": 1})})
+    run_hops(short, make_sim_robot(short), NullSink())
+    _WARM = True
+
+
 def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path = Path("results"),
                    write: bool = True, trace: bool = True, overrides: list[str] | None = None,
                    stem: str = "run", argv: list[str] | None = None,
                    on_hop: Callable[[int, dict], None] | None = None) -> RunResult:
     """Run one simulated experiment; with ``write`` a run directory is created and filled."""
+    warm_up(cfg)
     robot = make_sim_robot(cfg)
     run = None
     sink = NullSink()

@@ -54,7 +54,7 @@ FALL_REASONS = {
 # trace columns (docs/run-format.md)
 TRACE_COLUMNS = ("t", "step", "phase", "x", "y", "theta", "L", "La", "xd", "yd", "thetad", "Ld", "Lad",
                  "u_leg", "u_hip", "L_ref", "Ld_ref", "Ldd_ref", "Lddd_ref", "La_ref", "Ldd", "Lddd",
-                 "grf_n", "grf_t")
+                 "grf_n", "grf_t", "m_theta", "m_L", "m_La", "m_x", "m_y", "m_contact")
 N_TRACE = len(TRACE_COLUMNS)
 
 
@@ -224,13 +224,13 @@ def fall_check(ps, sg, p):
 
 
 @njit(cache=True)
-def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace, step, resume):
+def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace, step, resume, meas):
     """Run control ticks until an exit condition; returns (exit_code, rows_written, resume_next).
 
     ``resume`` = 1 means the last call stopped at a contact change after estimating: this tick's
-    command is computed with the (re-planned) reference without sampling again.
+    command is computed with the (re-planned) reference without sampling again. ``meas`` holds
+    the latest sensor sample across calls.
     """
-    meas = np.empty(M_LEN)
     cout = np.empty(C_LEN)
     n_rows = trace.shape[0]
     row = 0
@@ -263,6 +263,8 @@ def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace,
         tr[15], tr[16], tr[17], tr[18] = cout[C_LREF], cout[C_LDREF], cout[C_LDDREF], cout[C_LDDDREF]
         tr[19], tr[20], tr[21] = cout[C_LAREF], cout[C_LDD], cout[C_LDDD]
         tr[22], tr[23] = grf_n, grf_t
+        tr[24], tr[25], tr[26] = meas[M_TH], meas[M_L], meas[M_LA]
+        tr[27], tr[28], tr[29] = meas[M_X], meas[M_Y], meas[M_CONTACT]
         row += 1
         apex = integrate_tick(ps, u_leg, u_hip, sg, p_plant, hs)
         fall = fall_check(ps, sg, p_plant)

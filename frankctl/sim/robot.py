@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from frankctl.control.layout import M_LEN
 from frankctl.sim import plant as pl
 
 
@@ -26,6 +27,7 @@ class SimRobot:
         self.trace = np.zeros((chunk, pl.N_TRACE))
         self.hs = np.zeros(pl.HS_LEN)
         self._resume = 0
+        self.meas = np.zeros(M_LEN)
         self._noisy = bool(np.any(sc[pl.SC_NOISE:pl.SC_NOISE + 5] > 0))
         self._zero_noise = np.zeros((chunk, pl.N_CH))
 
@@ -51,5 +53,5 @@ class SimRobot:
         noise = self.rng.standard_normal((self.trace.shape[0], pl.N_CH)) if self._noisy else self._zero_noise
         code, rows, self._resume = pl.run_ticks(
             self.ps, self.p, self.sc, self.ring, noise, self.sg, ctrl.est, ctrl.ref, ctrl.cg, ctrl.p,
-            self.hs, self.trace, step, self._resume)
+            self.hs, self.trace, step, self._resume, self.meas)
         return code, self.trace[:rows]

@@ -1,0 +1,16 @@
+"""The frankctl command line: one typer app, one sub-app per command group."""
+import typer
+
+from frankctl.cli.simulate_cmd import simulate
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Simulate, run, identify and report 4th-order PFL control of the FRANK hopper.")
+app.command("simulate")(simulate)
+
+
+@app.callback()
+def _main() -> None:
+    """frankctl: FRANK hopper control tools."""
+
+if __name__ == "__main__":  # pragma: no cover
+    app()

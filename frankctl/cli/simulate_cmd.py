@@ -1,0 +1,76 @@
+"""`frankctl simulate CONFIG`: one simulated experiment into a run directory."""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.markup import escape
+from rich.table import Table
+
+from frankctl.cli.common import argv, user_errors
+from frankctl.config import load_experiment
+
+console = Console()
+
+
+def summary_table(summary: dict, run_dir: Path | None) -> Table:
+    t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
+    t.add_column("metric")
+    t.add_column("value", justify="right")
+    def f(v, fmt="{:.3f}"):
+        return "–" if v is None or v != v else fmt.format(v)
+    rows = [
+        ("status", f"{summary['status']} {summary['reason']}".strip()),
+        ("hops", f"{summary['hops']}/{summary['hops_requested']}"),
+        ("apex error mean ± std [%]", f"{f(summary['apex_error_pct_mean'])} ± {f(summary['apex_error_pct_std'])}"),
+        ("apex error max [%]", f(summary["apex_error_pct_max"])),
+    ]
+    if "step_length_error_mean" in summary:
+        rows.append(("step-length error mean ± std [mm]",
+                     f"{f(summary['step_length_error_mean'] * 1e3, '{:.2f}')} ± {f(summary['step_length_error_std'] * 1e3, '{:.2f}')}"))
+    rows += [
+        ("stance |L - L_ref| RMS [mm]", f(summary["L_rms_mm_mean"], "{:.4f}")),
+        ("peak |u_leg| [A]", f(summary["u_peak_max"], "{:.2f}")),
+        ("saturated share of stance", f(summary["sat_share"], "{:.3%}")),
+        ("plan time p50 / p99 [ms]", f"{f(summary['plan_ms_p50'])} / {f(summary['plan_ms_p99'])}"),
+        ("simulated / wall [s]", f"{f(summary['sim_time_s'], '{:.2f}')} / {f(summary['wall_s'], '{:.2f}')}"),
+    ]
+    for k, v in rows:
+        t.add_row(escape(k), escape(v))
+    return t
+
+
+def simulate(
+    config: Path = typer.Argument(..., help="experiment config YAML, e.g. configs/apex_height.yaml", exists=False),
+    set_: list[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
+    seed: Optional[int] = typer.Option(None, "--seed", help="random seed (sensor noise, rough ground)"),
+    out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
+    no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv (controller-rate log)"),
+    report: bool = typer.Option(False, "--report", help="write the report into the run directory at the end"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
+) -> None:
+    """Run an apex-height or step-length experiment in simulation."""
+    from frankctl.experiments.simulate import run_simulation
+
+    with user_errors():
+        cfg, _ = load_experiment(config, set_, seed)
+        with Progress(TextColumn("[bold]hops"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      TextColumn("{task.fields[last]}"), console=console, disable=quiet, transient=True) as bar:
+            task = bar.add_task("hops", total=cfg.n_hops, last="")
+
+            def on_hop(i: int, row: dict) -> None:
+                bar.update(task, advance=1, last=f"apex err {row['apex_error_pct']:.2f} %")
+
+            res = run_simulation(cfg, out=out, overrides=set_, stem=config.stem, trace=not no_trace,
+                                 argv=argv(), on_hop=on_hop)
+    console.print(summary_table(res.summary, res.run_dir))
+    if report:
+        from frankctl.report import make_report
+
+        rep = make_report([res.run_dir], res.run_dir / "report")
+        console.print(f"report: {rep.out_dir / 'report.html'}")
+    if res.summary["status"] not in ("completed", "fell"):
+        raise typer.Exit(1)
