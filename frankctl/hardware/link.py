@@ -15,6 +15,7 @@ import time
 import tty
 from collections import deque
 from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
 
 import serial
 
@@ -45,6 +46,9 @@ from .protocol import (
     encode_frame,
     fault_names,
 )
+
+if TYPE_CHECKING:
+    from frankctl.params import RobotParams
 
 # 43 bytes of telemetry per ms is ~430 kbit/s on an 8N1 UART; USB CDC and ptys ignore the rate.
 DEFAULT_BAUD = 921_600
@@ -490,7 +494,7 @@ class SafetyLimits:
     max_missed_deadlines: int = 10  # consecutive control ticks without a timely command
 
     @classmethod
-    def from_params(cls, p, *, L_min_frac: float = 0.55, L_margin_m: float = 0.01,
+    def from_params(cls, p: "RobotParams", *, L_min_frac: float = 0.55, L_margin_m: float = 0.01,
                     La_margin_m: float = 0.005, theta_max_rad: float = 0.7,
                     max_missed_deadlines: int = 10) -> "SafetyLimits":
         """Limits from :class:`frankctl.params.RobotParams`: the leg cannot extend past its
@@ -532,6 +536,7 @@ class SafetyMonitor:
         return None
 
     def check_device(self, faults: int, armed: bool, expect_armed: bool) -> SafetyTrip | None:
+        """Use once the run has started: before CLEAR_FAULT a fresh device still reports RESET."""
         if faults & Fault.RESET:
             return self._trip("device_reset", "device reset (RESET fault reported)")
         if faults:

@@ -1,0 +1,141 @@
+"""Fixtures for the link tests: a trivial plant and the device state machine behind a real pty."""
+from __future__ import annotations
+
+import errno
+import os
+import select
+import threading
+import time
+
+import pytest
+
+from frankctl.hardware.device import DeviceConfig, DeviceProtocol, FaultConfig, RawSample
+from frankctl.hardware.link import open_raw_pty
+from frankctl.hardware.protocol import EncoderScaling
+
+
+class FakePlant:
+    """Holds still at a plausible pose; reports the applied current as the measured one."""
+
+    def __init__(self, scaling: EncoderScaling | None = None):
+        self.scaling = scaling or EncoderScaling()
+        self.u = (0.0, 0.0)
+        self.max_abs_u = 0.0
+        self.active_faults = 0
+        self.pose = dict(L=0.543, La=0.01, theta=0.05, x=1.25, y=0.60)
+
+    def read_raw(self) -> RawSample:
+        return RawSample.from_si(self.scaling, **self.pose, i_leg_A=self.u[0], i_hip_A=self.u[1],
+                                 faults=self.active_faults)
+
+    def apply_current(self, u_leg_A: float, u_hip_A: float) -> None:
+        self.u = (u_leg_A, u_hip_A)
+        self.max_abs_u = max(self.max_abs_u, abs(u_leg_A), abs(u_hip_A))
+
+
+class PtyDevice:
+    """DeviceProtocol on a pty master in a thread, the way the emulator will run it.
+
+    clock="realtime": ticks every tick_us of wall time whatever the host does;
+    clock="lockstep": a tick (time unchanged) per session opened, then one 1-tick step per
+    accepted COMMAND, on simulated time.
+    """
+
+    def __init__(self, config: DeviceConfig | None = None, faults: FaultConfig | None = None,
+                 clock: str = "realtime"):
+        self.plant = FakePlant((config or DeviceConfig()).scaling)
+        self.dev = DeviceProtocol(self.plant, config, faults, now_us=0)
+        self.clock = clock
+        self.master, self.slave, self.path = open_raw_pty()
+        os.set_blocking(self.master, False)
+        self.lock = threading.Lock()
+        self._stop = threading.Event()
+        self.tx_overflow = 0
+        self._master_open = True
+        self._t0 = time.perf_counter_ns()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def now_us(self) -> int:
+        return (time.perf_counter_ns() - self._t0) // 1000
+
+    def __enter__(self) -> "PtyDevice":
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+        if self._master_open:
+            os.close(self.master)
+            self._master_open = False
+        os.close(self.slave)
+
+    def _write(self, data: bytes) -> None:
+        while data:
+            try:
+                n = os.write(self.master, data)
+            except BlockingIOError:
+                self.tx_overflow += 1  # host not reading: drop, as a UART would
+                return
+            except OSError:
+                return
+            data = data[n:]
+
+    def _run(self) -> None:
+        tick_us = 1_000_000 // self.dev.config.tick_rate_hz
+        sim_us = 0
+        next_tick = 0
+        while not self._stop.is_set():
+            timeout = 0.01 if self.clock == "lockstep" else max(0.0, (next_tick - self.now_us()) / 1e6)
+            try:
+                ready, _, _ = select.select([self.master], [], [], timeout)
+            except (OSError, ValueError):
+                return
+            data = b""
+            if ready:
+                try:
+                    data = os.read(self.master, 4096)
+                except OSError as e:
+                    if e.errno not in (errno.EAGAIN, errno.EIO):
+                        return
+            with self.lock:
+                if self.clock == "lockstep":
+                    hellos, before = self.dev.stats.hellos, self.dev.stats.commands_received
+                    out = self.dev.on_bytes(data, sim_us) if data else b""
+                    if self.dev.stats.hellos != hellos:
+                        out += self.dev.tick(sim_us)
+                    for _ in range(self.dev.stats.commands_received - before):
+                        sim_us += tick_us
+                        out += self.dev.tick(sim_us)
+                else:
+                    now = self.now_us()
+                    out = self.dev.on_bytes(data, now) if data else self.dev.service(now)
+                    if now >= next_tick:
+                        out += self.dev.tick(now)
+                        next_tick += tick_us
+                        if next_tick < now:
+                            next_tick = now + tick_us  # overran: skip ticks rather than burst
+                self._write(out)
+                if self.dev.disconnected:
+                    os.close(self.master)  # the host's next read fails like a pulled cable
+                    self._master_open = False
+                    return
+
+
+@pytest.fixture
+def fake_plant():
+    return FakePlant()
+
+
+@pytest.fixture
+def pty_device():
+    made = []
+
+    def make(**kw) -> PtyDevice:
+        d = PtyDevice(**kw).__enter__()
+        made.append(d)
+        return d
+
+    yield make
+    for d in made:
+        d.__exit__(None, None, None)
