@@ -146,7 +146,7 @@ class PlantCfg(_Strict):
 
 
 class SimCfg(_Strict):
-    substeps: int = Field(4, description="plant RK4 steps per control tick", ge=1, le=100)
+    substeps: int = Field(2, description="plant RK4 steps per control tick", ge=1, le=100)
     y_min: float = Field(0.3, description="fall: hip below this [m]", **_fin)
     theta_max_deg: float = Field(45.0, description="fall: |theta| above this [deg]", **_pos)
     stance_max_s: float = Field(1.0, **_pos)

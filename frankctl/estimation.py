@@ -50,13 +50,24 @@ def unpack(est, phase, X):
 
 @njit(cache=True)
 def rk4_step(phase, X, u_leg, u_hip, h, p):
+    """One classical RK4 step of the phase's vector field under held currents (new array)."""
     n = X.shape[0]
-    k1, k2, k3, k4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    w = np.empty((5, n))  # one allocation: this sits in every hot loop
+    k1, k2, k3, k4, tmp = w[0], w[1], w[2], w[3], w[4]
     rhs(phase, X, u_leg, u_hip, p, k1)
-    rhs(phase, X + 0.5 * h * k1, u_leg, u_hip, p, k2)
-    rhs(phase, X + 0.5 * h * k2, u_leg, u_hip, p, k3)
-    rhs(phase, X + h * k3, u_leg, u_hip, p, k4)
-    return X + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+    for i in range(n):
+        tmp[i] = X[i] + 0.5 * h * k1[i]
+    rhs(phase, tmp, u_leg, u_hip, p, k2)
+    for i in range(n):
+        tmp[i] = X[i] + 0.5 * h * k2[i]
+    rhs(phase, tmp, u_leg, u_hip, p, k3)
+    for i in range(n):
+        tmp[i] = X[i] + h * k3[i]
+    rhs(phase, tmp, u_leg, u_hip, p, k4)
+    out = np.empty(n)
+    for i in range(n):
+        out[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+    return out
 
 
 @njit(cache=True)

@@ -113,7 +113,7 @@ def ld_to_symmetry(h_cmd, theta_td, thetad_td, foot_y, p):
 @njit(cache=True)
 def predicted_apex(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
     """Model-exact apex height [m] and forward speed at take-off for the current reference."""
-    th_to, thd_to = theta_along_ref(ref, Xs_td[0], Xs_td[3], tau_to, 2e-3, p)
+    th_to, thd_to = theta_along_ref(ref, Xs_td[0], Xs_td[3], tau_to, 4e-3, p)
     Xs_to = np.empty(6)
     Xs_to[0], Xs_to[1], Xs_to[2] = th_to, p[P_L0], ref_La(ref, tau_to)
     Xs_to[3], Xs_to[4], Xs_to[5] = thd_to, ref[R_LD_TO], 0.0
@@ -178,7 +178,7 @@ def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, Ldd_td, Lddd_td, cg,
         for _ in range(60):
             x = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
             fx = _objective(ref, Xs_td, foot_x, foot_y, x, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
-            if abs(fx) < 1e-9 or b - a < 1e-10:
+            if abs(fx) < 1e-8 or b - a < 1e-10:  # 10 nm of apex, 10 um/s of take-off speed
                 break
             if fx < 0.0:
                 a, fa = x, fx

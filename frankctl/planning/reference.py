@@ -160,43 +160,47 @@ def ref_eval(ref, tau):
     L, Ld, Ldd, Lddd, Ldddd = ref_closed_form(ref, tau)
     T = ref[R_TBLEND]
     if T > 0.0 and tau < T:
+        # Horner on the blend polynomial and its first four derivatives in s = tau/T
         s = tau / T
-        d = np.zeros(5)
-        for i in range(8):
-            ci = ref[R_BLEND + i]
-            for n in range(5):
-                if i >= n:
-                    f = 1.0
-                    for q in range(n):
-                        f *= (i - q)
-                    d[n] += ci * f * s ** (i - n)
-        L += d[0]
-        Ld += d[1] / T
-        Ldd += d[2] / T ** 2
-        Lddd += d[3] / T ** 3
-        Ldddd += d[4] / T ** 4
+        d0 = d1 = d2 = d3 = d4 = 0.0
+        for i in range(7, -1, -1):
+            c = ref[R_BLEND + i]
+            d4 = d4 * s + (i * (i - 1) * (i - 2) * (i - 3)) * c if i >= 4 else d4
+            d3 = d3 * s + (i * (i - 1) * (i - 2)) * c if i >= 3 else d3
+            d2 = d2 * s + (i * (i - 1)) * c if i >= 2 else d2
+            d1 = d1 * s + i * c if i >= 1 else d1
+            d0 = d0 * s + c
+        L += d0
+        Ld += d1 / T
+        Ldd += d2 / T ** 2
+        Lddd += d3 / T ** 3
+        Ldddd += d4 / T ** 4
     return L, Ld, Ldd, Lddd, Ldddd
 
 
 @njit(cache=True)
 def ref_find_takeoff(ref, L0, tau_min, tau_max):
-    """First tau >= tau_min where the closed-form L rises through L0; NaN if none before tau_max."""
-    dt = 5e-4
-    tau = tau_min
-    L_prev, Ld_prev, _, _, _ = ref_closed_form(ref, tau)
+    """First tau >= tau_min where the closed-form L rises through L0; NaN if none before tau_max.
+
+    The search starts at the first segment's compression bottom (no take-off can come before
+    it) and steps 2 ms, well under a quarter of the spring period, before bisecting.
+    """
+    dt = 2e-3
+    tau = max(tau_min, ref_bottom_time(ref) - dt)
+    L_prev, _, _, _, _ = ref_closed_form(ref, tau)
     while tau < tau_max:
         t2 = tau + dt
         L2, Ld2, _, _, _ = ref_closed_form(ref, t2)
         if L_prev < L0 <= L2 and Ld2 > 0.0:
             a, b = tau, t2
-            for _ in range(50):
+            for _ in range(60):
                 m = 0.5 * (a + b)
                 Lm, _, _, _, _ = ref_closed_form(ref, m)
                 if Lm < L0:
                     a = m
                 else:
                     b = m
-                if b - a < 1e-10:
+                if b - a < 1e-11:
                     break
             return 0.5 * (a + b)
         tau, L_prev = t2, L2

@@ -1,0 +1,30 @@
+# Quick start: `make demo` (set up, run the default apex-height simulation with its report)
+# and `make test` (set up, run the test suite). Both create .venv on first use.
+PYTHON ?= python3
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+$(STAMP): pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -e '.[test]'
+	touch $(STAMP)
+
+.PHONY: setup demo test test-fast bench clean-cache
+setup: $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/frankctl simulate configs/apex_height.yaml
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -m "not slow"
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_simulate.py
+
+clean-cache:
+	rm -rf $${XDG_CACHE_HOME:-$$HOME/.cache}/frankctl/numba

@@ -1,0 +1,26 @@
+"""The fast fixed-step loop against a tight-tolerance solve_ivp integration of the same closed loop."""
+import numpy as np
+import pytest
+
+from frankctl.experiments.loop import NullSink, run_hops
+from frankctl.experiments.simulate import make_sim_robot, warm_up
+from frankctl.sim.reference import ReferenceRobot
+from tests.conftest import load
+
+
+@pytest.mark.parametrize("variant", ["full", "reduced"])
+def test_fast_integrator_matches_solve_ivp_apex_within_10_micrometres(variant):
+    cfg = load("apex_height.yaml", "commands.hops=3", f"controller.variant={variant}")
+    warm_up(cfg)
+    fast = run_hops(cfg, make_sim_robot(cfg), NullSink())
+    base = make_sim_robot(cfg)
+    ref_robot = ReferenceRobot(base.p, base.sc, base.sg, base.ground, base.rng, rtol=1e-10, atol=1e-12)
+    ref = run_hops(cfg, ref_robot, NullSink())
+    assert fast.status == ref.status == "completed"
+    h_fast = np.array([s["h_apex"] for s in fast.steps])
+    h_ref = np.array([s["h_apex"] for s in ref.steps])
+    assert np.max(np.abs(h_fast - h_ref)) < 1e-5
+    # event times agree to well under a control tick
+    for key in ("t_td", "t_to", "t_apex"):
+        dt = np.abs(np.array([s[key] for s in fast.steps]) - np.array([s[key] for s in ref.steps]))
+        assert dt.max() < 1e-6, key
