@@ -24,7 +24,7 @@ from matplotlib.patches import Rectangle
 from PIL import Image
 
 from .rundir import RunDir
-from .tables import feasible_mask, stance_mask
+from .tables import feasible_mask, mean_std, stance_mask
 
 PNG_DPI = 110
 STYLE = {
@@ -87,6 +87,9 @@ def _new_figure(nrows: int, ncols: int = 1, *, size: tuple[float, float], sharex
 def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
     paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.pdf"]
     fig.savefig(paths[0], dpi=PNG_DPI)
+    # The PNG's draw already placed the axes (in figure fractions, so independent of dpi);
+    # freezing them spares the PDF a second constrained-layout solve, a third of its time.
+    fig.set_layout_engine("none")
     fig.savefig(paths[1])
     return paths
 
@@ -165,6 +168,15 @@ _REF_STYLE = Line2D([], [], color="0.3", ls="--", label="reference")
 _ACT_STYLE = Line2D([], [], color="0.3", ls="-", label="actual")
 
 
+WHOLE_RUN_MAX_POINTS = 40_000
+
+
+def _thin(values: np.ndarray) -> np.ndarray:
+    """Every k-th sample of a whole-run line: a 1 kHz trace of a long run would bloat the PDF."""
+    k = max(1, math.ceil(values.size / WHOLE_RUN_MAX_POINTS))
+    return values[::k]
+
+
 # --- Fig. 4: stance tracking ----------------------------------------------------------------
 
 
@@ -174,13 +186,15 @@ def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
         raise Skip("no hops with stance ticks in trace.csv")
     tr = run.trace
     panels = [("L", "L_ref", r"$L$ [m]")]
+    # PFL tracks to well under a millimetre, where L and L_ref overlap: show the error itself.
+    panels.append(("L_err_mm", None, r"$L - L_{ref}$ [mm]"))
     if "Ld" in tr or "Ld_ref" in tr:
         panels.append(("Ld", "Ld_ref", r"$\dot L$ [m/s]"))
     if "Ldd" in tr or "Ldd_ref" in tr:
         panels.append(("Ldd", "Ldd_ref", r"$\ddot L$ [m/s$^2$]"))
     if "La" in tr:
         panels.append(("La", None, r"$L_a$ [m]"))
-    fig, axes = _new_figure(len(panels), size=(6.4, 1.9 * len(panels) + 0.6))
+    fig, axes = _new_figure(len(panels), size=(6.4, 1.7 * len(panels) + 0.6))
     for k, hop in enumerate(hops):
         rows = _stance_rows(run, hop)
         if rows.size == 0:
@@ -188,7 +202,9 @@ def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
         t = _time_since_td(run, hop, rows)
         color = COLORS[k % len(COLORS)]
         for ax, (actual, ref, _) in zip(axes[:, 0], panels):
-            if actual in tr:
+            if actual == "L_err_mm":
+                ax.plot(t, 1e3 * (tr["L"][rows] - tr["L_ref"][rows]), color=color, lw=1.2)
+            elif actual in tr:
                 ax.plot(t, tr[actual][rows], color=color, lw=1.4, label=f"hop {hop}")
             if ref is not None and ref in tr:
                 ax.plot(t, tr[ref][rows], color=color, lw=1.0, ls="--")
@@ -227,10 +243,9 @@ def apex_tracking(run: RunDir) -> Figure:
         err = st["apex_error_pct"]
         ax = axes[i, 0]
         i += 1
-        finite = err[np.isfinite(err)]
         ax.bar(step, err, color=COLORS[0], width=0.6, label="per step", zorder=2)
-        if finite.size:
-            mean, std = float(np.mean(finite)), float(np.std(finite))
+        mean, std = mean_std(err)
+        if math.isfinite(mean):
             ax.axhspan(max(mean - std, 0.0), mean + std, color=COLORS[1], alpha=0.25, zorder=0,
                        label=f"mean ± std = {mean:.2f} ± {std:.2f} %")
             ax.axhline(mean, color=COLORS[1], lw=1.0, zorder=3)
@@ -308,9 +323,11 @@ def apex_comparison(runs: Sequence[RunDir]) -> Figure:
     if len(usable) < 2:
         raise Skip("needs two or more runs with h_apex in steps.csv")
     has_err = any("apex_error_pct" in r.steps for r in usable)
-    fig, axes = _new_figure(1 + has_err, size=(6.4, 2.4 * (1 + has_err) + 0.6))
+    n = 1 + has_err
+    fig, axes = _new_figure(n, size=(6.4, 2.3 * n + 0.5 + 0.22 * (len(usable) + 1)))
     ax = axes[0, 0]
     drawn_cmd: list[np.ndarray] = []
+    handles, labels = [], []
     for k, run in enumerate(usable):
         st, color = run.steps, COLORS[k % len(COLORS)]
         if "h_cmd" in st and not any(
@@ -318,28 +335,29 @@ def apex_comparison(runs: Sequence[RunDir]) -> Figure:
             for c in drawn_cmd
         ):
             # Runs sharing a command sequence get one commanded line, so differences stand out.
-            ax.step(st["step"], st["h_cmd"], where="mid", color="k", lw=1.0,
-                    ls="-" if not drawn_cmd else ":",
-                    label="commanded" if not drawn_cmd else f"commanded ({run.name})")
+            (line,) = ax.step(st["step"], st["h_cmd"], where="mid", color="k", lw=1.0,
+                              ls="-" if not drawn_cmd else ":")
+            handles.append(line)
+            labels.append("commanded" if not drawn_cmd else f"commanded ({run.name})")
             drawn_cmd.append(st["h_cmd"])
-        ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=3, lw=0.8, label=run.label)
+        (line,) = ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=3, lw=0.8)
+        label = run.label
+        if "apex_error_pct" in st:
+            mean, std = mean_std(st["apex_error_pct"])
+            if math.isfinite(mean):
+                label += f": apex error {mean:.2f} ± {std:.2f} %"
+        if has_err and "apex_error_pct" in st:
+            axes[1, 0].plot(st["step"], st["apex_error_pct"], "o-", color=color, ms=3, lw=0.8)
+        handles.append(line)
+        labels.append(label)
     ax.set_ylabel("apex height [m]")
-    ax.legend(loc="best")
     if has_err:
-        ax = axes[1, 0]
-        for k, run in enumerate(usable):
-            if "apex_error_pct" not in run.steps:
-                continue
-            err = run.steps["apex_error_pct"]
-            finite = err[np.isfinite(err)]
-            stat = f" {np.mean(finite):.2f} ± {np.std(finite):.2f} %" if finite.size else ""
-            ax.plot(run.steps["step"], err, "o-", color=COLORS[k % len(COLORS)], ms=3, lw=0.8,
-                    label=f"{run.label}:{stat}")
-        ax.set_ylabel("apex error [%]")
-        ax.set_ylim(bottom=0)
-        ax.legend(loc="best")
+        axes[1, 0].set_ylabel("apex error [%]")
+        axes[1, 0].set_ylim(bottom=0)
     axes[-1, 0].set_xlabel("step")
-    fig.suptitle("Apex error per step, controllers compared (Fig. 2)")
+    # Below the axes: run names are long, and inside they would hide the data.
+    fig.legend(handles, labels, loc="outside lower center", ncol=1)
+    fig.suptitle("Apex height and error per step, controllers compared (Fig. 2)")
     return fig
 
 
@@ -360,9 +378,9 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
         ax = axes[0, col]
         col += 1
         # All stances faintly, the chosen hops in colour: outliers show against the bundle.
-        for hop in stance_hops(run):
-            rows = _stance_rows(run, hop)
-            ax.plot(tr["L"][rows], tr["Ld"][rows], color="0.75", lw=0.6)
+        # One NaN-separated line rather than one artist per hop keeps long runs cheap.
+        ax.plot(_thin(np.where(stance, tr["L"], np.nan)), _thin(np.where(stance, tr["Ld"], np.nan)),
+                color="0.75", lw=0.6)
         for k, hop in enumerate(hops):
             rows = _stance_rows(run, hop)
             color = COLORS[k % len(COLORS)]
@@ -377,9 +395,9 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
     if hip:
         ax = axes[0, col]
         y, yd = tr["y"], tr["yd"]
-        ax.plot(y, yd, color="0.6", lw=0.6, label="flight")
+        ax.plot(_thin(y), _thin(yd), color="0.6", lw=0.6, label="flight")
         ys, yds = np.where(stance, y, np.nan), np.where(stance, yd, np.nan)
-        ax.plot(ys, yds, color=COLORS[3], lw=1.0, label="stance")
+        ax.plot(_thin(ys), _thin(yds), color=COLORS[3], lw=1.0, label="stance")
         ax.set_xlabel(r"hip height $y$ [m]")
         ax.set_ylabel(r"$\dot y$ [m/s]")
         ax.set_title("hip, whole run", fontsize=9)
@@ -593,8 +611,8 @@ def make_figures(
     for run in runs:
         chosen = select_hops(run, hops, result.warnings)
         attempt("fig4_stance_tracking", "Stance tracking (Fig. 4)",
-                f"L, L̇, L̈ (solid) against L_ref, Ld_ref, Ldd_ref (dashed), and the SEA position "
-                f"L_a, in stance of hops {_list(chosen)}.", run,
+                f"L, L̇, L̈ (solid) against L_ref, Ld_ref, Ldd_ref (dashed), the tracking error "
+                f"L − L_ref, and the SEA position L_a, in stance of hops {_list(chosen)}.", run,
                 lambda: stance_tracking(run, chosen))
         attempt("fig5_apex_tracking", "Apex tracking (Fig. 5)",
                 "Commanded against achieved apex height per step; the band in the error panel is "

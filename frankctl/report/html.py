@@ -27,6 +27,7 @@ table { border-collapse: collapse; font-size: 0.85em; margin: 0.5em 0; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; text-align: left; vertical-align: top; }
 th { background: #f2f2f2; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
+.scroll { overflow-x: auto; } td.name { overflow-wrap: anywhere; min-width: 10em; }
 tr.incomplete td { background: #fff3e0; }
 .warn { background: #fff3e0; border-left: 4px solid #f57c00; padding: 0.5em 1em; }
 .note { color: #666; font-size: 0.85em; }
@@ -46,18 +47,25 @@ def data_uri(path: Path) -> str:
     return f"data:{mime};base64,{base64.b64encode(path.read_bytes()).decode('ascii')}"
 
 
+def _all_nan(rows: Sequence[dict[str, Any]], key: str) -> bool:
+    return all(isinstance(r.get(key), float) and r[key] != r[key] for r in rows)
+
+
 def _summary_table(rows: Sequence[dict[str, Any]]) -> str:
-    head = "".join(f"<th>{_e(c.header)}</th>" for c in COLUMNS)
+    # Columns no run has (step-length errors of apex-height runs) stay in report.csv only.
+    columns = [c for c in COLUMNS if not _all_nan(rows, c.key)]
+    head = "".join(f"<th>{_e(c.header)}</th>" for c in columns)
     body = []
     for row in rows:
         cells = []
-        for c in COLUMNS:
+        for c in columns:
             value = row.get(c.key)
             cls = ' class="num"' if isinstance(value, (int, float)) and not isinstance(value, bool) else ""
+            cls = ' class="name"' if c.key == "run" else cls
             cells.append(f"<td{cls}>{_e(format_cell(c, value))}</td>")
         cls = "" if row.get("complete", True) else ' class="incomplete"'
         body.append(f"<tr{cls}>{''.join(cells)}</tr>")
-    return f'<table id="summary"><tr>{head}</tr>{"".join(body)}</table>'
+    return f'<div class="scroll"><table id="summary"><tr>{head}</tr>{"".join(body)}</table></div>'
 
 
 def _diff_table(runs: Sequence[RunDir], diff: dict[str, list[Any]]) -> str:
@@ -72,7 +80,7 @@ def _diff_table(runs: Sequence[RunDir], diff: dict[str, list[Any]]) -> str:
         + "</tr>"
         for key, values in diff.items()
     )
-    return f'<table id="config-diff"><tr>{head}</tr>{body}</table>'
+    return f'<div class="scroll"><table id="config-diff"><tr>{head}</tr>{body}</table></div>'
 
 
 def _figure(fig: FigureFile, out_dir: Path) -> str:
@@ -146,9 +154,9 @@ def render_html(
         items = "".join(f"<li>{_e(w)}</li>" for w in warnings)
         out.append(f'<div class="warn" id="warnings"><b>Warnings</b><ul>{items}</ul></div>')
     out.append("<h2>Summary</h2>" + _summary_table(rows))
-    out.append('<p class="note">Errors are means ± population std over the recorded steps '
-               "(step-length errors over feasible steps only); saturated share is over all "
-               "stance ticks. Incomplete runs are shaded.</p>")
+    out.append('<p class="note">Errors are mean and sample std over the recorded steps '
+               "(step-length errors over feasible steps only); the saturated share is over all "
+               "stance ticks of the run. Incomplete runs are shaded.</p>")
     out.append("<h2>Config differences</h2>" + _diff_table(runs, diff))
 
     out.append("<h2>Figures</h2>")

@@ -1,9 +1,10 @@
 """The report's numbers: one summary row per run, and the config keys that differ between runs.
 
 Pure computation on loaded runs. Row keys reuse summary.json's names so report.csv and
-summary.json can be compared column by column. Statistics skip NaN (step 0 has no step length,
-the first plan may not be timed); a standard deviation is the population one (ddof=0), as the
-paper's "1.6 % ± 1.3 %" spread of the recorded steps.
+summary.json can be compared column by column, and the statistics are defined as the simulator's
+summary defines them (sample std, numpy's linear percentiles), so the two agree; only the
+saturated share differs on purpose (tick-weighted here, a mean of per-step shares there).
+Statistics skip NaN (step 0 has no step length, the first plan may not be timed).
 """
 from __future__ import annotations
 
@@ -59,8 +60,16 @@ def _mean(values: np.ndarray | None) -> float:
 
 
 def _std(values: np.ndarray | None) -> float:
+    """Sample std (ddof=1), 0 for a single value: the definition summary.json is written with."""
     v = _finite(values)
-    return float(np.std(v)) if v.size else math.nan
+    if v.size == 0:
+        return math.nan
+    return float(np.std(v, ddof=1)) if v.size > 1 else 0.0
+
+
+def mean_std(values: np.ndarray | None) -> tuple[float, float]:
+    """Mean and sample std of the finite values, as the summary table states them."""
+    return _mean(values), _std(values)
 
 
 def _max(values: np.ndarray | None) -> float:
@@ -157,12 +166,14 @@ def summary_row(run: RunDir) -> dict[str, Any]:
 def summary_mismatches(run: RunDir, row: dict[str, Any]) -> list[str]:
     """Where summary.json disagrees with what the CSVs give: a sign the two writers drifted.
 
-    Only quantities whose definition is unambiguous are compared (not std or percentiles).
+    sat_share is not compared: the two are weighted differently by design.
     """
     if run.summary is None or run.incomplete:
         return []
     out = []
-    for key in ("hops", "apex_error_pct_mean", "u_peak_max"):
+    for key in ("hops", "apex_error_pct_mean", "apex_error_pct_std", "u_peak_max",
+                "L_rms_mm_mean", "plan_ms_p50", "plan_ms_p99", "step_length_error_mean",
+                "step_length_error_std"):
         if key not in run.summary:
             continue
         try:
