@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 setup: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/frankctl simulate configs/apex_height.yaml
+	$(VENV)/bin/frankctl simulate configs/apex_height.yaml --report
 
 test: $(STAMP)
 	$(PY) -m pytest -q

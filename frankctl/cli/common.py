@@ -1,7 +1,6 @@
 """Shared CLI plumbing: clear errors without tracebacks."""
 from __future__ import annotations
 
-import sys
 from contextlib import contextmanager
 
 import typer
@@ -24,7 +23,3 @@ def user_errors():
     except FileExistsError as exc:
         err_console.print(f"[bold red]error:[/] {exc}", highlight=False)
         raise typer.Exit(2)
-
-
-def argv() -> list[str]:
-    return ["frankctl", *sys.argv[1:]]

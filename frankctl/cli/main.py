@@ -1,11 +1,13 @@
 """The frankctl command line: one typer app, one sub-app per command group."""
 import typer
 
+from frankctl.cli.report_cmd import report_command
 from frankctl.cli.simulate_cmd import simulate
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Simulate, run, identify and report 4th-order PFL control of the FRANK hopper.")
 app.command("simulate")(simulate)
+app.command("report")(report_command)
 
 
 @app.callback()

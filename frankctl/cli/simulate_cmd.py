@@ -10,7 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import argv, user_errors
+from frankctl.cli.common import user_errors
 from frankctl.config import load_experiment
 
 console = Console()
@@ -64,8 +64,14 @@ def simulate(
             def on_hop(i: int, row: dict) -> None:
                 bar.update(task, advance=1, last=f"apex err {row['apex_error_pct']:.2f} %")
 
+            # the command line as an equivalent argv, so a run records how to reproduce it
+            argv = ["frankctl", "simulate", str(config)]
+            for s in set_:
+                argv += ["--set", s]
+            argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
+            argv += (["--no-trace"] if no_trace else []) + (["--report"] if report else [])
             res = run_simulation(cfg, out=out, overrides=set_, stem=config.stem, trace=not no_trace,
-                                 argv=argv(), on_hop=on_hop)
+                                 argv=argv, on_hop=on_hop)
     console.print(summary_table(res.summary, res.run_dir))
     if report:
         from frankctl.report import make_report
