@@ -48,6 +48,7 @@ class Controller:
         self.est = np.zeros(lay.E_LEN)
         self.ref = new_ref()
         self.dLa = 0.0
+        self.slope = 0.0  # d(objective)/d(dLa) of the last plan: seeds the next one
 
     @property
     def phase(self) -> int:
@@ -59,15 +60,15 @@ class Controller:
     def plan_flight(self, h_cmd: float) -> tuple[float, int]:
         """Plan at take-off (or start); returns (wall ms, status)."""
         t0 = time.perf_counter()
-        _, dLa, status, _ = plan_at_takeoff(self.est, self.ref, self.cg, self.p, h_cmd, self.dLa)
-        self.dLa = dLa
+        _, self.dLa, status, self.slope, _ = plan_at_takeoff(self.est, self.ref, self.cg, self.p, h_cmd,
+                                                            self.dLa, self.slope)
         return 1e3 * (time.perf_counter() - t0), int(status)
 
     def plan_touchdown(self, h_cmd: float) -> tuple[float, int]:
         t0 = time.perf_counter()
         if self.cfg.planner.replan_at_touchdown:
-            dLa, status = plan_at_touchdown(self.est, self.ref, self.cg, self.p, h_cmd, self.dLa)
-            self.dLa = dLa
+            self.dLa, status, self.slope = plan_at_touchdown(self.est, self.ref, self.cg, self.p, h_cmd,
+                                                             self.dLa, self.slope)
         else:
             self.est[lay.E_TTD] = self.est[lay.E_T]
             status = 0

@@ -136,12 +136,13 @@ def _objective(ref, Xs_td, foot_x, foot_y, dLa, h_cmd, ld_target, Ldd_td, Lddd_t
 
 
 @njit(cache=True)
-def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, Ldd_td, Lddd_td, cg, p):
-    """Fill ``ref`` for the stance starting at Xs_td; returns (dLa, status).
+def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, Ldd_td, Lddd_td, cg, p):
+    """Fill ``ref`` for the stance starting at Xs_td; returns (dLa, status, slope).
 
-    The root of the objective in dLa is bracketed within the SEA's travel and speed limits and
-    found by the Illinois variant of regula falsi, started around dLa_guess (the plan made at
-    the previous take-off) so that a re-plan at the measured touch-down takes few iterations.
+    The objective is smooth and increasing in dLa, so a secant iteration started at dLa_guess
+    with the slope of the previous plan usually converges in two or three evaluations; if it
+    does not (or leaves the SEA's travel and speed limits), the root is bracketed and found by
+    the Illinois variant of regula falsi. ``slope`` (objective per metre of dLa) seeds the next plan.
     """
     La_td = Xs_td[2]
     span = cg[CG_LA_SPEED] * THRUST_DURATION_MAX  # a move must fit well inside a stance
@@ -150,6 +151,28 @@ def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, Ldd_td, Lddd_td, cg,
     lo = max(max(cg[CG_LA_MIN], LA_SPRING_MARGIN - p[P_c_main]) - La_td, -span)
     hi = min(cg[CG_LA_MAX] - La_td, span)
     ld_target = ld_to_symmetry(h_cmd, Xs_td[0], Xs_td[3], foot_y, p)
+    tol = 1e-8  # 10 nm of apex, or 10 um/s of take-off speed
+
+    x0 = min(max(dLa_guess, lo), hi)
+    f0 = _objective(ref, Xs_td, foot_x, foot_y, x0, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    x1 = x0 - f0 / slope_guess if slope_guess > 0.0 else x0 + 2e-3
+    x1 = min(max(x1, lo), hi)
+    slope = slope_guess
+    for _ in range(6):
+        if abs(f0) < tol or x1 == x0:
+            break
+        f1 = _objective(ref, Xs_td, foot_x, foot_y, x1, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+        if f1 != f1 or f1 == f0:
+            break
+        slope = (f1 - f0) / (x1 - x0)
+        x0, f0 = x1, f1
+        if slope <= 0.0:
+            break
+        x1 = min(max(x1 - f1 / slope, lo), hi)
+    if abs(f0) < tol:
+        build_ref(ref, Xs_td, x0, Ldd_td, Lddd_td, cg, p)
+        return x0, PLAN_OK, slope
+
     a = min(max(dLa_guess - 2e-3, lo), hi)
     b = min(max(dLa_guess + 2e-3, lo), hi)
     fa = _objective(ref, Xs_td, foot_x, foot_y, a, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
@@ -173,12 +196,14 @@ def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, Ldd_td, Lddd_td, cg,
         x = b
         status = PLAN_CLAMPED
     else:
+        if b > a:
+            slope = (fb - fa) / (b - a)
         side = 0
         x = b
         for _ in range(60):
             x = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
             fx = _objective(ref, Xs_td, foot_x, foot_y, x, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
-            if abs(fx) < 1e-8 or b - a < 1e-10:  # 10 nm of apex, 10 um/s of take-off speed
+            if abs(fx) < tol or b - a < 1e-10:
                 break
             if fx < 0.0:
                 a, fa = x, fx
@@ -193,4 +218,4 @@ def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, Ldd_td, Lddd_td, cg,
     tau_to = build_ref(ref, Xs_td, x, Ldd_td, Lddd_td, cg, p)
     if tau_to != tau_to:
         status = PLAN_NO_TAKEOFF
-    return x, status
+    return x, status, slope
