@@ -15,8 +15,9 @@ STOP_APEX, STOP_TOUCHDOWN = 0, 1
 def predict_flight(Xf0, theta_td, La_flight, ground_y, stop, h, t_max, cg, p):
     """Integrate flight from Xf0 until apex (ydot = 0) or touch-down; (Xf_event, t_event, ok).
 
-    The servos are evaluated continuously (no zero-order hold): at a few ms steps this
-    prediction is smooth and cheap, and the hold changes apex heights by well under a micrometre.
+    The servo currents are held over each step of h seconds, like the controller's own hold but
+    coarser: at h = 2.5 ms against the controller's 1 ms the predicted apex moves by about
+    0.4 um (0.0005 % of the apex clearance), for 2.5 times fewer steps.
     """
     X = Xf0.copy()
     t = 0.0
