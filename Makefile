@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench clean-cache
+.PHONY: setup demo test test-fast bench compare clean-cache
 setup: $(STAMP)
 
 demo: $(STAMP)
@@ -22,6 +22,12 @@ test: $(STAMP)
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
+
+# PFL against the Fig. 2 baseline on the same experiment, one report for both
+compare: $(STAMP)
+	$(VENV)/bin/frankctl simulate configs/apex_height.yaml -q --out results/compare/pfl
+	$(VENV)/bin/frankctl simulate configs/apex_height_baseline.yaml -q --out results/compare/baseline
+	$(VENV)/bin/frankctl report results/compare/baseline results/compare/pfl --out results/compare/report
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py

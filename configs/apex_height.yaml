@@ -1,4 +1,5 @@
 # Fig. 5 of the paper in simulation: apex-height tracking during forward hopping at 0.42 m/s.
+# configs/apex_height_baseline.yaml is this file with the Fig. 2 baseline controller.
 kind: apex_height
 seed: 0
 robot: frank.yaml               # controller's model; the plant uses the same (no mismatch)

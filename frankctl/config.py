@@ -43,8 +43,23 @@ class PFLPoles(_Strict):
     p4: float = Field(100.0, description="fast real pole [1/s]", **_pos)
 
 
+class BaselineCfg(_Strict):
+    """Fig. 2 baseline: thrust amplitude A = A0 + K_h*(h_cmd - h0) + PI on the apex error.
+
+    Defaults are the best of a grid search on configs/apex_height_baseline.yaml (docs/model.md),
+    so that the comparison with PFL is against a tuned baseline, not a strawman.
+    """
+
+    A0: float = Field(2.0, description="thrust current at the reference apex h0 [A]", **_fin)
+    h0: float = Field(0.63, description="reference apex height for A0 [m]", **_fin)
+    K_h: float = Field(150.0, description="feed-forward from the commanded apex [A/m]", **_fin)
+    Kp: float = Field(30.0, description="proportional gain on the last apex error [A/m]", **_fin)
+    Ki: float = Field(5.0, description="integral gain on the summed apex errors [A/m per hop]", **_fin)
+
+
 class ControllerCfg(_Strict):
-    kind: Literal["pfl"] = "pfl"
+    kind: Literal["pfl", "baseline"] = Field("pfl", description="4th-order PFL, or the paper's Fig. 2 baseline")
+    baseline: BaselineCfg = BaselineCfg()
     variant: Literal["full", "reduced"] = Field("full", description="full 2D eps or reduced (theta terms dropped)")
     rate_hz: float = Field(1000.0, description="controller rate [Hz]", **_pos)
     poles: PFLPoles = PFLPoles()

@@ -7,9 +7,11 @@ computed, so the experiment can re-plan on the fresh estimate first.
 import numpy as np
 from numba import njit
 
+from frankctl.control.baseline import baseline_current
 from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LREF,
-                                     C_SAT, C_UHIP, C_ULEG, CG_LA_FLIGHT, E_L, E_LA, E_LAD, E_LD,
-                                     E_PHASE, E_T, E_TH, E_THD, E_THTD_CMD, E_TTD, E_UHIP, E_ULEG)
+                                     C_SAT, C_UHIP, C_ULEG, CG_KIND, CG_LA_FLIGHT, CG_UMAX, E_L, E_LA,
+                                     E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_THRUST_A, E_THTD_CMD,
+                                     E_TTD, E_UHIP, E_ULEG, KIND_BASELINE)
 from frankctl.control.pfl import pfl_current
 from frankctl.control.servos import flight_currents
 from frankctl.estimation import estimator_update
@@ -20,7 +22,13 @@ from frankctl.planning.reference import ref_eval, ref_La
 @njit(cache=True)
 def controller_command(est, ref, cg, p, cout):
     """Currents for the coming tick from the current estimate; diagnostics into cout."""
-    if int(est[E_PHASE]) == STANCE:
+    if int(est[E_PHASE]) == STANCE and int(cg[CG_KIND]) == KIND_BASELINE:
+        u_leg = baseline_current(est[E_L], est[E_LA], est[E_LD], est[E_LAD], est[E_THRUST_A], cg, p)
+        u_hip = 0.0
+        for i in (C_LREF, C_LDREF, C_LDDREF, C_LDDDREF, C_LAREF, C_LDD, C_LDDD):
+            cout[i] = np.nan
+        cout[C_SAT] = 1.0 if abs(u_leg) >= cg[CG_UMAX] else 0.0
+    elif int(est[E_PHASE]) == STANCE:
         tau = est[E_T] - est[E_TTD]
         r0, r1, r2, r3, r4 = ref_eval(ref, tau)
         u_leg, Ldd, Lddd, sat = pfl_current(est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD],

@@ -9,15 +9,16 @@ import numpy as np
 (CG_KP, CG_KD, CG_KDD, CG_KDDD, CG_VARIANT, CG_UMAX, CG_HIP_KP, CG_HIP_KD, CG_SEA_KP, CG_SEA_KD,
  CG_LA_FLIGHT, CG_THETA0, CG_K_RAIBERT, CG_XDOT_R, CG_TH_MIN, CG_TH_MAX, CG_DT, CG_EST_ALPHA,
  CG_EST_BETA, CG_T_BLEND, CG_LA_SPEED, CG_ENERGY_MODE, CG_FF, CG_LA_MIN, CG_LA_MAX,
- CG_LA_ACCEL) = range(26)
-CG_LEN = 26
+ CG_LA_ACCEL, CG_KIND) = range(27)
+CG_LEN = 27
+KIND_PFL, KIND_BASELINE = 0, 1
 VARIANT_FULL, VARIANT_REDUCED = 0, 1
 ENERGY_SYMMETRY, ENERGY_MODEL_EXACT = 0, 1
 
 # est: estimator state (hip position/velocity in flight, joint states in stance)
 (E_PHASE, E_T, E_TH, E_L, E_LA, E_X, E_Y, E_THD, E_LD, E_LAD, E_XD, E_YD, E_FOOTX, E_FOOTY,
- E_ULEG, E_UHIP, E_TTD, E_THTD_CMD, E_INIT) = range(19)
-E_LEN = 19
+ E_ULEG, E_UHIP, E_TTD, E_THTD_CMD, E_INIT, E_THRUST_A) = range(20)
+E_LEN = 20
 
 # meas: one sensor sample (SI units after encoder scaling)
 M_T, M_TH, M_L, M_LA, M_X, M_Y, M_CONTACT = range(7)

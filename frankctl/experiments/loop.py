@@ -15,6 +15,7 @@ import numpy as np
 
 from frankctl.config import ExperimentConfig
 from frankctl.control import layout as lay
+from frankctl.control.touchdown import theta_td_raibert
 from frankctl.estimation import estimator_init
 from frankctl.experiments.arrays import controller_array, initial_flight_state
 from frankctl.model.hybrid import STANCE
@@ -49,6 +50,10 @@ class Controller:
         self.ref = new_ref()
         self.dLa = 0.0
         self.slope = 0.0  # d(objective)/d(dLa) of the last plan: seeds the next one
+        self.tuner = BaselineTuner(cfg.controller.baseline)
+
+    def on_apex(self, h_apex: float, h_cmd: float) -> None:
+        self.tuner.record(h_cmd - h_apex)
 
     @property
     def phase(self) -> int:
@@ -57,15 +62,28 @@ class Controller:
     def start(self, Xf0: np.ndarray, t0: float = 0.0) -> None:
         estimator_init(self.est, Xf0, t0, self.p)
 
+    @property
+    def baseline(self) -> bool:
+        return self.cfg.controller.kind == "baseline"
+
     def plan_flight(self, h_cmd: float) -> tuple[float, int]:
         """Plan at take-off (or start); returns (wall ms, status)."""
         t0 = time.perf_counter()
+        if self.baseline:
+            cg = self.cg
+            self.est[lay.E_THTD_CMD] = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], cg[lay.CG_XDOT_R],
+                                                        self.est[lay.E_XD], cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
+            return 1e3 * (time.perf_counter() - t0), 0
         _, self.dLa, status, self.slope, _ = plan_at_takeoff(self.est, self.ref, self.cg, self.p, h_cmd,
                                                             self.dLa, self.slope)
         return 1e3 * (time.perf_counter() - t0), int(status)
 
     def plan_touchdown(self, h_cmd: float) -> tuple[float, int]:
         t0 = time.perf_counter()
+        if self.baseline:
+            self.est[lay.E_TTD] = self.est[lay.E_T]
+            self.est[lay.E_THRUST_A] = self.tuner.amplitude(h_cmd)
+            return 1e3 * (time.perf_counter() - t0), 0
         if self.cfg.planner.replan_at_touchdown:
             self.dLa, status, self.slope = plan_at_touchdown(self.est, self.ref, self.cg, self.p, h_cmd,
                                                              self.dLa, self.slope)
@@ -73,6 +91,24 @@ class Controller:
             self.est[lay.E_TTD] = self.est[lay.E_T]
             status = 0
         return 1e3 * (time.perf_counter() - t0), int(status)
+
+
+class BaselineTuner:
+    """Step-to-step PI on the apex error for the Fig. 2 baseline's thrust amplitude [A]."""
+
+    def __init__(self, b):
+        self.b = b
+        self.last_error = 0.0
+        self.error_sum = 0.0
+
+    def record(self, error_m: float) -> None:
+        if error_m == error_m:
+            self.last_error = error_m
+            self.error_sum += error_m
+
+    def amplitude(self, h_cmd: float) -> float:
+        b = self.b
+        return b.A0 + b.K_h * (h_cmd - b.h0) + b.Kp * self.last_error + b.Ki * self.error_sum
 
 
 class Sink(Protocol):
@@ -162,6 +198,7 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
                                ld_to_des=ctrl.ref[R_LD_TO])
             elif code == pl.EXIT_APEX:
                 row = _step_row(hop, cfg, robot.hs, plans.pop(hop), prev_foot_x)
+                ctrl.on_apex(row["h_apex"], row["h_cmd"])
                 prev_foot_x = row["foot_x"]
                 res.steps.append(row)
                 sink.step(row)

@@ -1,0 +1,404 @@
+"""`frankctl run-hardware` as one Python call: config and port in, run directory out.
+
+Order of a run: run directory and metadata; connect (HELLO/IDENT: a protocol, identity or rate
+mismatch stops here, nothing armed); the operator's confirmation unless ``assume_yes``; a fresh
+session; CLEAR_FAULT; then :func:`run_hops` with a :class:`HardwareRobot`, which arms at its
+first tick. However the run ends, ``HostLink.close()`` sends zero current and DISARM first, then
+the logs are flushed and ``status.json`` / ``summary.json`` say how it ended.
+
+Besides the simulator's files the run directory gets ``telemetry.csv`` (every TELEMETRY frame
+received, raw counts) and ``commands.csv`` (every COMMAND sent, in mA as on the wire, with the
+controller's request and the latency). Rows are buffered in memory and written in the control
+loop's idle time (after each command, until 60 % of the tick is used), flushed every 20 ms and
+forced out if they are 0.25 s old, so the loop's deadline does not pay for the disk.
+"""
+from __future__ import annotations
+
+import contextlib
+import gc
+import math
+import signal
+import socket
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from frankctl.config import ExperimentConfig, dump_config, load_experiment
+from frankctl.control.controller import controller_command, controller_estimate
+from frankctl.control.layout import C_LEN, M_LEN
+from frankctl.estimation import pack, rk4_step
+from frankctl.experiments.arrays import initial_flight_state
+from frankctl.experiments.loop import STEP_COLUMNS, Controller, LoopResult, run_hops
+from frankctl.experiments.simulate import warm_up
+from frankctl.experiments.summary import summarize
+from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
+                                    TelemetrySample)
+from frankctl.hardware.protocol import AckStatus, Command, CommandFlags, fault_names
+from frankctl.hardware.robot import HardwareRobot, RunAborted
+from frankctl.model.hybrid import STANCE, stance_grf
+from frankctl.runs import RunDir, clean_json
+from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
+
+TELEMETRY_COLUMNS = ("rx_ms", "seq", "t_us", "L", "La", "theta", "x", "y", "i_leg_mA", "i_hip_mA", "flags",
+                     "faults", "cmd_seq", "rx_errors", "used", "late")
+COMMAND_COLUMNS = ("tx_ms", "seq", "answers_seq", "u_leg_mA", "u_hip_mA", "flags", "u_leg_req", "u_hip_req",
+                   "latency_ms", "kind")
+_TRACE_FMT = ",".join(["%.9g"] * N_TRACE) + "\n"  # what CsvStream.write_array (np.savetxt) writes
+
+
+class _Lines:
+    def __init__(self, path: Path, columns):
+        self.fh = open(path, "w", newline="")
+        self.fh.write(",".join(columns) + "\n")
+        self.fh.flush()
+
+    def close(self) -> None:
+        if not self.fh.closed:
+            self.fh.flush()
+            self.fh.close()
+
+
+class HardwareRecorder:
+    """The run's files: the loop's Sink (steps, trace) and the robot's Recorder (raw link log).
+
+    Without a run directory it only keeps the steps (for the summary).
+    """
+
+    flush_every_s = 0.02
+    max_age_s = 0.25
+
+    def __init__(self, run: RunDir | None, trace: bool = True, t0: float | None = None):
+        self.t0 = time.perf_counter() if t0 is None else t0
+        self.steps_rows: list[dict] = []
+        self.run = run
+        self._tel: list[tuple] = []
+        self._cmd: list[tuple] = []
+        self._trace: list[np.ndarray] = []
+        self._oldest: float | None = None
+        self._last_flush = self.t0
+        if run is not None:
+            self._steps = run.stream("steps.csv", STEP_COLUMNS)
+            self._files = {"telemetry": _Lines(run.path / "telemetry.csv", TELEMETRY_COLUMNS),
+                           "commands": _Lines(run.path / "commands.csv", COMMAND_COLUMNS)}
+            if trace:
+                self._files["trace"] = _Lines(run.path / "trace.csv", TRACE_COLUMNS)
+        else:
+            self._steps, self._files = None, {}
+        self._write_trace = "trace" in self._files
+
+    # -- Sink --------------------------------------------------------------------------------
+
+    def trace(self, rows: np.ndarray) -> None:
+        if self._write_trace and len(rows):
+            self._trace.append(rows.copy())  # the robot reuses its buffer
+            self._mark()
+
+    def step(self, row: dict) -> None:
+        self.steps_rows.append(row)
+        if self._steps is not None:
+            self._steps.write_row(row)  # one per hop, flushed at once
+
+    # -- Recorder ----------------------------------------------------------------------------
+
+    def telemetry(self, s: TelemetrySample, used: bool, late: int) -> None:
+        if self._files:
+            self._tel.append((s.host_rx_s, s.seq, s.tel, used, late))
+            self._mark()
+
+    def command(self, tx_s: float, seq: int, cmd: Command, u_leg_req: float, u_hip_req: float,
+                latency_s: float, kind: str) -> None:
+        if self._files:
+            self._cmd.append((tx_s, seq, cmd, u_leg_req, u_hip_req, latency_s, kind))
+            self._mark()
+
+    def idle(self, until_s: float) -> None:
+        if self._oldest is None:
+            return
+        now = time.perf_counter()
+        force = now - self._oldest > self.max_age_s
+        while (force or now < until_s) and self._write_some(16):
+            now = time.perf_counter()
+        if now - self._last_flush > self.flush_every_s:
+            self._flush()
+
+    def flush_all(self) -> None:
+        while self._write_some(10_000):
+            pass
+        self._flush()
+
+    def close(self) -> None:
+        self.flush_all()
+        for f in self._files.values():
+            f.close()
+
+    # -- internals ---------------------------------------------------------------------------
+
+    def _mark(self) -> None:
+        if self._oldest is None:
+            self._oldest = time.perf_counter()
+
+    def _write_some(self, n: int) -> bool:
+        """Format and write up to n rows of each kind; False when nothing is pending."""
+        if not (self._tel or self._cmd or self._trace):
+            self._oldest = None
+            return False
+        t0 = self.t0
+        if self._tel:
+            part, self._tel = self._tel[:n], self._tel[n:]
+            self._files["telemetry"].fh.write("".join(
+                f"{1e3 * (rx - t0):.4f},{seq},{t.t_us},{t.L},{t.La},{t.theta},{t.x},{t.y},{t.i_leg_mA},"
+                f"{t.i_hip_mA},{t.flags},{t.faults},{t.cmd_seq},{t.rx_errors},{int(used)},{late}\n"
+                for rx, seq, t, used, late in part))
+        if self._cmd:
+            part, self._cmd = self._cmd[:n], self._cmd[n:]
+            self._files["commands"].fh.write("".join(
+                f"{1e3 * (tx - t0):.4f},{seq},{c.answers_seq},{c.u_leg_mA},{c.u_hip_mA},{c.flags},"
+                f"{ul!r},{uh!r},{1e3 * lat:.4f},{kind}\n"
+                for tx, seq, c, ul, uh, lat, kind in part))
+        if self._trace:
+            rows = self._trace[0]
+            head, rest = rows[:n], rows[n:]
+            if len(rest):
+                self._trace[0] = rest
+            else:
+                self._trace.pop(0)
+            self._files["trace"].fh.write("".join(_TRACE_FMT % tuple(r) for r in head.tolist()))
+        if not (self._tel or self._cmd or self._trace):
+            self._oldest = None
+        return True
+
+    def _flush(self) -> None:
+        for f in self._files.values():
+            f.fh.flush()
+        self._last_flush = time.perf_counter()
+
+
+@dataclass
+class HardwareRunResult:
+    config: ExperimentConfig
+    steps: list[dict]
+    summary: dict
+    run_dir: Path | None
+    status: str
+    reason: str
+
+
+def _warm_host(cfg: ExperimentConfig) -> None:
+    """Compile (or load) everything the host loop calls from Python, outside any timing."""
+    warm_up(cfg)
+    ctrl = Controller(cfg)
+    ctrl.start(initial_flight_state(cfg), 0.0)
+    meas = np.zeros(M_LEN)
+    controller_estimate(ctrl.est.copy(), meas, ctrl.cg, ctrl.p)
+    controller_command(ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, np.zeros(C_LEN))
+    x6 = pack(ctrl.est, STANCE)
+    x6[1] = cfg.robot.L0
+    stance_grf(x6, 0.0, 0.0, ctrl.p)
+    rk4_step(STANCE, x6, 0.0, 0.0, 1e-4, ctrl.p)
+    rk4_step(0, pack(ctrl.est, 0), 0.0, 0.0, 1e-4, ctrl.p)
+
+
+def _nodelay(link: HostLink) -> None:
+    # pyserial's socket:// leaves Nagle on, which can hold a 15-byte COMMAND back for a
+    # delayed ACK; nothing on a serial port corresponds to it.
+    sock = getattr(getattr(link, "_ser", None), "_socket", None)
+    if isinstance(sock, socket.socket):
+        with contextlib.suppress(OSError):
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+
+
+@contextlib.contextmanager
+def _stop_signals():
+    """SIGTERM ends a run like Ctrl-C (a KeyboardInterrupt), so `kill` also disarms cleanly."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+
+    prev = signal.signal(signal.SIGTERM, _term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, prev)
+
+
+@contextlib.contextmanager
+def _shielded():
+    """Hold Ctrl-C / SIGTERM while zeroing, disarming and writing the status: a second Ctrl-C
+    must not be what leaves the robot armed or the run without its status."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    prev = {s: signal.signal(s, lambda *_: None) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in prev.items():
+            signal.signal(s, h)
+
+
+def _ident_dict(ident) -> dict:
+    if ident is None:
+        return {}
+    return {
+        "device_id": f"0x{ident.device_id:08X}",
+        "firmware": ident.firmware_str,
+        "protocol": f"{ident.proto_major}.{ident.proto_minor}",
+        "tick_rate_hz": ident.tick_rate_hz,
+        "watchdog_ms": ident.watchdog_ms,
+        "u_max_A": ident.u_max_A,
+        "scaling_counts_per_unit": {n: ch.counts_per_unit for n, ch in
+                                    zip(("L", "La", "theta", "x", "y"), ident.scaling.channels())},
+    }
+
+
+def arm_prompt(ident, port: str, u_max_A: float, dry_run: bool) -> str:
+    what = ("DRY RUN: the loop runs, every current is forced to zero" if dry_run
+            else f"the motors will be driven up to {u_max_A:g} A")
+    return (f"Arm FRANK 0x{ident.device_id:08X} (firmware {ident.firmware_str}, protocol "
+            f"{ident.proto_major}.{ident.proto_minor}) at {port}? {what}")
+
+
+def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, dry_run: bool = False,
+                 assume_yes: bool = False, confirm: Callable[[str], bool] | None = None,
+                 out: Path | None = None, root: Path = Path("results"), write: bool = True, trace: bool = True,
+                 overrides: list[str] | None = None, stem: str = "run", argv: list[str] | None = None,
+                 on_hop: Callable[[int, dict], None] | None = None, u_max_A: float | None = None,
+                 expect_device_id: int | None = None, min_firmware: tuple[int, int, int] | None = None,
+                 limits: SafetyLimits | None = None, connect_timeout_s: float = 2.0,
+                 robot_options: dict | None = None,
+                 on_connect: Callable[[dict], None] | None = None) -> HardwareRunResult:
+    """Run one experiment on FRANK (or the emulator) at ``port``, any pyserial URL.
+
+    ``confirm(prompt) -> bool`` is asked before arming unless ``assume_yes``; without either the
+    run stops before anything is armed. ``u_max_A`` lowers the host's current clamp below the
+    robot's ``u_max`` (never raises it above the device's own limit).
+    """
+    _warm_host(cfg)
+    run = None
+    if write:
+        run = RunDir.create(out, root, stem, cfg.seed)
+        run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
+                        cfg.plant_params().params_hash(), argv)
+    rec = HardwareRecorder(run, trace)
+    host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
+    hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max}
+    link: HostLink | None = None
+    robot: HardwareRobot | None = None
+    res: LoopResult | None = None
+    status, reason, end = "error", "", "exception"
+    disarm_acked: bool | None = None
+    wall0 = time.perf_counter()
+    gc_was_enabled = gc.isenabled()
+    try:
+        with _stop_signals():
+            link = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run, expect_device_id=expect_device_id,
+                            min_firmware=min_firmware)
+            _nodelay(link)
+            ident = link.connect(timeout_s=connect_timeout_s)
+            hw_meta["device"] = _ident_dict(ident)
+            hw_meta["u_max_A"] = link.u_max_A
+            if run is not None:
+                _update_metadata(run, hw_meta)
+            if on_connect is not None:
+                on_connect(hw_meta)
+            if ident.tick_rate_hz != round(cfg.controller.rate_hz):
+                raise RunAborted("rate_mismatch", f"device ticks at {ident.tick_rate_hz} Hz, the controller is set "
+                                                  f"for {cfg.controller.rate_hz:g} Hz; nothing was armed")
+            if not assume_yes:
+                prompt = arm_prompt(ident, port, link.u_max_A, dry_run)
+                if confirm is None or not confirm(prompt):
+                    raise RunAborted("not_confirmed", "arming was not confirmed (use --yes to skip the question); "
+                                                      "nothing was armed")
+                link.connect(timeout_s=connect_timeout_s)  # a new session: the wait let buffers overflow
+            ack = link.clear_fault()
+            if ack.status != AckStatus.OK:
+                raise RunAborted("device_fault", f"device faults {'|'.join(fault_names(ack.faults))} persist after "
+                                                 "CLEAR_FAULT; nothing was armed")
+            robot = HardwareRobot(link, cfg, limits=limits, recorder=rec, **(robot_options or {}))
+            gc.disable()  # a collection is a pause of milliseconds in the middle of a tick
+            res = run_hops(cfg, robot, rec, on_hop)
+            status, reason, end = res.status, res.reason, res.status
+    except RunAborted as e:
+        status, reason, end = "aborted", e.message, e.kind
+    except ProtocolMismatch as e:
+        status, reason, end = "aborted", f"{e}; nothing was armed", "protocol_mismatch"
+    except LinkError as e:
+        kind = type(e).__name__
+        status, reason, end = "aborted", f"{e}", {"LinkTimeout": "no_answer", "LinkDisconnected": "disconnected"
+                                                  }.get(kind, "link_error")
+    except KeyboardInterrupt:
+        status, reason, end = "interrupted", "interrupted by the user", "interrupted"
+    except Exception as e:  # noqa: BLE001 - any failure must still end in zero current and a status
+        status, reason, end = "error", f"{type(e).__name__}: {e}", "exception"
+    finally:
+        with _shielded():
+            if link is not None:
+                if link.ident is not None:
+                    last = link.last_telemetry.seq if link.last_telemetry else 0
+                    rec.command(time.perf_counter(), link.tx_seq,
+                                Command(0, 0, int(CommandFlags.DRY_RUN) if dry_run else 0, last), 0.0, 0.0,
+                                math.nan, "close")
+                disarm_acked = link.close()  # zero current and DISARM before anything else
+            if gc_was_enabled:
+                gc.enable()
+            wall = time.perf_counter() - wall0
+            if res is None:
+                res = LoopResult(steps=list(rec.steps_rows), status=status, reason=reason,
+                                 sim_time_s=robot.t if robot is not None else 0.0, wall_s=wall)
+            summary = summarize(cfg, res)
+            summary.update(status=status, reason=reason, end=end, dry_run=dry_run, port=port,
+                           disarm_acked=disarm_acked, device=hw_meta.get("device", {}))
+            summary.update(_timing(robot))
+            summary.update(_link_stats(link))
+            rec.close()
+            if run is not None:
+                run.write_json("summary.json", clean_json(summary))
+                run.write_status(status, reason, len(rec.steps_rows))
+                run.close()
+    return HardwareRunResult(cfg, list(rec.steps_rows), summary, run.path if run else None, status, reason)
+
+
+def _update_metadata(run: RunDir, hw: dict) -> None:
+    import json
+
+    meta = json.loads((run.path / "metadata.json").read_text())
+    meta["hardware"] = hw
+    run.write_json("metadata.json", meta)
+
+
+def _timing(robot: HardwareRobot | None) -> dict:
+    keys = ("latency_ms_p50", "latency_ms_p99", "latency_ms_p999", "latency_ms_max", "latency_ms_mean")
+    if robot is None:
+        return {**{k: math.nan for k in keys}, "missed_deadlines": 0, "missed_deadline_share": math.nan}
+    return robot.timing()
+
+
+def _link_stats(link: HostLink | None) -> dict:
+    if link is None:
+        return {"crc_errors": 0, "malformed_frames": 0, "lost_frames": 0}
+    st = link.stats
+    last = link.last_telemetry
+    return {
+        "crc_errors": st.crc_errors,
+        "malformed_frames": st.malformed,
+        "lost_frames": st.lost_frames,
+        "reordered_frames": st.reordered,
+        "seq_discontinuities": st.seq_discontinuities,
+        "clamped_commands": st.clamped_commands,
+        "device_rx_errors": last.tel.rx_errors if last is not None else None,
+        "link": st.as_dict(),
+    }
+
+
+def run_hardware_config(config_path: str | Path, port: str, overrides: list[str] | None = None,
+                        seed: int | None = None, **kwargs) -> HardwareRunResult:
+    """Load a config file (with `--set`-style overrides) and run it on hardware: the notebook entry point."""
+    cfg, _ = load_experiment(config_path, overrides, seed)
+    return run_hardware(cfg, port, overrides=overrides, stem=Path(config_path).stem, **kwargs)
