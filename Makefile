@@ -25,6 +25,7 @@ test-fast: $(STAMP)
 
 # PFL against the Fig. 2 baseline on the same experiment, one report for both
 compare: $(STAMP)
+	rm -rf results/compare
 	$(VENV)/bin/frankctl simulate configs/apex_height.yaml -q --out results/compare/pfl
 	$(VENV)/bin/frankctl simulate configs/apex_height_baseline.yaml -q --out results/compare/baseline
 	$(VENV)/bin/frankctl report results/compare/baseline results/compare/pfl --out results/compare/report
