@@ -15,7 +15,8 @@ from numba import njit
 from frankctl.control.layout import (CG_EST_ALPHA, CG_EST_BETA, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
                                      E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
-from frankctl.model.hybrid import FLIGHT, STANCE, rhs, takeoff_map, touchdown_map
+from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map
+from frankctl.model.integrate import rk4_step  # noqa: F401  (re-exported for the estimator's callers)
 from frankctl.params import P_L0
 
 _S = (E_TH, E_L, E_LA, E_THD, E_LD, E_LAD)
@@ -46,28 +47,6 @@ def unpack(est, phase, X):
     else:
         est[E_X], est[E_Y], est[E_TH], est[E_LA] = X[0], X[1], X[2], X[3]
         est[E_XD], est[E_YD], est[E_THD], est[E_LAD] = X[4], X[5], X[6], X[7]
-
-
-@njit(cache=True)
-def rk4_step(phase, X, u_leg, u_hip, h, p):
-    """One classical RK4 step of the phase's vector field under held currents (new array)."""
-    n = X.shape[0]
-    w = np.empty((5, n))  # one allocation: this sits in every hot loop
-    k1, k2, k3, k4, tmp = w[0], w[1], w[2], w[3], w[4]
-    rhs(phase, X, u_leg, u_hip, p, k1)
-    for i in range(n):
-        tmp[i] = X[i] + 0.5 * h * k1[i]
-    rhs(phase, tmp, u_leg, u_hip, p, k2)
-    for i in range(n):
-        tmp[i] = X[i] + 0.5 * h * k2[i]
-    rhs(phase, tmp, u_leg, u_hip, p, k3)
-    for i in range(n):
-        tmp[i] = X[i] + h * k3[i]
-    rhs(phase, tmp, u_leg, u_hip, p, k4)
-    out = np.empty(n)
-    for i in range(n):
-        out[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-    return out
 
 
 @njit(cache=True)

@@ -105,12 +105,6 @@ def stance_hip(Xs, foot_x, foot_y):
 
 
 @njit(cache=True)
-def td_guard(Xf, ground_y, p):
-    """Foot height above the ground: negative once the foot would be below it."""
-    return Xf[1] - p[P_L0] * math.cos(Xf[2]) - ground_y
-
-
-@njit(cache=True)
 def stance_energy(Xs, foot_y, p):
     """Mechanical energy in stance [J], potential measured from y = 0 (foot at foot_y)."""
     return eq.stance_energy(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], p) + (p[P_W_h] + p[P_m_l] * p[P_g]) * foot_y

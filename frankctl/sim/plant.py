@@ -17,9 +17,8 @@ from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LEN,
                                      C_LREF, C_SAT, C_UHIP, C_ULEG, M_CONTACT, M_L, M_LA, M_LEN,
                                      M_T, M_TH, M_X, M_Y)
-from frankctl.estimation import rk4_step
-from frankctl.model.hybrid import (FLIGHT, STANCE, stance_grf, stance_hip, takeoff_map, td_guard,
-                                   touchdown_map)
+from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_step
+from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf, stance_hip, takeoff_map, touchdown_map
 from frankctl.params import P_L0
 
 # plant state ps
@@ -103,43 +102,10 @@ def sample_sensors(ps, sc, ring, noise_row, p, meas):
 
 
 @njit(cache=True)
-def _guard(phase, X, ground_y, L0):
-    if phase == STANCE:
-        return X[1] - L0          # take-off when L rises through L0
-    return td_guard_fast(X, ground_y, L0)
-
-
-@njit(cache=True)
-def td_guard_fast(X, ground_y, L0):
-    return X[1] - L0 * math.cos(X[2]) - ground_y
-
-
-@njit(cache=True)
-def _locate(phase, X, u_leg, u_hip, h, g0, g1, which, ground_y, p):
-    """Step length m in (0, h] at which the guard ``which`` (0 contact, 1 apex) crosses zero."""
-    a, b, ga, gb = 0.0, h, g0, g1
-    m = h
-    for _ in range(40):
-        m = a - ga * (b - a) / (gb - ga)
-        if not (a < m < b):
-            m = 0.5 * (a + b)
-        Xm = rk4_step(phase, X, u_leg, u_hip, m, p)
-        gm = Xm[5] if which == 1 else _guard(phase, Xm, ground_y, p[P_L0])
-        if gm == 0.0 or b - a < 1e-12:
-            break
-        if (gm > 0.0) == (ga > 0.0):
-            a, ga = m, gm
-        else:
-            b, gb = m, gm
-    return m
-
-
-@njit(cache=True)
 def integrate_tick(ps, u_leg, u_hip, sg, p, hs):
     """Advance the plant one control period under held currents; returns 1 if an apex was passed."""
     dt = sg[SG_DT]
     n_sub = int(sg[SG_SUBSTEPS])
-    L0 = p[P_L0]
     apex = 0
     remaining = dt
     h_nom = dt / n_sub
@@ -147,8 +113,8 @@ def integrate_tick(ps, u_leg, u_hip, sg, p, hs):
         h = min(h_nom, remaining)
         phase, X = plant_state(ps)
         Xn = rk4_step(phase, X, u_leg, u_hip, h, p)
-        g0 = _guard(phase, X, ps[PS_GROUND], L0)
-        g1 = _guard(phase, Xn, ps[PS_GROUND], L0)
+        g0 = guard(phase, X, GUARD_CONTACT, ps[PS_GROUND], p)
+        g1 = guard(phase, Xn, GUARD_CONTACT, ps[PS_GROUND], p)
         contact = False
         if phase == STANCE:
             contact = g0 < 0.0 and g1 >= 0.0 and Xn[4] > 0.0
@@ -157,9 +123,9 @@ def integrate_tick(ps, u_leg, u_hip, sg, p, hs):
         apex_here = phase == FLIGHT and X[5] > 0.0 and Xn[5] <= 0.0
         m_apex = h
         if apex_here:
-            m_apex = _locate(phase, X, u_leg, u_hip, h, X[5], Xn[5], 1, ps[PS_GROUND], p)
+            m_apex = locate_event(phase, X, u_leg, u_hip, h, X[5], Xn[5], GUARD_APEX, ps[PS_GROUND], p)
         if contact:
-            m = _locate(phase, X, u_leg, u_hip, h, g0, g1, 0, ps[PS_GROUND], p)
+            m = locate_event(phase, X, u_leg, u_hip, h, g0, g1, GUARD_CONTACT, ps[PS_GROUND], p)
             if apex_here and m_apex < m:
                 contact = False  # the apex comes first; the contact is found on the next substep
                 m = m_apex
