@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from frankctl.model import _equations as eq
@@ -120,11 +119,3 @@ def stance_grf(Xs, u_leg, u_hip, p):
     """Ground reaction force on the foot (tangential x, normal y) [N]."""
     thdd, Ldd, _ = eq.stance_accel(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], u_leg, u_hip, p)
     return eq.stance_grf(Xs[0], Xs[1], Xs[3], Xs[4], thdd, Ldd, p)
-
-
-def new_stance_state() -> np.ndarray:
-    return np.zeros(6)
-
-
-def new_flight_state() -> np.ndarray:
-    return np.zeros(8)
