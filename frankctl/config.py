@@ -91,15 +91,23 @@ class PlannerCfg(_Strict):
 
 
 class CommandsCfg(_Strict):
-    h_apex: list[float] = Field(description="apex height commands per hop [m] (hip, world y)", min_length=1)
-    hops: int | None = Field(None, description="number of hops; default len(h_apex); commands repeat", gt=0)
+    """Per-hop commands: apex heights (apex_height runs) or step lengths (step_length runs).
 
-    @field_validator("h_apex")
+    Command k applies to hops k*hold_hops ... (k+1)*hold_hops - 1; the list repeats.
+    """
+
+    h_apex: list[float] | None = Field(None, description="apex height commands [m] (hip, world y)", min_length=1)
+    step_length: list[float] | None = Field(None, description="step length commands [m] (foot to foot)",
+                                            min_length=1)
+    hold_hops: int = Field(1, description="hops each command is held for", gt=0)
+    hops: int | None = Field(None, description="number of hops; default: every command once", gt=0)
+
+    @field_validator("h_apex", "step_length")
     @classmethod
-    def _finite(cls, v: list[float]) -> list[float]:
-        for i, h in enumerate(v):
+    def _finite(cls, v: list[float] | None) -> list[float] | None:
+        for i, h in enumerate(v or []):
             if not math.isfinite(h):
-                raise ValueError(f"h_apex[{i}]={h} must be finite")
+                raise ValueError(f"item {i} = {h} must be finite")
         return v
 
 
@@ -169,7 +177,7 @@ class SimCfg(_Strict):
 
 
 class ExperimentConfig(_Strict):
-    kind: Literal["apex_height"] = "apex_height"
+    kind: Literal["apex_height", "step_length"] = "apex_height"
     seed: int = Field(0, ge=0)
     robot: RobotParams
     plant: PlantCfg = PlantCfg()
@@ -186,19 +194,41 @@ class ExperimentConfig(_Strict):
     @model_validator(mode="after")
     def _physical(self) -> "ExperimentConfig":
         L0 = self.robot.L0
-        for i, h in enumerate(self.commands.h_apex):
+        if self.kind == "apex_height" and not self.commands.h_apex:
+            raise _KeyedError("commands.h_apex", None, "an apex_height experiment needs apex commands")
+        if self.kind == "step_length" and not self.commands.step_length:
+            raise _KeyedError("commands.step_length", None, "a step_length experiment needs step-length commands")
+        for i, h in enumerate(self.commands.h_apex or []):
             if h <= L0:
                 raise _KeyedError(f"commands.h_apex.{i}", h, f"apex command must be above L0 = {L0} m")
+        for i, s in enumerate(self.commands.step_length or []):
+            if s <= 0:
+                raise _KeyedError(f"commands.step_length.{i}", s, "step length must be positive (forward hopping)")
         if self.initial.y_apex <= L0:
             raise _KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
         return self
 
     @property
+    def _command_list(self) -> list[float]:
+        c = self.commands
+        return (c.step_length if self.kind == "step_length" else c.h_apex) or []
+
+    @property
     def n_hops(self) -> int:
-        return self.commands.hops or len(self.commands.h_apex)
+        return self.commands.hops or len(self._command_list) * self.commands.hold_hops
+
+    def _command(self, values: list[float] | None, hop: int) -> float:
+        if not values:
+            return math.nan
+        return values[(hop // self.commands.hold_hops) % len(values)]
 
     def h_cmd(self, hop: int) -> float:
-        return self.commands.h_apex[hop % len(self.commands.h_apex)]
+        """Commanded apex after stance ``hop`` [m]; NaN in step-length runs."""
+        return self._command(self.commands.h_apex if self.kind == "apex_height" else None, hop)
+
+    def step_length_cmd(self, hop: int) -> float:
+        """Commanded step length ending at foothold ``hop`` [m]; NaN in apex-height runs."""
+        return self._command(self.commands.step_length if self.kind == "step_length" else None, hop)
 
     def plant_params(self) -> RobotParams:
         return self.robot.scaled(self.plant.scale)
