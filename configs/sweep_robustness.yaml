@@ -1,0 +1,27 @@
+# How robust is apex-height control to model error, sensor noise and rough ground?
+# 80 Monte Carlo samples x 3 ground profiles = 240 points of 12 hops each (a few minutes on 2
+# cores). Each sample draws every variable once; the same 80 draws meet every ground profile,
+# so the ground columns compare like with like.
+name: sweep_robustness
+base: apex_height.yaml
+set:
+  - commands.hops=12
+grounds:
+  flat: {kind: flat}
+  rough_5mm: {kind: random, std: 0.005, max_abs: 0.01}
+  rough_10mm: {kind: random, std: 0.010, max_abs: 0.02}
+random:
+  samples: 80
+  seed: 2024
+  # Plant mismatch: each parameter's true value within +-10 % of the controller's model.
+  perturb: {k: 10, m_s: 10, m_l: 10, m_e: 10, J_l: 10, gamma: 10, K_t: 10,
+            b1: 10, f1: 10, b2: 10, f2: 10, b3: 10, k_p: 10}
+  draws:
+    # White noise on the sampled channels, up to roughly encoder-count level.
+    sensors.theta.noise_std: {uniform: [0.0, 1.0e-4]}   # rad
+    sensors.L.noise_std: {uniform: [0.0, 5.0e-5]}       # m
+    sensors.La.noise_std: {uniform: [0.0, 1.0e-4]}      # m
+    sensors.x.noise_std: {uniform: [0.0, 5.0e-5]}       # m
+    sensors.y.noise_std: {uniform: [0.0, 5.0e-5]}       # m
+    seed: {integers: [0, 1000000]}                       # noise and rough-ground realisation
+metrics: [apex_error_pct_mean, apex_error_pct_max, L_rms_mm_mean, sat_share]

@@ -1,0 +1,159 @@
+"""`frankctl sweep SWEEP.yaml`: a parameter study or Monte Carlo run of many simulate points on Dask."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+from rich.text import Text
+
+from frankctl.cli.common import err_console, user_errors
+
+console = Console()
+
+
+def default_out(plan) -> Path:
+    # Fixed, not timestamped: running the same command again finds the sweep to --resume.
+    return Path("results") / "sweeps" / plan.name
+
+
+def _num(text: str) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _stats(values: list[float]) -> tuple[float, float, float, float]:
+    import numpy as np
+
+    a = np.array([v for v in values if v == v], dtype=float)
+    if a.size == 0:
+        return (math.nan,) * 4
+    return float(a.mean()), float(np.percentile(a, 50)), float(np.percentile(a, 95)), float(a.max())
+
+
+def _f(v: float, fmt: str = "{:.3f}") -> str:
+    return "–" if v != v else fmt.format(v)
+
+
+def result_tables(plan, rows: list[dict[str, str]], sweep_dir: Path) -> list[Table]:
+    counts: dict[str, int] = {}
+    for r in rows:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    title = f"sweep {plan.name}: {len(rows)}/{len(plan.points)} points  (" + ", ".join(
+        f"{n} {s}" for s, n in sorted(counts.items())) + ")"
+    t = Table(title=Text(title), caption=Text(f"{sweep_dir / 'points.csv'}"))
+    t.add_column("metric (completed points)")
+    for c in ("mean", "p50", "p95", "max"):
+        t.add_column(c, justify="right")
+    ok = [r for r in rows if r["status"] == "completed"]
+    for m in plan.spec.metrics:
+        t.add_row(Text(m), *(Text(_f(v)) for v in _stats([_num(r[m]) for r in ok])))
+    tables = [t]
+    headline = plan.spec.metrics[0]
+    shown = [a.column for a in plan.axes if a.kind != "sample"]
+    ranked = sorted((r for r in ok if _num(r[headline]) == _num(r[headline])), key=lambda r: _num(r[headline]))
+    if ranked and shown and len(shown) <= 6:
+        b = Table(title=Text(f"best points by {headline}"))
+        b.add_column("point", justify="right")
+        for c in shown:
+            b.add_column(Text(c), justify="right")
+        b.add_column(Text(headline), justify="right")
+        for r in ranked[:5]:
+            b.add_row(r["point"], *(Text(r[c]) for c in shown), _f(_num(r[headline])))
+        tables.append(b)
+    return tables
+
+
+def sweep_command(
+    sweep: Annotated[Path, typer.Argument(help="sweep file, e.g. configs/sweep_gains.yaml", show_default=False)],
+    scheduler: Annotated[Optional[str], typer.Option(
+        "--scheduler", help="address of a running dask scheduler, e.g. tcp://host:8786 "
+        "[default: a LocalCluster on this machine]", show_default=False)] = None,
+    workers: Annotated[Optional[int], typer.Option(
+        "--workers", "-w", min=1, help="local worker processes [default: CPU count]", show_default=False)] = None,
+    out: Annotated[Optional[Path], typer.Option(
+        "--out", "-o", help="sweep directory [default: results/sweeps/<name>]", show_default=False)] = None,
+    resume: Annotated[bool, typer.Option(
+        "--resume", help="continue the sweep in the directory: points already in points.csv are skipped")] = False,
+    retry_failed: Annotated[bool, typer.Option(
+        "--retry-failed", help="with --resume, also run again the points recorded as errors")] = False,
+    run_dirs: Annotated[bool, typer.Option(
+        "--run-dirs", help="also keep a run directory per point (no trace.csv) under <out>/runs; "
+        "workers write it, so a remote cluster needs a shared filesystem")] = False,
+    dry_run: Annotated[bool, typer.Option(
+        "--dry-run", help="expand and validate every point, print the axes, run nothing")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+) -> None:
+    """Run a sweep (grid, Monte Carlo, seeds, ground profiles) of simulate points on Dask."""
+    from frankctl.sweep.run import SchedulerError, prepare_sweep_dir, run_sweep
+    from frankctl.sweep.spec import load_sweep
+
+    with user_errors():
+        if scheduler and workers:
+            err_console.print("[bold red]error:[/] --workers sizes the local cluster; it has no effect "
+                              "with --scheduler", highlight=False)
+            raise typer.Exit(2)
+        if retry_failed and not resume:
+            err_console.print("[bold red]error:[/] --retry-failed needs --resume", highlight=False)
+            raise typer.Exit(2)
+        plan = load_sweep(sweep)
+        sweep_dir = out if out is not None else default_out(plan)
+        axes = ", ".join(f"{a.column} ({a.kind})" for a in plan.axes) or "none"
+        console.print(f"sweep [bold]{escape(plan.name)}[/]: {len(plan.points)} points validated; "
+                      f"axes: {escape(axes)}", highlight=False)
+        if dry_run:
+            return
+        # Before the progress bar: a directory that holds another sweep is a plain user error.
+        prepare_sweep_dir(plan, sweep_dir, resume)
+        with Progress(TextColumn("[bold]points"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                      TimeRemainingColumn(), TextColumn("{task.fields[note]}"), console=console,
+                      disable=quiet, transient=False) as bar:
+            task = bar.add_task("points", total=len(plan.points), note="starting workers", start=False)
+            failed = 0
+
+            def on_start(total: int, done: int, n_workers: int) -> None:
+                where = scheduler or "local cluster"
+                note = "all already done" if done == total else (
+                    f"{n_workers} workers on {where}" + (f", {done} already done" if done else ""))
+                bar.update(task, completed=done, note=escape(note))
+                bar.start_task(task)
+
+            def on_point(row: dict[str, str]) -> None:
+                nonlocal failed
+                failed += row["status"] == "error"
+                note = f"last: point {row['point']} {row['status']}" + (f", {failed} errors" if failed else "")
+                bar.update(task, advance=1, note=escape(note))
+
+            try:
+                # resume=True: the directory was prepared (or checked) just above.
+                res = run_sweep(plan, sweep_dir, scheduler=scheduler, workers=workers, resume=True,
+                                retry_failed=retry_failed, run_dirs=run_dirs, on_start=on_start,
+                                on_point=on_point)
+            except SchedulerError as exc:
+                err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+                raise typer.Exit(2) from None
+            except KeyboardInterrupt:
+                err_console.print(f"interrupted: finished points are in {sweep_dir / 'points.csv'}; "
+                                  f"run again with --resume to continue", highlight=False)
+                raise typer.Exit(130) from None
+    for t in result_tables(plan, res.rows, sweep_dir):
+        console.print(t)
+    if res.ran:
+        console.print(f"{len(res.ran)} points in {res.wall_s:.1f} s on {res.workers} workers "
+                      f"({res.points_per_s:.1f} points/s); {res.skipped} skipped as already done", highlight=False)
+    else:
+        console.print(f"nothing to run: all {len(res.rows)} points were already done", highlight=False)
+    errors = [r for r in res.rows if r["status"] == "error"]
+    for r in errors[:3]:
+        err_console.print(f"point {r['point']} error: {escape(r['error'])}", highlight=False)
+    if errors:
+        err_console.print(f"{len(errors)} points failed (status error in points.csv); "
+                          "--resume --retry-failed runs them again", highlight=False)
+        raise typer.Exit(1)
