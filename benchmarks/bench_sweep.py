@@ -1,6 +1,6 @@
 """Sweep throughput: points per second on 1 and 2 local Dask workers, and the scaling ratio.
 
-    .venv/bin/python benchmarks/bench_sweep.py [--points 120] [--hops 12] [--workers 1 2]
+    .venv/bin/python benchmarks/bench_sweep.py [--points 240] [--hops 12] [--workers 1 2]
 
 Each worker count gets a fresh LocalCluster; cluster start and numba warm-up are outside the
 timing (run_sweep warms every worker before the first point), so the figures are steady-state
@@ -36,7 +36,7 @@ def make_sweep(tmp: Path, points: int, hops: int) -> Path:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--points", type=int, default=120)
+    ap.add_argument("--points", type=int, default=240)
     ap.add_argument("--hops", type=int, default=12)
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     args = ap.parse_args()

@@ -35,7 +35,7 @@ ERROR_MAX_CHARS = 500
 
 
 class SchedulerError(Exception):
-    """The scheduler given by address cannot be reached."""
+    """The scheduler cannot be reached, or its workers cannot run frankctl."""
 
 
 def columns(plan: SweepPlan) -> list[str]:
@@ -339,7 +339,11 @@ def run_sweep(plan: SweepPlan, sweep_dir: Path, *, client: Any = None, scheduler
         if warm:
             # Compile (or load numba's cache) on every worker up front, so the progress bar and
             # timings measure simulation; workers that join later warm up on their first point.
-            cl.run(_warm, plan.configs[0])
+            try:
+                cl.run(_warm, plan.configs[0])
+            except Exception as exc:  # noqa: BLE001 - every point would fail the same way
+                raise SchedulerError(f"the workers cannot run frankctl (is the same version installed "
+                                     f"on them?): {_one_line(exc)}") from None
         if on_start:
             on_start(len(plan.points), len(done), n_workers)
         pfile.open_append()

@@ -145,7 +145,8 @@ class SeedRange(_Strict):
 
 class SweepSpec(_Strict):
     base: str = Field(description="experiment config, relative to the sweep file")
-    name: str | None = None
+    name: str | None = Field(None, pattern=r"^[A-Za-z0-9][A-Za-z0-9._-]*$",
+                             description="names the default sweep directory; default: the file's stem")
     description: str = ""
     fixed: list[str] = Field(default_factory=list, alias="set",
                              description="overrides applied to every point, dotted.key=value")

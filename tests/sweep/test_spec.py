@@ -116,3 +116,9 @@ def test_cli_dry_run(tmp_path):
     assert res.exit_code == 0, res.output
     assert "4 points validated" in res.output
     assert not (tmp_path / "sw").exists()
+
+
+def test_cli_workers_and_scheduler_exclusive(tmp_path):
+    path = write_sweep(tmp_path, **SMALL)
+    res = CliRunner().invoke(_app(), ["sweep", str(path), "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"])
+    assert res.exit_code == 2 and "--workers" in res.output
