@@ -26,11 +26,11 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from frankctl.config import ConfigError, ExperimentConfig, dump_config
-from frankctl.sweep.spec import METRICS, SweepPlan, yaml_value
+from frankctl.sweep.spec import METRICS, STEP_LENGTH_METRICS, SweepPlan, yaml_value
 
 POINTS_CSV = "points.csv"
 SWEEP_JSON = "sweep.json"
-RESULT_COLUMNS = ("status", "reason", "hops", *METRICS, "run_dir", "error")
+ALL_METRICS = (*METRICS, *STEP_LENGTH_METRICS)
 ERROR_MAX_CHARS = 500
 
 
@@ -39,7 +39,7 @@ class SchedulerError(Exception):
 
 
 def columns(plan: SweepPlan) -> list[str]:
-    return ["point", *plan.columns, *RESULT_COLUMNS]
+    return ["point", *plan.columns, "status", "reason", "hops", *plan.metric_columns, "run_dir", "error"]
 
 
 # --------------------------------------------------------------------------- one point (worker side)
@@ -62,11 +62,11 @@ def summary_row(point: int, summary: dict | None, run_dir: str = "", error: str 
     """The result part of a points.csv row from a run's summary (or an error)."""
     if summary is None:
         row = {"point": point, "status": "error", "reason": "", "hops": 0}
-        row.update({m: math.nan for m in METRICS})
+        row.update({m: math.nan for m in ALL_METRICS})
     else:
         row = {"point": point, "status": summary["status"], "reason": summary["reason"],
                "hops": summary["hops"]}
-        row.update({m: summary.get(m, math.nan) for m in METRICS})
+        row.update({m: summary.get(m, math.nan) for m in ALL_METRICS})
     row.update(run_dir=run_dir, error=error)
     return row
 

@@ -31,8 +31,10 @@ from frankctl.params import RobotParams
 # Wall-clock timings are left out on purpose: they would make two runs of one sweep differ.
 METRICS = ("apex_error_pct_mean", "apex_error_pct_std", "apex_error_pct_max", "L_rms_mm_mean",
            "u_peak_max", "sat_share", "slip_steps", "sim_time_s")
+STEP_LENGTH_METRICS = ("step_length_error_mean", "step_length_error_std")  # step_length runs only
 Metric = Literal["apex_error_pct_mean", "apex_error_pct_std", "apex_error_pct_max", "L_rms_mm_mean",
-                 "u_peak_max", "sat_share", "slip_steps", "sim_time_s"]
+                 "u_peak_max", "sat_share", "slip_steps", "sim_time_s",
+                 "step_length_error_mean", "step_length_error_std"]
 
 NUMERIC_PARAMS = tuple(n for n, f in RobotParams.model_fields.items() if f.annotation in (float, float | None))
 
@@ -218,6 +220,15 @@ class SweepPlan:
     @property
     def columns(self) -> list[str]:
         return [a.column for a in self.axes]
+
+    @property
+    def metric_columns(self) -> list[str]:
+        return plan_metrics(self.configs)
+
+
+def plan_metrics(configs: list[ExperimentConfig]) -> list[str]:
+    extra = STEP_LENGTH_METRICS if any(c.kind == "step_length" for c in configs) else ()
+    return [*METRICS, *extra]
 
 
 def _round(x: float) -> float:
@@ -413,5 +424,8 @@ def load_sweep(path: str | Path) -> SweepPlan:
         raise ConfigError([f"base {spec.base}: {line}" for line in exc.problems]) from None
     axes, points = expand(spec, base_data, path)
     configs = validate_points(base_data, points)
+    missing = [m for m in spec.metrics if m not in plan_metrics(configs)]
+    if missing:
+        raise ConfigError([f"{path}: metrics = {missing}: only step_length experiments have these"])
     return SweepPlan(spec, path, text, base_path, base_cfg, axes, points, configs,
                      fingerprint(base_data, points))

@@ -122,3 +122,14 @@ def test_cli_workers_and_scheduler_exclusive(tmp_path):
     path = write_sweep(tmp_path, **SMALL)
     res = CliRunner().invoke(_app(), ["sweep", str(path), "--scheduler", "tcp://127.0.0.1:1", "--workers", "2"])
     assert res.exit_code == 2 and "--workers" in res.output
+
+
+def test_step_length_metrics_only_for_step_length_runs(tmp_path):
+    from frankctl.sweep.run import columns
+
+    with pytest.raises(ConfigError, match="step_length"):
+        load_sweep(write_sweep(tmp_path, metrics=["step_length_error_mean"]))
+    plan = load_sweep(write_sweep(tmp_path, name="sl.yaml", metrics=["step_length_error_mean"],
+                                  set=["kind=step_length", "commands.step_length=[0.3]", "commands.hops=3"]))
+    assert "step_length_error_mean" in columns(plan)
+    assert "step_length_error_mean" not in columns(load_sweep(write_sweep(tmp_path, name="a.yaml", **SMALL)))
