@@ -6,17 +6,23 @@ from pathlib import Path as _Path
 __version__ = "0.1.0"
 
 
+# Modules whose constants are frozen into compiled code although they compile nothing themselves.
+_CONSTANT_MODULES = ("params.py", "control/layout.py")
+
+
 def _numba_cache_dir() -> str:
     # numba's on-disk cache is keyed per source file and misses changes in the functions a
-    # cached function calls from other modules; keying the directory on every compiled
-    # source keeps stale machine code from ever running.
+    # cached function calls from other modules; keying the directory on every source that
+    # compiles (or feeds constants to compiled code) keeps stale machine code from ever running,
+    # while edits to the CLI, reports or sweeps do not force a recompile.
     root = _Path(__file__).resolve().parent
     h = _hashlib.sha256()
     for path in sorted(root.rglob("*.py")):
-        if "cli" in path.parts or "report" in path.parts:
-            continue
-        h.update(path.relative_to(root).as_posix().encode())
-        h.update(path.read_bytes())
+        rel = path.relative_to(root).as_posix()
+        text = path.read_bytes()
+        if rel in _CONSTANT_MODULES or b"njit" in text:
+            h.update(rel.encode())
+            h.update(text)
     base = _Path(_os.environ.get("XDG_CACHE_HOME", _Path.home() / ".cache")) / "frankctl" / "numba"
     return str(base / h.hexdigest()[:16])
 

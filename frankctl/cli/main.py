@@ -3,11 +3,13 @@ import typer
 
 from frankctl.cli.report_cmd import report_command
 from frankctl.cli.simulate_cmd import simulate
+from frankctl.cli.sweep_cmd import sweep_command
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Simulate, run, identify and report 4th-order PFL control of the FRANK hopper.")
 app.command("simulate")(simulate)
 app.command("report")(report_command)
+app.command("sweep")(sweep_command)
 
 
 @app.callback()

@@ -63,6 +63,20 @@ def default_out_dir(run_dirs: list[Path], now: datetime | None = None) -> Path:
     return out
 
 
+def _sweep(sweep_dir: Path, out: Path | None) -> None:
+    from frankctl.report.sweep_figures import sweep_report
+
+    out_dir = out if out is not None else sweep_dir / "report"
+    try:
+        paths = sweep_report(sweep_dir, out_dir)
+    except ReportError as exc:
+        typer.echo(f"frankctl report: {exc}", err=True)
+        raise typer.Exit(2) from None
+    for p in paths:
+        typer.echo(str(p))
+    typer.echo(f"sweep report: {len(paths)} figures in {out_dir}")
+
+
 def report_command(
     run_dirs: Annotated[
         list[Path],
@@ -83,7 +97,14 @@ def report_command(
         bool, typer.Option("--no-animation", help="Skip the GIF (the slowest part).")
     ] = False,
 ) -> None:
-    """Turn run directories into the paper's figures, a summary table and report.html."""
+    """Turn run directories into the paper's figures, a summary table and report.html.
+
+    A sweep directory (from `frankctl sweep`) gets its own figures: each metric against each
+    axis, and heat maps for two-axis grids.
+    """
+    if len(run_dirs) == 1 and (run_dirs[0] / "sweep.json").is_file():
+        _sweep(run_dirs[0], out)
+        return
     try:
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)

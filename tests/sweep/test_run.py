@@ -139,6 +139,11 @@ def test_cli_end_to_end_and_report(small_sweep, tmp_path):
     assert "sweep_apex_error_pct_mean_vs_axes.png" in names
     assert "sweep_apex_error_pct_mean_heatmap_plant.scale.m_s__seed.png" in names
     assert all(p.stat().st_size > 1000 for p in figs)
+    # and through `frankctl report`, which recognises a sweep directory
+    from frankctl.cli.main import app as main_app
+    res = CliRunner().invoke(main_app, ["report", str(out), "--out", str(tmp_path / "rep2")])
+    assert res.exit_code == 0 and "sweep report" in res.output, res.output
+    assert (tmp_path / "rep2" / "sweep_apex_error_pct_mean_vs_axes.png").stat().st_size > 1000
 
 
 def test_existing_scheduler_by_address(client, small_sweep, tmp_path, reference):
