@@ -1,0 +1,150 @@
+"""`frankctl sysid fit|excite`: identify the robot's parameters from logs; excite it to get them.
+
+Registered by the main app as ``app.add_typer(sysid_app, name="sysid")``.
+"""
+from __future__ import annotations
+
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Optional
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from frankctl.cli.common import user_errors
+from frankctl.sysid.errors import SysidError
+
+sysid_app = typer.Typer(no_args_is_help=True, add_completion=False,
+                        help="System identification: fit robot parameters to logs, with uncertainty; "
+                             "run excitation experiments.")
+console = Console()
+err = Console(stderr=True)
+
+
+def _fail(cmd: str, msg: str) -> None:
+    err.print(f"[bold red]frankctl sysid {cmd}:[/] {escape(msg)}", highlight=False, soft_wrap=True)
+    raise typer.Exit(2)
+
+
+def report_dir_for(out: Path) -> Path:
+    """fitted.yaml -> fitted_report/ next to it."""
+    return out.with_name(out.stem + "_report")
+
+
+@sysid_app.command("fit")
+def fit_cmd(
+    logs: list[Path] = typer.Argument(..., help="run directories (or their trace.csv) or user CSVs (docs/sysid.md)",
+                                      show_default=False),
+    params: Path = typer.Option(Path("configs/frank.yaml"), "--params", help="robot parameters: the prior, and "
+                                "the values of everything not fitted"),
+    fit: str = typer.Option("k,gamma,b1,f1,b2,f2,b3", "--fit", help="comma-separated parameters to fit"),
+    out: Path = typer.Option(Path("fitted.yaml"), "--out", help="fitted params file (same schema as --params); "
+                             "the report goes to <out stem>_report/ beside it"),
+    holdout_every: int = typer.Option(5, "--holdout-every", min=0,
+                                      help="hold out every N-th chunk of each kind for validation (0: none)"),
+    chunk_s: float = typer.Option(0.5, "--chunk-s", min=0.05, help="longest chunk simulated from one initial state [s]"),
+    no_output_error: bool = typer.Option(False, "--no-output-error", help="stop at the equation-error estimate"),
+    allow_robot_mismatch: bool = typer.Option(False, "--allow-robot-mismatch",
+                                              help="accept logs recorded with other values of the held parameters"),
+    truth: Optional[Path] = typer.Option(None, "--truth", help="synthetic studies: a params file, or a simulated "
+                                         "run directory (its recorded plant), to compare against in the report"),
+    force: bool = typer.Option(False, "--force", help="overwrite --out and its report directory"),
+) -> None:
+    """Fit the chosen parameters to logged data; write a params file and a report."""
+    from frankctl.sysid import fit as F
+    from frankctl.sysid import logs as io
+    from frankctl.sysid.validate import plot_residuals, plot_validation
+
+    report_dir = report_dir_for(out)
+    notes: list[str] = []
+    try:
+        if out.exists() and not force:
+            raise FileExistsError(f"{out} exists; pass --force to overwrite it")
+        prior = io.load_params_file(params)
+        names = F.parse_fit_names(fit)
+        F.influences(prior, names)
+        loaded = [io.read_log(p) for p in logs]
+        io.check_robot(loaded, prior, str(params), names, allow_robot_mismatch)
+        true_params = None
+        if truth is not None:
+            true_params = io.read_log(truth).plant_params if truth.is_dir() else io.load_params_file(truth)
+            if true_params is None:
+                raise SysidError(f"--truth {truth}: the run directory does not record its robot (config.yaml)")
+        opts = F.FitOptions(max_chunk_s=chunk_s, holdout_every=holdout_every, output_error=not no_output_error)
+        res = F.fit([lg.arrays for lg in loaded], prior, names, opts)
+        notes = [n for lg in loaded for n in lg.notes] + res.notes
+        stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
+        # the command line as an equivalent argv, so the params file says how to reproduce it
+        cmd = ["frankctl", "sysid", "fit", *map(str, logs), "--params", str(params), "--fit", ",".join(names),
+               "--out", str(out), "--holdout-every", str(holdout_every), "--chunk-s", f"{chunk_s:g}"]
+        cmd += (["--no-output-error"] if no_output_error else []) + (
+            ["--allow-robot-mismatch"] if allow_robot_mismatch else []) + (["--truth", str(truth)] if truth else [])
+        header = [f"fitted by `{' '.join(cmd)}` on {stamp}",
+                  f"prior: {params} (params hash {prior.params_hash()}); fitted: {', '.join(names)}",
+                  f"logs: {', '.join(str(lg.run_dir or lg.path) for lg in loaded)}",
+                  f"report: {report_dir}"]
+        if truth is not None:
+            header.append(f"truth for comparison: {truth}")
+        md = F.markdown(res, header, true_params)
+        figs = {"validation": plot_validation(res.validation),
+                "residuals": plot_residuals(res.dataset, res.oe.chunks, F.fitted_traces(res), res.oe.sigma)
+                if res.oe else None}
+        io.write_fit_report(report_dir, F.tables(res, true_params), md, F.summary(res) | {"header": header},
+                            {k: v for k, v in figs.items() if v is not None}, force)
+        io.write_text_new(out, io.params_yaml(res.params, header), force=True)
+    except (SysidError, FileExistsError) as exc:
+        _fail("fit", str(exc))
+    for note in notes:
+        err.print(f"note: {escape(note)}", highlight=False)
+    t = Table(title=f"fitted {', '.join(names)}")
+    for c in ("parameter", "prior", "estimate", "std. error", "95 % interval"):
+        t.add_column(c, justify="right" if c != "parameter" else "left")
+    for r in res.table:
+        t.add_row(r.name, f"{r.prior:.5g}", f"{r.estimate:.6g}", f"{r.se:.3g} ({100 * r.rel_se:.2f} %)",
+                  f"[{r.ci_low:.6g}, {r.ci_high:.6g}]")
+    console.print(t)
+    if res.validation.scores:
+        v = Table(title="held-out validation (NRMSE)")
+        for c in ("channel", "fitted", "prior"):
+            v.add_column(c)
+        for s in res.validation.scores:
+            v.add_row(s.label, f"{s.nrmse:.4f}", f"{s.nrmse_prior:.4f}")
+        console.print(v)
+    for w in res.warnings:
+        err.print(f"[yellow]warning:[/] {escape(w)}", highlight=False, soft_wrap=True)
+    console.print(f"params: {out}\nreport: {report_dir / 'report.md'}", highlight=False)
+
+
+@sysid_app.command("excite")
+def excite_cmd(
+    config: Path = typer.Argument(..., help="excitation config, e.g. configs/sysid_excite.yaml", show_default=False),
+    port: Optional[str] = typer.Option(None, "--port", help="run on the robot over this serial port / URL "
+                                       "instead of in simulation"),
+    out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
+    set_: list[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
+    seed: Optional[int] = typer.Option(None, "--seed", help="random seed (chirp phases, drop heights, sensor noise)"),
+) -> None:
+    """Run an excitation experiment (SEA chirps on the bench, drops onto the leg); writes a run directory."""
+    from frankctl.sysid import logs as io
+    from frankctl.sysid.excite import run_excitation
+
+    with user_errors():
+        cfg = io.load_excite_config(config, set_, seed)
+        if port is not None:
+            _fail("excite", f"--port {port}: running the excitation on hardware needs the robot loop of "
+                  "`frankctl run-hardware` (issue 5), which is not there yet; run it in simulation (no --port) "
+                  "or record the same motions with run-hardware once it exists")
+        res = run_excitation(cfg)
+        cmd = ["frankctl", "sysid", "excite", str(config)] + [a for s in set_ for a in ("--set", s)]
+        cmd += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
+        path = io.write_excite_run(out, cfg, res, set_, cmd, stem=config.stem)
+    t = Table(title=f"excitation {path}")
+    for c in ("episode", "kind", "samples", "ended"):
+        t.add_column(c)
+    for e in res.episodes:
+        t.add_row(str(e["episode"]), e["kind"], str(e["rows"]), escape(e["ended"]))
+    console.print(t)
+    console.print(f"log: {path}\nfit it with: frankctl sysid fit {path} --params <robot params>", highlight=False)
+

@@ -1,0 +1,341 @@
+"""Everything sysid reads or writes: logs in, params files, excitation runs and fit reports out.
+
+The other sysid modules are pure; this one is the only place that touches files.
+
+A log is either a run directory (``frankctl simulate``, ``frankctl sysid excite``, later
+``run-hardware``: ``trace.csv`` with ``metadata.json`` and ``config.yaml`` beside it) or a user
+CSV in the format of docs/sysid.md: the run format's column names, of which sysid needs
+``t, m_contact (or phase), m_theta, m_L, m_La, u_leg, u_hip`` and reads ``step`` and ``held``
+when present. Leading ``# key: value`` lines may carry ``plant_params_hash``.
+"""
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+import yaml
+from pydantic import ValidationError
+
+from frankctl.config import ConfigError, apply_override, format_validation_error, parse_override
+from frankctl.params import RobotParams
+from frankctl.sysid.errors import LogError, SysidError
+from frankctl.sysid.excite import ExciteConfig, ExciteResult
+from frankctl.sysid.segments import LogArrays
+
+REQUIRED = ("t", "m_theta", "m_L", "m_La", "u_leg", "u_hip")
+CONTACT = ("m_contact", "phase")   # the first one present is used
+OPTIONAL = ("step", "held")
+
+
+@dataclass
+class Log:
+    path: Path                         # the CSV that was read
+    run_dir: Path | None
+    arrays: LogArrays
+    plant_params_hash: str | None      # the robot the log was recorded on
+    plant_params: RobotParams | None   # its parameters, when the run directory says (config.yaml)
+    contact_column: str
+    notes: list[str] = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------- reading logs
+
+def read_log(path: str | Path) -> Log:
+    """Read a run directory (or its trace.csv) or a user CSV; every problem names file and row."""
+    path = Path(path)
+    if not path.exists():
+        raise LogError(f"{path}: no such file or directory")
+    run_dir = None
+    if path.is_dir():
+        run_dir, csv_path = path, path / "trace.csv"
+        if not csv_path.exists():
+            raise LogError(f"{path}: a run directory needs trace.csv (run `frankctl simulate` without "
+                           "--no-trace, or `frankctl sysid excite`)")
+    else:
+        csv_path = path
+        if path.name == "trace.csv" and (path.parent / "metadata.json").exists():
+            run_dir = path.parent
+    meta, arrays, contact_col, notes = _read_csv(csv_path)
+    plant_hash = meta.get("plant_params_hash")
+    plant_params = None
+    if run_dir is not None:
+        plant_hash, plant_params = _run_identity(run_dir, csv_path)
+    return Log(path=csv_path, run_dir=run_dir, arrays=arrays, plant_params_hash=plant_hash,
+               plant_params=plant_params, contact_column=contact_col, notes=notes)
+
+
+def _read_csv(path: Path) -> tuple[dict[str, str], LogArrays, str, list[str]]:
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise LogError(f"{path}: cannot be read: {exc}") from None
+    lines = text.splitlines()
+    meta: dict[str, str] = {}
+    h = 0
+    while h < len(lines) and (lines[h].startswith("#") or not lines[h].strip()):
+        body = lines[h].lstrip("#").strip()
+        if ":" in body:
+            k, v = body.split(":", 1)
+            meta[k.strip()] = v.strip()
+        h += 1
+    if h == len(lines):
+        raise LogError(f"{path}: empty file (no header line)")
+    header = [c.strip() for c in lines[h].split(",")]
+    col = {c: i for i, c in enumerate(header)}
+    missing = [c for c in REQUIRED if c not in col]
+    contact_col = next((c for c in CONTACT if c in col), None)
+    if contact_col is None:
+        missing.append("m_contact (or phase)")
+    if missing:
+        raise LogError(f"{path}: line {h + 1} (header): missing column(s) {', '.join(missing)}; "
+                       f"the header has {', '.join(header[:12])}{' ...' if len(header) > 12 else ''} "
+                       "(docs/sysid.md lists the columns)")
+    wanted = list(REQUIRED) + [contact_col] + [c for c in OPTIONAL if c in col]
+    data_lines = lines[h + 1:]
+    while data_lines and not data_lines[-1].strip():
+        data_lines.pop()
+    notes: list[str] = []
+    n_fields = len(header)
+    if data_lines and len(data_lines[-1].split(",")) < n_fields:
+        # An interrupted run keeps every row up to the moment; the last one may be cut short.
+        notes.append(f"{path}: last line {h + 1 + len(data_lines)} is incomplete (interrupted run?); ignored")
+        data_lines.pop()
+    if not data_lines:
+        raise LogError(f"{path}: no data rows after the header (line {h + 1})")
+    idx = [col[c] for c in wanted]
+    out = np.empty((len(data_lines), len(wanted)))
+    for i, line in enumerate(data_lines):
+        parts = line.split(",")
+        if len(parts) != n_fields:
+            raise LogError(f"{path}: row {i + 1} (line {h + 2 + i}): {len(parts)} fields, the header has {n_fields}")
+        for j, k in enumerate(idx):
+            try:
+                out[i, j] = float(parts[k])
+            except ValueError:
+                raise LogError(f"{path}: row {i + 1} (line {h + 2 + i}): {wanted[j]} = {parts[k].strip()!r} "
+                               "is not a number") from None
+    bad = ~np.isfinite(out)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        raise LogError(f"{path}: row {i + 1} (line {h + 2 + i}): {wanted[j]} is {float(out[i, j])} "
+                       f"({int(bad.any(axis=1).sum())} row(s) with NaN or inf in the columns sysid needs)")
+    t = out[:, 0]
+    dt = np.diff(t)
+    if np.any(dt <= 0):
+        i = int(np.flatnonzero(dt <= 0)[0]) + 1
+        raise LogError(f"{path}: row {i + 1} (line {h + 2 + i}): time is not increasing (t = {float(t[i])!r} after "
+                       f"t = {float(t[i - 1])!r} on the row before); logs must be in time order, one sample per row")
+    get = {c: out[:, j] for j, c in enumerate(wanted)}
+    for c in (contact_col, "held"):
+        if c in get and not np.all((get[c] == 0) | (get[c] == 1)):
+            i = int(np.flatnonzero((get[c] != 0) & (get[c] != 1))[0])
+            raise LogError(f"{path}: row {i + 1} (line {h + 2 + i}): {c} = {float(get[c][i])!r}, expected 0 or 1")
+    n = len(t)
+    arrays = LogArrays(name=str(path), t=t, contact=get[contact_col],
+                       held=get.get("held", np.zeros(n)), step=get.get("step", np.zeros(n)),
+                       theta=get["m_theta"], L=get["m_L"], La=get["m_La"], u_leg=get["u_leg"],
+                       u_hip=get["u_hip"], line=np.arange(1, n + 1) + (h + 1))
+    return meta, arrays, contact_col, notes
+
+
+def _run_identity(run_dir: Path, csv_path: Path) -> tuple[str | None, RobotParams | None]:
+    """(plant_params_hash, plant parameters) of a run directory, checked against each other."""
+    meta_path, cfg_path = run_dir / "metadata.json", run_dir / "config.yaml"
+    h = None
+    if meta_path.exists():
+        try:
+            h = json.loads(meta_path.read_text()).get("plant_params_hash")
+        except (OSError, json.JSONDecodeError) as exc:
+            raise LogError(f"{meta_path}: not valid JSON: {exc}") from None
+    params = None
+    if cfg_path.exists():
+        try:
+            cfg = yaml.safe_load(cfg_path.read_text()) or {}
+            robot = cfg.get("robot")
+            scale = (cfg.get("plant") or {}).get("scale") or {}
+            if isinstance(robot, dict):
+                params = RobotParams.model_validate(robot).scaled(scale)
+        except (yaml.YAMLError, ValidationError, KeyError, TypeError, AttributeError) as exc:
+            raise LogError(f"{cfg_path}: its robot parameters cannot be read: {exc}") from None
+    if params is not None and h is not None and params.params_hash() != h:
+        raise LogError(f"{run_dir}: metadata.json says plant_params_hash {h}, but config.yaml's robot "
+                       f"(with plant.scale) hashes to {params.params_hash()}: the run directory was altered")
+    return h, params
+
+
+def check_robot(logs: list[Log], prior: RobotParams, prior_name: str, fit: Iterable[str],
+                allow_mismatch: bool = False) -> list[str]:
+    """All logs from one robot, and that robot is the one --params describes (up to the fitted
+    parameters). Raises LogError naming the first offending file."""
+    notes: list[str] = []
+    hashes = [(lg, lg.plant_params_hash) for lg in logs if lg.plant_params_hash]
+    if len({h for _, h in hashes}) > 1:
+        first, h0 = hashes[0]
+        other, h1 = next((lg, h) for lg, h in hashes if h != h0)
+        raise LogError(f"{other.path}: recorded on a different robot (plant params hash {h1}) than "
+                       f"{first.path} ({h0}); fit one robot's logs at a time")
+    if allow_mismatch:
+        return notes
+    fit = set(fit)
+    ref = prior.model_dump()
+    ref["d_l"] = prior.d_l_value
+    for lg in logs:
+        if lg.plant_params is not None:
+            got = lg.plant_params.model_dump()
+            got["d_l"] = lg.plant_params.d_l_value
+            diffs = [n for n in ref if n not in fit and not _same(ref[n], got[n])]
+            if diffs:
+                shown = ", ".join(f"{n} = {got[n]!r} in the log vs {ref[n]!r}" for n in diffs[:4])
+                raise LogError(
+                    f"{lg.path}: recorded on a different robot (plant params hash {lg.plant_params_hash}) "
+                    f"than {prior_name} (hash {prior.params_hash()}) describes, in parameters that are not "
+                    f"being fitted: {shown}{' ...' if len(diffs) > 4 else ''}. Fit them (--fit), pass the "
+                    "params file the log was recorded with (--params), or --allow-robot-mismatch")
+        elif lg.plant_params_hash and lg.plant_params_hash != prior.params_hash():
+            raise LogError(
+                f"{lg.path}: recorded on robot {lg.plant_params_hash}, but {prior_name} is "
+                f"{prior.params_hash()}, and the log does not say which values differ. Pass the params "
+                "file it was recorded with (--params), or --allow-robot-mismatch if you know the "
+                "parameters you are not fitting are right")
+    return notes
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float):
+        return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12)
+    return a == b
+
+
+# --------------------------------------------------------------------------- params files
+
+def load_params_file(path: str | Path) -> RobotParams:
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text()) or {}
+    except FileNotFoundError:
+        raise SysidError(f"{path}: params file not found") from None
+    except (OSError, yaml.YAMLError) as exc:
+        raise SysidError(f"{path}: cannot be read as YAML: {exc}") from None
+    try:
+        return RobotParams.model_validate(data)
+    except ValidationError as exc:
+        lines = format_validation_error(exc, data)
+        raise SysidError(f"{path}: " + "; ".join(lines)) from None
+
+
+def params_yaml(params: RobotParams, header: list[str]) -> str:
+    """A params file in configs/frank.yaml's schema (loadable by frankctl.params.load_params)."""
+    data = params.model_dump()
+    data["d_l"] = params.d_l_value
+    body = yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
+    return "".join(f"# {h}\n" for h in header) + body
+
+
+def write_text_new(path: Path, text: str, force: bool) -> None:
+    if path.exists() and not force:
+        raise FileExistsError(f"{path} exists; pass --force to overwrite it")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+# --------------------------------------------------------------------------- excitation runs
+
+def load_excite_config(path: str | Path, overrides: list[str] | None = None,
+                       seed: int | None = None) -> ExciteConfig:
+    """Read an excitation config (``robot:`` a file relative to it, or inline), apply --set."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError([f"{path}: file not found"]) from None
+    except (OSError, yaml.YAMLError) as exc:
+        raise ConfigError([f"{path}: not valid YAML: {exc}"]) from None
+    if not isinstance(data, dict):
+        raise ConfigError([f"{path}: top level must be a mapping"])
+    if isinstance(data.get("robot"), str):
+        robot_path = (path.parent / data["robot"]).resolve()
+        try:
+            data["robot"] = yaml.safe_load(robot_path.read_text()) or {}
+        except FileNotFoundError:
+            raise ConfigError([f"robot: {robot_path}: file not found"]) from None
+    data = copy.deepcopy(data)
+    for text in overrides or []:
+        parts, value = parse_override(text)
+        apply_override(data, parts, value)
+    if seed is not None:
+        data["seed"] = seed
+    try:
+        return ExciteConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(format_validation_error(exc, data)) from None
+
+
+def write_excite_run(out: Path | None, cfg: ExciteConfig, result: ExciteResult, overrides: list[str], argv: list[str] | None,
+                     stem: str = "sysid_excite", root: Path = Path("results")) -> Path:
+    """A run directory in the run format (docs/run-format.md) holding the excitation log."""
+    from frankctl.runs import RunDir, clean_json
+
+    run = RunDir.create(out, root, stem, cfg.seed)
+    cfg_yaml = yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
+    run.write_start(cfg_yaml, overrides, cfg.seed, cfg.kind, cfg.robot.params_hash(),
+                    cfg.plant_params().params_hash(), argv)
+    try:
+        stream = run.stream("trace.csv", result.columns)
+        stream.write_array(result.rows, fmt="%.10g")
+    finally:
+        run.close()
+    caught = [e for e in result.episodes if e["ended"] != "completed"]
+    run.write_json("summary.json", clean_json({"kind": cfg.kind, "episodes": result.episodes,
+                                               "rows": int(len(result.rows))}))
+    run.write_status("completed", f"{len(caught)} episode(s) ended early" if caught else "", len(result.episodes))
+    return run.path
+
+
+# --------------------------------------------------------------------------- fit reports
+
+def _csv(path: Path, columns: list[str], rows: list[dict]) -> None:
+    def fmt(v: Any) -> str:
+        if isinstance(v, float):
+            return "nan" if math.isnan(v) else repr(v)
+        return str(v).replace(",", ";")
+    path.write_text(",".join(columns) + "\n" + "".join(",".join(fmt(r.get(c, "")) for c in columns) + "\n"
+                                                        for r in rows))
+
+
+def write_fit_report(report_dir: Path, tables: dict[str, tuple[list[str], list[dict]]], markdown: str,
+                     summary: dict, figures: dict[str, Any], force: bool) -> None:
+    """tables -> <name>.csv, markdown -> report.md, summary -> fit.json, figures -> <name>.png."""
+    if report_dir.exists() and any(report_dir.iterdir()) and not force:
+        raise FileExistsError(f"{report_dir} exists and is not empty; pass --force to overwrite it")
+    report_dir.mkdir(parents=True, exist_ok=True)
+    for name, (cols, rows) in tables.items():
+        _csv(report_dir / f"{name}.csv", cols, rows)
+    (report_dir / "report.md").write_text(markdown)
+    (report_dir / "fit.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
+    for name, fig in figures.items():
+        fig.savefig(report_dir / f"{name}.png", dpi=110)
+
+
+def _jsonable(o: Any) -> Any:
+    if isinstance(o, dict):
+        return {str(k): _jsonable(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_jsonable(v) for v in o]
+    if isinstance(o, (np.floating, float)):
+        f = float(o)
+        return f if math.isfinite(f) else None
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, np.ndarray):
+        return _jsonable(o.tolist())
+    if isinstance(o, Path):
+        return str(o)
+    return o
+
