@@ -4,12 +4,14 @@ import typer
 from frankctl.cli.report_cmd import report_command
 from frankctl.cli.simulate_cmd import simulate
 from frankctl.cli.sweep_cmd import sweep_command
+from frankctl.cli.sysid_cmd import sysid_app
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Simulate, run, identify and report 4th-order PFL control of the FRANK hopper.")
 app.command("simulate")(simulate)
 app.command("report")(report_command)
 app.command("sweep")(sweep_command)
+app.add_typer(sysid_app, name="sysid", help="Identify the robot's parameters from logged data.")
 
 
 @app.callback()
