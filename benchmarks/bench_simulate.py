@@ -56,7 +56,7 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         run = RunDir.create(Path(tmp) / "run", Path(tmp), "bench", cfg.seed)
-        sink = RunDirSink(run, trace=True)
+        sink = RunDirSink(run, cfg, trace=True)
         t0 = time.perf_counter()
         r2 = run_hops(cfg, make_sim_robot(cfg), sink)
         w2 = time.perf_counter() - t0

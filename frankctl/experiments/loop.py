@@ -16,17 +16,25 @@ import numpy as np
 from frankctl.config import ExperimentConfig
 from frankctl.control import layout as lay
 from frankctl.control.touchdown import theta_td_raibert
-from frankctl.estimation import estimator_init
+from frankctl.control.pfl import pfl_terms
+from frankctl.estimation import estimator_init, pack
 from frankctl.experiments.arrays import controller_array, initial_flight_state
-from frankctl.model.hybrid import STANCE
+from frankctl.model.hybrid import FLIGHT, STANCE
 from frankctl.planning.hop import plan_at_takeoff, plan_at_touchdown
 from frankctl.planning.reference import R_LD_TO, new_ref
+from frankctl.planning.step_length import plan_step_length, touchdown_prediction
 from frankctl.sim import plant as pl
 
 STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "theta_td_cmd", "theta_td", "theta_to",
                 "xdot_apex", "foot_x", "ground_y", "step_length", "ld_to_des", "ld_to_actual", "u_peak",
                 "sat_share", "L_rms_mm", "grf_min", "slip", "t_td", "t_to", "t_apex", "plan_status",
                 "plan_ms", "replan_ms")
+STEP_LENGTH_COLUMNS = ("step_length_cmd", "step_length_pred", "step_length_error", "feasible",
+                       "infeasible_dist", "grid_ms", "refine_ms")
+
+
+def step_columns(cfg: ExperimentConfig) -> tuple[str, ...]:
+    return STEP_COLUMNS + (STEP_LENGTH_COLUMNS if cfg.kind == "step_length" else ())
 
 
 class Robot(Protocol):
@@ -51,6 +59,7 @@ class Controller:
         self.dLa = 0.0
         self.slope = 0.0  # d(objective)/d(dLa) of the last plan: seeds the next one
         self.tuner = BaselineTuner(cfg.controller.baseline)
+        self.sl_plan = None  # the step-length plan of the coming or current stance
 
     def on_apex(self, h_apex: float, h_cmd: float) -> None:
         self.tuner.record(h_cmd - h_apex)
@@ -66,31 +75,62 @@ class Controller:
     def baseline(self) -> bool:
         return self.cfg.controller.kind == "baseline"
 
-    def plan_flight(self, h_cmd: float) -> tuple[float, int]:
-        """Plan at take-off (or start); returns (wall ms, status)."""
-        t0 = time.perf_counter()
-        if self.baseline:
-            cg = self.cg
-            self.est[lay.E_THTD_CMD] = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], cg[lay.CG_XDOT_R],
-                                                        self.est[lay.E_XD], cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
-            return 1e3 * (time.perf_counter() - t0), 0
-        _, self.dLa, status, self.slope, _ = plan_at_takeoff(self.est, self.ref, self.cg, self.p, h_cmd,
-                                                            self.dLa, self.slope)
-        return 1e3 * (time.perf_counter() - t0), int(status)
+    def _target(self, hop: int) -> float:
+        """What stance ``hop`` aims at: the apex after it, or the step to the next foothold."""
+        if self.cfg.kind == "step_length":
+            return self.cfg.step_length_cmd(hop + 1)
+        return self.cfg.h_cmd(hop)
 
-    def plan_touchdown(self, h_cmd: float) -> tuple[float, int]:
+    def plan_flight(self, hop: int) -> dict:
+        """Plan stance ``hop`` during the flight before it (at take-off, or at the start)."""
         t0 = time.perf_counter()
+        cg, est = self.cg, self.est
+        info: dict = {}
         if self.baseline:
-            self.est[lay.E_TTD] = self.est[lay.E_T]
-            self.est[lay.E_THRUST_A] = self.tuner.amplitude(h_cmd)
-            return 1e3 * (time.perf_counter() - t0), 0
-        if self.cfg.planner.replan_at_touchdown:
-            self.dLa, status, self.slope = plan_at_touchdown(self.est, self.ref, self.cg, self.p, h_cmd,
-                                                             self.dLa, self.slope)
-        else:
-            self.est[lay.E_TTD] = self.est[lay.E_T]
+            est[lay.E_THTD_CMD] = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], cg[lay.CG_XDOT_R],
+                                                   est[lay.E_XD], cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
             status = 0
-        return 1e3 * (time.perf_counter() - t0), int(status)
+        elif self.cfg.kind == "step_length":
+            th, Xs, foot_x, _, ok = touchdown_prediction(pack(est, FLIGHT), est[lay.E_FOOTY], cg, self.p)
+            est[lay.E_THTD_CMD] = th
+            status = 0 if ok else 3
+            if ok:
+                self.sl_plan = self._plan_step(Xs, foot_x, est[lay.E_FOOTY], self._target(hop), None)
+                info.update(sl_plan=self.sl_plan, grid_ms=self.sl_plan.grid_ms, refine_ms=self.sl_plan.refine_ms)
+        else:
+            _, self.dLa, status, self.slope, _ = plan_at_takeoff(est, self.ref, cg, self.p, self._target(hop),
+                                                                self.dLa, self.slope)
+        info.update(plan_ms=1e3 * (time.perf_counter() - t0), status_to=int(status),
+                    theta_td_cmd=est[lay.E_THTD_CMD], ld_to_des=self.ref[R_LD_TO])
+        return info
+
+    def plan_touchdown(self, hop: int) -> dict:
+        """Re-plan stance ``hop`` from the estimated state at its detected touch-down."""
+        t0 = time.perf_counter()
+        est = self.est
+        status = 0
+        info: dict = {}
+        if self.baseline:
+            est[lay.E_TTD] = est[lay.E_T]
+            est[lay.E_THRUST_A] = self.tuner.amplitude(self._target(hop))
+        elif not self.cfg.planner.replan_at_touchdown:
+            est[lay.E_TTD] = est[lay.E_T]
+        elif self.cfg.kind == "step_length":
+            est[lay.E_TTD] = est[lay.E_T]
+            self.sl_plan = self._plan_step(pack(est, STANCE), est[lay.E_FOOTX], est[lay.E_FOOTY],
+                                           self._target(hop), self.sl_plan)
+            info.update(sl_plan=self.sl_plan)
+        else:
+            self.dLa, status, self.slope = plan_at_touchdown(est, self.ref, self.cg, self.p, self._target(hop),
+                                                             self.dLa, self.slope)
+        info.update(replan_ms=1e3 * (time.perf_counter() - t0), status_td=int(status),
+                    ld_to_des=self.ref[R_LD_TO])
+        return info
+
+    def _plan_step(self, Xs, foot_x, foot_y, S_ref, warm):
+        _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], self.cg, self.p)
+        return plan_step_length(Xs, foot_x, foot_y, S_ref, self.cg, self.p, self.ref, Ldd_td=Ldd,
+                                Lddd_td=Lddd, warm=warm)
 
 
 class BaselineTuner:
@@ -139,10 +179,11 @@ def apex_error_pct(h_apex: float, h_cmd: float, L0: float, ground_y: float) -> f
     return 100.0 * abs(h_apex - h_cmd) / (h_cmd - L0 - ground_y)
 
 
-def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_foot_x: float) -> dict:
+def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_plan: dict,
+              prev_foot_x: float) -> dict:
     h_cmd = cfg.h_cmd(hop)
     n = hs[pl.HS_N_STANCE]
-    return {
+    row = {
         "step": hop,
         "h_cmd": h_cmd,
         "h_apex": hs[pl.HS_Y_APEX],
@@ -168,6 +209,16 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
         "plan_ms": plan.get("plan_ms", math.nan),
         "replan_ms": plan.get("replan_ms", math.nan),
     }
+    if cfg.kind == "step_length":
+        # The step into this foothold was planned for the previous stance.
+        sp = prev_plan.get("sl_plan")
+        cmd = cfg.step_length_cmd(hop)
+        row.update(step_length_cmd=cmd, step_length_error=row["step_length"] - cmd,
+                   step_length_pred=sp.S_pred if sp else math.nan,
+                   feasible=int(sp.feasible) if sp else math.nan,
+                   infeasible_dist=sp.infeasible_dist if sp else math.nan,
+                   grid_ms=prev_plan.get("grid_ms", math.nan), refine_ms=prev_plan.get("refine_ms", math.nan))
+    return row
 
 
 def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
@@ -179,9 +230,8 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
     ctrl.start(Xf0, robot.t)
     res = LoopResult()
     wall0 = time.perf_counter()
-    plans: dict[int, dict] = {0: {}}
-    ms, st = ctrl.plan_flight(cfg.h_cmd(0))
-    plans[0].update(plan_ms=ms, status_to=st, theta_td_cmd=ctrl.est[lay.E_THTD_CMD])
+    plans: dict[int, dict] = {0: ctrl.plan_flight(0)}
+    prev_plan: dict = {}
     hop, prev_foot_x = 0, math.nan
     try:
         while hop < cfg.n_hops:
@@ -189,17 +239,14 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
             sink.trace(rows)
             if code == pl.EXIT_CONTACT:
                 if ctrl.phase == STANCE:
-                    ms, st = ctrl.plan_touchdown(cfg.h_cmd(hop))
-                    plans[hop].update(replan_ms=ms, status_td=st, ld_to_des=ctrl.ref[R_LD_TO])
+                    plans[hop].update(ctrl.plan_touchdown(hop))
                 else:
-                    nxt = plans.setdefault(hop + 1, {})
-                    ms, st = ctrl.plan_flight(cfg.h_cmd(hop + 1))
-                    nxt.update(plan_ms=ms, status_to=st, theta_td_cmd=ctrl.est[lay.E_THTD_CMD],
-                               ld_to_des=ctrl.ref[R_LD_TO])
+                    plans[hop + 1] = ctrl.plan_flight(hop + 1)
             elif code == pl.EXIT_APEX:
-                row = _step_row(hop, cfg, robot.hs, plans.pop(hop), prev_foot_x)
+                plan = plans.pop(hop)
+                row = _step_row(hop, cfg, robot.hs, plan, prev_plan, prev_foot_x)
+                prev_plan, prev_foot_x = plan, row["foot_x"]
                 ctrl.on_apex(row["h_apex"], row["h_cmd"])
-                prev_foot_x = row["foot_x"]
                 res.steps.append(row)
                 sink.step(row)
                 if on_hop:

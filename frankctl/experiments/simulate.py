@@ -9,7 +9,7 @@ import numpy as np
 
 from frankctl.config import ExperimentConfig, dump_config, load_experiment
 from frankctl.experiments.arrays import ground_heights, sensor_array, sim_array
-from frankctl.experiments.loop import STEP_COLUMNS, LoopResult, NullSink, run_hops
+from frankctl.experiments.loop import LoopResult, NullSink, run_hops, step_columns
 from frankctl.experiments.summary import summarize
 from frankctl.runs import RunDir, clean_json
 from frankctl.sim.plant import TRACE_COLUMNS
@@ -27,8 +27,8 @@ class RunResult:
 class RunDirSink:
     """Streams steps.csv and trace.csv into a run directory as the run goes."""
 
-    def __init__(self, run: RunDir, trace: bool = True):
-        self.steps = run.stream("steps.csv", STEP_COLUMNS)
+    def __init__(self, run: RunDir, cfg: ExperimentConfig, trace: bool = True):
+        self.steps = run.stream("steps.csv", step_columns(cfg))
         self.traces = run.stream("trace.csv", TRACE_COLUMNS) if trace else None
 
     def trace(self, rows: np.ndarray) -> None:
@@ -72,7 +72,7 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
         run = RunDir.create(out, root, stem, cfg.seed)
         run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                         cfg.plant_params().params_hash(), argv)
-        sink = RunDirSink(run, trace)
+        sink = RunDirSink(run, cfg, trace)
     res: LoopResult | None = None
     try:
         res = run_hops(cfg, robot, sink, on_hop)

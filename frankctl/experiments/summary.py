@@ -26,7 +26,7 @@ def summarize(cfg: ExperimentConfig, res) -> dict:
     rms_mean, _, _ = _stats([s["L_rms_mm"] for s in steps])
     n_stance = sum(1 for _ in steps)
     plan = [s["plan_ms"] for s in steps]
-    return {
+    out = {
         "kind": cfg.kind,
         "hops": len(steps),
         "hops_requested": cfg.n_hops,
@@ -46,3 +46,16 @@ def summarize(cfg: ExperimentConfig, res) -> dict:
         "wall_s": res.wall_s,
         "realtime_factor": res.sim_time_s / res.wall_s if res.wall_s > 0 else math.nan,
     }
+    if cfg.kind == "step_length":
+        # over feasible commands, as the report table (frankctl/report/tables.py) computes them
+        feas = [s for s in steps if s.get("feasible") == 1 and s["step_length_error"] == s["step_length_error"]]
+        err = [s["step_length_error"] for s in feas]
+        m, sd, _ = _stats(err)
+        out.update(step_length_error_mean=m, step_length_error_std=sd,
+                   step_length_abs_error_mean=_stats([abs(e) for e in err])[0],
+                   step_length_abs_error_max=_stats([abs(e) for e in err])[2],
+                   feasible_steps=len(feas),
+                   infeasible_steps=sum(1 for s in steps if s.get("feasible") == 0),
+                   grid_ms_p50=_pct([s["grid_ms"] for s in steps], 50),
+                   refine_ms_p50=_pct([s["refine_ms"] for s in steps], 50))
+    return out

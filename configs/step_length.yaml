@@ -1,0 +1,19 @@
+# Fig. 7 of the paper in simulation: step-length control with the closed-form SLIP planner
+# (Sec. V) on the full plant (SEA, friction, unsprung leg, boom). Touch-down angles by eq. 6
+# with theta0 = -3 deg and xdot_r = 0.4 m/s; the step-length reference changes every 3 hops and
+# is drawn from step lengths the planner found reachable with this touch-down law (0.19-0.25 m).
+kind: step_length
+seed: 0
+robot: frank.yaml
+controller:
+  variant: full
+  rate_hz: 1000
+  poles: {omega_n: 40.0, zeta: 1.0, p3: 100.0, p4: 100.0}
+  t_blend_s: 0.1
+  La_flight: 0.02
+touchdown: {theta0_deg: -3.0, K: 0.3, xdot_r: 0.4}
+planner: {replan_at_touchdown: true}
+initial: {y_apex: 0.62, xdot: 0.4}
+commands:
+  hold_hops: 3
+  step_length: [0.21, 0.23, 0.20, 0.24, 0.22, 0.19, 0.25, 0.21, 0.23, 0.20, 0.22]

@@ -1,0 +1,38 @@
+"""The step-length experiment (paper Sec. V, Fig. 7) on the full plant."""
+import csv
+
+import numpy as np
+
+from frankctl.experiments.simulate import run_simulation
+from tests.conftest import load
+
+
+def test_fig7_scenario_lands_feasible_steps_within_5_mm(tmp_path):
+    res = run_simulation(load("step_length.yaml"), out=tmp_path / "sl", trace=False)
+    assert res.summary["status"] == "completed"
+    assert res.summary["hops"] >= 30
+    with open(res.run_dir / "steps.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    for col in ("step_length_cmd", "step_length_pred", "step_length_error", "feasible", "infeasible_dist",
+                "grid_ms", "refine_ms"):
+        assert col in rows[0]
+    feas = [s for s in res.steps if s["feasible"] == 1]
+    assert len(feas) >= 0.9 * (len(res.steps) - 1)
+    err = np.array([s["step_length"] - s["step_length_cmd"] for s in feas])
+    np.testing.assert_allclose(err, [s["step_length_error"] for s in feas])
+    assert np.mean(np.abs(err)) < 5e-3
+    # the planner's own prediction meets the command within 1 mm wherever it was reachable
+    assert max(abs(s["step_length_pred"] - s["step_length_cmd"]) for s in feas) < 1e-3
+    # the command changes every 3 hops
+    cmds = [s["step_length_cmd"] for s in res.steps]
+    assert cmds[0] == cmds[1] == cmds[2] != cmds[3]
+    assert res.summary["step_length_abs_error_mean"] == np.mean(np.abs(err))
+
+
+def test_infeasible_command_is_marked_not_raised():
+    res = run_simulation(load("step_length.yaml", "commands.step_length=[0.22, 0.45, 0.22]", "commands.hops=9"),
+                         write=False)
+    assert res.summary["status"] == "completed"
+    far = [s for s in res.steps if s["step_length_cmd"] == 0.45]
+    assert far and all(s["feasible"] == 0 and s["infeasible_dist"] > 0.05 for s in far)
+    assert all(s["step_length_pred"] < 0.4 for s in far)  # it took the nearest reachable step instead
