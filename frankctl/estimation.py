@@ -16,7 +16,7 @@ from frankctl.control.layout import (CG_EST_ALPHA, CG_EST_BETA, E_FOOTX, E_FOOTY
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
                                      E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
 from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map
-from frankctl.model.integrate import rk4_step  # noqa: F401  (re-exported for the estimator's callers)
+from frankctl.model.integrate import GUARD_CONTACT, guard, locate_event, rk4_step
 from frankctl.params import P_L0
 
 _S = (E_TH, E_L, E_LA, E_THD, E_LD, E_LAD)
@@ -62,27 +62,50 @@ def estimator_init(est, Xf, t, p):
 
 @njit(cache=True)
 def estimator_update(est, meas, cg, p):
-    """Fold one sensor sample into est. Returns 1 when the contact state changed, else 0."""
+    """Fold one sensor sample into est. Returns 1 when the contact state changed, else 0.
+
+    On a contact change the impact happened somewhere in the last control period: the impact
+    is placed where the predicted motion crosses the guard (foot height against the ground
+    just measured, or L against L0), the impact map applied there, and the new phase
+    propagated for the rest of the period, so the velocities after the impact are not off by
+    up to a period of the wrong phase's dynamics. Where the prediction does not cross (a late
+    contact sensor, noise), the map is applied at the sample time.
+    """
     phase = int(est[E_PHASE])
     dt = meas[M_T] - est[E_T]
-    X = pack(est, phase)
-    if dt > 0.0:
-        X = rk4_step(phase, X, est[E_ULEG], est[E_UHIP], dt, p)
+    X0 = pack(est, phase)
+    u_leg, u_hip = est[E_ULEG], est[E_UHIP]
+    X = rk4_step(phase, X0, u_leg, u_hip, dt, p) if dt > 0.0 else X0
     unpack(est, phase, X)
     est[E_T] = meas[M_T]
     contact = STANCE if meas[M_CONTACT] > 0.5 else FLIGHT
     if contact != phase:
         if contact == STANCE:
+            foot_y = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
+            g0 = guard(FLIGHT, X0, GUARD_CONTACT, foot_y, p)
+            g1 = guard(FLIGHT, X, GUARD_CONTACT, foot_y, p)
             Xs = np.empty(6)
-            touchdown_map(X, p, Xs)
+            if dt > 0.0 and g0 > 0.0 and g1 <= 0.0:
+                m = locate_event(FLIGHT, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, foot_y, p)
+                touchdown_map(rk4_step(FLIGHT, X0, u_leg, u_hip, m, p), p, Xs)
+                Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)
+            else:
+                touchdown_map(X, p, Xs)
             est[E_FOOTX] = meas[M_X] - meas[M_L] * math.sin(meas[M_TH])
-            est[E_FOOTY] = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
+            est[E_FOOTY] = foot_y
             Xs[0], Xs[1], Xs[2] = meas[M_TH], meas[M_L], meas[M_LA]
             est[E_PHASE] = STANCE
             unpack(est, STANCE, Xs)
         else:
+            g0 = guard(STANCE, X0, GUARD_CONTACT, 0.0, p)
+            g1 = guard(STANCE, X, GUARD_CONTACT, 0.0, p)
             Xf = np.empty(8)
-            takeoff_map(X, est[E_FOOTX], est[E_FOOTY], p, Xf)
+            if dt > 0.0 and g0 < 0.0 and g1 >= 0.0:
+                m = locate_event(STANCE, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, 0.0, p)
+                takeoff_map(rk4_step(STANCE, X0, u_leg, u_hip, m, p), est[E_FOOTX], est[E_FOOTY], p, Xf)
+                Xf = rk4_step(FLIGHT, Xf, u_leg, u_hip, dt - m, p)
+            else:
+                takeoff_map(X, est[E_FOOTX], est[E_FOOTY], p, Xf)
             Xf[0], Xf[1], Xf[2], Xf[3] = meas[M_X], meas[M_Y], meas[M_TH], meas[M_LA]
             est[E_PHASE] = FLIGHT
             est[E_L] = p[P_L0]
