@@ -322,16 +322,19 @@ def format_validation_error(exc: ValidationError, data: dict) -> list[str]:
     return lines
 
 
-def validate(data: dict) -> ExperimentConfig:
+def validate(data: dict, model: type[BaseModel] = None) -> BaseModel:
+    """Validate a config dict with ``model`` (default ExperimentConfig), phrasing errors for users."""
+    model = model or ExperimentConfig
     try:
-        return ExperimentConfig.model_validate(data)
+        return model.model_validate(data)
     except ValidationError as exc:
         raise ConfigError(format_validation_error(exc, data)) from None
 
 
-def load_experiment(path: str | Path, overrides: list[str] | None = None,
-                    seed: int | None = None) -> tuple[ExperimentConfig, dict]:
-    """Read, resolve, override and validate an experiment config; returns (config, raw dict)."""
+def load_config(path: str | Path, model: type[BaseModel], overrides: list[str] | None = None,
+                seed: int | None = None) -> tuple[BaseModel, dict]:
+    """Read a YAML config whose ``robot:`` may name a parameter file (relative to it), apply
+    ``--set`` overrides and the seed, validate with ``model``; returns (config, raw dict)."""
     path = Path(path)
     data = _read_yaml(path)
     _resolve_robot(data, path.parent)
@@ -341,7 +344,13 @@ def load_experiment(path: str | Path, overrides: list[str] | None = None,
         apply_override(data, parts, value)
     if seed is not None:
         data["seed"] = seed
-    return validate(data), data
+    return validate(data, model), data
+
+
+def load_experiment(path: str | Path, overrides: list[str] | None = None,
+                    seed: int | None = None) -> tuple[ExperimentConfig, dict]:
+    """Read, resolve, override and validate an experiment config; returns (config, raw dict)."""
+    return load_config(path, ExperimentConfig, overrides, seed)
 
 
 def dump_config(cfg: ExperimentConfig) -> str:

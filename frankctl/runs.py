@@ -22,16 +22,17 @@ import yaml
 import frankctl
 
 
-def _fmt(v: Any) -> str:
+def fmt(v: Any) -> str:
+    """CSV text of a value; floats in repr, so a row reads back to the exact numbers."""
+    if v is None:
+        return ""
     if isinstance(v, (bool, np.bool_)):
         return "1" if v else "0"
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     if isinstance(v, (float, np.floating)):
         f = float(v)
-        if math.isnan(f):
-            return "nan"
-        return repr(f)
+        return "nan" if math.isnan(f) else repr(f)
     return str(v)
 
 
@@ -46,7 +47,7 @@ class CsvStream:
         self._fh.flush()
 
     def write_row(self, row: dict) -> None:
-        self._fh.write(",".join(_fmt(row.get(c, float("nan"))) for c in self.columns) + "\n")
+        self._fh.write(",".join(fmt(row.get(c, float("nan"))) for c in self.columns) + "\n")
         self._fh.flush()
 
     def write_array(self, rows: np.ndarray, fmt: str = "%.9g") -> None:

@@ -11,11 +11,10 @@ GUARD_CONTACT, GUARD_APEX = 0, 1
 
 
 @njit(cache=True)
-def rk4_step(phase, X, u_leg, u_hip, h, p):
-    """One classical RK4 step of the phase's vector field under held currents (new array)."""
+def rk4_into(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
+    """One classical RK4 step of the phase's vector field under held currents, into ``out``
+    (which may be X itself), using caller-owned work arrays: no allocation."""
     n = X.shape[0]
-    w = np.empty((5, n))  # one allocation: this sits in every hot loop
-    k1, k2, k3, k4, tmp = w[0], w[1], w[2], w[3], w[4]
     rhs(phase, X, u_leg, u_hip, p, k1)
     for i in range(n):
         tmp[i] = X[i] + 0.5 * h * k1[i]
@@ -26,9 +25,17 @@ def rk4_step(phase, X, u_leg, u_hip, h, p):
     for i in range(n):
         tmp[i] = X[i] + h * k3[i]
     rhs(phase, tmp, u_leg, u_hip, p, k4)
-    out = np.empty(n)
     for i in range(n):
         out[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def rk4_step(phase, X, u_leg, u_hip, h, p):
+    """One classical RK4 step (new array)."""
+    n = X.shape[0]
+    w = np.empty((5, n))  # one allocation: this sits in every hot loop
+    out = np.empty(n)
+    rk4_into(phase, X, u_leg, u_hip, h, p, w[0], w[1], w[2], w[3], w[4], out)
     return out
 
 

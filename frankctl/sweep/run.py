@@ -26,6 +26,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from frankctl.config import ConfigError, ExperimentConfig, dump_config
+from frankctl.runs import fmt as run_fmt
 from frankctl.sweep.spec import METRICS, STEP_LENGTH_METRICS, SweepPlan, yaml_value
 
 POINTS_CSV = "points.csv"
@@ -99,19 +100,10 @@ def _warm(cfg: ExperimentConfig) -> bool:
 # --------------------------------------------------------------------------- points.csv
 
 def fmt(v: Any) -> str:
-    """CSV text of a value; floats in repr, so a row reads back to the exact numbers."""
-    if v is None:
-        return ""
-    if isinstance(v, (bool, np.bool_)):
-        return "1" if v else "0"
-    if isinstance(v, (int, np.integer)):
-        return str(int(v))
-    if isinstance(v, (float, np.floating)):
-        f = float(v)
-        return "nan" if math.isnan(f) else repr(f)
+    """CSV text of a value (frankctl.runs.fmt), with axis values that are lists or mappings as YAML."""
     if isinstance(v, (list, dict)):
         return yaml_value(v)
-    return str(v)
+    return run_fmt(v)
 
 
 def format_rows(cols: list[str], rows: list[dict]) -> str:

@@ -10,7 +10,6 @@ when present. Leading ``# key: value`` lines may carry ``plant_params_hash``.
 """
 from __future__ import annotations
 
-import copy
 import json
 import math
 from dataclasses import dataclass, field
@@ -21,7 +20,7 @@ import numpy as np
 import yaml
 from pydantic import ValidationError
 
-from frankctl.config import ConfigError, apply_override, format_validation_error, parse_override
+from frankctl.config import format_validation_error, load_config
 from frankctl.params import RobotParams
 from frankctl.sysid.errors import LogError, SysidError
 from frankctl.sysid.excite import ExciteConfig, ExciteResult
@@ -250,31 +249,7 @@ def write_text_new(path: Path, text: str, force: bool) -> None:
 def load_excite_config(path: str | Path, overrides: list[str] | None = None,
                        seed: int | None = None) -> ExciteConfig:
     """Read an excitation config (``robot:`` a file relative to it, or inline), apply --set."""
-    path = Path(path)
-    try:
-        data = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError([f"{path}: file not found"]) from None
-    except (OSError, yaml.YAMLError) as exc:
-        raise ConfigError([f"{path}: not valid YAML: {exc}"]) from None
-    if not isinstance(data, dict):
-        raise ConfigError([f"{path}: top level must be a mapping"])
-    if isinstance(data.get("robot"), str):
-        robot_path = (path.parent / data["robot"]).resolve()
-        try:
-            data["robot"] = yaml.safe_load(robot_path.read_text()) or {}
-        except FileNotFoundError:
-            raise ConfigError([f"robot: {robot_path}: file not found"]) from None
-    data = copy.deepcopy(data)
-    for text in overrides or []:
-        parts, value = parse_override(text)
-        apply_override(data, parts, value)
-    if seed is not None:
-        data["seed"] = seed
-    try:
-        return ExciteConfig.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, data)) from None
+    return load_config(path, ExciteConfig, overrides, seed)[0]
 
 
 def write_excite_run(out: Path | None, cfg: ExciteConfig, result: ExciteResult, overrides: list[str], argv: list[str] | None,

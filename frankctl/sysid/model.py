@@ -16,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from frankctl.model.hybrid import FLIGHT, STANCE, rhs
+from frankctl.model.integrate import rk4_into
 from frankctl.params import P_L0
 
 KIND_FLIGHT, KIND_STANCE, KIND_HELD = 0, 1, 2
@@ -30,24 +31,6 @@ CHANNELS = ("theta", "L", "La")
 # (x, y, theta, La, xd, yd, thetad, Lad).
 STANCE_STATE = ("theta", "L", "La", "thetad", "Ld", "Lad")
 FLIGHT_STATE = ("x", "y", "theta", "La", "xd", "yd", "thetad", "Lad")
-
-
-@njit(cache=True)
-def _rk4_into(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp):
-    """One RK4 step in place; the same scheme as frankctl.estimation.rk4_step, without allocation."""
-    n = X.shape[0]
-    rhs(phase, X, u_leg, u_hip, p, k1)
-    for i in range(n):
-        tmp[i] = X[i] + 0.5 * h * k1[i]
-    rhs(phase, tmp, u_leg, u_hip, p, k2)
-    for i in range(n):
-        tmp[i] = X[i] + 0.5 * h * k2[i]
-    rhs(phase, tmp, u_leg, u_hip, p, k3)
-    for i in range(n):
-        tmp[i] = X[i] + h * k3[i]
-    rhs(phase, tmp, u_leg, u_hip, p, k4)
-    for i in range(n):
-        X[i] += (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
 @njit(cache=True)
@@ -73,7 +56,7 @@ def simulate_chunks(kind, start, length, X0, t, u_leg, u_hip, p, substeps, out):
                 if j + 1 < n:
                     h = (t[r + 1] - t[r]) / substeps
                     for _ in range(substeps):
-                        _rk4_into(STANCE, Xs, u_leg[r], u_hip[r], h, p, k1[:6], k2[:6], k3[:6], k4[:6], tmp[:6])
+                        rk4_into(STANCE, Xs, u_leg[r], u_hip[r], h, p, k1[:6], k2[:6], k3[:6], k4[:6], tmp[:6], Xs)
         else:
             for i in range(8):
                 Xf[i] = X0[c, i]
@@ -84,7 +67,7 @@ def simulate_chunks(kind, start, length, X0, t, u_leg, u_hip, p, substeps, out):
                     h = (t[r + 1] - t[r]) / substeps
                     uh = 0.0 if kind[c] == KIND_HELD else u_hip[r]
                     for _ in range(substeps):
-                        _rk4_into(FLIGHT, Xf, u_leg[r], uh, h, p, k1, k2, k3, k4, tmp)
+                        rk4_into(FLIGHT, Xf, u_leg[r], uh, h, p, k1, k2, k3, k4, tmp, Xf)
 
 
 @njit(cache=True)
