@@ -25,7 +25,9 @@ class ConfigError(Exception):
         super().__init__("\n".join(problems))
 
 
-class _Strict(BaseModel):
+class StrictModel(BaseModel):
+    """Base of every config section: unknown keys are errors, values are frozen."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
@@ -34,7 +36,7 @@ _nonneg = dict(ge=0, allow_inf_nan=False)
 _fin = dict(allow_inf_nan=False)
 
 
-class PFLPoles(_Strict):
+class PFLPoles(StrictModel):
     """Closed-loop poles of the leg-length error: a pair (omega_n, zeta) and two reals -p3, -p4."""
 
     omega_n: float = Field(40.0, description="dominant pole pair natural frequency [rad/s]", **_pos)
@@ -43,7 +45,7 @@ class PFLPoles(_Strict):
     p4: float = Field(100.0, description="fast real pole [1/s]", **_pos)
 
 
-class BaselineCfg(_Strict):
+class BaselineCfg(StrictModel):
     """Fig. 2 baseline: thrust amplitude A = A0 + K_h*(h_cmd - h0) + PI on the apex error.
 
     Defaults are the best of a grid search on configs/apex_height_baseline.yaml (docs/model.md),
@@ -57,7 +59,7 @@ class BaselineCfg(_Strict):
     Ki: float = Field(5.0, description="integral gain on the summed apex errors [A/m per hop]", **_fin)
 
 
-class ControllerCfg(_Strict):
+class ControllerCfg(StrictModel):
     kind: Literal["pfl", "baseline"] = Field("pfl", description="4th-order PFL, or the paper's Fig. 2 baseline")
     baseline: BaselineCfg = BaselineCfg()
     variant: Literal["full", "reduced"] = Field("full", description="full 2D eps or reduced (theta terms dropped)")
@@ -72,7 +74,7 @@ class ControllerCfg(_Strict):
     La_flight: float = Field(0.02, description="SEA flight set-point [m]; above -c_main so stance can also retract", **_fin)
 
 
-class TouchdownCfg(_Strict):
+class TouchdownCfg(StrictModel):
     """Paper eq. 6: theta_TD = theta0 + K*(xdot_r - xdot_hip)."""
 
     theta0_deg: float = Field(-4.2, **_fin)
@@ -82,7 +84,7 @@ class TouchdownCfg(_Strict):
     theta_max_deg: float = Field(25.0, **_fin)
 
 
-class PlannerCfg(_Strict):
+class PlannerCfg(StrictModel):
     energy: Literal["model_exact", "symmetry"] = Field(
         "model_exact", description="take-off targeting: model-exact, or the paper's eq. 7 symmetry")
     replan_at_touchdown: bool = Field(True, description="re-plan from the measured touch-down state")
@@ -90,7 +92,7 @@ class PlannerCfg(_Strict):
     La_accel: float = Field(20.0, description="actuator acceleration rounding the profile's corners [m/s^2]", gt=0)
 
 
-class CommandsCfg(_Strict):
+class CommandsCfg(StrictModel):
     """Per-hop commands: apex heights (apex_height runs) or step lengths (step_length runs).
 
     Command k applies to hops k*hold_hops ... (k+1)*hold_hops - 1; the list repeats.
@@ -111,18 +113,18 @@ class CommandsCfg(_Strict):
         return v
 
 
-class InitialCfg(_Strict):
+class InitialCfg(StrictModel):
     y_apex: float = Field(0.62, description="initial apex height [m]", **_fin)
     xdot: float = Field(0.42, description="initial forward speed [m/s]", **_fin)
 
 
-class SensorChannel(_Strict):
+class SensorChannel(StrictModel):
     noise_std: float = Field(0.0, description="white noise std [m or rad]", **_nonneg)
     resolution: float = Field(0.0, description="quantisation step [m or rad] (0 = none)", **_nonneg)
     delay_ticks: int = Field(0, description="delay in controller ticks", ge=0, le=31)
 
 
-class SensorsCfg(_Strict):
+class SensorsCfg(StrictModel):
     theta: SensorChannel = SensorChannel()
     L: SensorChannel = SensorChannel()
     La: SensorChannel = SensorChannel()
@@ -131,14 +133,14 @@ class SensorsCfg(_Strict):
     contact_delay_ticks: int = Field(0, ge=0, le=31)
 
 
-class EstimatorCfg(_Strict):
+class EstimatorCfg(StrictModel):
     """alpha-beta correction after a model prediction (frankctl/estimation.py)."""
 
     alpha: float = Field(1.0, description="position correction gain (0, 1]", gt=0, le=1)
     beta: float = Field(1.0, description="velocity correction gain (0, 2)", gt=0, lt=2)
 
 
-class GroundCfg(_Strict):
+class GroundCfg(StrictModel):
     kind: Literal["flat", "steps", "random"] = "flat"
     heights: list[float] = Field(default_factory=list, description="steps: per-foothold heights [m], cycled")
     std: float = Field(0.0, description="random: height std [m]", **_nonneg)
@@ -151,7 +153,7 @@ class GroundCfg(_Strict):
         return self
 
 
-class PlantCfg(_Strict):
+class PlantCfg(StrictModel):
     """The simulated plant's parameters as factors on the controller's (model mismatch)."""
 
     scale: dict[str, float] = Field(default_factory=dict)
@@ -168,7 +170,7 @@ class PlantCfg(_Strict):
         return v
 
 
-class SimCfg(_Strict):
+class SimCfg(StrictModel):
     substeps: int = Field(2, description="plant RK4 steps per control tick", ge=1, le=100)
     y_min: float = Field(0.3, description="fall: hip below this [m]", **_fin)
     theta_max_deg: float = Field(45.0, description="fall: |theta| above this [deg]", **_pos)
@@ -176,7 +178,7 @@ class SimCfg(_Strict):
     flight_max_s: float = Field(3.0, **_pos)
 
 
-class ExperimentConfig(_Strict):
+class ExperimentConfig(StrictModel):
     kind: Literal["apex_height", "step_length"] = "apex_height"
     seed: int = Field(0, ge=0)
     robot: RobotParams

@@ -22,9 +22,9 @@ from dataclasses import dataclass
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
-from frankctl.config import PlantCfg, SensorsCfg
+from frankctl.config import PlantCfg, SensorsCfg, StrictModel as _Strict
 from frankctl.control.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.estimation import rk4_step
 from frankctl.experiments.arrays import sensor_array
@@ -34,16 +34,12 @@ from frankctl.sim import plant as pl
 
 EXCITE_COLUMNS = pl.TRACE_COLUMNS + ("held",)
 _COL = {c: i for i, c in enumerate(EXCITE_COLUMNS)}
-_TRUTH = ("theta", "L", "La", "x", "y", "xd", "yd", "thetad", "Ld", "Lad")  # plant.true_outputs order
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
 _pos = dict(gt=0, allow_inf_nan=False)
 _nonneg = dict(ge=0, allow_inf_nan=False)
 _fin = dict(allow_inf_nan=False)
+_TRUTH = ("theta", "L", "La", "x", "y", "xd", "yd", "thetad", "Ld", "Lad")  # plant.true_outputs order
+
+
 
 
 class Chirp(_Strict):
