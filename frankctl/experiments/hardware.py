@@ -21,6 +21,7 @@ import signal
 import socket
 import threading
 import time
+import traceback
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -32,13 +33,13 @@ from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.control.layout import C_LEN, M_LEN
 from frankctl.estimation import pack, rk4_step
 from frankctl.experiments.arrays import initial_flight_state
-from frankctl.experiments.loop import STEP_COLUMNS, Controller, LoopResult, run_hops
+from frankctl.experiments.loop import Controller, LoopResult, run_hops, step_columns
 from frankctl.experiments.simulate import warm_up
 from frankctl.experiments.summary import summarize
 from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
                                     TelemetrySample)
 from frankctl.hardware.protocol import AckStatus, Command, CommandFlags, fault_names
-from frankctl.hardware.robot import HardwareRobot, RunAborted
+from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.runs import RunDir, clean_json
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
@@ -71,7 +72,7 @@ class HardwareRecorder:
     flush_every_s = 0.02
     max_age_s = 0.25
 
-    def __init__(self, run: RunDir | None, trace: bool = True, t0: float | None = None):
+    def __init__(self, run: RunDir | None, cfg: ExperimentConfig, trace: bool = True, t0: float | None = None):
         self.t0 = time.perf_counter() if t0 is None else t0
         self.steps_rows: list[dict] = []
         self.run = run
@@ -81,7 +82,7 @@ class HardwareRecorder:
         self._oldest: float | None = None
         self._last_flush = self.t0
         if run is not None:
-            self._steps = run.stream("steps.csv", STEP_COLUMNS)
+            self._steps = run.stream("steps.csv", step_columns(cfg))
             self._files = {"telemetry": _Lines(run.path / "telemetry.csv", TELEMETRY_COLUMNS),
                            "commands": _Lines(run.path / "commands.csv", COMMAND_COLUMNS)}
             if trace:
@@ -187,7 +188,7 @@ class HardwareRunResult:
     reason: str
 
 
-def _warm_host(cfg: ExperimentConfig) -> None:
+def warm_host(cfg: ExperimentConfig) -> None:
     """Compile (or load) everything the host loop calls from Python, outside any timing."""
     warm_up(cfg)
     ctrl = Controller(cfg)
@@ -272,7 +273,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                  on_hop: Callable[[int, dict], None] | None = None, u_max_A: float | None = None,
                  expect_device_id: int | None = None, min_firmware: tuple[int, int, int] | None = None,
                  limits: SafetyLimits | None = None, connect_timeout_s: float = 2.0,
-                 robot_options: dict | None = None,
+                 robot_options: dict | None = None, rt_priority: int = 0,
                  on_connect: Callable[[dict], None] | None = None) -> HardwareRunResult:
     """Run one experiment on FRANK (or the emulator) at ``port``, any pyserial URL.
 
@@ -280,15 +281,16 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     run stops before anything is armed. ``u_max_A`` lowers the host's current clamp below the
     robot's ``u_max`` (never raises it above the device's own limit).
     """
-    _warm_host(cfg)
+    warm_host(cfg)
     run = None
     if write:
         run = RunDir.create(out, root, stem, cfg.seed)
         run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                         cfg.plant_params().params_hash(), argv)
-    rec = HardwareRecorder(run, trace)
+    rec = HardwareRecorder(run, cfg, trace)
     host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
-    hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max}
+    sched, restore_sched = realtime_scheduling(rt_priority)
+    hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max, "scheduling": sched}
     link: HostLink | None = None
     robot: HardwareRobot | None = None
     res: LoopResult | None = None
@@ -322,7 +324,8 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                 raise RunAborted("device_fault", f"device faults {'|'.join(fault_names(ack.faults))} persist after "
                                                  "CLEAR_FAULT; nothing was armed")
             robot = HardwareRobot(link, cfg, limits=limits, recorder=rec, **(robot_options or {}))
-            gc.disable()  # a collection is a pause of milliseconds in the middle of a tick
+            gc.freeze()  # what exists now is not garbage; and a collection is a pause in the middle of a tick
+            gc.disable()
             res = run_hops(cfg, robot, rec, on_hop)
             status, reason, end = res.status, res.reason, res.status
     except RunAborted as e:
@@ -337,6 +340,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
         status, reason, end = "interrupted", "interrupted by the user", "interrupted"
     except Exception as e:  # noqa: BLE001 - any failure must still end in zero current and a status
         status, reason, end = "error", f"{type(e).__name__}: {e}", "exception"
+        traceback.print_exc()  # a bug: the status says what, stderr says where
     finally:
         with _shielded():
             if link is not None:
@@ -348,6 +352,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                 disarm_acked = link.close()  # zero current and DISARM before anything else
             if gc_was_enabled:
                 gc.enable()
+            restore_sched()
             wall = time.perf_counter() - wall0
             if res is None:
                 res = LoopResult(steps=list(rec.steps_rows), status=status, reason=reason,

@@ -139,3 +139,88 @@ def pty_device():
     yield make
     for d in made:
         d.__exit__(None, None, None)
+
+
+# ---------------------------------------------------------------------------------------------
+# run-hardware and the emulator: the simulated FRANK behind a real pty (no mock port)
+
+import json
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+CLI = [sys.executable, "-m", "frankctl.cli.hardware_cmd"]
+
+
+def hw_config(*overrides: str, name: str = "apex_height.yaml"):
+    from frankctl.config import load_experiment
+
+    cfg, _ = load_experiment(ROOT / "configs" / name, list(overrides))
+    return cfg
+
+
+@pytest.fixture(scope="session")
+def compiled():
+    """Compile host loop and plant once in this process, before any subprocess needs the cache."""
+    from frankctl.experiments.hardware import warm_host
+    from frankctl.hardware.emulator import warm_plant
+
+    cfg = hw_config("commands.hops=1")
+    warm_host(cfg)
+    warm_plant(cfg)
+    return cfg
+
+
+@pytest.fixture
+def emulator(compiled):
+    """In-process emulator factory: ``emulator(cfg, clock=..., faults=[...], **Emulator kwargs)``."""
+    from frankctl.hardware.emulator import Emulator, EmulatorFaults
+
+    made = []
+
+    def make(cfg, faults=(), **kw):
+        em = Emulator(cfg, faults=EmulatorFaults.parse(list(faults), cfg.seed), **kw).__enter__()
+        made.append(em)
+        return em
+
+    yield make
+    for em in made:
+        em.stop()
+
+
+class EmulatorProcess:
+    """`frankctl emulate` in its own process; its first stdout line is the port."""
+
+    def __init__(self, args: list[str], stats: Path):
+        self.stats_path = stats
+        self.proc = subprocess.Popen(CLI + ["emulate", *args, "--stats", str(stats), "--quiet"], cwd=ROOT,
+                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.url = self.proc.stdout.readline().strip()
+        if not self.url:
+            raise RuntimeError(f"emulator did not start: {self.proc.stderr.read()}")
+
+    def stop(self) -> dict:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(5)
+        return json.loads(self.stats_path.read_text()) if self.stats_path.exists() else {}
+
+
+@pytest.fixture
+def emulator_process(compiled, tmp_path):
+    made = []
+
+    def make(*args: str) -> EmulatorProcess:
+        ep = EmulatorProcess(list(args), tmp_path / f"emulator{len(made)}.json")
+        made.append(ep)
+        return ep
+
+    yield make
+    for ep in made:
+        ep.stop()

@@ -1,0 +1,167 @@
+"""Loop latency of run-hardware against the real-time emulator, at 1 kHz for 30 s or more.
+
+    .venv/bin/python benchmarks/bench_link.py                 # default scheduling, then SCHED_FIFO
+    .venv/bin/python benchmarks/bench_link.py --mode fifo --seconds 60
+
+The emulator runs in its own process (as FRANK's firmware runs on its own board), ticking on wall
+time behind a pseudo-terminal; this process is the host. For each mode it prints the
+telemetry-to-command latency on the host (frame decoded -> COMMAND written), the share of
+device ticks that ran on an old command (missed deadlines, judged by the cmd_seq the device
+echoes), skipped telemetry, and the machine's load average, which on a shared 2-core machine
+decides the tail more than the code does.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from frankctl.config import load_experiment  # noqa: E402
+from frankctl.experiments.hardware import run_hardware, warm_host  # noqa: E402
+from frankctl.hardware.link import SafetyLimits  # noqa: E402
+
+CONFIG = ROOT / "configs" / "apex_height.yaml"
+HOP_S = 0.455  # one hop of configs/apex_height.yaml in simulated (= wall) time
+
+
+def start_emulator(rt_priority: int, pin: int | None, stats: Path, watchdog_ms: int,
+                   tcp: bool = False) -> tuple[subprocess.Popen, str]:
+    def pre():
+        if pin is not None:
+            os.sched_setaffinity(0, {pin})
+
+    args = [sys.executable, "-m", "frankctl.cli.hardware_cmd", "emulate", str(CONFIG), "--quiet",
+            "--stats", str(stats), "--watchdog-ms", str(watchdog_ms)]
+    if rt_priority:
+        args += ["--rt-priority", str(rt_priority)]
+    if tcp:
+        args += ["--tcp", "0"]
+    p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=pre)
+    url = p.stdout.readline().strip()
+    if not url:
+        raise SystemExit(f"emulator did not start: {p.stderr.read()}")
+    return p, url
+
+
+def stop(p: subprocess.Popen) -> None:
+    if p.poll() is None:
+        p.send_signal(signal.SIGTERM)
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+
+
+def bench(mode: str, seconds: float, pin: bool, watchdog_ms: int, max_missed: int, tcp: bool = False) -> dict:
+    hops = max(1, math.ceil(seconds / HOP_S))
+    cfg, _ = load_experiment(CONFIG, [f"commands.hops={hops}"])
+    warm_host(cfg)
+    prio = 50 if mode == "fifo" else 0
+    tmp = Path(tempfile.mkdtemp(prefix="bench_link_"))
+    em, url = start_emulator(prio, 1 if pin else None, tmp / "emulator.json", watchdog_ms, tcp)
+    old_aff = os.sched_getaffinity(0)
+    if pin:
+        os.sched_setaffinity(0, {0})
+    load0 = os.getloadavg()
+    try:
+        res = run_hardware(cfg, url, assume_yes=True, out=tmp / "run", rt_priority=prio + 10 if prio else 0,
+                           limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed))
+    finally:
+        load1 = os.getloadavg()
+        os.sched_setaffinity(0, old_aff)
+        stop(em)
+    em_stats = json.loads((tmp / "emulator.json").read_text()) if (tmp / "emulator.json").exists() else {}
+    cmds = np.genfromtxt(tmp / "run" / "commands.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    lat = np.array([c["latency_ms"] for c in cmds if c["kind"] == "control"], dtype=float)
+    tel = np.genfromtxt(tmp / "run" / "telemetry.csv", delimiter=",", names=True)
+    tel = tel[np.argmax(tel["used"] == 1):]  # from the run's first sample: before it nobody was reading
+    # Both processes read CLOCK_MONOTONIC; the telemetry stamp is the device's nominal tick time,
+    # so rx - stamp is delivery delay plus a constant: take the fastest frame as zero.
+    d = tel["rx_ms"] * 1e3 - tel["t_us"]
+    s = res.summary
+    return {"mode": mode + (" tcp" if tcp else " pty"), "status": s["status"], "reason": s["reason"],
+            "hops": s["hops"], "sim_s": s["sim_time_s"], "wall_s": s["wall_s"], "latency_ms": lat, "summary": s,
+            "load": (load0, load1), "emulator": em_stats, "delivery_us": d - d.min(),
+            "late_runs_5": _runs_at_least(tel["late"].astype(int), 5), "run_dir": tmp / "run"}
+
+
+def _runs_at_least(late: np.ndarray, n: int) -> int:
+    """Stretches of >= n consecutive late ticks: each would have tripped an n-ms watchdog."""
+    runs, cur = 0, 0
+    for v in late:
+        cur = cur + 1 if v else 0
+        runs += cur == n
+    return runs
+
+
+def report(r: dict) -> None:
+    s, lat = r["summary"], r["latency_ms"]
+    print(f"\n== {r['mode']}: {r['status']} {r['reason']}  ({r['hops']} hops, {r['sim_s']:.1f} s at "
+          f"{s['device_ticks'] / max(r['wall_s'], 1e-9):.0f} ticks/s wall)")
+    print(f"   load average before/after: {r['load'][0][0]:.2f} / {r['load'][1][0]:.2f} (2 cores)")
+    if lat.size:
+        qs = (50, 90, 99, 99.9)
+        print("   telemetry->command latency [ms]: " + "  ".join(f"p{q:g} {np.percentile(lat, q):.3f}" for q in qs)
+              + f"  max {lat.max():.3f}  mean {lat.mean():.3f}")
+        edges = [0, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, math.inf]
+        hist, _ = np.histogram(lat, bins=edges)
+        print("   distribution: " + "  ".join(
+            f"[{a:g},{b:g}) {n / lat.size:.3%}" if b != math.inf else f">={a:g} {n / lat.size:.3%}"
+            for a, b, n in zip(edges, edges[1:], hist)))
+    dl = r["delivery_us"]
+    print("   telemetry delivery, device tick -> host decode, above the fastest frame [us]: "
+          + "  ".join(f"p{q:g} {np.percentile(dl, q):.0f}" for q in (50, 99, 99.9)) + f"  max {dl.max():.0f}")
+    print(f"   missed deadlines: {s['missed_deadlines']} of {s['device_ticks']} ticks "
+          f"({s['missed_deadline_share']:.4%}), longest run {s['max_consecutive_missed']}; "
+          f"telemetry skipped {s['telemetry_skipped']}, lost frames {s['lost_frames']}, "
+          f"CRC errors {s['crc_errors']}")
+    print(f"   stretches of >= 5 consecutive misses (each a trip of the protocol's default 5 ms watchdog): "
+          f"{r['late_runs_5']}")
+    em = r["emulator"]
+    if em:
+        late = em.get("tick_late_us") or {}
+        print(f"   emulator: ticks run late by p50 {late.get('p50', math.nan):.0f} / p99 {late.get('p99', math.nan):.0f} / "
+              f"max {late.get('max', math.nan):.0f} us, {em['overruns']} ticks overslept, "
+              f"{em['tx_overflow']} writes dropped, watchdog trips {em['device']['watchdog_trips']}")
+    print(f"   run directory: {r['run_dir']}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seconds", type=float, default=32.0, help="run length (>= 30 for the figure of merit)")
+    ap.add_argument("--mode", choices=("default", "fifo", "both"), default="both",
+                    help="default scheduling, SCHED_FIFO for host and emulator, or both in turn")
+    ap.add_argument("--no-pin", action="store_true", help="do not pin host and emulator to separate CPUs")
+    ap.add_argument("--watchdog-ms", type=int, default=50,
+                    help="device watchdog; the protocol default is 5, but a trip would end the measurement, so the "
+                         "benchmark counts would-be 5 ms trips instead")
+    ap.add_argument("--transport", choices=("pty", "tcp", "both"), default="both",
+                    help="pseudo-terminal (as a serial port), TCP on loopback, or both in turn")
+    ap.add_argument("--max-missed", type=int, default=1000,
+                    help="consecutive misses that abort (high: measure the tail instead of stopping at it)")
+    args = ap.parse_args()
+    modes = ("default", "fifo") if args.mode == "both" else (args.mode,)
+    transports = ("pty", "tcp") if args.transport == "both" else (args.transport,)
+    print(f"bench_link: run-hardware vs emulate --clock realtime, {args.seconds:g} s at 1 kHz, "
+          f"{os.cpu_count()} CPUs, pinned={not args.no_pin}")
+    for transport in transports:
+        for mode in modes:
+            report(bench(mode, args.seconds, not args.no_pin, args.watchdog_ms, args.max_missed, transport == "tcp"))
+    print("\ntarget: p99 < 1 ms and < 0.1 % missed deadlines. A missed deadline is a device tick that ran on an "
+          "older command; with the host's own latency near 0.1 ms they come from frames delivered late "
+          "(see docs/hardware.md).")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,176 @@
+"""`frankctl run-hardware CONFIG --port URL` and `frankctl emulate CONFIG`.
+
+Also runnable on its own (``python -m frankctl.cli.hardware_cmd run-hardware|emulate ...``),
+which the tests and the benchmark use to get separate processes.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+from rich.table import Table
+
+from frankctl.cli.common import user_errors
+from frankctl.config import load_experiment
+
+console = Console()
+err = Console(stderr=True)
+
+
+def _fmt(v, fmt="{:.3f}") -> str:
+    return "–" if v is None or v != v else fmt.format(v)
+
+
+def hardware_table(summary: dict, run_dir: Path | None) -> Table:
+    t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
+    t.add_column("metric")
+    t.add_column("value", justify="right")
+    rows = [
+        ("status", f"{summary['status']} {summary['reason']}".strip()),
+        ("hops", f"{summary['hops']}/{summary['hops_requested']}"),
+        ("apex error mean ± std [%]", f"{_fmt(summary['apex_error_pct_mean'])} ± {_fmt(summary['apex_error_pct_std'])}"),
+        ("latency p50 / p99 / max [ms]", " / ".join(_fmt(summary.get(k)) for k in
+                                                     ("latency_ms_p50", "latency_ms_p99", "latency_ms_max"))),
+        ("missed deadlines", f"{summary.get('missed_deadlines', 0)} ({_fmt(summary.get('missed_deadline_share'), '{:.3%}')})"),
+        ("CRC errors / malformed / lost frames",
+         f"{summary.get('crc_errors', 0)} / {summary.get('malformed_frames', 0)} / {summary.get('lost_frames', 0)}"),
+        ("disarm acknowledged", str(summary.get("disarm_acked"))),
+    ]
+    for k, v in rows:
+        t.add_row(escape(k), escape(v))
+    return t
+
+
+def _confirm(prompt: str) -> bool:
+    if not sys.stdin.isatty():
+        err.print("[bold red]not armed:[/] arming needs a confirmation on a terminal; pass --yes to skip it",
+                  highlight=False)
+        return False
+    return typer.confirm(prompt, default=False)
+
+
+def run_hardware(
+    config: Path = typer.Argument(..., help="experiment config YAML, e.g. configs/apex_height.yaml"),
+    port: str = typer.Option(..., "--port", help="pyserial URL: /dev/ttyACM0, a pty path, socket://127.0.0.1:PORT"),
+    baud: int = typer.Option(921_600, "--baud", help="UART baud rate (ignored by USB CDC, ptys and sockets)"),
+    dry_run: bool = typer.Option(False, "--dry-run", help="run the whole loop with every current forced to zero"),
+    yes: bool = typer.Option(False, "--yes", "-y", help="arm without asking"),
+    set_: List[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
+    seed: Optional[int] = typer.Option(None, "--seed", help="random seed (recorded; the robot has its own noise)"),
+    out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
+    no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv"),
+    max_missed: int = typer.Option(10, "--max-missed", help="consecutive missed deadlines that abort the run"),
+    rt_priority: int = typer.Option(0, "--rt-priority", help="run the loop at SCHED_FIFO priority N (1-99; 0: off)"),
+) -> None:
+    """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
+    from frankctl.experiments.hardware import run_hardware as _run
+    from frankctl.hardware.link import SafetyLimits
+
+    with user_errors():
+        cfg, _ = load_experiment(config, set_, seed)
+        if max_missed < 1:
+            err.print("[bold red]error:[/] --max-missed must be at least 1", highlight=False)
+            raise typer.Exit(2)
+
+        def on_connect(meta: dict) -> None:
+            d = meta.get("device", {})
+            err.print(f"connected to FRANK {d.get('device_id')} firmware {d.get('firmware')} protocol "
+                      f"{d.get('protocol')} at {port}", highlight=False)
+
+        def on_hop(i: int, row: dict) -> None:
+            err.print(f"hop {i}: apex {row['h_apex']:.4f} m (cmd {row['h_cmd']:.3f}), error "
+                      f"{row['apex_error_pct']:.2f} %", highlight=False)
+
+        # the command line as an equivalent argv, so a run records how to reproduce it
+        argv = ["frankctl", "run-hardware", str(config), "--port", port, "--baud", str(baud)]
+        for s in set_:
+            argv += ["--set", s]
+        argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
+        argv += (["--dry-run"] if dry_run else []) + (["--yes"] if yes else []) + (["--no-trace"] if no_trace else [])
+        argv += ["--max-missed", str(max_missed)] + (["--rt-priority", str(rt_priority)] if rt_priority else [])
+        res = _run(cfg, port, baud=baud, dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
+                   overrides=set_, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
+                   on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
+                   rt_priority=rt_priority)
+    console.print(hardware_table(res.summary, res.run_dir))
+    if res.status not in ("completed", "fell"):
+        raise typer.Exit(1)
+
+
+def emulate(
+    config: Path = typer.Argument(..., help="experiment config YAML: plant, sensors, ground and seed"),
+    clock: str = typer.Option("realtime", "--clock", help="realtime (ticks at 1 kHz wall) | lockstep (one tick per command)"),
+    fault: List[str] = typer.Option([], "--fault", help="inject a fault (repeatable): drop:P corrupt:P garbage:P "
+                                    "drop-rx:P corrupt-rx:P delay:MS stall:T,DUR disconnect:T reset:T (T in s of run time)"),
+    tcp: Optional[int] = typer.Option(None, "--tcp", help="serve on 127.0.0.1:PORT instead of a pty (0: any free port)"),
+    set_: List[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
+    seed: Optional[int] = typer.Option(None, "--seed", help="random seed (sensor noise, rough ground, fault draws)"),
+    watchdog_ms: int = typer.Option(5, "--watchdog-ms", help="device command watchdog [ms]"),
+    u_max: Optional[float] = typer.Option(None, "--u-max", help="device current clamp [A] (default: the robot's u_max)"),
+    scaling: str = typer.Option("fine", "--scaling", help="encoder scaling in IDENT: fine (1e8 counts/unit) | default (docs/protocol.md §6)"),
+    firmware: str = typer.Option("1.0.0", "--firmware", help="firmware version to announce"),
+    protocol_major: Optional[int] = typer.Option(None, "--protocol-major", help="announce another protocol major (to test refusal)"),
+    stats: Optional[Path] = typer.Option(None, "--stats", help="write the device's counters and events as JSON at exit"),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="no event log on stderr"),
+    rt_priority: int = typer.Option(0, "--rt-priority", help="tick at SCHED_FIFO priority N (1-99; 0: off)"),
+) -> None:
+    """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
+    from frankctl.hardware.device import DeviceConfig
+    from frankctl.hardware.emulator import CLOCKS, FINE_SCALING, FaultSpecError, run_emulator
+    from frankctl.hardware.protocol import PROTOCOL_MAJOR, EncoderScaling
+
+    with user_errors():
+        cfg, _ = load_experiment(config, set_, seed)
+        if clock not in CLOCKS:
+            err.print(f"[bold red]error:[/] --clock must be one of {', '.join(CLOCKS)}", highlight=False)
+            raise typer.Exit(2)
+        if scaling not in ("fine", "default"):
+            err.print("[bold red]error:[/] --scaling must be fine or default", highlight=False)
+            raise typer.Exit(2)
+        try:
+            fw = tuple(int(x) for x in firmware.split("."))
+            assert len(fw) == 3 and all(0 <= x < 256 for x in fw)
+        except (ValueError, AssertionError):
+            err.print(f"[bold red]error:[/] --firmware {firmware!r}: expected MAJOR.MINOR.PATCH", highlight=False)
+            raise typer.Exit(2)
+        umax = min(u_max if u_max is not None else cfg.robot.u_max, 32.767)
+        try:
+            device = DeviceConfig(firmware=fw, watchdog_ms=watchdog_ms, u_max_A=umax,
+                                  overcurrent_A=min(umax * 4 / 3, 32.767),
+                                  protocol_major=PROTOCOL_MAJOR if protocol_major is None else protocol_major)
+        except ValueError as e:
+            err.print(f"[bold red]error:[/] {e}", highlight=False)
+            raise typer.Exit(2)
+
+        def announce(url: str) -> None:
+            print(url, flush=True)  # the first stdout line is the port, for scripts
+            err.print(f"FRANK emulator ({clock} clock, {config.name}, seed {cfg.seed}) on {url}; Ctrl-C to stop",
+                      highlight=False)
+
+        log = None if quiet else (lambda msg: err.print(msg, highlight=False))
+        try:
+            result = run_emulator(cfg, clock=clock, faults=fault, tcp_port=tcp, device=device,
+                                  scaling=FINE_SCALING if scaling == "fine" else EncoderScaling(),
+                                  stats_path=stats, announce=announce, log=log, rt_priority=rt_priority)
+        except FaultSpecError as e:
+            err.print(f"[bold red]error:[/] {e}", highlight=False)
+            raise typer.Exit(2)
+        except OSError as e:
+            err.print(f"[bold red]error:[/] {e}", highlight=False)
+            raise typer.Exit(2)
+    d = result["device"]
+    err.print(f"emulator stopped: {d['ticks']} ticks, {d['commands_received']} commands, "
+              f"{d['watchdog_trips']} watchdog trips, faults {result['faults'] or 'none'}", highlight=False)
+
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="FRANK over the serial link, and its emulator.")
+app.command("run-hardware")(run_hardware)
+app.command("emulate")(emulate)
+
+if __name__ == "__main__":  # pragma: no cover
+    app()

@@ -1,0 +1,454 @@
+"""`run-hardware` against `emulate` over real pseudo-terminals: the run, equivalence, safety."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from frankctl.control.controller import controller_command, controller_estimate
+from frankctl.control.layout import C_LEN, C_UHIP, C_ULEG, E_UHIP, E_ULEG, M_LEN
+from frankctl.experiments.hardware import run_hardware
+from frankctl.experiments.loop import NullSink, run_hops
+from frankctl.experiments.simulate import make_sim_robot, run_simulation
+from frankctl.hardware.device import DeviceConfig
+from frankctl.hardware.link import SafetyLimits
+from frankctl.model.hybrid import STANCE, stance_grf
+from frankctl.sim import plant as pl
+
+ROOT = Path(__file__).resolve().parents[2]
+CLI = [sys.executable, "-m", "frankctl.cli.hardware_cmd"]
+RUN_FILES = {"config.yaml", "overrides.yaml", "metadata.json", "status.json", "steps.csv", "trace.csv",
+             "summary.json", "telemetry.csv", "commands.csv"}
+
+
+def hw_config(*overrides: str, name: str = "apex_height.yaml"):
+    from frankctl.config import load_experiment
+
+    cfg, _ = load_experiment(ROOT / "configs" / name, list(overrides))
+    return cfg
+
+
+def rows(path: Path) -> list[dict]:
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def status(run_dir: Path) -> dict:
+    return json.loads((run_dir / "status.json").read_text())
+
+
+def summary(run_dir: Path) -> dict:
+    return json.loads((run_dir / "summary.json").read_text())
+
+
+def relaxed(cfg, n: int = 1000) -> SafetyLimits:
+    # On a loaded 2-core box a test run must not abort on scheduling; the deadline rule has its own test.
+    return SafetyLimits.from_params(cfg.robot, max_missed_deadlines=n)
+
+
+def hw(cfg, url, out: Path, **kw):
+    kw.setdefault("assume_yes", True)
+    return run_hardware(cfg, url, out=out, **kw)
+
+
+def assert_rows_kept(run_dir: Path) -> None:
+    """Every commanded tick has its trace row; the last thing sent was zero current."""
+    cmds = rows(run_dir / "commands.csv")
+    control = [c for c in cmds if c["kind"] == "control"]
+    trace = rows(run_dir / "trace.csv")
+    tel = rows(run_dir / "telemetry.csv")
+    assert len(trace) == len(control) > 0
+    assert sum(int(t["used"]) for t in tel) >= len(control)
+    assert cmds[-1]["kind"] == "close" and cmds[-1]["u_leg_mA"] == "0" and cmds[-1]["u_hip_mA"] == "0"
+    # the trace ends with the last sample a command answered
+    t_us = {t["seq"]: int(t["t_us"]) for t in tel}
+    first, last = t_us[control[0]["answers_seq"]], t_us[control[-1]["answers_seq"]]
+    assert float(trace[-1]["t"]) == pytest.approx((last - first) / 1e6, abs=1e-9)
+
+
+def assert_safe_end(stats: dict) -> None:
+    assert not stats["armed"] and stats["setpoint_mA"] == [0, 0] and stats["plant_current_A"] == [0.0, 0.0]
+
+
+# ---------------------------------------------------------------------------------------------
+# The whole path
+
+
+def test_end_to_end_cli_over_pty(emulator_process, tmp_path):
+    em = emulator_process("configs/apex_height.yaml", "--clock", "lockstep")
+    assert em.url.startswith("/dev/pts/")
+    out = tmp_path / "run"
+    p = subprocess.run(CLI + ["run-hardware", "configs/apex_height.yaml", "--port", em.url, "--yes",
+                              "--set", "commands.hops=3", "--out", str(out)],
+                       cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert RUN_FILES <= {f.name for f in out.iterdir()}
+    assert status(out) == {"status": "completed", "reason": "", "hops": 3}
+    s = summary(out)
+    for k in ("latency_ms_p50", "latency_ms_p99", "latency_ms_max", "missed_deadlines", "crc_errors",
+              "lost_frames", "end", "disarm_acked"):
+        assert k in s
+    assert s["end"] == "completed" and s["disarm_acked"] is True and s["missed_deadlines"] == 0
+    assert 0 < s["latency_ms_p50"] <= s["latency_ms_p99"] <= s["latency_ms_max"]
+    meta = json.loads((out / "metadata.json").read_text())
+    assert meta["hardware"]["device"]["device_id"] == "0x4B4E5246" and meta["kind"] == "apex_height"
+    assert "run-hardware" in meta["command"]
+    assert len(rows(out / "steps.csv")) == 3
+    assert_rows_kept(out)
+    stats = em.stop()
+    assert_safe_end(stats)
+    assert [e["kind"] for e in stats["events"]][:1] == ["armed"] and stats["events"][-1]["kind"] == "disarmed"
+    assert stats["device"]["watchdog_trips"] == 0 and stats["faults"] == []
+
+
+def test_realtime_run_completes_and_reports_latency(emulator, tmp_path):
+    cfg = hw_config("commands.hops=2")
+    em = emulator(cfg, clock="realtime", device=DeviceConfig(watchdog_ms=100))
+    res = hw(cfg, em.url, tmp_path / "rt", limits=relaxed(cfg))
+    assert res.status == "completed", res.reason
+    s = res.summary
+    # in one process the emulator thread and the loop share the GIL: skipped samples are fine here
+    assert s["device_ticks"] >= 0.9 * 1000 * s["sim_time_s"] and s["commands"] > 0.5 * s["device_ticks"]
+    assert 0 < s["latency_ms_p50"] < s["latency_ms_max"]
+    assert s["wall_s"] == pytest.approx(s["sim_time_s"], rel=0.2)  # it ran at the device's pace
+    assert_rows_kept(tmp_path / "rt")
+    assert_safe_end(em.stats())
+
+
+# ---------------------------------------------------------------------------------------------
+# Lockstep equivalence with `simulate`
+
+# Measured on the first 5 hops of configs/apex_height.yaml (docs/hardware.md has these and the
+# 32-hop figures): run-hardware's steps differ from simulate's only through the wire's 1 mA
+# current step (dominant) and its 10 nm encoder step, plus the estimate standing in for plant
+# truth. Bounds here are about twice the measured differences.
+STEP_BOUNDS = {
+    "h_apex": 1.5e-6, "apex_error_pct": 2e-3, "theta_td_cmd": 1e-4, "theta_td": 1e-4, "theta_to": 1e-4,
+    "xdot_apex": 2.5e-4, "foot_x": 1.5e-4, "ground_y": 2e-8, "step_length": 1.5e-4, "ld_to_des": 7e-5,
+    "ld_to_actual": 7e-5, "L_rms_mm": 4e-4, "grf_min": 0.03, "t_td": 1.2e-5, "t_to": 1.2e-5, "t_apex": 1.2e-5,
+}
+EXACT = ("step", "h_cmd", "u_peak", "sat_share", "slip", "plan_status")
+
+
+def test_lockstep_run_hardware_matches_simulate(emulator, tmp_path):
+    cfg = hw_config("commands.hops=5")
+    sim = run_simulation(cfg, out=tmp_path / "sim")
+    em = emulator(cfg, clock="lockstep")
+    res = hw(cfg, em.url, tmp_path / "hw")
+    assert res.status == sim.summary["status"] == "completed"
+    a, b = rows(tmp_path / "hw" / "steps.csv"), rows(tmp_path / "sim" / "steps.csv")
+    assert list(a[0]) == list(b[0]) and len(a) == len(b) == 5
+    for col in a[0]:
+        if col.endswith("_ms"):
+            continue
+        if col in EXACT:
+            assert [r[col] for r in a] == [r[col] for r in b], col
+            continue
+        d = [abs(float(x[col]) - float(y[col])) for x, y in zip(a, b)]
+        d = [v for v in d if not math.isnan(v)]
+        assert max(d, default=0.0) <= STEP_BOUNDS[col], (col, max(d))
+    # same ticks: the trace has one row per control tick in both (run-hardware sees the last
+    # apex one tick later, from the estimate)
+    ta, tb = rows(tmp_path / "hw" / "trace.csv"), rows(tmp_path / "sim" / "trace.csv")
+    assert len(ta) - len(tb) in (0, 1)
+    assert [r["t"] for r in ta[:len(tb)]] == [r["t"] for r in tb]
+
+
+def test_lockstep_step_length_experiment(emulator, tmp_path):
+    cfg = hw_config("commands.hops=3", name="step_length.yaml")
+    sim = run_simulation(cfg, out=tmp_path / "sim")
+    em = emulator(cfg, clock="lockstep")
+    res = hw(cfg, em.url, tmp_path / "hw")
+    assert res.status == sim.summary["status"] == "completed"
+    a, b = rows(tmp_path / "hw" / "steps.csv"), rows(tmp_path / "sim" / "steps.csv")
+    assert list(a[0]) == list(b[0]) and "step_length_error" in a[0]
+    for x, y in zip(a, b):
+        assert x["step_length_cmd"] == y["step_length_cmd"] and x["feasible"] == y["feasible"]
+        # the planner's grid amplifies the wire's 1 mA step more than the apex planner does
+        assert float(x["step_length_error"]) == pytest.approx(float(y["step_length_error"]), abs=2e-5, nan_ok=True)
+
+
+class WireSimRobot:
+    """The simulator's tick (frankctl.sim.plant.run_ticks) in Python, with the two things the
+    serial link does to it: currents in whole mA and positions in the emulator's 1e8 counts."""
+
+    def __init__(self, cfg):
+        self.r = make_sim_robot(cfg)
+        self.meas = np.zeros(M_LEN)
+        self.cout = np.zeros(C_LEN)
+        self.resume = False
+        self.log: list[tuple] = []
+
+    t = property(lambda self: self.r.t)
+    hs = property(lambda self: self.r.hs)
+
+    def reset(self, X, t0=0.0):
+        self.r.reset(X, t0)
+
+    def new_hop(self, hop):
+        self.r.new_hop(hop)
+
+    def advance(self, ctrl, step):
+        r, ps, m = self.r, self.r.ps, self.meas
+        zero = np.zeros(pl.N_CH)
+        while True:
+            if not self.resume:
+                pl.sample_sensors(ps, r.sc, r.ring, zero, r.p, m)
+                for i in range(1, 6):
+                    m[i] = round(m[i] * 1e8) / 1e8
+                if controller_estimate(ctrl.est, m, ctrl.cg, ctrl.p) == 1:
+                    self.resume = True
+                    return pl.EXIT_CONTACT, np.zeros((0, pl.N_TRACE))
+            self.resume = False
+            controller_command(ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, self.cout)
+            u, uh = round(self.cout[C_ULEG] * 1000) / 1000, round(self.cout[C_UHIP] * 1000) / 1000
+            ctrl.est[E_ULEG], ctrl.est[E_UHIP] = u, uh
+            self.log.append((*m[1:], u, uh))
+            if int(ps[pl.PS_PHASE]) == STANCE:
+                _, gn = stance_grf(ps[pl.PS_XS:pl.PS_XS + 6], u, uh, r.p)
+                ps[pl.PS_NEG_GRF] = ps[pl.PS_NEG_GRF] + 1 if gn < 0 else 0
+            apex = pl.integrate_tick(ps, u, uh, r.sg, r.p, r.hs)
+            if pl.fall_check(ps, r.sg, r.p):
+                return pl.EXIT_FELL, np.zeros((0, pl.N_TRACE))
+            if apex == 1 and r.hs[pl.HS_T_TO] == r.hs[pl.HS_T_TO]:
+                return pl.EXIT_APEX, np.zeros((0, pl.N_TRACE))
+
+
+def test_lockstep_is_the_simulator_plus_the_wire_exactly(emulator, tmp_path):
+    """What the bounds above hide: the loop itself is identical. With the wire's quantisation
+    applied to the simulator, every sample, every current and every plan match bit for bit."""
+    cfg = hw_config("commands.hops=3")
+    wire = WireSimRobot(cfg)
+    ref = run_hops(cfg, wire, NullSink())
+    em = emulator(cfg, clock="lockstep")
+    res = hw(cfg, em.url, tmp_path / "hw")
+    for col in ("theta_td_cmd", "ld_to_des", "plan_status", "h_cmd"):
+        assert [s[col] for s in res.steps] == [s[col] for s in ref.steps], col
+    tr = np.genfromtxt(tmp_path / "hw" / "trace.csv", delimiter=",", names=True)
+    got = np.column_stack([tr[c] for c in ("m_theta", "m_L", "m_La", "m_x", "m_y", "m_contact", "u_leg", "u_hip")])
+    want = np.array(wire.log)
+    n = len(want)
+    assert len(got) in (n, n + 1)
+    # trace.csv holds 9 significant digits, so compare at that precision
+    assert np.allclose(got[:n], want, rtol=2e-9, atol=1e-12)
+    cmds = rows(tmp_path / "hw" / "commands.csv")
+    sent = [(int(c["u_leg_mA"]), int(c["u_hip_mA"])) for c in cmds if c["kind"] == "control"][:n]
+    assert sent == [(round(u * 1000), round(uh * 1000)) for *_, u, uh in wire.log]
+
+
+def test_lockstep_replays_the_simulators_sensor_noise(emulator, tmp_path):
+    # Noise, filter, mismatch and rough ground; no quantisation (a 1 mA difference would flip an
+    # encoder step within tens of ticks and the runs would become two realisations).
+    noisy = ["commands.hops=3", "seed=3", "sensors.theta.noise_std=2e-4", "sensors.L.noise_std=5e-5",
+             "sensors.La.noise_std=5e-5", "sensors.x.noise_std=3e-4", "sensors.y.noise_std=3e-4",
+             "estimator.alpha=0.5", "estimator.beta=0.08", "plant.scale.k=1.04", "plant.scale.m_s=0.97",
+             "ground.kind=random", "ground.std=0.01"]
+    cfg = hw_config(*noisy)
+    sim = run_simulation(cfg, out=tmp_path / "sim")
+    em = emulator(cfg, clock="lockstep")
+    res = hw(cfg, em.url, tmp_path / "hw")
+    assert res.status == sim.summary["status"] == "completed"
+    ta = np.genfromtxt(tmp_path / "hw" / "trace.csv", delimiter=",", names=True)
+    tb = np.genfromtxt(tmp_path / "sim" / "trace.csv", delimiter=",", names=True)
+    n = min(len(ta), len(tb))
+    for c in ("m_theta", "m_L", "m_La", "m_x", "m_y"):
+        # the same noise draws: differences far below the noise itself (2e-4 .. 3e-4 std)
+        assert np.max(np.abs(ta[c][:n] - tb[c][:n])) < 5e-5, c
+    for a, b in zip(res.steps, sim.steps):
+        assert a["theta_td_cmd"] == pytest.approx(b["theta_td_cmd"], abs=1e-4)
+        assert a["ground_y"] == pytest.approx(b["ground_y"], abs=3e-3)  # the same rough ground
+
+
+# ---------------------------------------------------------------------------------------------
+# Faults
+
+
+@pytest.mark.parametrize("clock", ["lockstep", "realtime"])
+def test_corrupted_and_dropped_frames_are_counted_and_survived(emulator, tmp_path, clock):
+    cfg = hw_config("commands.hops=1")
+    faults = ["drop:0.01", "corrupt:0.01", "garbage:0.005", "corrupt-rx:0.005", "drop-rx:0.005"]
+    # realtime: a watchdog that a loaded test machine cannot trip; lockstep: time only moves with commands
+    em = emulator(cfg, clock=clock, faults=faults, device=DeviceConfig(watchdog_ms=100 if clock == "realtime" else 5))
+    res = hw(cfg, em.url, tmp_path / clock, limits=relaxed(cfg))
+    assert res.status == "completed", res.reason
+    s = res.summary
+    assert s["crc_errors"] + s["malformed_frames"] > 0
+    assert s["lost_frames"] > 0
+    assert s["device_rx_errors"] > 0  # our corrupted commands, dropped by the device
+    dev = em.stats()["device"]
+    assert dev["injected_tx_drops"] > 0 and dev["injected_tx_corruptions"] > 0 and dev["injected_rx_corruptions"] > 0
+    if clock == "lockstep":
+        assert s["resends"] > 0  # what keeps a lockstep device going past a lost frame
+    else:
+        assert s["missed_deadlines"] > 0
+    assert_rows_kept(tmp_path / clock)
+
+
+def test_stalled_host_trips_the_device_watchdog(emulator, tmp_path):
+    cfg = hw_config("commands.hops=3")
+    em = emulator(cfg, clock="realtime", device=DeviceConfig(watchdog_ms=20))
+    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg), on_hop=lambda i, row: time.sleep(0.2))
+    assert res.status == "aborted" and res.summary["end"] == "device_fault"
+    assert "WATCHDOG" in res.reason
+    stats = em.stats()
+    assert "WATCHDOG" in stats["faults"] and stats["device"]["watchdog_trips"] >= 1
+    assert_safe_end(stats)
+    tel = rows(tmp_path / "run" / "telemetry.csv")
+    after = [t for t in tel if int(t["faults"]) & 1]
+    assert after and all(t["i_leg_mA"] == "0" and t["i_hip_mA"] == "0" and int(t["flags"]) & 1 == 0 for t in after)
+    assert len(rows(tmp_path / "run" / "steps.csv")) == 1
+    assert_rows_kept(tmp_path / "run")
+    # latched: only CLEAR_FAULT then ARM would move anything again (tests/hardware/test_hw_link_pty.py)
+
+
+def test_device_that_stops_answering_ends_the_run(emulator, tmp_path):
+    cfg = hw_config("commands.hops=3")
+    em = emulator(cfg, clock="realtime", faults=["stall:0.3,30"], device=DeviceConfig(watchdog_ms=50))
+    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg))
+    assert res.status == "aborted" and res.summary["end"] == "no_answer", res.reason
+    assert res.summary["disarm_acked"] is False  # sent, but nobody is listening
+    stats = em.stats()
+    assert "WATCHDOG" in stats["faults"]  # the device's own tick zeroed the current
+    assert_safe_end(stats)
+    assert_rows_kept(tmp_path / "run")
+    assert status(tmp_path / "run")["status"] == "aborted"
+    assert float(rows(tmp_path / "run" / "trace.csv")[-1]["t"]) == pytest.approx(0.3, abs=0.01)
+
+
+def test_disconnect_mid_run(emulator, tmp_path):
+    cfg = hw_config("commands.hops=3")
+    em = emulator(cfg, clock="realtime", faults=["disconnect:0.6"], device=DeviceConfig(watchdog_ms=50))
+    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg))
+    assert res.status == "aborted" and res.summary["end"] == "disconnected", res.reason
+    st = status(tmp_path / "run")
+    assert st["status"] == "aborted" and "link lost" in st["reason"] and st["hops"] == 1
+    assert len(rows(tmp_path / "run" / "steps.csv")) == 1  # hop 0 ended at 0.45 s
+    time.sleep(0.1)  # the cable is out: only the device's watchdog can stop the motors
+    stats = em.stats()
+    assert "WATCHDOG" in stats["faults"]
+    assert_safe_end(stats)
+    assert_rows_kept(tmp_path / "run")
+
+
+def test_device_reset_mid_run(emulator, tmp_path):
+    cfg = hw_config("commands.hops=3")
+    em = emulator(cfg, clock="lockstep", faults=["reset:0.6"])
+    res = hw(cfg, em.url, tmp_path / "run")
+    assert res.status == "aborted" and res.summary["end"] == "device_reset", res.reason
+    assert res.summary["disarm_acked"] is True
+    assert res.summary["seq_discontinuities"] == 1
+    assert len(res.steps) == 1 and status(tmp_path / "run")["reason"].startswith("device reset")
+    stats = em.stats()
+    assert stats["device"]["resets"] == 1
+    assert_safe_end(stats)
+    assert_rows_kept(tmp_path / "run")
+
+
+def test_ctrl_c_ends_the_run_safely(emulator, tmp_path):
+    cfg = hw_config()
+    em = emulator(cfg, clock="lockstep")
+    out = tmp_path / "run"
+    p = subprocess.Popen(CLI + ["run-hardware", "configs/apex_height.yaml", "--port", em.url, "--yes",
+                                "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if (out / "steps.csv").exists() and len(rows(out / "steps.csv")) >= 1:
+                break
+            time.sleep(0.05)
+        else:
+            pytest.fail("the run did not get going")
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 1, err
+    st = status(out)
+    assert st["status"] == "interrupted" and st["hops"] >= 1 and "interrupted" in st["reason"]
+    s = summary(out)
+    assert s["disarm_acked"] is True and s["end"] == "interrupted"
+    assert len(rows(out / "steps.csv")) == st["hops"]
+    assert_rows_kept(out)
+    assert_safe_end(em.stats())
+
+
+def test_protocol_or_firmware_mismatch_refuses_to_arm(emulator, tmp_path):
+    cfg = hw_config("commands.hops=1")
+    em = emulator(cfg, clock="lockstep", device=DeviceConfig(protocol_major=2))
+    res = hw(cfg, em.url, tmp_path / "proto")
+    assert res.status == "aborted" and res.summary["end"] == "protocol_mismatch"
+    assert "major versions must match" in res.reason and "nothing was armed" in res.reason
+    em2 = emulator(cfg, clock="lockstep", device=DeviceConfig(firmware=(1, 2, 0)))
+    res2 = hw(cfg, em2.url, tmp_path / "fw", min_firmware=(2, 0, 0))
+    assert res2.status == "aborted" and "older than the required 2.0.0" in res2.reason
+    for e in (em, em2):
+        stats = e.stats()
+        assert stats["device"]["commands_applied"] == 0 and not stats["released"]
+        assert "armed" not in [ev["kind"] for ev in stats["events"]]
+    assert status(tmp_path / "proto")["status"] == "aborted"
+
+
+def test_no_arming_without_confirmation(emulator, tmp_path):
+    cfg = hw_config("commands.hops=1")
+    em = emulator(cfg, clock="lockstep")
+    asked = []
+    res = hw(cfg, em.url, tmp_path / "no", assume_yes=False, confirm=lambda q: asked.append(q) or False)
+    assert res.status == "aborted" and res.summary["end"] == "not_confirmed"
+    assert "0x4B4E5246" in asked[0] and "15 A" in asked[0]
+    assert "armed" not in [ev["kind"] for ev in em.stats()["events"]]
+    res = hw(cfg, em.url, tmp_path / "yes", assume_yes=False, confirm=lambda q: True)
+    assert res.status == "completed"
+
+
+def test_current_above_u_max_never_leaves_the_host(emulator, tmp_path):
+    cfg = hw_config("commands.hops=1")
+    # This device would apply up to 30 A: only the host's clamp keeps the 15 A stance demand at 5 A.
+    em = emulator(cfg, clock="lockstep", device=DeviceConfig(u_max_A=30.0, overcurrent_A=32.0))
+    res = hw(cfg, em.url, tmp_path / "run", u_max_A=5.0)
+    assert res.status in ("completed", "fell"), res.reason
+    cmds = [c for c in rows(tmp_path / "run" / "commands.csv") if c["kind"] == "control"]
+    assert max(abs(float(c["u_leg_req"])) for c in cmds) > 10.0
+    assert max(max(abs(int(c["u_leg_mA"])), abs(int(c["u_hip_mA"]))) for c in cmds) == 5000
+    assert res.summary["clamped_commands"] > 0
+    assert em.stats()["max_abs_current_A"] == 5.0
+
+
+def test_dry_run_sends_only_zero_current(emulator, tmp_path):
+    cfg = hw_config("commands.hops=1")
+    em = emulator(cfg, clock="lockstep")
+    res = hw(cfg, em.url, tmp_path / "run", dry_run=True)
+    assert res.status in ("fell", "aborted")  # nothing holds it up
+    cmds = rows(tmp_path / "run" / "commands.csv")
+    assert cmds and all(c["u_leg_mA"] == "0" and c["u_hip_mA"] == "0" and c["flags"] == "1" for c in cmds)
+    assert em.stats()["max_abs_current_A"] == 0.0
+    assert json.loads((tmp_path / "run" / "metadata.json").read_text())["hardware"]["dry_run"] is True
+
+
+def test_consecutive_missed_deadlines_abort(emulator, tmp_path, monkeypatch):
+    from frankctl.hardware.link import HostLink
+
+    cfg = hw_config("commands.hops=1")
+    em = emulator(cfg, clock="realtime", device=DeviceConfig(watchdog_ms=500))
+    slow_after = time.perf_counter() + 0.1
+
+    def slow_send(self, *a, _orig=HostLink.send_command, **kw):
+        if time.perf_counter() > slow_after:
+            time.sleep(0.0015)  # every command now reaches the device after its next tick
+        return _orig(self, *a, **kw)
+
+    monkeypatch.setattr(HostLink, "send_command", slow_send)
+    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg, 5))
+    assert res.status == "aborted" and res.summary["end"] == "missed_deadlines", res.reason
+    assert res.summary["max_consecutive_missed"] == 5
+    assert_safe_end(em.stats())
+    assert_rows_kept(tmp_path / "run")
