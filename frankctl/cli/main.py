@@ -1,6 +1,7 @@
 """The frankctl command line: one typer app, one sub-app per command group."""
 import typer
 
+from frankctl.cli.hardware_cmd import emulate, run_hardware
 from frankctl.cli.report_cmd import report_command
 from frankctl.cli.simulate_cmd import simulate
 from frankctl.cli.sweep_cmd import sweep_command
@@ -9,6 +10,8 @@ from frankctl.cli.sysid_cmd import sysid_app
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Simulate, run, identify and report 4th-order PFL control of the FRANK hopper.")
 app.command("simulate")(simulate)
+app.command("run-hardware")(run_hardware)
+app.command("emulate")(emulate)
 app.command("report")(report_command)
 app.command("sweep")(sweep_command)
 app.add_typer(sysid_app, name="sysid", help="Identify the robot's parameters from logged data.")
