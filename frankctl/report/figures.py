@@ -226,6 +226,8 @@ def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
 def apex_tracking(run: RunDir) -> Figure:
     _require(run.steps, ("step", "h_cmd", "h_apex"), "steps.csv")
     st = run.steps
+    if not np.any(np.isfinite(st["h_cmd"])):
+        raise Skip("no apex commands (a step-length run)")
     has_err = "apex_error_pct" in st
     has_xd = "xdot_apex" in st
     n = 1 + has_err + has_xd
