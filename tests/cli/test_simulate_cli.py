@@ -73,3 +73,14 @@ def test_missing_config_file_exits_2(tmp_path):
     r = runner.invoke(app, ["simulate", str(tmp_path / "nope.yaml")])
     assert r.exit_code == 2
     assert "not found" in r.output
+
+
+def test_simulate_report_flag_writes_the_report_into_the_run(tmp_path):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "apex_height.yaml"), "--set", "commands.hops=3",
+                            "--out", str(out), "--report", "-q"])
+    assert r.exit_code == 0, r.output
+    page = out / "report" / "report.html"
+    assert page.stat().st_size > 10_000
+    assert (out / "report" / "fig5_apex_tracking.png").stat().st_size > 1000
+    assert "data:image/png;base64," in page.read_text()
