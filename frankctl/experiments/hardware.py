@@ -18,7 +18,6 @@ import contextlib
 import gc
 import math
 import signal
-import socket
 import threading
 import time
 import traceback
@@ -203,15 +202,6 @@ def warm_host(cfg: ExperimentConfig) -> None:
     rk4_step(0, pack(ctrl.est, 0), 0.0, 0.0, 1e-4, ctrl.p)
 
 
-def _nodelay(link: HostLink) -> None:
-    # pyserial's socket:// leaves Nagle on, which can hold a 15-byte COMMAND back for a
-    # delayed ACK; nothing on a serial port corresponds to it.
-    sock = getattr(getattr(link, "_ser", None), "_socket", None)
-    if isinstance(sock, socket.socket):
-        with contextlib.suppress(OSError):
-            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-
-
 @contextlib.contextmanager
 def _stop_signals():
     """SIGTERM ends a run like Ctrl-C (a KeyboardInterrupt), so `kill` also disarms cleanly."""
@@ -302,7 +292,6 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
         with _stop_signals():
             link = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run, expect_device_id=expect_device_id,
                             min_firmware=min_firmware)
-            _nodelay(link)
             ident = link.connect(timeout_s=connect_timeout_s)
             hw_meta["device"] = _ident_dict(ident)
             hw_meta["u_max_A"] = link.u_max_A

@@ -15,7 +15,8 @@ socket, an in-memory pipe in tests) and both emulator clocks:
 Safety rules enforced here, whatever the host sends: zero current until an explicit ARM; a
 HELLO, a DISARM, any fault, or a reset disarm; the watchdog (no valid COMMAND for
 ``watchdog_ms`` while armed) zeroes the current and latches WATCHDOG, which only CLEAR_FAULT
-followed by ARM undoes. Currents are clamped to the device's own ``u_max`` as a second line
+followed by ARM undoes, and it keeps running after the link is gone (:meth:`disconnect` stops
+only communication). Currents are clamped to the device's own ``u_max`` as a second line
 behind the host's clamp.
 
 Times are integer microseconds on the caller's clock (``now_us``).
@@ -165,7 +166,9 @@ class DeviceProtocol:
     Every public method returns the bytes due for transmission at ``now_us`` (possibly
     empty); when ``delay_tx_us`` holds frames back, call :meth:`service` to collect them
     (``next_output_us`` says when). Once :attr:`disconnected` is true the caller should close
-    its transport.
+    its transport but keep calling :meth:`tick`: the link is gone, the firmware is not, and its
+    watchdog must still zero the current and latch WATCHDOG (a host that vanished sends no
+    more commands).
     """
 
     def __init__(self, plant: Plant, config: DeviceConfig | None = None,
@@ -245,8 +248,11 @@ class DeviceProtocol:
         self._stall_until_us = now_us + duration_us
 
     def disconnect(self) -> None:
+        """The link is gone for good: no bytes in or out from now on. Only communication
+        stops; the tick (sensors, fault latching, the watchdog) keeps running."""
         self.disconnected = True
         self._tx_queue.clear()
+        self._rx_pending.clear()
 
     def reset(self, now_us: int) -> bytes:
         """Reboot: disarmed, zero current, RESET latched, sequence numbers from 0."""
@@ -259,7 +265,7 @@ class DeviceProtocol:
         """Bytes received from the host. Commands take effect immediately."""
         self._scheduled(now_us)
         if self.disconnected:
-            return b""
+            data = b""  # nothing arrives over a pulled cable
         if data and self._chance("corrupt_rx", self.fault_config.corrupt_rx):
             b = bytearray(data)
             b[self._rng.randrange(len(b))] ^= self._rng.randrange(1, 256)
@@ -271,9 +277,9 @@ class DeviceProtocol:
     def service(self, now_us: int) -> bytes:
         """Everything but the tick: scheduled faults, watchdog, buffered input, due output."""
         self._scheduled(now_us)
+        self._check_watchdog(now_us)  # before anything else, connected or not
         if self.disconnected:
             return b""
-        self._check_watchdog(now_us)
         if not self.stalled(now_us) and self._rx_pending:
             data = bytes(self._rx_pending)
             self._rx_pending.clear()
@@ -284,8 +290,6 @@ class DeviceProtocol:
     def tick(self, now_us: int) -> bytes:
         """One device control tick: watchdog, sensors, fault latching, TELEMETRY."""
         out = self.service(now_us)
-        if self.disconnected:
-            return b""
         self.stats.ticks += 1
         sample = self.plant.read_raw()
         active = int(sample.faults)
@@ -297,8 +301,8 @@ class DeviceProtocol:
         if self.faults and self.armed:
             self._disarm()
         self.plant.apply_current(*self.setpoint_A)
-        if self.stalled(now_us):
-            return out
+        if self.stalled(now_us) or self.disconnected:
+            return out  # no telemetry, but the safety work above has run
         flags = (TelemetryFlags.ARMED if self.armed else 0) | (TelemetryFlags.CONTACT if sample.contact else 0) \
             | (TelemetryFlags.SESSION if self.session else 0)
         c = sample.counts

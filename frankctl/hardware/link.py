@@ -11,6 +11,7 @@ import math
 import os
 import random
 import select
+import socket
 import time
 import tty
 from collections import deque
@@ -97,6 +98,7 @@ class LinkStats:
     telemetry_overflow: int = 0    # dropped from the receive queue because nobody polled
     clamped_commands: int = 0
     commands_sent: int = 0
+    arm_acked_by_telemetry: int = 0  # ARMs whose ACK was lost, confirmed by an ARMED telemetry frame
 
     def as_dict(self) -> dict[str, int]:
         return asdict(self)
@@ -169,6 +171,7 @@ class HostLink:
             self._ser = serial.serial_for_url(url, baudrate=baudrate, timeout=0)
         except (serial.SerialException, OSError, ValueError) as e:
             raise LinkDisconnected(f"cannot open {url}: {e}") from e
+        self._set_nodelay()
         self._fd = self._fileno()
         self.decoder = FrameDecoder()
         self.rx_seq = SeqTracker()
@@ -177,6 +180,7 @@ class HostLink:
         self.scaling = EncoderScaling()
         self.tx_seq = random.getrandbits(16)  # a restarted host does not look like a replay
         self._telemetry: deque[TelemetrySample] = deque(maxlen=telemetry_queue)
+        self._telemetry_rx = 0  # TELEMETRY frames ingested, ever (tells "after this request")
         self._acks: deque[Ack] = deque(maxlen=64)
         self._idents: deque[Ident | ForeignVersion] = deque(maxlen=16)
         self._pending_nonce: int | None = None
@@ -272,11 +276,41 @@ class HostLink:
         """Clear latched faults; the ACK's status is REFUSED_FAULT if a cause persists."""
         return self._request(ClearFault(), timeout_s)
 
-    def arm(self, timeout_s: float = 1.0) -> Ack:
-        """Allow currents. The caller must send commands within the device watchdog time after this returns."""
+    def arm(self, timeout_s: float = 1.0, retry_s: float = 0.1) -> Ack:
+        """Allow currents. The caller must send commands within the device watchdog time after this returns.
+
+        The acknowledgement is the ACK, or (if that was lost) the first TELEMETRY frame received
+        after the ARM with the ARMED flag set: the device is armed, and its watchdog (5 ms by
+        default) would trip long before a retry after ``retry_s``. Such a frame is answered at
+        once with a zero COMMAND, which feeds the watchdog, and is left in the telemetry queue
+        for the caller; the returned ACK is then synthesised from it (status OK). Only if
+        neither arrives within ``retry_s`` is ARM sent again (with a new seq).
+        """
         if self.ident is None:
             raise ArmRefused("not connected: arm only after a successful connect()")
-        ack = self._request(Arm(), timeout_s)
+        deadline = time.perf_counter() + timeout_s
+        sent: set[int] = set()  # an ACK to an earlier ARM of this call counts too
+        rx_before = self._telemetry_rx
+        while True:
+            seq = self._send(Arm())
+            sent.add(seq)
+            retry_at = min(deadline, time.perf_counter() + retry_s)
+            ack = None
+            while True:
+                ack = self._take_ack(int(Arm.TYPE), sent)
+                s = self.last_telemetry  # the newest: an armed frame followed by an unarmed one is not armed
+                if ack is None and self._telemetry_rx > rx_before and s is not None and s.armed:
+                    self.send_command(0.0, 0.0, s.seq)  # feed the watchdog now, not after a retry
+                    self.stats.arm_acked_by_telemetry += 1
+                    ack = Ack(int(Arm.TYPE), seq, int(AckStatus.OK), s.faults, True)
+                now = time.perf_counter()
+                if ack is not None or now >= retry_at:
+                    break
+                self._wait_and_pump(retry_at - now)
+            if ack is not None:
+                break
+            if time.perf_counter() >= deadline:
+                raise LinkTimeout(f"no ACK to ARM from {self.url} within {timeout_s:.3g} s")
         if ack.status != AckStatus.OK:
             why = {AckStatus.REFUSED_FAULT: f"latched faults {fault_names(ack.faults)}",
                    AckStatus.REFUSED_NO_SESSION: "no session (HELLO not accepted)"}.get(ack.status, f"status {ack.status}")
@@ -382,16 +416,38 @@ class HostLink:
             seq = self._send(msg)
             retry_at = min(deadline, time.perf_counter() + retry_s)
             while True:
-                for ack in list(self._acks):
-                    if ack.acked_seq == seq and ack.acked_type == int(msg.TYPE):
-                        self._acks.remove(ack)
-                        return ack
+                ack = self._take_ack(int(msg.TYPE), {seq})
+                if ack is not None:
+                    return ack
                 now = time.perf_counter()
                 if now >= retry_at:
                     break
                 self._wait_and_pump(retry_at - now)
             if time.perf_counter() >= deadline:
                 raise LinkTimeout(f"no ACK to {msg.TYPE.name} from {self.url} within {timeout_s:.3g} s")
+
+    def _take_ack(self, msg_type: int, seqs: set[int]) -> Ack | None:
+        for ack in self._acks:
+            if ack.acked_type == msg_type and ack.acked_seq in seqs:
+                self._acks.remove(ack)
+                return ack
+        return None
+
+    def _set_nodelay(self) -> None:
+        """TCP_NODELAY on ``socket://`` ports: with Nagle on, a 15-byte COMMAND can wait for
+        the ACK of the previous segment (up to a delayed-ACK timeout, tens of ms), far past
+        the 1 ms deadline. Nothing on a serial port corresponds to it.
+
+        pyserial (3.5) has no public option for this, neither in the URL nor on the object,
+        so this reaches into its ``socket://`` handler's ``_socket`` attribute. If a future
+        pyserial renames it, nothing breaks; the link is only slower.
+        """
+        sock = getattr(self._ser, "_socket", None)
+        if isinstance(sock, socket.socket) and sock.family in (socket.AF_INET, socket.AF_INET6):
+            try:
+                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            except OSError:
+                pass
 
     def _wait_and_pump(self, timeout_s: float) -> None:
         if self._fd is not None:
@@ -438,6 +494,7 @@ class HostLink:
             if verdict is SeqVerdict.STALE:
                 continue  # older than what we already acted on
             if isinstance(msg, Telemetry):
+                self._telemetry_rx += 1
                 if len(self._telemetry) == self._telemetry.maxlen:
                     self.stats.telemetry_overflow += 1
                 sample = TelemetrySample(fr.seq, msg, counts_to_si(self.scaling, msg.counts),

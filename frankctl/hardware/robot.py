@@ -293,9 +293,10 @@ class HardwareRobot:
             try:
                 link.arm()
             except ArmRefused as e:
-                # A lost ACK makes HostLink repeat ARM after 100 ms, by when the device, armed by
-                # the first one and sent no command, has tripped its watchdog. Nothing has moved:
-                # clear that and arm again; any other fault stops the run.
+                # HostLink takes an ARMED sample for a lost ACK and feeds the watchdog at once;
+                # only if that sample was lost too does it repeat ARM after 100 ms, by when the
+                # device, armed by the first one and sent no command, has tripped its watchdog.
+                # Nothing has moved: clear that and arm again; any other fault stops the run.
                 if e.ack is None or e.ack.faults != Fault.WATCHDOG or attempt == self.max_resends:
                     raise RunAborted("arm_refused", str(e)) from e
                 link.clear_fault()

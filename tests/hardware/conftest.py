@@ -87,8 +87,9 @@ class PtyDevice:
         next_tick = 0
         while not self._stop.is_set():
             timeout = 0.01 if self.clock == "lockstep" else max(0.0, (next_tick - self.now_us()) / 1e6)
+            rl = [self.master] if self._master_open else []
             try:
-                ready, _, _ = select.select([self.master], [], [], timeout)
+                ready = select.select(rl, [], [], timeout)[0] if rl else (time.sleep(timeout) or [])
             except (OSError, ValueError):
                 return
             data = b""
@@ -115,11 +116,12 @@ class PtyDevice:
                         next_tick += tick_us
                         if next_tick < now:
                             next_tick = now + tick_us  # overran: skip ticks rather than burst
-                self._write(out)
-                if self.dev.disconnected:
+                if self._master_open:
+                    self._write(out)
+                if self.dev.disconnected and self._master_open:
                     os.close(self.master)  # the host's next read fails like a pulled cable
                     self._master_open = False
-                    return
+                    # ... and the device keeps ticking: its watchdog must still stop the motors
 
 
 @pytest.fixture

@@ -235,3 +235,44 @@ def test_stall_trips_watchdog(fake_plant):
         h.send(Command(3000, 0, 0, 0), t)  # buffered, not processed: the firmware is hung
         h.tick(t)
     assert plant.u == (0.0, 0.0) and dev.faults & Fault.WATCHDOG
+
+
+def test_disconnected_armed_device_still_trips_its_watchdog(fake_plant):
+    # The host vanished with the device armed at 3 A: whatever the transport does, the tick
+    # must zero the current and latch WATCHDOG within watchdog_ms of the last command.
+    dev, plant = make(fake_plant, watchdog_ms=5)
+    h = Host(dev)
+    h.open_and_arm(0)
+    h.send(Command(3000, 0, 0, 0), 1000)
+    h.tick(1000)
+    dev.disconnect()
+    for t in range(2000, 6001, 1000):
+        assert dev.tick(t) == b""          # no telemetry over a pulled cable ...
+        assert dev.armed and plant.u == (3.0, 0.0)  # ... and within watchdog_ms it holds
+    assert dev.on_bytes(encode_frame(Command(3000, 0, 0, 0), h.seq), 6000) == b""  # nothing arrives
+    assert dev.stats.commands_received == 1
+    assert dev.tick(6001) == b""           # 1000 + 5000 us passed: trip
+    assert not dev.armed and plant.u == (0.0, 0.0) and dev.setpoint_mA == (0, 0)
+    assert dev.faults & Fault.WATCHDOG and dev.stats.watchdog_trips == 1
+    for t in range(7000, 20_000, 1000):
+        dev.tick(t)
+    assert dev.faults & Fault.WATCHDOG and plant.u == (0.0, 0.0)  # latched, stays zero
+
+
+def test_scheduled_disconnect_while_armed_trips_the_watchdog(fake_plant):
+    dev, plant = make(fake_plant, watchdog_ms=5, faults=FaultConfig(disconnect_at_us=3000))
+    h = Host(dev)
+    h.open_and_arm(0)
+    for t in range(0, 3000, 1000):
+        h.send(Command(2000, -1000, 0, 0), t)
+        h.tick(t)
+    assert plant.u == (2.0, -1.0)
+    # From 3000 us on nothing arrives: the host keeps "sending", the device never sees it.
+    for t in range(3000, 8000, 500):
+        assert dev.on_bytes(encode_frame(Command(2000, -1000, 0, 0), h.seq), t) == b""
+        h.seq += 1
+        if t % 1000 == 0:
+            assert dev.tick(t) == b""
+    assert dev.disconnected and dev.stats.commands_received == 3
+    # Last command at 2000 us: tripped by 7000 us at the latest.
+    assert not dev.armed and plant.u == (0.0, 0.0) and dev.faults & Fault.WATCHDOG

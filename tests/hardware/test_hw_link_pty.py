@@ -222,3 +222,79 @@ def test_lockstep_clock_one_tick_per_command(pty_device):
         assert link.stats.telemetry_superseded == 0
         link.disarm()
     assert dev.dev.stats.watchdog_trips == 0
+
+
+def test_disconnected_armed_device_zeroes_within_watchdog(pty_device):
+    dev = pty_device(config=DeviceConfig(watchdog_ms=20))
+    link = HostLink(dev.path, u_max_A=15.0)
+    link.connect()
+    link.clear_fault()
+    link.arm()
+    exchange(link, 20, u_leg=2.0)
+    assert wait_for(lambda: dev.plant.u == (2.0, -0.5))
+    with dev.lock:
+        dev.dev.disconnect()
+        t_cut = time.perf_counter()
+    # The cable is out: nothing the host does reaches the device, only its watchdog can stop it.
+    assert wait_for(lambda: dev.plant.u == (0.0, 0.0), timeout_s=1.0)
+    t_zero = time.perf_counter()
+    with dev.lock:
+        assert dev.dev.faults & Fault.WATCHDOG and not dev.dev.armed
+        assert dev.dev.stats.watchdog_trips == 1
+    # 20 ms watchdog plus a tick, with slack for scheduling on a loaded box.
+    assert t_zero - t_cut < 0.020 + 0.030
+    assert dev._thread.is_alive()  # still ticking after the link closed
+    link.close()
+
+
+def _lose_arm_acks(dev, n=1):
+    """Drop the device's next n ACKs to ARM on the wire (its drop_tx injection, aimed at them)."""
+    d = dev.dev
+    orig = d._ack
+    left = [n]
+
+    def lossy(req_type, req_seq, status, now_us):
+        if req_type == 0x02 and left[0] > 0:
+            left[0] -= 1
+            d.inject_drop_tx(1)
+        orig(req_type, req_seq, status, now_us)
+
+    d._ack = lossy
+
+
+def test_lost_arm_ack_is_answered_by_armed_telemetry(pty_device):
+    # A retry after 100 ms would come long after the 10 ms watchdog had tripped.
+    dev = pty_device(config=DeviceConfig(watchdog_ms=10))
+    with HostLink(dev.path, u_max_A=15.0) as link:
+        link.connect()
+        link.clear_fault()
+        _lose_arm_acks(dev)
+        sent_before = link.stats.commands_sent
+        t0 = time.perf_counter()
+        ack = link.arm()
+        took = time.perf_counter() - t0
+        assert ack.status == AckStatus.OK and ack.armed
+        assert link.stats.arm_acked_by_telemetry == 1 and dev.dev.stats.injected_tx_drops == 1
+        assert took < 0.1  # no retry
+        assert link.stats.commands_sent == sent_before + 1  # the zero command that fed the watchdog
+        exchange(link, 100, u_leg=1.0)
+        assert wait_for(lambda: dev.plant.u == (1.0, -0.5))
+        s = link.poll_telemetry(1.0)
+        assert s.armed and s.faults == 0
+        with dev.lock:
+            assert dev.dev.stats.watchdog_trips == 0
+        link.disarm()
+
+
+def test_lost_arm_is_retried(pty_device):
+    dev = pty_device(config=RELAXED)
+    with HostLink(dev.path, u_max_A=15.0) as link:
+        link.connect()
+        link.clear_fault()
+        with dev.lock:
+            dev.dev.inject_drop_rx(1)  # the ARM itself never reaches the firmware
+        t0 = time.perf_counter()
+        ack = link.arm()
+        assert ack.status == AckStatus.OK and ack.armed and time.perf_counter() - t0 >= 0.1
+        assert dev.dev.stats.injected_rx_drops == 1 and link.stats.arm_acked_by_telemetry == 0
+        link.disarm()

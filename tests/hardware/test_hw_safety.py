@@ -83,6 +83,8 @@ def test_socket_url(fake_plant):
     th.start()
     try:
         with HostLink(f"socket://127.0.0.1:{port}", u_max_A=15.0) as link:
+            # HostLink turns Nagle off itself: no caller has to reach into pyserial for it.
+            assert link._ser._socket.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) != 0
             link.connect()
             link.clear_fault()
             link.arm()
