@@ -120,8 +120,13 @@ def fit_cmd(
 @sysid_app.command("excite")
 def excite_cmd(
     config: Path = typer.Argument(..., help="excitation config, e.g. configs/sysid_excite.yaml", show_default=False),
-    port: Optional[str] = typer.Option(None, "--port", help="run on the robot over this serial port / URL "
-                                       "instead of in simulation"),
+    port: Optional[str] = typer.Option(None, "--port", help="run on the robot (or `frankctl emulate`) over this "
+                                       "serial port / pyserial URL instead of in simulation"),
+    baud: int = typer.Option(921_600, "--baud", help="with --port: serial baud rate"),
+    yes: bool = typer.Option(False, "--yes", help="with --port: arm and start every episode without asking"),
+    bench_clamped: bool = typer.Option(False, "--bench-clamped", help="with --port: state that the body is clamped "
+                                       "in a fixture during bench episodes (the host cannot see it; their rows get "
+                                       "held=1). Required if the config has bench episodes"),
     out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
     set_: list[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (chirp phases, drop heights, sensor noise)"),
@@ -130,16 +135,30 @@ def excite_cmd(
     from frankctl.sysid import logs as io
     from frankctl.sysid.excite import run_excitation
 
+    cmd = ["frankctl", "sysid", "excite", str(config)] + [a for s in set_ for a in ("--set", s)]
+    cmd += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
+    status, reason = "completed", ""
     with user_errors():
         cfg = io.load_excite_config(config, set_, seed)
         if port is not None:
-            _fail("excite", f"--port {port}: running the excitation on hardware needs the robot loop of "
-                  "`frankctl run-hardware` (issue 5), which is not there yet; run it in simulation (no --port) "
-                  "or record the same motions with run-hardware once it exists")
-        res = run_excitation(cfg)
-        cmd = ["frankctl", "sysid", "excite", str(config)] + [a for s in set_ for a in ("--set", s)]
-        cmd += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
-        path = io.write_excite_run(out, cfg, res, set_, cmd, stem=config.stem)
+            from frankctl.hardware.excite_link import check_hardware_config, run_excite_hardware
+
+            cmd += ["--port", port, "--baud", str(baud)] + (["--yes"] if yes else []) + (
+                ["--bench-clamped"] if bench_clamped else [])
+            try:
+                check_hardware_config(cfg, bench_clamped)
+            except SysidError as exc:
+                _fail("excite", str(exc))
+            hw = run_excite_hardware(cfg, port, baud=baud, assume_yes=yes, bench_clamped=bench_clamped,
+                                     confirm=lambda q: typer.confirm(q, default=False), out=out, overrides=set_,
+                                     argv=cmd, stem=config.stem,
+                                     on_episode=lambda e: err.print(f"episode {e['episode']} ({e['kind']}): "
+                                                                    f"{e['rows']} samples, {escape(e['ended'])}",
+                                                                    highlight=False))
+            res, path, status, reason = hw.result, hw.run_dir, hw.status, hw.reason
+        else:
+            res = run_excitation(cfg)
+            path = io.write_excite_run(out, cfg, res, set_, cmd, stem=config.stem)
     t = Table(title=f"excitation {path}")
     for c in ("episode", "kind", "samples", "ended"):
         t.add_column(c)
@@ -147,4 +166,6 @@ def excite_cmd(
         t.add_row(str(e["episode"]), e["kind"], str(e["rows"]), escape(e["ended"]))
     console.print(t)
     console.print(f"log: {path}\nfit it with: frankctl sysid fit {path} --params <robot params>", highlight=False)
-
+    if status != "completed":
+        _fail("excite", f"{status}: {reason} (zero current and DISARM were sent; the rows measured so far are in "
+                        f"{path})")

@@ -151,6 +151,67 @@ def _clip(u: float, u_max: float) -> float:
     return min(max(u, -u_max), u_max)
 
 
+class Profile:
+    """One episode's excitation currents from the measurements: the servos, chirps and steps.
+
+    The same object drives the simulation (:func:`run_excitation`) and the robot over the
+    serial link (``frankctl.hardware.excite_link``). ``phases`` are the episode's four chirp
+    phases; ``rng`` draws the bench's random current steps when they fall due; ``t_td`` is the
+    predicted first touch-down of a drop (inf on the bench). ``command`` is called once per
+    tick, in order, with ``tau`` the time since the episode started.
+    """
+
+    def __init__(self, cfg: "ExciteConfig", spec: "BenchEpisode | DropEpisode", phases: np.ndarray,
+                 rng: np.random.Generator, t_td: float):
+        model = cfg.robot
+        self.spec, self.phases, self.rng, self.t_td = spec, phases, rng, t_td
+        self.held = isinstance(spec, BenchEpisode)
+        self.dt, self.fc, self.u_max = 1.0 / cfg.rate_hz, cfg.velocity_cutoff_hz, model.u_max
+        k, kp_, gam = model.k, model.k_p, model.gamma
+        self.ff_flight = (k * (spec.La_set + model.c_main) + kp_ * (spec.La_set + model.c_tension)) / gam
+        self.ff_stance = (model.W_h + kp_ * (spec.La_set + model.c_tension)) / gam
+        self.step_u, self.next_step = 0.0, 0.0
+        self.rates: _Rates | None = None
+        self.thd_m = self.Lad_m = 0.0
+
+    def command(self, tau: float, meas: np.ndarray) -> tuple[float, float]:
+        """(u_leg, u_hip) [A], clipped to the model's u_max, for the measurement row ``meas``."""
+        spec, phases = self.spec, self.phases
+        q = np.array([meas[M_TH], meas[M_LA]])
+        if self.rates is None:
+            self.rates = _Rates(self.dt, self.fc, q)
+        thd_m, Lad_m = self.rates.update(q)
+        self.thd_m, self.Lad_m = float(thd_m), float(Lad_m)
+        contact = meas[M_CONTACT] > 0.5
+        T = spec.duration_s
+        if self.held:
+            if spec.sea_steps_A > 0 and tau >= self.next_step:
+                self.step_u = float(self.rng.uniform(-spec.sea_steps_A, spec.sea_steps_A))
+                self.next_step = tau + 0.25
+            u_leg = (self.ff_flight + spec.sea.kp * (spec.La_set - meas[M_LA]) - spec.sea.kd * Lad_m
+                     + chirp(spec.sea_chirp, tau, T, phases[0]) + self.step_u)
+            u_hip = 0.0
+        elif contact:
+            u_leg = (self.ff_stance + spec.sea.kp * (spec.La_set - meas[M_LA]) - spec.sea.kd * Lad_m
+                     + chirp(spec.sea_chirp_stance, tau, T, phases[1]))
+            u_hip = (-spec.hip.kp * meas[M_TH] - spec.hip.kd * thd_m
+                     + chirp(spec.hip_chirp_stance, tau, T, phases[2]))
+        else:
+            u_leg = (self.ff_flight + spec.sea.kp * (spec.La_set - meas[M_LA]) - spec.sea.kd * Lad_m
+                     + chirp(spec.sea_chirp_flight, tau, T, phases[3]))
+            u_hip = -spec.hip.kp * meas[M_TH] - spec.hip.kd * thd_m
+            if tau < self.t_td - spec.hip_quiet_s:
+                # the leg must be back near vertical before the foot lands
+                u_hip += chirp(spec.hip_chirp_flight, tau, T, phases[2])
+        return _clip(float(u_leg), self.u_max), _clip(float(u_hip), self.u_max)
+
+
+def episode_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """(episode draws: chirp phases, drop heights, bench steps; sensor noise), as the simulation uses them."""
+    a, b = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+    return a, b
+
+
 def run_excitation(cfg: ExciteConfig) -> ExciteResult:
     """Simulate every episode of the experiment; returns the log rows (no I/O)."""
     model = cfg.robot                       # what the excitation servos believe
@@ -162,9 +223,7 @@ def run_excitation(cfg: ExciteConfig) -> ExciteResult:
     sg[pl.SG_Y_MIN], sg[pl.SG_TH_MAX] = cfg.sim.y_min, math.radians(cfg.sim.theta_max_deg)
     sg[pl.SG_STANCE_MAX] = sg[pl.SG_FLIGHT_MAX] = 1e9
     sg[pl.SG_GROUND_MU] = model.ground_mu
-    rng_ep, rng_noise = (np.random.default_rng(s) for s in np.random.SeedSequence(cfg.seed).spawn(2))
-    u_max = model.u_max
-    k, kp_, gam = model.k, model.k_p, model.gamma
+    rng_ep, rng_noise = episode_rngs(cfg.seed)
 
     blocks: list[np.ndarray] = []
     episodes: list[dict] = []
@@ -194,41 +253,13 @@ def run_excitation(cfg: ExciteConfig) -> ExciteResult:
                 t_td = math.sqrt(2 * (h - model.L0) / model.g)
             ps[pl.PS_XF:pl.PS_XF + 8] = Xf
             ps[pl.PS_PHASE_T0] = t0
-            ff_flight = (k * (spec.La_set + model.c_main) + kp_ * (spec.La_set + model.c_tension)) / gam
-            ff_stance = (model.W_h + kp_ * (spec.La_set + model.c_tension)) / gam
-            step_u, next_step = 0.0, 0.0
-            rates = None
+            prof = Profile(cfg, spec, phases, rng_ep, t_td)
             ended = "completed"
             written = 0
             for i in range(n):
                 tau = i * dt
                 pl.sample_sensors(ps, sc, ring, noise[i], p_plant, meas)
-                q = np.array([meas[M_TH], meas[M_LA]])
-                if rates is None:
-                    rates = _Rates(dt, cfg.velocity_cutoff_hz, q)
-                thd_m, Lad_m = rates.update(q)
-                contact = meas[M_CONTACT] > 0.5
-                T = spec.duration_s
-                if held:
-                    if spec.sea_steps_A > 0 and tau >= next_step:
-                        step_u = float(rng_ep.uniform(-spec.sea_steps_A, spec.sea_steps_A))
-                        next_step = tau + 0.25
-                    u_leg = (ff_flight + spec.sea.kp * (spec.La_set - meas[M_LA]) - spec.sea.kd * Lad_m
-                             + chirp(spec.sea_chirp, tau, T, phases[0]) + step_u)
-                    u_hip = 0.0
-                elif contact:
-                    u_leg = (ff_stance + spec.sea.kp * (spec.La_set - meas[M_LA]) - spec.sea.kd * Lad_m
-                             + chirp(spec.sea_chirp_stance, tau, T, phases[1]))
-                    u_hip = (-spec.hip.kp * meas[M_TH] - spec.hip.kd * thd_m
-                             + chirp(spec.hip_chirp_stance, tau, T, phases[2]))
-                else:
-                    u_leg = (ff_flight + spec.sea.kp * (spec.La_set - meas[M_LA]) - spec.sea.kd * Lad_m
-                             + chirp(spec.sea_chirp_flight, tau, T, phases[3]))
-                    u_hip = -spec.hip.kp * meas[M_TH] - spec.hip.kd * thd_m
-                    if tau < t_td - spec.hip_quiet_s:
-                        # the leg must be back near vertical before the foot lands
-                        u_hip += chirp(spec.hip_chirp_flight, tau, T, phases[2])
-                u_leg, u_hip = _clip(u_leg, u_max), _clip(u_hip, u_max)
+                u_leg, u_hip = prof.command(tau, meas)
                 truth = pl.true_outputs(ps, p_plant)
                 r = rows[i]
                 r[_COL["t"]], r[_COL["step"]], r[_COL["phase"]] = ps[pl.PS_T], index, ps[pl.PS_PHASE]

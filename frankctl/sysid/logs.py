@@ -255,22 +255,40 @@ def load_excite_config(path: str | Path, overrides: list[str] | None = None,
 def write_excite_run(out: Path | None, cfg: ExciteConfig, result: ExciteResult, overrides: list[str], argv: list[str] | None,
                      stem: str = "sysid_excite", root: Path = Path("results")) -> Path:
     """A run directory in the run format (docs/run-format.md) holding the excitation log."""
-    from frankctl.runs import RunDir, clean_json
+    run = start_excite_run(out, cfg, overrides, argv, stem, root)
+    finish_excite_run(run, cfg, result)
+    return run.path
+
+
+def start_excite_run(out: Path | None, cfg: ExciteConfig, overrides: list[str], argv: list[str] | None,
+                     stem: str = "sysid_excite", root: Path = Path("results")):
+    """Create the run directory and its start files (config.yaml, overrides, metadata.json)."""
+    from frankctl.runs import RunDir
 
     run = RunDir.create(out, root, stem, cfg.seed)
     cfg_yaml = yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
     run.write_start(cfg_yaml, overrides, cfg.seed, cfg.kind, cfg.robot.params_hash(),
                     cfg.plant_params().params_hash(), argv)
+    return run
+
+
+def finish_excite_run(run, cfg: ExciteConfig, result: ExciteResult, status: str = "completed", reason: str = "",
+                      extra_summary: dict | None = None) -> None:
+    """trace.csv (the rows of ``result``), summary.json and status.json; closes the run."""
+    from frankctl.runs import clean_json
+
     try:
         stream = run.stream("trace.csv", result.columns)
-        stream.write_array(result.rows, fmt="%.10g")
+        if len(result.rows):
+            stream.write_array(result.rows, fmt="%.10g")
     finally:
         run.close()
     caught = [e for e in result.episodes if e["ended"] != "completed"]
     run.write_json("summary.json", clean_json({"kind": cfg.kind, "episodes": result.episodes,
-                                               "rows": int(len(result.rows))}))
-    run.write_status("completed", f"{len(caught)} episode(s) ended early" if caught else "", len(result.episodes))
-    return run.path
+                                               "rows": int(len(result.rows))} | (extra_summary or {})))
+    if status == "completed" and not reason and caught:
+        reason = f"{len(caught)} episode(s) ended early"
+    run.write_status(status, reason, len(result.episodes))
 
 
 # --------------------------------------------------------------------------- fit reports

@@ -116,7 +116,8 @@ def test_excite_writes_a_run_dir(tmp_path):
 
 def test_excite_errors(tmp_path):
     r = invoke("excite", EXCITE, "--port", "/dev/ttyACM0", "--out", tmp_path / "x")
-    assert r.exit_code == 2 and "`frankctl run-hardware` (issue 5)" in " ".join(r.output.split())
+    # the config has a bench episode: refused before the port is opened, nothing written
+    assert r.exit_code == 2 and "--bench-clamped" in " ".join(r.output.split()) and not (tmp_path / "x").exists()
     r = invoke("excite", EXCITE, "--set", "episodes.0.La_set=oops", "--out", tmp_path / "y")
     assert r.exit_code == 2 and "episodes.0" in r.output and "Traceback" not in r.output
     r = invoke("excite", tmp_path / "none.yaml")
