@@ -25,7 +25,7 @@ from frankctl.model import _equations as eq
 from frankctl.model.hybrid import takeoff_map
 from frankctl.params import P_L0, P_M_h, P_W_h, P_c_main, P_g, P_m_l
 from frankctl.planning.flight import STOP_APEX, predict_flight
-from frankctl.planning.reference import (R_LD_TO, R_TAU_TO, ref_add_segment, ref_bottom_time,
+from frankctl.planning.reference import (R_LD_TO, R_TAU_TO, move_duration, ref_add_move, ref_bottom_time,
                                          ref_closed_form, ref_eval, ref_find_takeoff, ref_init,
                                          ref_La, ref_set_blend, ref_start)
 
@@ -36,26 +36,10 @@ LA_SPRING_MARGIN = 2e-3  # [m] main-spring compression kept at take-off
 
 @njit(cache=True)
 def add_move(ref, dLa, t_at, v_max, a_max, centred):
-    """Append an actuator move by dLa [m]: accelerate at a_max, cruise at v_max, decelerate, hold.
-
-    The move starts at t_at, or is centred on t_at when ``centred`` (clipped to start >= 0).
-    """
-    dist = abs(dLa)
-    if dist <= 0.0:
-        return
-    sgn = 1.0 if dLa > 0.0 else -1.0
-    if dist >= v_max * v_max / a_max:
-        t_acc = v_max / a_max
-        t_cruise = (dist - v_max * v_max / a_max) / v_max
-    else:  # too short to reach v_max: triangular speed profile
-        t_acc = math.sqrt(dist / a_max)
-        t_cruise = 0.0
-    t1 = max(0.0, t_at - (t_acc + 0.5 * t_cruise)) if centred else t_at
-    ref_add_segment(ref, t1, 0.5 * sgn * a_max)
-    if t_cruise > 0.0:
-        ref_add_segment(ref, t1 + t_acc, 0.0)
-    ref_add_segment(ref, t1 + t_acc + t_cruise, -0.5 * sgn * a_max)
-    ref_add_segment(ref, t1 + 2.0 * t_acc + t_cruise, 0.0)
+    """Append an actuator move by dLa [m] (reference.ref_add_move) starting at t_at, or centred
+    on t_at when ``centred`` (clipped to start >= 0); returns its end time [s]."""
+    t1 = max(0.0, t_at - 0.5 * move_duration(dLa, v_max, a_max)) if centred else t_at
+    return ref_add_move(ref, t1, dLa, v_max, a_max)[0]
 
 
 @njit(cache=True)

@@ -34,9 +34,9 @@ from frankctl.params import (P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_ma
                              P_k, P_m_l)
 from frankctl.planning.apex import LA_SPRING_MARGIN
 from frankctl.planning.reference import R_LEN
+from frankctl.planning.reference import move_duration
 from frankctl.planning.slip import (SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK,
-                                    WK_USER, move_duration, new_workspace, slip_profile, slip_stance,
-                                    slip_takeoff)
+                                    WK_USER, new_workspace, slip_profile, slip_stance, slip_takeoff)
 
 # Row layout of a grid evaluation (SI units, radians).
 (RG_LA0, RG_SIGMA, RG_TS, RG_LA_LIMIT, RG_TAU_TO, RG_TH_TO, RG_THD_TO, RG_LD_TO, RG_XD_TO,

@@ -74,16 +74,63 @@ def _set_segment(ref, j, tau_start, L, Ld, La0, La1, La2):
 
 
 @njit(cache=True)
-def ref_add_segment(ref, tau_start, La2):
-    """Append a segment at tau_start with actuator acceleration 2*La2 [m/s^2]; L, Ld, La, Lad continuous."""
+def ref_push_segment(ref, tau, La2):
+    """Start a segment at tau with actuator half-acceleration La2 [m/s^2]; L, Ld, La, Lad continuous.
+
+    A segment starting where the last one starts replaces it, so zero-length holds never use a
+    slot. Returns False when the reference has no slot left.
+    """
     n = int(ref[R_NSEG])
-    pb = R_SEG0 + SEG_W * (n - 1)
-    s = tau_start - ref[pb]
+    b = R_SEG0 + SEG_W * (n - 1)
+    if tau <= ref[b] + 1e-12:
+        L, Ld, _, _, _ = _seg_eval(ref, n - 1, 0.0)
+        _set_segment(ref, n - 1, ref[b], L, Ld, ref[b + 1], ref[b + 2], La2)
+        return True
+    if n >= MAX_SEG:
+        return False
+    s = tau - ref[b]
     L, Ld, _, _, _ = _seg_eval(ref, n - 1, s)
-    La0 = ref[pb + 1] + (ref[pb + 2] + ref[pb + 3] * s) * s
-    La1 = ref[pb + 2] + 2.0 * ref[pb + 3] * s
-    _set_segment(ref, n, tau_start, L, Ld, La0, La1, La2)
+    La = ref[b + 1] + (ref[b + 2] + ref[b + 3] * s) * s
+    Lad = ref[b + 2] + 2.0 * ref[b + 3] * s
+    _set_segment(ref, n, tau, L, Ld, La, Lad, La2)
     ref[R_NSEG] = n + 1
+    return True
+
+
+@njit(cache=True)
+def ref_add_move(ref, t1, dist, v_max, a_max):
+    """Move the actuator by dist [m] from t1 (accelerate, cruise at v_max, decelerate, hold).
+
+    Returns (end time [s], start time of the first segment that did not fit, or inf).
+    """
+    d = abs(dist)
+    if d <= 0.0:
+        return t1, np.inf
+    sgn = 1.0 if dist > 0.0 else -1.0
+    if d >= v_max * v_max / a_max:
+        t_acc = v_max / a_max
+        t_cr = (d - v_max * v_max / a_max) / v_max
+    else:  # too short to reach v_max: triangular speed profile
+        t_acc = math.sqrt(d / a_max)
+        t_cr = 0.0
+    if not ref_push_segment(ref, t1, 0.5 * sgn * a_max):
+        return t1 + 2.0 * t_acc + t_cr, t1
+    if t_cr > 0.0 and not ref_push_segment(ref, t1 + t_acc, 0.0):
+        return t1 + 2.0 * t_acc + t_cr, t1 + t_acc
+    if not ref_push_segment(ref, t1 + t_acc + t_cr, -0.5 * sgn * a_max):
+        return t1 + 2.0 * t_acc + t_cr, t1 + t_acc + t_cr
+    if not ref_push_segment(ref, t1 + 2.0 * t_acc + t_cr, 0.0):
+        return t1 + 2.0 * t_acc + t_cr, t1 + 2.0 * t_acc + t_cr
+    return t1 + 2.0 * t_acc + t_cr, np.inf
+
+
+@njit(cache=True)
+def move_duration(dist, v_max, a_max):
+    """Duration [s] of an actuator move by dist [m] under the speed and acceleration limits."""
+    d = abs(dist)
+    if d >= v_max * v_max / a_max:
+        return v_max / a_max + d / v_max
+    return 2.0 * math.sqrt(d / a_max)
 
 
 @njit(cache=True)

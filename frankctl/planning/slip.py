@@ -33,7 +33,7 @@ from numba import njit
 from frankctl.model import _equations as eq
 from frankctl.params import (P_J_l, P_L0, P_M_h, P_W_h, P_b3, P_c_main, P_d_l, P_g, P_k, P_m_l)
 from frankctl.planning.reference import (MAX_SEG, R_C, R_NSEG, R_OMEGA, R_SEG0, SEG_W, _seg_eval,
-                                         _set_segment, ref_init, ref_La)
+                                         _set_segment, move_duration, ref_add_move, ref_init, ref_La)
 
 # Chosen by measurement (docs/slip.md, "Choosing the order"): order 2 is where the take-off
 # angle error stops falling (order 3 changes it by < 10 %, order 1 is 4-25x worse); 40 ms
@@ -71,68 +71,6 @@ def new_workspace():
     return np.zeros(WK_LEN)
 
 
-# --------------------------------------------------------------------------- actuator profile
-
-@njit(cache=True)
-def _push(ref, tau, La2):
-    """Start a segment at tau with actuator half-acceleration La2 [m/s^2]; L, Ld, La, Lad continuous.
-
-    A segment starting where the last one starts replaces it, so zero-length holds never use a
-    slot. Returns False when the reference has no slot left.
-    """
-    n = int(ref[R_NSEG])
-    b = R_SEG0 + SEG_W * (n - 1)
-    if tau <= ref[b] + 1e-12:
-        L, Ld, _, _, _ = _seg_eval(ref, n - 1, 0.0)
-        _set_segment(ref, n - 1, ref[b], L, Ld, ref[b + 1], ref[b + 2], La2)
-        return True
-    if n >= MAX_SEG:
-        return False
-    s = tau - ref[b]
-    L, Ld, _, _, _ = _seg_eval(ref, n - 1, s)
-    La = ref[b + 1] + (ref[b + 2] + ref[b + 3] * s) * s
-    Lad = ref[b + 2] + 2.0 * ref[b + 3] * s
-    _set_segment(ref, n, tau, L, Ld, La, Lad, La2)
-    ref[R_NSEG] = n + 1
-    return True
-
-
-@njit(cache=True)
-def _move(ref, t1, dist, v_max, a_max):
-    """Move the actuator by dist [m] from t1 (accelerate, cruise at v_max, decelerate, hold).
-
-    Returns (end time [s], start time of the first segment that did not fit, or inf).
-    """
-    d = abs(dist)
-    if d <= 0.0:
-        return t1, np.inf
-    sgn = 1.0 if dist > 0.0 else -1.0
-    if d >= v_max * v_max / a_max:
-        t_acc = v_max / a_max
-        t_cr = (d - v_max * v_max / a_max) / v_max
-    else:  # too short to reach v_max: triangular speed profile
-        t_acc = math.sqrt(d / a_max)
-        t_cr = 0.0
-    if not _push(ref, t1, 0.5 * sgn * a_max):
-        return t1 + 2.0 * t_acc + t_cr, t1
-    if t_cr > 0.0 and not _push(ref, t1 + t_acc, 0.0):
-        return t1 + 2.0 * t_acc + t_cr, t1 + t_acc
-    if not _push(ref, t1 + t_acc + t_cr, -0.5 * sgn * a_max):
-        return t1 + 2.0 * t_acc + t_cr, t1 + t_acc + t_cr
-    if not _push(ref, t1 + 2.0 * t_acc + t_cr, 0.0):
-        return t1 + 2.0 * t_acc + t_cr, t1 + 2.0 * t_acc + t_cr
-    return t1 + 2.0 * t_acc + t_cr, np.inf
-
-
-@njit(cache=True)
-def move_duration(dist, v_max, a_max):
-    """Duration [s] of an actuator move by dist [m] under the speed and acceleration limits."""
-    d = abs(dist)
-    if d >= v_max * v_max / a_max:
-        return v_max / a_max + d / v_max
-    return 2.0 * math.sqrt(d / a_max)
-
-
 @njit(cache=True)
 def slip_profile(ref, L_td, Ld_td, La_td, L_a0, t_s, v_max, a_max, La_top, p):
     """Fill ``ref`` with L_lin from touch-down: to L_a0 at v_max, hold, from t_s towards La_top.
@@ -147,10 +85,10 @@ def slip_profile(ref, L_td, Ld_td, La_td, L_a0, t_s, v_max, a_max, La_top, p):
     ref_init(ref, p)
     _set_segment(ref, 0, 0.0, L_td, Ld_td, La_td, 0.0, 0.0)
     ref[R_NSEG] = 1
-    t_end1, full = _move(ref, 0.0, L_a0 - La_td, v_max, a_max)
+    t_end1, full = ref_add_move(ref, 0.0, L_a0 - La_td, v_max, a_max)
     ts = max(t_s, t_end1)
     if full == np.inf and La_top != L_a0:
-        _, full = _move(ref, ts, La_top - L_a0, v_max, a_max)
+        _, full = ref_add_move(ref, ts, La_top - L_a0, v_max, a_max)
     return ts, full
 
 
