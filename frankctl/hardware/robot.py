@@ -49,9 +49,10 @@ from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF
                                      C_SAT, C_UHIP, C_ULEG, E_L, E_LA, E_LAD, E_LD, E_LEN, E_PHASE, E_T,
                                      E_TH, E_THD, E_UHIP, E_ULEG, E_X, E_XD, E_Y, E_YD, E_FOOTX, E_FOOTY,
                                      M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y)
-from frankctl.estimation import pack, rk4_step
+from frankctl.estimation import pack
 from frankctl.experiments.arrays import sim_array
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf
+from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_step
 from frankctl.sim import plant as pl
 
 from .link import (HostLink, LinkDisconnected, LinkError, LinkTimeout, SafetyLimits, SafetyMonitor,
@@ -99,39 +100,16 @@ class _Event:
     dt: float            # from that estimate to the sample
 
 
-def _locate(phase: int, X: np.ndarray, u_leg: float, u_hip: float, h: float, guard, p: np.ndarray):
-    """(m, X(m)) with guard(X(m)) = 0 for m in (0, h] along the model, or None if it does not cross.
-
-    Regula falsi with the Illinois step, as tight as the simulator's event location.
-    """
-    g0 = guard(X)
-    X1 = rk4_step(phase, X, u_leg, u_hip, h, p)
-    g1 = guard(X1)
+def _locate(phase: int, X: np.ndarray, u_leg: float, u_hip: float, h: float, which: int, ground_y: float,
+            p: np.ndarray):
+    """(m, X(m)) with the guard ``which`` (model.integrate) crossing zero for m in (0, h] along the
+    model, or None if it does not cross; the simulator's own event location."""
+    g0 = guard(phase, X, which, ground_y, p)
+    g1 = guard(phase, rk4_step(phase, X, u_leg, u_hip, h, p), which, ground_y, p)
     if (g0 > 0.0) == (g1 > 0.0) or not (math.isfinite(g0) and math.isfinite(g1)):
         return None
-    a, b, ga, gb = 0.0, h, g0, g1
-    m, Xm, side = h, X1, 0
-    for _ in range(60):
-        m_new = b - gb * (b - a) / (gb - ga)
-        if not a < m_new < b:
-            m_new = 0.5 * (a + b)
-        Xm = rk4_step(phase, X, u_leg, u_hip, m_new, p)
-        gm = guard(Xm)
-        done = gm == 0.0 or abs(m_new - m) < 1e-13
-        m = m_new
-        if done:
-            break
-        if (gm > 0.0) == (gb > 0.0):
-            b, gb = m, gm
-            if side == -1:
-                ga *= 0.5
-            side = -1
-        else:
-            a, ga = m, gm
-            if side == 1:
-                gb *= 0.5
-            side = 1
-    return m, Xm
+    m = locate_event(phase, X, u_leg, u_hip, h, g0, g1, which, ground_y, p)
+    return m, rk4_step(phase, X, u_leg, u_hip, m, p)
 
 
 class HardwareRobot:
@@ -442,26 +420,25 @@ class HardwareRobot:
 
     def _locate_event(self, est: np.ndarray) -> None:
         ev, self._event = self._event, None
-        hs, p, L0, prev = self.hs, self.p, self.L0, ev.prev
+        hs, p, prev = self.hs, self.p, ev.prev
         if not ev.dt > 0.0:
             return
         u_leg, u_hip, t0 = prev[E_ULEG], prev[E_UHIP], prev[E_T]
         if ev.kind == "td":
             foot_y = hs[pl.HS_GROUND_Y]
-            hit = _locate(FLIGHT, pack(prev, FLIGHT), u_leg, u_hip, ev.dt,
-                          lambda X: X[1] - L0 * math.cos(X[2]) - foot_y, p)
+            hit = _locate(FLIGHT, pack(prev, FLIGHT), u_leg, u_hip, ev.dt, GUARD_CONTACT, foot_y, p)
             if hit is not None:
                 m, X = hit
                 hs[pl.HS_T_TD], hs[pl.HS_THETA_TD] = t0 + m, X[2]
                 self._phase_t0 = t0 + m
         elif ev.kind == "to":
-            hit = _locate(STANCE, pack(prev, STANCE), u_leg, u_hip, ev.dt, lambda X: X[1] - L0, p)
+            hit = _locate(STANCE, pack(prev, STANCE), u_leg, u_hip, ev.dt, GUARD_CONTACT, 0.0, p)
             if hit is not None:
                 m, X = hit
                 hs[pl.HS_T_TO], hs[pl.HS_LD_TO], hs[pl.HS_THETA_TO] = t0 + m, X[4], X[0]
                 self._phase_t0 = t0 + m
         else:
-            hit = _locate(FLIGHT, pack(prev, FLIGHT), u_leg, u_hip, ev.dt, lambda X: X[5], p)
+            hit = _locate(FLIGHT, pack(prev, FLIGHT), u_leg, u_hip, ev.dt, GUARD_APEX, 0.0, p)
             if hit is not None:
                 m, X = hit
                 hs[pl.HS_T_APEX], hs[pl.HS_Y_APEX], hs[pl.HS_XD_APEX] = t0 + m, X[1], X[4]
