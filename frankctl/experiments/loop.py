@@ -199,7 +199,8 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
         "ld_to_actual": hs[pl.HS_LD_TO],
         "u_peak": hs[pl.HS_U_PEAK],
         "sat_share": hs[pl.HS_N_SAT] / n if n else math.nan,
-        "L_rms_mm": 1e3 * math.sqrt(hs[pl.HS_ERR2] / n) if n else math.nan,
+        # the baseline has no leg-length reference to track
+        "L_rms_mm": 1e3 * math.sqrt(hs[pl.HS_ERR2] / n) if n and cfg.controller.kind == "pfl" else math.nan,
         "grf_min": hs[pl.HS_GRF_MIN],
         "slip": int(hs[pl.HS_SLIP]),
         "t_td": hs[pl.HS_T_TD],
