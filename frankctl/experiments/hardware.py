@@ -50,7 +50,9 @@ COMMAND_COLUMNS = ("tx_ms", "seq", "answers_seq", "u_leg_mA", "u_hip_mA", "flags
 _TRACE_FMT = ",".join(["%.9g"] * N_TRACE) + "\n"  # what CsvStream.write_array (np.savetxt) writes
 
 
-class _Lines:
+class LineFile:
+    """A CSV file of preformatted lines (the raw link logs), flushed by its owner's schedule."""
+
     def __init__(self, path: Path, columns):
         self.fh = open(path, "w", newline="")
         self.fh.write(",".join(columns) + "\n")
@@ -82,10 +84,10 @@ class HardwareRecorder:
         self._last_flush = self.t0
         if run is not None:
             self._steps = run.stream("steps.csv", step_columns(cfg))
-            self._files = {"telemetry": _Lines(run.path / "telemetry.csv", TELEMETRY_COLUMNS),
-                           "commands": _Lines(run.path / "commands.csv", COMMAND_COLUMNS)}
+            self._files = {"telemetry": LineFile(run.path / "telemetry.csv", TELEMETRY_COLUMNS),
+                           "commands": LineFile(run.path / "commands.csv", COMMAND_COLUMNS)}
             if trace:
-                self._files["trace"] = _Lines(run.path / "trace.csv", TRACE_COLUMNS)
+                self._files["trace"] = LineFile(run.path / "trace.csv", TRACE_COLUMNS)
         else:
             self._steps, self._files = None, {}
         self._write_trace = "trace" in self._files
@@ -203,7 +205,7 @@ def warm_host(cfg: ExperimentConfig) -> None:
 
 
 @contextlib.contextmanager
-def _stop_signals():
+def stop_signals():
     """SIGTERM ends a run like Ctrl-C (a KeyboardInterrupt), so `kill` also disarms cleanly."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -220,7 +222,7 @@ def _stop_signals():
 
 
 @contextlib.contextmanager
-def _shielded():
+def shielded():
     """Hold Ctrl-C / SIGTERM while zeroing, disarming and writing the status: a second Ctrl-C
     must not be what leaves the robot armed or the run without its status."""
     if threading.current_thread() is not threading.main_thread():
@@ -234,7 +236,7 @@ def _shielded():
             signal.signal(s, h)
 
 
-def _ident_dict(ident) -> dict:
+def ident_dict(ident) -> dict:
     if ident is None:
         return {}
     return {
@@ -289,14 +291,14 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     wall0 = time.perf_counter()
     gc_was_enabled = gc.isenabled()
     try:
-        with _stop_signals():
+        with stop_signals():
             link = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run, expect_device_id=expect_device_id,
                             min_firmware=min_firmware)
             ident = link.connect(timeout_s=connect_timeout_s)
-            hw_meta["device"] = _ident_dict(ident)
+            hw_meta["device"] = ident_dict(ident)
             hw_meta["u_max_A"] = link.u_max_A
             if run is not None:
-                _update_metadata(run, hw_meta)
+                update_metadata(run, hw_meta)
             if on_connect is not None:
                 on_connect(hw_meta)
             if ident.tick_rate_hz != round(cfg.controller.rate_hz):
@@ -331,7 +333,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
         status, reason, end = "error", f"{type(e).__name__}: {e}", "exception"
         traceback.print_exc()  # a bug: the status says what, stderr says where
     finally:
-        with _shielded():
+        with shielded():
             if link is not None:
                 if link.ident is not None:
                     last = link.last_telemetry.seq if link.last_telemetry else 0
@@ -350,7 +352,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
             summary.update(status=status, reason=reason, end=end, dry_run=dry_run, port=port,
                            disarm_acked=disarm_acked, device=hw_meta.get("device", {}))
             summary.update(_timing(robot))
-            summary.update(_link_stats(link))
+            summary.update(link_stats(link))
             rec.close()
             if run is not None:
                 run.write_json("summary.json", clean_json(summary))
@@ -359,7 +361,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     return HardwareRunResult(cfg, list(rec.steps_rows), summary, run.path if run else None, status, reason)
 
 
-def _update_metadata(run: RunDir, hw: dict) -> None:
+def update_metadata(run: RunDir, hw: dict) -> None:
     import json
 
     meta = json.loads((run.path / "metadata.json").read_text())
@@ -374,7 +376,7 @@ def _timing(robot: HardwareRobot | None) -> dict:
     return robot.timing()
 
 
-def _link_stats(link: HostLink | None) -> dict:
+def link_stats(link: HostLink | None) -> dict:
     if link is None:
         return {"crc_errors": 0, "malformed_frames": 0, "lost_frames": 0}
     st = link.stats

@@ -41,9 +41,9 @@ from typing import Callable
 import numpy as np
 
 from frankctl.control.layout import M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y
-from frankctl.experiments.hardware import (COMMAND_COLUMNS, TELEMETRY_COLUMNS, HardwareRecorder, _Lines,
-                                           _ident_dict, _link_stats, _shielded, _stop_signals,
-                                           _update_metadata, arm_prompt)
+from frankctl.experiments.hardware import (COMMAND_COLUMNS, TELEMETRY_COLUMNS, HardwareRecorder, LineFile,
+                                           ident_dict, link_stats, shielded, stop_signals,
+                                           update_metadata, arm_prompt)
 from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
                                     SafetyMonitor, TelemetrySample, UnsafeCommand)
 from frankctl.hardware.protocol import AckStatus, Command, fault_names
@@ -65,8 +65,8 @@ class LinkLog(HardwareRecorder):
         self._tel, self._cmd, self._trace = [], [], []
         self._oldest, self._last_flush = None, self.t0
         self._steps = None
-        self._files = {} if run is None else {"telemetry": _Lines(run.path / "telemetry.csv", TELEMETRY_COLUMNS),
-                                              "commands": _Lines(run.path / "commands.csv", COMMAND_COLUMNS)}
+        self._files = {} if run is None else {"telemetry": LineFile(run.path / "telemetry.csv", TELEMETRY_COLUMNS),
+                                              "commands": LineFile(run.path / "commands.csv", COMMAND_COLUMNS)}
         self._write_trace = False
 
 
@@ -117,12 +117,12 @@ def run_excite_hardware(cfg: ExciteConfig, port: str, *, baud: int = DEFAULT_BAU
     disarm_acked: bool | None = None
     counters = {"commands": 0, "device_ticks": 0, "missed_deadlines": 0}
     try:
-        with _stop_signals():
+        with stop_signals():
             link = HostLink(port, baud, u_max_A=cfg.robot.u_max)
             ident = link.connect(timeout_s=connect_timeout_s)
-            hw_meta["device"] = _ident_dict(ident)
+            hw_meta["device"] = ident_dict(ident)
             hw_meta["u_max_A"] = link.u_max_A
-            _update_metadata(run, hw_meta)
+            update_metadata(run, hw_meta)
             if ident.tick_rate_hz != round(cfg.rate_hz):
                 raise RunAborted("rate_mismatch", f"device ticks at {ident.tick_rate_hz} Hz, the config's rate_hz is "
                                                   f"{cfg.rate_hz:g}; nothing was armed")
@@ -164,7 +164,7 @@ def run_excite_hardware(cfg: ExciteConfig, port: str, *, baud: int = DEFAULT_BAU
         status, reason, end = "error", f"{type(e).__name__}: {e}", "exception"
         traceback.print_exc()
     finally:
-        with _shielded():
+        with shielded():
             if link is not None:
                 if link.ident is not None:
                     last = link.last_telemetry.seq if link.last_telemetry else 0
@@ -182,7 +182,7 @@ def run_excite_hardware(cfg: ExciteConfig, port: str, *, baud: int = DEFAULT_BAU
             result = ExciteResult(EXCITE_COLUMNS, rows, episodes)
             summary = {"status": status, "reason": reason, "end": end, "port": port, "disarm_acked": disarm_acked,
                        "device": hw_meta.get("device", {}), **counters,
-                       "max_consecutive_missed_limit": monitor.limits.max_missed_deadlines, **_link_stats(link)}
+                       "max_consecutive_missed_limit": monitor.limits.max_missed_deadlines, **link_stats(link)}
             finish_excite_run(run, cfg, result, status, reason, summary)
     return ExciteHardwareResult(result, run.path, status, reason, summary)
 
