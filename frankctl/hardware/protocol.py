@@ -263,49 +263,38 @@ class Ident:
         return mA_to_amps(self.u_max_mA)
 
 
+class _NoPayload:
+    """A message that is its type alone: empty payload both ways."""
+
+    LAYOUT = struct.Struct("<")
+
+    def pack(self) -> bytes:
+        return b""
+
+    @classmethod
+    def unpack(cls, payload: bytes):
+        return cls()
+
+
 @dataclass(frozen=True)
-class Arm:
+class Arm(_NoPayload):
     """Host -> device: allow nonzero currents. Refused while a fault is latched."""
 
     TYPE = MsgType.ARM
-    LAYOUT = struct.Struct("<")
-
-    def pack(self) -> bytes:
-        return b""
-
-    @classmethod
-    def unpack(cls, payload: bytes) -> "Arm":
-        return cls()
 
 
 @dataclass(frozen=True)
-class Disarm:
+class Disarm(_NoPayload):
     """Host -> device: zero current now. Always accepted."""
 
     TYPE = MsgType.DISARM
-    LAYOUT = struct.Struct("<")
-
-    def pack(self) -> bytes:
-        return b""
-
-    @classmethod
-    def unpack(cls, payload: bytes) -> "Disarm":
-        return cls()
 
 
 @dataclass(frozen=True)
-class ClearFault:
+class ClearFault(_NoPayload):
     """Host -> device: clear latched faults whose cause is gone. Does not arm."""
 
     TYPE = MsgType.CLEAR_FAULT
-    LAYOUT = struct.Struct("<")
-
-    def pack(self) -> bytes:
-        return b""
-
-    @classmethod
-    def unpack(cls, payload: bytes) -> "ClearFault":
-        return cls()
 
 
 @dataclass(frozen=True)
