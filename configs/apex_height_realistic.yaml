@@ -22,7 +22,7 @@ sensors:
   x: {noise_std: 0.0003, resolution: 1.0e-4}
   y: {noise_std: 0.0003, resolution: 1.0e-4}
   contact_delay_ticks: 1
-estimator: {alpha: 0.5, beta: 0.08}   # alpha-beta velocity filter after the model prediction
+estimator: {kind: kalman}   # steady-state Kalman gains from the sensor noise (alpha_beta: gains by hand)
 ground: {kind: random, std: 0.01, max_abs: 0.02}
 commands:
   h_apex: [0.62, 0.64, 0.61, 0.65, 0.63, 0.60, 0.66, 0.62, 0.64, 0.61,

@@ -133,11 +133,42 @@ class SensorsCfg(StrictModel):
     contact_delay_ticks: int = Field(0, ge=0, le=31)
 
 
-class EstimatorCfg(StrictModel):
-    """alpha-beta correction after a model prediction (frankctl/estimation.py)."""
+class EstimatorChannels(StrictModel):
+    """One value per sampled channel, in its own unit (rad for theta, m for the rest)."""
 
-    alpha: float = Field(1.0, description="position correction gain (0, 1]", gt=0, le=1)
-    beta: float = Field(1.0, description="velocity correction gain (0, 2)", gt=0, lt=2)
+    theta: float = Field(..., **_nonneg)
+    L: float = Field(..., **_nonneg)
+    La: float = Field(..., **_nonneg)
+    x: float = Field(..., **_nonneg)
+    y: float = Field(..., **_nonneg)
+
+
+class EstimatorCfg(StrictModel):
+    """Correction after the model prediction (frankctl/estimation.py).
+
+    ``kalman`` (default): per channel the steady-state Kalman gain of a position measurement
+    with the sensor's noise (``sensors.*.noise_std`` and quantisation, unless ``meas_std`` says
+    otherwise) against the model's acceleration error ``accel_std``. ``alpha_beta``: the same
+    update with the gains ``alpha``, ``beta`` set by hand on every channel.
+    """
+
+    kind: Literal["kalman", "alpha_beta"] = Field("kalman", description="how the correction gains are chosen")
+    alpha: float = Field(1.0, description="alpha_beta: position correction gain (0, 1]", gt=0, le=1)
+    beta: float = Field(1.0, description="alpha_beta: velocity correction gain (0, 2)", gt=0, lt=2)
+    accel_std: EstimatorChannels = Field(
+        EstimatorChannels(theta=2.0, L=3.0, La=10.0, x=1.0, y=1.0),
+        description="kalman: std of the model's acceleration error [rad/s^2 or m/s^2]")
+    meas_std: EstimatorChannels | None = Field(
+        None, description="kalman: measurement noise std [rad or m]; default from the sensors section")
+
+    @model_validator(mode="after")
+    def _gains_need_alpha_beta(self) -> "EstimatorCfg":
+        hand = {"alpha", "beta"} & self.model_fields_set
+        if self.kind == "kalman" and hand:
+            name = sorted(hand)[0]
+            raise _KeyedError(f"estimator.{name}", getattr(self, name),
+                              "hand-set gains need estimator.kind: alpha_beta (kalman computes its own)")
+        return self
 
 
 class GroundCfg(StrictModel):

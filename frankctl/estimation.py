@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from frankctl.control.layout import (CG_EST_ALPHA, CG_EST_BETA, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
+from frankctl.control.layout import (CG_EST_A, CG_EST_B, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
                                      E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
 from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map
@@ -21,6 +21,26 @@ from frankctl.params import P_L0
 
 _S = (E_TH, E_L, E_LA, E_THD, E_LD, E_LAD)
 _F = (E_X, E_Y, E_TH, E_LA, E_XD, E_YD, E_THD, E_LAD)
+
+
+def kalman_gains(meas_std: float, accel_std: float, dt: float) -> tuple[float, float]:
+    """Steady-state Kalman gains (alpha, beta) of a position/velocity pair measured in position.
+
+    The model prediction carries the state; what is left to filter is its error, a
+    random walk in velocity driven by the model's acceleration error (std ``accel_std``) and
+    seen through noise of std ``meas_std``. For that pair the steady-state gains have the closed
+    form of Kalata (1984) in the tracking index lambda = accel_std*dt^2/meas_std. An exact
+    sensor (meas_std = 0) gives the dead-beat gains (1, 1): the measurement is the state.
+    """
+    if meas_std <= 0.0:
+        return 1.0, 1.0
+    if accel_std <= 0.0:
+        return 0.0, 0.0
+    lam = accel_std * dt * dt / meas_std
+    r = (4.0 + lam - math.sqrt(8.0 * lam + lam * lam)) / 4.0
+    alpha = 1.0 - r * r
+    beta = 2.0 * (2.0 - alpha) - 4.0 * math.sqrt(1.0 - alpha)
+    return alpha, beta
 
 
 @njit(cache=True)
@@ -112,23 +132,23 @@ def estimator_update(est, meas, cg, p):
             est[E_LD] = 0.0
             unpack(est, FLIGHT, Xf)
         return 1
-    a, b = cg[CG_EST_ALPHA], cg[CG_EST_BETA] / dt if dt > 0.0 else 0.0
+    inv_dt = 1.0 / dt if dt > 0.0 else 0.0
     r = meas[M_TH] - est[E_TH]
-    est[E_TH] += a * r
-    est[E_THD] += b * r
+    est[E_TH] += cg[CG_EST_A + 0] * r
+    est[E_THD] += cg[CG_EST_B + 0] * inv_dt * r
     r = meas[M_LA] - est[E_LA]
-    est[E_LA] += a * r
-    est[E_LAD] += b * r
+    est[E_LA] += cg[CG_EST_A + 2] * r
+    est[E_LAD] += cg[CG_EST_B + 2] * inv_dt * r
     if phase == STANCE:
         r = meas[M_L] - est[E_L]
-        est[E_L] += a * r
-        est[E_LD] += b * r
+        est[E_L] += cg[CG_EST_A + 1] * r
+        est[E_LD] += cg[CG_EST_B + 1] * inv_dt * r
         unpack(est, STANCE, pack(est, STANCE))  # refresh the hip from the corrected joints
     else:
         r = meas[M_X] - est[E_X]
-        est[E_X] += a * r
-        est[E_XD] += b * r
+        est[E_X] += cg[CG_EST_A + 3] * r
+        est[E_XD] += cg[CG_EST_B + 3] * inv_dt * r
         r = meas[M_Y] - est[E_Y]
-        est[E_Y] += a * r
-        est[E_YD] += b * r
+        est[E_Y] += cg[CG_EST_A + 4] * r
+        est[E_YD] += cg[CG_EST_B + 4] * inv_dt * r
     return 0

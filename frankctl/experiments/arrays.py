@@ -8,6 +8,7 @@ import numpy as np
 from frankctl.config import ExperimentConfig
 from frankctl.control import layout as lay
 from frankctl.control.gains import pfl_gains
+from frankctl.estimation import kalman_gains
 from frankctl.sim import plant as pl
 
 
@@ -26,7 +27,7 @@ def controller_array(cfg: ExperimentConfig) -> np.ndarray:
     cg[lay.CG_XDOT_R] = td.xdot_r
     cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX] = math.radians(td.theta_min_deg), math.radians(td.theta_max_deg)
     cg[lay.CG_DT] = 1.0 / c.rate_hz
-    cg[lay.CG_EST_ALPHA], cg[lay.CG_EST_BETA] = cfg.estimator.alpha, cfg.estimator.beta
+    cg[lay.CG_EST_A:lay.CG_EST_A + 5], cg[lay.CG_EST_B:lay.CG_EST_B + 5] = estimator_gains(cfg)
     cg[lay.CG_T_BLEND] = c.t_blend_s
     cg[lay.CG_LA_SPEED] = cfg.planner.La_speed or r.La_speed_max
     cg[lay.CG_LA_ACCEL] = cfg.planner.La_accel
@@ -35,6 +36,26 @@ def controller_array(cfg: ExperimentConfig) -> np.ndarray:
     cg[lay.CG_LA_MIN], cg[lay.CG_LA_MAX] = r.La_min, r.La_max
     cg[lay.CG_KIND] = lay.KIND_BASELINE if c.kind == "baseline" else lay.KIND_PFL
     return cg
+
+
+ESTIMATOR_CHANNELS = ("theta", "L", "La", "x", "y")
+
+
+def estimator_gains(cfg: ExperimentConfig) -> tuple[list[float], list[float]]:
+    """(alphas, betas) per channel (theta, L, La, x, y) for the configured estimator."""
+    e = cfg.estimator
+    if e.kind == "alpha_beta":
+        return [e.alpha] * 5, [e.beta] * 5
+    dt = 1.0 / cfg.controller.rate_hz
+    alphas, betas = [], []
+    for name in ESTIMATOR_CHANNELS:
+        ch = getattr(cfg.sensors, name)
+        # quantisation to steps of q is uniform noise of variance q^2/12
+        sigma = getattr(e.meas_std, name) if e.meas_std else math.hypot(ch.noise_std, ch.resolution / math.sqrt(12.0))
+        a, b = kalman_gains(sigma, getattr(e.accel_std, name), dt)
+        alphas.append(a)
+        betas.append(b)
+    return alphas, betas
 
 
 def sensor_array(cfg: ExperimentConfig) -> np.ndarray:

@@ -249,7 +249,7 @@ def test_lockstep_replays_the_simulators_sensor_noise(emulator, tmp_path):
     # encoder step within tens of ticks and the runs would become two realisations).
     noisy = ["commands.hops=3", "seed=3", "sensors.theta.noise_std=2e-4", "sensors.L.noise_std=5e-5",
              "sensors.La.noise_std=5e-5", "sensors.x.noise_std=3e-4", "sensors.y.noise_std=3e-4",
-             "estimator.alpha=0.5", "estimator.beta=0.08", "plant.scale.k=1.04", "plant.scale.m_s=0.97",
+             "estimator.kind=alpha_beta", "estimator.alpha=0.5", "estimator.beta=0.08", "plant.scale.k=1.04", "plant.scale.m_s=0.97",
              "ground.kind=random", "ground.std=0.01"]
     cfg = hw_config(*noisy)
     sim = run_simulation(cfg, out=tmp_path / "sim")
