@@ -75,8 +75,16 @@ class ControllerCfg(StrictModel):
 
 
 class TouchdownCfg(StrictModel):
-    """Paper eq. 6: theta_TD = theta0 + K*(xdot_r - xdot_hip)."""
+    """How the touch-down angle theta_TD is chosen in flight.
 
+    ``model`` (frankctl, apex-height runs): the angle whose planned stance ends at the commanded
+    apex speed, one step ahead, predicted with the planner's own flight and stance model; eq. 6
+    seeds its search. ``raibert``: the paper's eq. 6, theta_TD = theta0 + K*(xdot_r - xdot_hip).
+    Default: ``model`` for apex-height runs, ``raibert`` for step-length runs (whose planner
+    picks the apex speed itself, paper Sec. V).
+    """
+
+    kind: Literal["model", "raibert"] | None = Field(None, description="touch-down law; default by experiment kind")
     theta0_deg: float = Field(-4.2, **_fin)
     K: float = Field(0.3, description="[rad per m/s]", **_fin)
     xdot_r: float = Field(0.42, description="forward speed reference [m/s]", **_fin)
@@ -92,6 +100,25 @@ class PlannerCfg(StrictModel):
     La_accel: float = Field(20.0, description="actuator acceleration rounding the profile's corners [m/s^2]", gt=0)
 
 
+class AdaptationCfg(StrictModel):
+    """Learning the model error hop by hop (docs/robustness.md).
+
+    The planners aim at corrected targets: the apex height (or step length) and the apex speed
+    handed to the planner differ from the command by what the past hops showed the model gets
+    wrong. ``integral``: each hop adds gain * (command - achieved) to the correction.
+    ``rls``: recursive least squares, with forgetting, of the achieved value as an affine
+    function of the planner's target; the target is then the one that map sends to the command.
+    ``none``: the planner aims at the command itself (the paper).
+    """
+
+    kind: Literal["none", "integral", "rls"] = Field("none", description="how the correction is learnt")
+    gain: float = Field(0.6, description="integral: share of the last error added each hop", gt=0, le=1.5)
+    forgetting: float = Field(0.9, description="rls: forgetting factor per hop", gt=0, le=1)
+    max_correction_pct: float = Field(30.0, description="corrections are clipped to this share of the command's "
+                                      "clearance (apex) or value (speed, step length) [%]", gt=0, le=100)
+    speed: bool = Field(True, description="also correct the apex-speed target (apex-height runs)")
+
+
 class CommandsCfg(StrictModel):
     """Per-hop commands: apex heights (apex_height runs) or step lengths (step_length runs).
 
@@ -101,10 +128,12 @@ class CommandsCfg(StrictModel):
     h_apex: list[float] | None = Field(None, description="apex height commands [m] (hip, world y)", min_length=1)
     step_length: list[float] | None = Field(None, description="step length commands [m] (foot to foot)",
                                             min_length=1)
+    xdot: list[float] | None = Field(None, description="apex forward-speed commands [m/s] per hop, held and "
+                                     "cycled like the others; default touchdown.xdot_r", min_length=1)
     hold_hops: int = Field(1, description="hops each command is held for", gt=0)
     hops: int | None = Field(None, description="number of hops; default: every command once", gt=0)
 
-    @field_validator("h_apex", "step_length")
+    @field_validator("h_apex", "step_length", "xdot")
     @classmethod
     def _finite(cls, v: list[float] | None) -> list[float] | None:
         for i, h in enumerate(v or []):
@@ -219,6 +248,7 @@ class ExperimentConfig(StrictModel):
     planner: PlannerCfg = PlannerCfg()
     commands: CommandsCfg
     initial: InitialCfg = InitialCfg()
+    adaptation: AdaptationCfg = AdaptationCfg()
     sensors: SensorsCfg = SensorsCfg()
     estimator: EstimatorCfg = EstimatorCfg()
     ground: GroundCfg = GroundCfg()
@@ -239,7 +269,29 @@ class ExperimentConfig(StrictModel):
                 raise _KeyedError(f"commands.step_length.{i}", s, "step length must be positive (forward hopping)")
         if self.initial.y_apex <= L0:
             raise _KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
+        if self.touchdown.kind == "model" and self.kind != "apex_height":
+            raise _KeyedError("touchdown.kind", "model", "the model-based law is for apex_height runs; "
+                              "the step-length planner chooses the apex speed itself (use raibert)")
+        if self.touchdown.kind == "model" and self.controller.kind == "baseline":
+            raise _KeyedError("touchdown.kind", "model", "the model-based law needs the PFL planner (use raibert)")
+        if self.adaptation.kind != "none" and self.controller.kind == "baseline":
+            raise _KeyedError("adaptation.kind", self.adaptation.kind,
+                              "the baseline has its own integral action; adaptation is for the PFL planners")
+        if self.kind == "step_length" and self.commands.xdot:
+            raise _KeyedError("commands.xdot", self.commands.xdot,
+                              "speed commands are for apex_height runs (step_length uses touchdown.xdot_r)")
         return self
+
+    @property
+    def touchdown_law(self) -> str:
+        """The touch-down law in force: touchdown.kind, or the default for this kind of run."""
+        if self.touchdown.kind:
+            return self.touchdown.kind
+        return "model" if self.kind == "apex_height" and self.controller.kind == "pfl" else "raibert"
+
+    def xdot_cmd(self, hop: int) -> float:
+        """Commanded apex forward speed after stance ``hop`` [m/s]."""
+        return self._command(self.commands.xdot, hop) if self.commands.xdot else self.touchdown.xdot_r
 
     @property
     def _command_list(self) -> list[float]:

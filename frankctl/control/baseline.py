@@ -3,7 +3,7 @@
 In stance the SEA is servoed to its flight set-point (with the spring force at the measured leg
 length as feed-forward) and a constant thrust current is added while the leg extends (L' > 0).
 The thrust amplitude for each stance comes from the commanded apex and a PI correction on the
-previous apex errors (frankctl.experiments.loop.BaselineTuner). No model of the stance is
+previous apex errors (frankctl.experiments.planners.BaselineTuner). No model of the stance is
 used: this is what PFL is compared against.
 """
 from numba import njit

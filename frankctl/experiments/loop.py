@@ -15,21 +15,19 @@ import numpy as np
 
 from frankctl.config import ExperimentConfig
 from frankctl.control import layout as lay
-from frankctl.control.touchdown import theta_td_raibert
-from frankctl.control.pfl import pfl_terms
-from frankctl.estimation import estimator_init, pack
+from frankctl.estimation import estimator_init
 from frankctl.experiments.arrays import controller_array, initial_flight_state
-from frankctl.model.hybrid import FLIGHT, STANCE
-from frankctl.planning.hop import plan_at_takeoff, plan_at_touchdown
+from frankctl.experiments.planners import make_planner
+from frankctl.model.hybrid import STANCE
+from frankctl.planning.apex import PLAN_CLAMPED
 from frankctl.planning.reference import R_LD_TO, new_ref
-from frankctl.planning.step_length import plan_step_length, touchdown_prediction
 from frankctl.sim import plant as pl
 
 STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "theta_td_cmd", "theta_td", "theta_to",
-                "xdot_apex", "foot_x", "ground_y", "step_length", "ld_to_des", "ld_to_actual", "u_peak",
+                "xdot_cmd", "xdot_apex", "xdot_error_pct", "h_plan", "xdot_plan", "xdot_pred", "clamped", "foot_x", "ground_y", "step_length", "ld_to_des", "ld_to_actual", "u_peak",
                 "sat_share", "L_rms_mm", "grf_min", "slip", "t_td", "t_to", "t_apex", "plan_status",
                 "plan_ms", "replan_ms")
-STEP_LENGTH_COLUMNS = ("step_length_cmd", "step_length_pred", "step_length_error", "feasible",
+STEP_LENGTH_COLUMNS = ("step_length_cmd", "step_length_plan", "step_length_pred", "step_length_error", "feasible",
                        "infeasible_dist", "grid_ms", "refine_ms")
 
 
@@ -48,7 +46,11 @@ class Robot(Protocol):
 
 
 class Controller:
-    """The controller's arrays (config, estimate, reference) and model parameters."""
+    """The controller's arrays (config, estimate, reference, model) and the hop's planner.
+
+    What is planned when is the planner component's (experiments/planners.py); this class
+    owns the arrays every robot reads and times each planning call.
+    """
 
     def __init__(self, cfg: ExperimentConfig):
         self.cfg = cfg
@@ -58,11 +60,7 @@ class Controller:
         self.ref = new_ref()
         self.dLa = 0.0
         self.slope = 0.0  # d(objective)/d(dLa) of the last plan: seeds the next one
-        self.tuner = BaselineTuner(cfg.controller.baseline)
-        self.sl_plan = None  # the step-length plan of the coming or current stance
-
-    def on_apex(self, h_apex: float, h_cmd: float) -> None:
-        self.tuner.record(h_cmd - h_apex)
+        self.planner = make_planner(cfg)
 
     @property
     def phase(self) -> int:
@@ -71,84 +69,22 @@ class Controller:
     def start(self, Xf0: np.ndarray, t0: float = 0.0) -> None:
         estimator_init(self.est, Xf0, t0, self.p)
 
-    @property
-    def baseline(self) -> bool:
-        return self.cfg.controller.kind == "baseline"
-
-    def _target(self, hop: int) -> float:
-        """What stance ``hop`` aims at: the apex after it, or the step to the next foothold."""
-        if self.cfg.kind == "step_length":
-            return self.cfg.step_length_cmd(hop + 1)
-        return self.cfg.h_cmd(hop)
-
     def plan_flight(self, hop: int) -> dict:
         """Plan stance ``hop`` during the flight before it (at take-off, or at the start)."""
         t0 = time.perf_counter()
-        cg, est = self.cg, self.est
-        info: dict = {}
-        if self.baseline:
-            est[lay.E_THTD_CMD] = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], cg[lay.CG_XDOT_R],
-                                                   est[lay.E_XD], cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
-            status = 0
-        elif self.cfg.kind == "step_length":
-            th, Xs, foot_x, _, ok = touchdown_prediction(pack(est, FLIGHT), est[lay.E_FOOTY], cg, self.p)
-            est[lay.E_THTD_CMD] = th
-            status = 0 if ok else 3
-            if ok:
-                self.sl_plan = self._plan_step(Xs, foot_x, est[lay.E_FOOTY], self._target(hop), None)
-                info.update(sl_plan=self.sl_plan, grid_ms=self.sl_plan.grid_ms, refine_ms=self.sl_plan.refine_ms)
-        else:
-            _, self.dLa, status, self.slope, _ = plan_at_takeoff(est, self.ref, cg, self.p, self._target(hop),
-                                                                self.dLa, self.slope)
-        info.update(plan_ms=1e3 * (time.perf_counter() - t0), status_to=int(status),
-                    theta_td_cmd=est[lay.E_THTD_CMD], ld_to_des=self.ref[R_LD_TO])
+        info = self.planner.plan_flight(self, hop)
+        info.update(plan_ms=1e3 * (time.perf_counter() - t0), ld_to_des=self.ref[R_LD_TO])
         return info
 
-    def plan_touchdown(self, hop: int) -> dict:
+    def plan_touchdown(self, hop: int, plan: dict) -> dict:
         """Re-plan stance ``hop`` from the estimated state at its detected touch-down."""
         t0 = time.perf_counter()
-        est = self.est
-        status = 0
-        info: dict = {}
-        if self.baseline:
-            est[lay.E_TTD] = est[lay.E_T]
-            est[lay.E_THRUST_A] = self.tuner.amplitude(self._target(hop))
-        elif not self.cfg.planner.replan_at_touchdown:
-            est[lay.E_TTD] = est[lay.E_T]
-        elif self.cfg.kind == "step_length":
-            est[lay.E_TTD] = est[lay.E_T]
-            self.sl_plan = self._plan_step(pack(est, STANCE), est[lay.E_FOOTX], est[lay.E_FOOTY],
-                                           self._target(hop), self.sl_plan)
-            info.update(sl_plan=self.sl_plan)
-        else:
-            self.dLa, status, self.slope = plan_at_touchdown(est, self.ref, self.cg, self.p, self._target(hop),
-                                                             self.dLa, self.slope)
-        info.update(replan_ms=1e3 * (time.perf_counter() - t0), status_td=int(status),
-                    ld_to_des=self.ref[R_LD_TO])
+        info = self.planner.plan_touchdown(self, hop, plan)
+        info.update(replan_ms=1e3 * (time.perf_counter() - t0), ld_to_des=self.ref[R_LD_TO])
         return info
 
-    def _plan_step(self, Xs, foot_x, foot_y, S_ref, warm):
-        _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], self.cg, self.p)
-        return plan_step_length(Xs, foot_x, foot_y, S_ref, self.cg, self.p, self.ref, Ldd_td=Ldd,
-                                Lddd_td=Lddd, warm=warm)
-
-
-class BaselineTuner:
-    """Step-to-step PI on the apex error for the Fig. 2 baseline's thrust amplitude [A]."""
-
-    def __init__(self, b):
-        self.b = b
-        self.last_error = 0.0
-        self.error_sum = 0.0
-
-    def record(self, error_m: float) -> None:
-        if error_m == error_m:
-            self.last_error = error_m
-            self.error_sum += error_m
-
-    def amplitude(self, h_cmd: float) -> float:
-        b = self.b
-        return b.A0 + b.K_h * (h_cmd - b.h0) + b.Kp * self.last_error + b.Ki * self.error_sum
+    def on_apex(self, hop: int, row: dict, plan: dict) -> None:
+        self.planner.on_apex(self, hop, row, plan)
 
 
 class Sink(Protocol):
@@ -182,6 +118,7 @@ def apex_error_pct(h_apex: float, h_cmd: float, L0: float, ground_y: float) -> f
 def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_plan: dict,
               prev_foot_x: float) -> dict:
     h_cmd = cfg.h_cmd(hop)
+    xdot_cmd = cfg.xdot_cmd(hop)
     n = hs[pl.HS_N_STANCE]
     row = {
         "step": hop,
@@ -191,7 +128,14 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
         "theta_td_cmd": plan.get("theta_td_cmd", math.nan),
         "theta_td": hs[pl.HS_THETA_TD],
         "theta_to": hs[pl.HS_THETA_TO],
+        "xdot_cmd": xdot_cmd,
         "xdot_apex": hs[pl.HS_XD_APEX],
+        "xdot_error_pct": 100.0 * (hs[pl.HS_XD_APEX] - xdot_cmd) / xdot_cmd if xdot_cmd else math.nan,
+        "h_plan": plan.get("h_plan", math.nan),
+        "xdot_plan": plan.get("xdot_plan", math.nan),
+        "xdot_pred": plan.get("xdot_pred", math.nan),
+        # the planner could not reach the command and planned the nearest reachable hop instead
+        "clamped": int(max(plan.get("status_to", 0), plan.get("status_td", 0)) == PLAN_CLAMPED),
         "foot_x": hs[pl.HS_FOOT_X],
         "ground_y": hs[pl.HS_GROUND_Y],
         "step_length": hs[pl.HS_FOOT_X] - prev_foot_x,
@@ -215,6 +159,8 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
         sp = prev_plan.get("sl_plan")
         cmd = cfg.step_length_cmd(hop)
         row.update(step_length_cmd=cmd, step_length_error=row["step_length"] - cmd,
+                   step_length_plan=prev_plan.get("S_plan", math.nan),
+                   clamped=int(sp is not None and not sp.feasible),
                    step_length_pred=sp.S_pred if sp else math.nan,
                    feasible=int(sp.feasible) if sp else math.nan,
                    infeasible_dist=sp.infeasible_dist if sp else math.nan,
@@ -240,14 +186,14 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
             sink.trace(rows)
             if code == pl.EXIT_CONTACT:
                 if ctrl.phase == STANCE:
-                    plans[hop].update(ctrl.plan_touchdown(hop))
+                    plans[hop].update(ctrl.plan_touchdown(hop, plans[hop]))
                 else:
                     plans[hop + 1] = ctrl.plan_flight(hop + 1)
             elif code == pl.EXIT_APEX:
                 plan = plans.pop(hop)
                 row = _step_row(hop, cfg, robot.hs, plan, prev_plan, prev_foot_x)
                 prev_plan, prev_foot_x = plan, row["foot_x"]
-                ctrl.on_apex(row["h_apex"], row["h_cmd"])
+                ctrl.on_apex(hop, row, plan)
                 res.steps.append(row)
                 sink.step(row)
                 if on_hop:

@@ -96,7 +96,14 @@ def ld_to_symmetry(h_cmd, theta_td, thetad_td, foot_y, p):
 
 @njit(cache=True)
 def predicted_apex(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
-    """Model-exact apex height [m] and forward speed at take-off for the current reference."""
+    """Model-exact apex height [m] and the take-off (theta, thetad) for the current reference."""
+    y_apex, _, th_to, thd_to = predicted_apex_state(ref, Xs_td, foot_x, foot_y, tau_to, cg, p)
+    return y_apex, th_to, thd_to
+
+
+@njit(cache=True)
+def predicted_apex_state(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
+    """Model-exact apex height [m], apex forward speed [m/s] and take-off (theta, thetad)."""
     th_to, thd_to = theta_along_ref(ref, Xs_td[0], Xs_td[3], tau_to, 4e-3, p)
     Xs_to = np.empty(6)
     Xs_to[0], Xs_to[1], Xs_to[2] = th_to, p[P_L0], ref_La(ref, tau_to)
@@ -105,7 +112,9 @@ def predicted_apex(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
     takeoff_map(Xs_to, foot_x, foot_y, p, Xf)
     th_next = theta_td_raibert(cg[CG_THETA0], cg[CG_K_RAIBERT], cg[CG_XDOT_R], Xf[4], cg[CG_TH_MIN], cg[CG_TH_MAX])
     Xa, _, ok = predict_flight(Xf, th_next, cg[CG_LA_FLIGHT], -1e9, STOP_APEX, 2.5e-3, 2.0, cg, p)
-    return Xa[1] if ok else Xf[1], th_to, thd_to
+    if not ok:
+        return Xf[1], Xf[4], th_to, thd_to
+    return Xa[1], Xa[4], th_to, thd_to
 
 
 @njit(cache=True)

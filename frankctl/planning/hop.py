@@ -15,25 +15,86 @@ from frankctl.control.pfl import pfl_terms
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE, touchdown_map
-from frankctl.planning.apex import plan_apex
+from frankctl.planning.apex import plan_apex, predicted_apex_state
 from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
+from frankctl.planning.reference import R_TAU_TO
 
 
 @njit(cache=True)
 def plan_at_takeoff(est, ref, cg, p, h_cmd, dLa_guess, slope_guess):
-    """Returns (theta_td_cmd, dLa, status, slope, predicted flight time to touch-down)."""
+    """Eq. 6 for the coming touch-down angle, then the stance plan for it.
+
+    Returns (theta_td_cmd, dLa, status, slope, predicted flight time to touch-down)."""
     th_td = theta_td_raibert(cg[CG_THETA0], cg[CG_K_RAIBERT], cg[CG_XDOT_R], est[E_XD], cg[CG_TH_MIN], cg[CG_TH_MAX])
+    dLa, status, slope, t_fl, _ = plan_for_theta(est, ref, cg, p, th_td, h_cmd, dLa_guess, slope_guess, False)
+    return th_td, dLa, status, slope, t_fl
+
+
+@njit(cache=True)
+def plan_for_theta(est, ref, cg, p, th_td, h_cmd, dLa_guess, slope_guess, want_speed):
+    """Stance plan for touch-down angle th_td from the flight estimate in est.
+
+    Sets est's commanded touch-down angle. Returns (dLa, status, slope, t_flight, xdot_apex),
+    xdot_apex being the model's apex speed after that stance when ``want_speed`` (else NaN).
+    """
     est[E_THTD_CMD] = th_td
     Xf = pack(est, FLIGHT)
     ground_guess = est[E_FOOTY]
     Xf_td, t_fl, ok = predict_flight(Xf, th_td, cg[CG_LA_FLIGHT], ground_guess, STOP_TOUCHDOWN, 2.5e-3, 3.0, cg, p)
     if not ok:
-        return th_td, dLa_guess, 3, slope_guess, t_fl
+        return dLa_guess, 3, slope_guess, t_fl, np.nan
     Xs = np.empty(6)
     foot_x = touchdown_map(Xf_td, p, Xs)
     _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], cg, p)
     dLa, status, slope = plan_apex(ref, Xs, foot_x, ground_guess, h_cmd, dLa_guess, slope_guess, Ldd, Lddd, cg, p)
-    return th_td, dLa, status, slope, t_fl
+    xd_apex = np.nan
+    if want_speed and ref[R_TAU_TO] == ref[R_TAU_TO]:
+        xd_apex = predicted_apex_state(ref, Xs, foot_x, ground_guess, ref[R_TAU_TO], cg, p)[1]
+    return dLa, status, slope, t_fl, xd_apex
+
+
+SPEED_TOL = 1e-4  # [m/s] of predicted apex speed
+SPEED_ITER = 6
+
+
+@njit(cache=True)
+def plan_at_takeoff_speed(est, ref, cg, p, h_cmd, xdot_cmd, th_guess, dLa_guess, slope_guess):
+    """Model-based touch-down law: the angle whose planned stance ends at apex speed xdot_cmd.
+
+    One step ahead: for a candidate theta_TD the flight to touch-down is predicted, the apex
+    plan made for h_cmd, and the apex speed after that stance predicted by the same model
+    (planning.apex.predicted_apex_state); a secant iteration on theta_TD, started at th_guess
+    (eq. 6 is a good one), drives that speed to xdot_cmd. Speed and height couple through the
+    stance, so each candidate carries its own height plan; the last one evaluated stays in
+    ``ref``. Returns (theta_td, dLa, status, slope, t_flight, xdot_pred).
+    """
+    lo, hi = cg[CG_TH_MIN], cg[CG_TH_MAX]
+    th0 = min(max(th_guess, lo), hi)
+    dLa, status, slope, t_fl, v0 = plan_for_theta(est, ref, cg, p, th0, h_cmd, dLa_guess, slope_guess, True)
+    if v0 != v0:
+        return th0, dLa, status, slope, t_fl, v0
+    f0 = v0 - xdot_cmd
+    th1 = min(max(th0 + (0.02 if f0 < 0.0 else -0.02), lo), hi)
+    th_best, f_best, th_last = th0, f0, th0
+    for _ in range(SPEED_ITER):
+        if abs(f_best) < SPEED_TOL or th1 == th0:
+            break
+        dLa, status, slope, t_fl, v1 = plan_for_theta(est, ref, cg, p, th1, h_cmd, dLa, slope, True)
+        th_last = th1
+        if v1 != v1:
+            break
+        f1 = v1 - xdot_cmd
+        if abs(f1) < abs(f_best):
+            th_best, f_best = th1, f1
+        if f1 == f0:
+            break
+        th2 = th1 - f1 * (th1 - th0) / (f1 - f0)
+        th0, f0 = th1, f1
+        th1 = min(max(th2, lo), hi)
+    if th_best != th_last:  # leave the best candidate's plan in ref
+        dLa, status, slope, t_fl, v_best = plan_for_theta(est, ref, cg, p, th_best, h_cmd, dLa, slope, True)
+        f_best = v_best - xdot_cmd
+    return th_best, dLa, status, slope, t_fl, f_best + xdot_cmd
 
 
 @njit(cache=True)

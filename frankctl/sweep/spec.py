@@ -29,10 +29,12 @@ from frankctl.params import RobotParams
 
 # Deterministic per-point metrics written to points.csv (summary.json keys, docs/run-format.md).
 # Wall-clock timings are left out on purpose: they would make two runs of one sweep differ.
-METRICS = ("apex_error_pct_mean", "apex_error_pct_std", "apex_error_pct_max", "L_rms_mm_mean",
+METRICS = ("apex_error_pct_mean", "apex_error_pct_std", "apex_error_pct_max", "apex_error_pct_mean_hop3on",
+           "xdot_error_pct_abs_mean_hop5on", "xdot_error_pct_abs_max_hop5on", "clamped_commands", "L_rms_mm_mean",
            "u_peak_max", "sat_share", "slip_steps", "sim_time_s")
 STEP_LENGTH_METRICS = ("step_length_error_mean", "step_length_error_std")  # step_length runs only
-Metric = Literal["apex_error_pct_mean", "apex_error_pct_std", "apex_error_pct_max", "L_rms_mm_mean",
+Metric = Literal["apex_error_pct_mean", "apex_error_pct_std", "apex_error_pct_max", "apex_error_pct_mean_hop3on",
+                 "xdot_error_pct_abs_mean_hop5on", "xdot_error_pct_abs_max_hop5on", "clamped_commands", "L_rms_mm_mean",
                  "u_peak_max", "sat_share", "slip_steps", "sim_time_s",
                  "step_length_error_mean", "step_length_error_std"]
 

@@ -90,7 +90,7 @@ def test_realistic_config_hops_on_uneven_ground_with_noise():
 
 def test_a_fall_is_a_result_not_a_crash(tmp_path):
     # an absurd touch-down gain makes the forward speed diverge until the leg angle leaves its range
-    res = run_simulation(load("apex_height.yaml", "touchdown.K=-2.0", "touchdown.theta_max_deg=60",
+    res = run_simulation(load("apex_height.yaml", "touchdown.kind=raibert", "touchdown.K=-2.0", "touchdown.theta_max_deg=60",
                               "touchdown.theta_min_deg=-60"), out=tmp_path / "fall", trace=False)
     assert res.summary["status"] == "fell"
     assert res.summary["reason"]

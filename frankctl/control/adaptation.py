@@ -1,0 +1,99 @@
+"""Learning the model error hop by hop (pure; docs/robustness.md).
+
+A planner that uses a model a few percent off the robot lands every hop a few percent off its
+target, and mostly by the same amount: the error is a bias of the hop map, smooth in the target.
+Each channel here (apex height, apex speed, step length) keeps a correction so that the planner
+aims at a target the hop map sends to the command. Two ways to learn it:
+
+- ``IntegralChannel``: target = command + c, c += gain * (command - achieved) each hop. Removes
+  a constant bias; a bias that changes with the command is followed one hop late.
+- ``RLSChannel``: achieved = a + b * target, fitted by recursive least squares with forgetting
+  over the hops; target = (command - a) / b. Follows a bias proportional to the command too,
+  at the price of two parameters to excite (the commands must vary, which apex runs do).
+
+Every channel clips its correction to ``max_correction`` (a wrong map must not throw the robot):
+a correction at the clip is logged like any other and shows in steps.csv.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class IntegralChannel:
+    gain: float
+    max_correction: float          # [unit of the channel]
+    correction: float = 0.0
+
+    def target(self, command: float) -> float:
+        return command + self.correction
+
+    def record(self, command: float, achieved: float, target: float) -> None:
+        if math.isfinite(command) and math.isfinite(achieved):
+            c = self.correction + self.gain * (command - achieved)
+            self.correction = min(max(c, -self.max_correction), self.max_correction)
+
+
+@dataclass
+class RLSChannel:
+    """achieved ~ a + b*target around the first target seen (for conditioning)."""
+
+    forgetting: float
+    max_correction: float
+    theta: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0]))   # (a, b)
+    # in units of the noise variance of one hop (about (1 mm)^2): a prior std of 0.1 on both
+    P: np.ndarray = field(default_factory=lambda: np.diag([1e4, 1e4]))
+    origin: float = math.nan
+
+    def target(self, command: float) -> float:
+        if not math.isfinite(command):
+            return command
+        if not math.isfinite(self.origin):
+            self.origin = command
+        a, b = self.theta
+        b = max(b, 0.5)  # the hop map increases with its target; a fit that says otherwise is noise
+        t = self.origin + (command - self.origin - a) / b
+        return min(max(t, command - self.max_correction), command + self.max_correction)
+
+    def record(self, command: float, achieved: float, target: float) -> None:
+        if not (math.isfinite(achieved) and math.isfinite(target)):
+            return
+        if not math.isfinite(self.origin):
+            self.origin = target
+        phi = np.array([1.0, target - self.origin])
+        y = achieved - self.origin
+        lam = self.forgetting
+        Pphi = self.P @ phi
+        k = Pphi / (lam + phi @ Pphi)
+        self.theta = self.theta + k * (y - phi @ self.theta)
+        self.P = (self.P - np.outer(k, Pphi)) / lam
+
+    @property
+    def correction(self) -> float:
+        return self.target(self.origin) - self.origin if math.isfinite(self.origin) else 0.0
+
+
+class Adaptation:
+    """The corrections of one run, one channel per adapted quantity (names as in steps.csv)."""
+
+    def __init__(self, kind: str, gain: float, forgetting: float, max_correction: dict[str, float]):
+        self.kind = kind
+        self.channels: dict[str, IntegralChannel | RLSChannel] = {}
+        for name, cmax in max_correction.items():
+            if kind == "integral":
+                self.channels[name] = IntegralChannel(gain, cmax)
+            elif kind == "rls":
+                self.channels[name] = RLSChannel(forgetting, cmax)
+
+    def target(self, name: str, command: float) -> float:
+        """The planner's target for ``command`` on channel ``name`` (the command if not adapted)."""
+        ch = self.channels.get(name)
+        return ch.target(command) if ch else command
+
+    def record(self, name: str, command: float, achieved: float, target: float) -> None:
+        ch = self.channels.get(name)
+        if ch:
+            ch.record(command, achieved, target)

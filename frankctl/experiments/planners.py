@@ -1,0 +1,191 @@
+"""What each kind of experiment plans in each hop: one component per kind behind one interface.
+
+The hop loop (experiments/loop.py) calls ``plan_flight`` at take-off (or the start) for the
+coming stance, ``plan_touchdown`` at its detected touch-down, and ``on_apex`` with the finished
+hop's row. Components fill the controller's arrays (``ctrl.est``, ``ctrl.ref``) and return what
+steps.csv logs of the plan. The touch-down law and the adaptation are components of their own
+(``TouchdownLaw``, ``control.adaptation.Adaptation``), so no planner branches on either.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Protocol
+
+from frankctl.control import layout as lay
+from frankctl.control.adaptation import Adaptation
+from frankctl.control.pfl import pfl_terms
+from frankctl.control.touchdown import theta_td_raibert
+from frankctl.estimation import pack
+from frankctl.model.hybrid import FLIGHT, STANCE
+from frankctl.planning.hop import plan_at_takeoff_speed, plan_at_touchdown, plan_for_theta
+from frankctl.planning.step_length import plan_step_length, touchdown_prediction
+
+
+class HopPlanner(Protocol):
+    def plan_flight(self, ctrl, hop: int) -> dict: ...
+
+    def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict: ...
+
+    def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None: ...
+
+
+# ---------------------------------------------------------------------------- touch-down laws
+
+class RaibertLaw:
+    """Paper eq. 6 at the estimated take-off speed, against the hop's commanded speed."""
+
+    name = "raibert"
+
+    def plan(self, ctrl, h_target: float, xdot_target: float) -> tuple:
+        cg, est = ctrl.cg, ctrl.est
+        th = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], xdot_target, est[lay.E_XD],
+                              cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
+        ctrl.dLa, status, ctrl.slope, _, _ = plan_for_theta(est, ctrl.ref, cg, ctrl.p, th, h_target, ctrl.dLa,
+                                                            ctrl.slope, False)
+        return th, status, math.nan
+
+
+class ModelSpeedLaw:
+    """The touch-down angle whose planned stance ends at the commanded apex speed (one step ahead)."""
+
+    name = "model"
+
+    def plan(self, ctrl, h_target: float, xdot_target: float) -> tuple:
+        cg, est = ctrl.cg, ctrl.est
+        guess = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], xdot_target, est[lay.E_XD],
+                                 cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
+        th, ctrl.dLa, status, ctrl.slope, _, xd_pred = plan_at_takeoff_speed(
+            est, ctrl.ref, cg, ctrl.p, h_target, xdot_target, guess, ctrl.dLa, ctrl.slope)
+        return th, status, xd_pred
+
+
+TOUCHDOWN_LAWS = {"raibert": RaibertLaw, "model": ModelSpeedLaw}
+
+
+# ---------------------------------------------------------------------------- experiment kinds
+
+class ApexHeightPlanner:
+    """Sec. IV: the apex plan made in flight, re-planned at the measured touch-down."""
+
+    def __init__(self, cfg, adaptation: Adaptation, law):
+        self.cfg, self.adapt, self.law = cfg, adaptation, law
+
+    def plan_flight(self, ctrl, hop: int) -> dict:
+        cfg = self.cfg
+        h_plan = self.adapt.target("h", cfg.h_cmd(hop))
+        xdot_plan = self.adapt.target("xdot", cfg.xdot_cmd(hop))
+        # the flight servo's guess of the next angle (planning.apex) follows the commanded speed
+        ctrl.cg[lay.CG_XDOT_R] = xdot_plan
+        th, status, xd_pred = self.law.plan(ctrl, h_plan, xdot_plan)
+        return dict(theta_td_cmd=th, status_to=int(status), h_plan=h_plan, xdot_plan=xdot_plan, xdot_pred=xd_pred)
+
+    def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
+        est = ctrl.est
+        if not self.cfg.planner.replan_at_touchdown:
+            est[lay.E_TTD] = est[lay.E_T]
+            return {}
+        ctrl.dLa, status, ctrl.slope = plan_at_touchdown(est, ctrl.ref, ctrl.cg, ctrl.p, plan["h_plan"], ctrl.dLa,
+                                                         ctrl.slope)
+        return dict(status_td=int(status))
+
+    def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
+        self.adapt.record("h", row["h_cmd"], row["h_apex"], plan.get("h_plan", math.nan))
+        self.adapt.record("xdot", row["xdot_cmd"], row["xdot_apex"], plan.get("xdot_plan", math.nan))
+
+
+class StepLengthPlanner:
+    """Sec. V: eq. 6, the reachable grid and the refinement at take-off, re-planned at touch-down."""
+
+    def __init__(self, cfg, adaptation: Adaptation):
+        self.cfg, self.adapt = cfg, adaptation
+        self.sl_plan = None  # the plan of the coming or current stance
+
+    def plan_flight(self, ctrl, hop: int) -> dict:
+        est = ctrl.est
+        S_plan = self.adapt.target("S", self.cfg.step_length_cmd(hop + 1))
+        th, Xs, foot_x, _, ok = touchdown_prediction(pack(est, FLIGHT), est[lay.E_FOOTY], ctrl.cg, ctrl.p)
+        est[lay.E_THTD_CMD] = th
+        info = dict(theta_td_cmd=th, status_to=0 if ok else 3, S_plan=S_plan, xdot_plan=self.cfg.touchdown.xdot_r)
+        if ok:
+            self.sl_plan = self._plan(ctrl, Xs, foot_x, est[lay.E_FOOTY], S_plan, None)
+            info.update(sl_plan=self.sl_plan, grid_ms=self.sl_plan.grid_ms, refine_ms=self.sl_plan.refine_ms)
+        return info
+
+    def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
+        est = ctrl.est
+        est[lay.E_TTD] = est[lay.E_T]
+        if not self.cfg.planner.replan_at_touchdown:
+            return {}
+        self.sl_plan = self._plan(ctrl, pack(est, STANCE), est[lay.E_FOOTX], est[lay.E_FOOTY],
+                                  plan.get("S_plan", self.cfg.step_length_cmd(hop + 1)), self.sl_plan)
+        return dict(sl_plan=self.sl_plan)
+
+    def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
+        # row's step (into foothold hop) was planned in the previous stance, whose target it carries
+        self.adapt.record("S", row.get("step_length_cmd", math.nan), row["step_length"],
+                          row.get("step_length_plan", math.nan))
+
+    def _plan(self, ctrl, Xs, foot_x, foot_y, S_ref, warm):
+        _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], ctrl.cg, ctrl.p)
+        return plan_step_length(Xs, foot_x, foot_y, S_ref, ctrl.cg, ctrl.p, ctrl.ref, Ldd_td=Ldd,
+                                Lddd_td=Lddd, warm=warm)
+
+
+class BaselineTuner:
+    """Step-to-step PI on the apex error for the Fig. 2 baseline's thrust amplitude [A]."""
+
+    def __init__(self, b):
+        self.b = b
+        self.last_error = 0.0
+        self.error_sum = 0.0
+
+    def record(self, error_m: float) -> None:
+        if error_m == error_m:
+            self.last_error = error_m
+            self.error_sum += error_m
+
+    def amplitude(self, h_cmd: float) -> float:
+        b = self.b
+        return b.A0 + b.K_h * (h_cmd - b.h0) + b.Kp * self.last_error + b.Ki * self.error_sum
+
+
+class BaselinePlanner:
+    """Fig. 2's baseline: eq. 6 in flight, a thrust amplitude from the apex errors at touch-down."""
+
+    def __init__(self, cfg):
+        self.cfg = cfg
+        self.tuner = BaselineTuner(cfg.controller.baseline)
+
+    def plan_flight(self, ctrl, hop: int) -> dict:
+        cg, est = ctrl.cg, ctrl.est
+        xdot = self.cfg.xdot_cmd(hop)
+        est[lay.E_THTD_CMD] = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], xdot, est[lay.E_XD],
+                                               cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
+        return dict(theta_td_cmd=est[lay.E_THTD_CMD], status_to=0, xdot_plan=xdot, h_plan=self.cfg.h_cmd(hop))
+
+    def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
+        est = ctrl.est
+        est[lay.E_TTD] = est[lay.E_T]
+        est[lay.E_THRUST_A] = self.tuner.amplitude(self.cfg.h_cmd(hop))
+        return {}
+
+    def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
+        self.tuner.record(row["h_cmd"] - row["h_apex"])
+
+
+def make_planner(cfg) -> HopPlanner:
+    """The component for cfg's kind of experiment, with its touch-down law and adaptation."""
+    if cfg.controller.kind == "baseline":
+        return BaselinePlanner(cfg)
+    a = cfg.adaptation
+    frac = a.max_correction_pct / 100.0
+    if cfg.kind == "step_length":
+        S_max = max(cfg.commands.step_length)
+        return StepLengthPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, {"S": frac * S_max}))
+    clearance = max(h - cfg.robot.L0 for h in cfg.commands.h_apex)
+    channels = {"h": frac * clearance}
+    if a.speed:
+        channels["xdot"] = frac * max(abs(v) for v in (cfg.commands.xdot or [cfg.touchdown.xdot_r]))
+    return ApexHeightPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, channels),
+                             TOUCHDOWN_LAWS[cfg.touchdown_law]())
