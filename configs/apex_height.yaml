@@ -9,7 +9,13 @@ controller:
   poles: {omega_n: 40.0, zeta: 1.0, p3: 100.0, p4: 100.0}
   t_blend_s: 0.1                # start blend absorbing the touch-down mismatch in Ldd, Lddd
   La_flight: 0.02               # SEA flight set-point [m]: room to retract in stance
-touchdown: {theta0_deg: -4.2, K: 0.3, xdot_r: 0.42}
+touchdown:
+  kind: model                   # theta_TD for the commanded apex speed; 'raibert' = paper eq. 6
+  theta0_deg: -4.2              # eq. 6's theta0 and K seed the model law's search
+  K: 0.3
+  xdot_r: 0.42
+adaptation:
+  kind: rls                     # learn the hop map's bias (docs/robustness.md); 'none' = the paper
 planner:
   energy: model_exact           # eq. 7 symmetry approximation: --set planner.energy=symmetry
   replan_at_touchdown: true

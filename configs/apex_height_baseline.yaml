@@ -11,7 +11,10 @@ controller:
   poles: {omega_n: 40.0, zeta: 1.0, p3: 100.0, p4: 100.0}
   t_blend_s: 0.1                # start blend absorbing the touch-down mismatch in Ldd, Lddd
   La_flight: 0.02               # SEA flight set-point [m]: room to retract in stance
-touchdown: {theta0_deg: -4.2, K: 0.3, xdot_r: 0.42}
+# the baseline has no stance model, so the model-based touch-down law and the adaptation of
+# apex_height.yaml are not for it: eq. 6 and its own step-to-step PI
+touchdown: {kind: raibert, theta0_deg: -4.2, K: 0.3, xdot_r: 0.42}
+adaptation: {kind: none}
 planner:
   energy: model_exact           # eq. 7 symmetry approximation: --set planner.energy=symmetry
   replan_at_touchdown: true

@@ -11,7 +11,8 @@ controller:
   poles: {omega_n: 40.0, zeta: 1.0, p3: 100.0, p4: 100.0}
   t_blend_s: 0.1
   La_flight: 0.02
-touchdown: {theta0_deg: -4.2, K: 0.3, xdot_r: 0.42}
+touchdown: {kind: model, theta0_deg: -4.2, K: 0.3, xdot_r: 0.42}
+adaptation: {kind: rls}         # learn the model error hop by hop (docs/robustness.md)
 planner: {energy: model_exact, replan_at_touchdown: true}
 initial: {y_apex: 0.62, xdot: 0.42}
 sensors:

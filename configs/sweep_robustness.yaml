@@ -1,4 +1,6 @@
-# How robust is apex-height control to model error, sensor noise and rough ground?
+# How robust is apex-height control to model error, sensor noise and rough ground? frankctl's
+# method as shipped in apex_height.yaml (model-based touch-down law, Kalman-gain estimator, RLS
+# adaptation); configs/sweep_robustness_before.yaml is the same sweep with all three off.
 # 80 Monte Carlo samples x 3 ground profiles = 240 points of 12 hops each (a few minutes on 2
 # cores). Each sample draws every variable once; the same 80 draws meet every ground profile,
 # so the ground columns compare like with like.
@@ -24,4 +26,5 @@ random:
     sensors.x.noise_std: {uniform: [0.0, 5.0e-5]}       # m
     sensors.y.noise_std: {uniform: [0.0, 5.0e-5]}       # m
     seed: {integers: [0, 1000000]}                       # noise and rough-ground realisation
-metrics: [apex_error_pct_mean, apex_error_pct_max, L_rms_mm_mean, sat_share]
+metrics: [apex_error_pct_mean, apex_error_pct_mean_hop3on, apex_error_pct_max, xdot_error_pct_abs_max_hop5on,
+          L_rms_mm_mean, sat_share]

@@ -12,12 +12,12 @@ import math
 import numpy as np
 from numba import njit
 
-from frankctl.control.layout import (CG_EST_A, CG_EST_B, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
+from frankctl.control.layout import (CG_EST_A, CG_EST_B, E_APEX_T, E_APEX_XD, E_APEX_Y, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
                                      E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
 from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map
 from frankctl.model.integrate import GUARD_CONTACT, guard, locate_event, rk4_step
-from frankctl.params import P_L0
+from frankctl.params import P_L0, P_M_h, P_W_h, P_g, P_m_l
 
 _S = (E_TH, E_L, E_LA, E_THD, E_LD, E_LAD)
 _F = (E_X, E_Y, E_TH, E_LA, E_XD, E_YD, E_THD, E_LAD)
@@ -78,6 +78,7 @@ def estimator_init(est, Xf, t, p):
     est[E_L] = p[P_L0]
     unpack(est, FLIGHT, Xf)
     est[E_INIT] = 1.0
+    est[E_APEX_T] = est[E_APEX_Y] = est[E_APEX_XD] = np.nan
 
 
 @njit(cache=True)
@@ -151,4 +152,11 @@ def estimator_update(est, meas, cg, p):
         r = meas[M_Y] - est[E_Y]
         est[E_Y] += cg[CG_EST_A + 4] * r
         est[E_YD] += cg[CG_EST_B + 4] * inv_dt * r
+        if X0[5] > 0.0 >= est[E_YD]:
+            # the estimate passed its apex in this period: keep the peak of its parabola, so
+            # what the controller learns from does not depend on which tick saw it
+            g_eff = (p[P_W_h] + p[P_m_l] * p[P_g]) / (p[P_M_h] + p[P_m_l])
+            est[E_APEX_T] = est[E_T] + est[E_YD] / g_eff
+            est[E_APEX_Y] = est[E_Y] + est[E_YD] * est[E_YD] / (2.0 * g_eff)
+            est[E_APEX_XD] = est[E_XD]
     return 0

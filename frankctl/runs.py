@@ -21,6 +21,13 @@ import yaml
 
 import frankctl
 
+# A run that did every hop: "completed_with_clamps" when some commands were out of the robot's
+# reach and the planner aimed at the nearest reachable hop instead (steps.csv "clamped").
+COMPLETED_STATUSES = frozenset({"completed", "completed_with_clamps"})
+# Statuses after which the run wrote everything it was going to write. "fell" is a legitimate
+# end of an experiment (the robot lost balance), not a broken run.
+FINAL_STATUSES = COMPLETED_STATUSES | {"fell"}
+
 
 def fmt(v: Any) -> str:
     """CSV text of a value; floats in repr, so a row reads back to the exact numbers."""

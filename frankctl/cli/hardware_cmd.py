@@ -16,6 +16,7 @@ from rich.table import Table
 
 from frankctl.cli.common import user_errors
 from frankctl.config import load_experiment
+from frankctl.runs import FINAL_STATUSES
 
 console = Console()
 err = Console(stderr=True)
@@ -68,6 +69,7 @@ def run_hardware(
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
     from frankctl.experiments.hardware import run_hardware as _run
+    from frankctl.experiments.loop import clamp_warning
     from frankctl.hardware.link import SafetyLimits
 
     with user_errors():
@@ -84,6 +86,8 @@ def run_hardware(
         def on_hop(i: int, row: dict) -> None:
             err.print(f"hop {i}: apex {row['h_apex']:.4f} m (cmd {row['h_cmd']:.3f}), error "
                       f"{row['apex_error_pct']:.2f} %", highlight=False)
+            if row.get("clamped") == 1:
+                err.print(f"[yellow]{escape(clamp_warning(cfg, i, row))}[/]", highlight=False)
 
         # the command line as an equivalent argv, so a run records how to reproduce it
         argv = ["frankctl", "run-hardware", str(config), "--port", port, "--baud", str(baud)]
@@ -97,7 +101,7 @@ def run_hardware(
                    on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
                    rt_priority=rt_priority)
     console.print(hardware_table(res.summary, res.run_dir))
-    if res.status not in ("completed", "fell"):
+    if res.status not in FINAL_STATUSES:
         raise typer.Exit(1)
 
 

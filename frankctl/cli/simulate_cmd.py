@@ -12,6 +12,7 @@ from rich.table import Table
 
 from frankctl.cli.common import user_errors
 from frankctl.config import load_experiment
+from frankctl.runs import FINAL_STATUSES
 
 console = Console()
 
@@ -27,6 +28,11 @@ def summary_table(summary: dict, run_dir: Path | None) -> Table:
         ("hops", f"{summary['hops']}/{summary['hops_requested']}"),
         ("apex error mean ± std [%]", f"{f(summary['apex_error_pct_mean'])} ± {f(summary['apex_error_pct_std'])}"),
         ("apex error max [%]", f(summary["apex_error_pct_max"])),
+        ("apex error mean, hops 3+ [%]", f(summary.get("apex_error_pct_mean_hop3on"))),
+        ("apex speed error |mean| / max, hops 5+ [%]",
+         f"{f(summary.get('xdot_error_pct_abs_mean_hop5on'), '{:.2f}')} / "
+         f"{f(summary.get('xdot_error_pct_abs_max_hop5on'), '{:.2f}')}"),
+        ("commands out of reach (clamped)", str(summary.get("clamped_commands", 0))),
     ]
     if "step_length_error_mean" in summary:
         rows.append(("step-length error mean ± std [mm]",
@@ -53,6 +59,7 @@ def simulate(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
 ) -> None:
     """Run an apex-height or step-length experiment in simulation."""
+    from frankctl.experiments.loop import clamp_warning
     from frankctl.experiments.simulate import run_simulation
 
     with user_errors():
@@ -63,6 +70,8 @@ def simulate(
 
             def on_hop(i: int, row: dict) -> None:
                 bar.update(task, advance=1, last=f"apex err {row['apex_error_pct']:.2f} %")
+                if row.get("clamped") == 1:
+                    console.print(f"[yellow]{escape(clamp_warning(cfg, i, row))}[/]")
 
             # the command line as an equivalent argv, so a run records how to reproduce it
             argv = ["frankctl", "simulate", str(config)]
@@ -78,5 +87,5 @@ def simulate(
 
         rep = make_report([res.run_dir], res.run_dir / "report")
         console.print(f"report: {rep.out_dir / 'report.html'}")
-    if res.summary["status"] not in ("completed", "fell"):
+    if res.summary["status"] not in FINAL_STATUSES:
         raise typer.Exit(1)

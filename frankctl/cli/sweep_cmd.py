@@ -13,6 +13,7 @@ from rich.table import Table
 from rich.text import Text
 
 from frankctl.cli.common import err_console, user_errors
+from frankctl.runs import COMPLETED_STATUSES
 
 console = Console()
 
@@ -52,7 +53,7 @@ def result_tables(plan, rows: list[dict[str, str]], sweep_dir: Path) -> list[Tab
     t.add_column("metric (completed points)")
     for c in ("mean", "p50", "p95", "max"):
         t.add_column(c, justify="right")
-    ok = [r for r in rows if r["status"] == "completed"]
+    ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
     for m in plan.spec.metrics:
         t.add_row(Text(m), *(Text(_f(v)) for v in _stats([_num(r[m]) for r in ok])))
     tables = [t]

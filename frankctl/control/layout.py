@@ -19,8 +19,10 @@ ENERGY_SYMMETRY, ENERGY_MODEL_EXACT = 0, 1
 
 # est: estimator state (hip position/velocity in flight, joint states in stance)
 (E_PHASE, E_T, E_TH, E_L, E_LA, E_X, E_Y, E_THD, E_LD, E_LAD, E_XD, E_YD, E_FOOTX, E_FOOTY,
- E_ULEG, E_UHIP, E_TTD, E_THTD_CMD, E_INIT, E_THRUST_A) = range(20)
-E_LEN = 20
+ E_ULEG, E_UHIP, E_TTD, E_THTD_CMD, E_INIT, E_THRUST_A,
+ # the estimate's last apex (peak of its parabola): time, height, forward speed
+ E_APEX_T, E_APEX_Y, E_APEX_XD) = range(23)
+E_LEN = 23
 
 # meas: one sensor sample (SI units after encoder scaling)
 M_T, M_TH, M_L, M_LA, M_X, M_Y, M_CONTACT = range(7)

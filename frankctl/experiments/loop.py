@@ -168,6 +168,31 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
     return row
 
 
+def clamped_message(cfg: ExperimentConfig, n: int) -> str:
+    what = "step-length" if cfg.kind == "step_length" else "apex"
+    return (f"{n} {what} command{'s' if n != 1 else ''} out of reach, planned to the nearest reachable "
+            f"{'step' if cfg.kind == 'step_length' else 'apex'} instead")
+
+
+def clamp_warning(cfg: ExperimentConfig, hop: int, row: dict) -> str:
+    """One terminal line for a hop whose command the planner could not reach."""
+    if cfg.kind == "step_length":
+        return (f"warning: hop {hop}: step length {row['step_length_cmd']:.3f} m is out of reach; "
+                f"achieved {row['step_length']:.3f} m")
+    return (f"warning: hop {hop}: apex {row['h_cmd']:.3f} m is out of reach; planned to the nearest "
+            f"reachable, achieved {row['h_apex']:.3f} m")
+
+
+def _hop_ranges(hops: list[int]) -> str:
+    """[1, 2, 3, 7] -> '1-3, 7'."""
+    out, start = [], hops[0]
+    for a, b in zip(hops, hops[1:] + [None]):
+        if b != a + 1:
+            out.append(f"{start}-{a}" if a != start else f"{a}")
+            start = b
+    return ", ".join(out)
+
+
 def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
              on_hop: Callable[[int, dict], None] | None = None) -> LoopResult:
     """Run cfg.n_hops hops of the apex-height experiment on ``robot``."""
@@ -206,6 +231,10 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
                 break
     except KeyboardInterrupt:
         res.status, res.reason = "interrupted", f"interrupted by the user during hop {hop}"
+    clamped = [s["step"] for s in res.steps if s.get("clamped") == 1]
+    if res.status == "completed" and clamped:
+        res.status = "completed_with_clamps"
+        res.reason = f"{clamped_message(cfg, len(clamped))}: hops {_hop_ranges(clamped)}"
     res.sim_time_s = robot.t
     res.wall_s = time.perf_counter() - wall0
     return res

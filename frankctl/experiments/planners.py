@@ -18,6 +18,7 @@ from frankctl.control.pfl import pfl_terms
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE
+from frankctl.planning.apex import PLAN_CLAMPED
 from frankctl.planning.hop import plan_at_takeoff_speed, plan_at_touchdown, plan_for_theta
 from frankctl.planning.step_length import plan_step_length, touchdown_prediction
 
@@ -65,11 +66,23 @@ TOUCHDOWN_LAWS = {"raibert": RaibertLaw, "model": ModelSpeedLaw}
 
 # ---------------------------------------------------------------------------- experiment kinds
 
+def _clamped(plan: dict) -> bool:
+    return max(plan.get("status_to", 0), plan.get("status_td", 0)) == PLAN_CLAMPED
+
+
 class ApexHeightPlanner:
-    """Sec. IV: the apex plan made in flight, re-planned at the measured touch-down."""
+    """Sec. IV: the apex plan made in flight, re-planned at the measured touch-down.
+
+    Adaptation learns from each apex as the controller's estimator saw it (its E_APEX_*
+    entries; a simulation's steps.csv holds the plant's truth, which no robot has), at the
+    touch-down that follows, so the re-plan of that very stance already aims at the updated
+    target; the speed target, fixed with the touch-down angle, follows from the next flight.
+    """
 
     def __init__(self, cfg, adaptation: Adaptation, law):
         self.cfg, self.adapt, self.law = cfg, adaptation, law
+        self.prev: dict | None = None  # the plan of the stance before the current one
+        self.apex_t = -math.inf         # time of the last apex learnt from [s]
 
     def plan_flight(self, ctrl, hop: int) -> dict:
         cfg = self.cfg
@@ -82,16 +95,24 @@ class ApexHeightPlanner:
 
     def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
         est = ctrl.est
+        prev, self.prev = self.prev, plan
+        # an unreachable command's miss says nothing about the model
+        new_apex = est[lay.E_APEX_T] > self.apex_t  # one flight since the last touch-down: its apex
+        if new_apex:
+            self.apex_t = est[lay.E_APEX_T]
+        if prev is not None and new_apex and not _clamped(prev):
+            self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"])
+            self.adapt.record("xdot", self.cfg.xdot_cmd(hop - 1), est[lay.E_APEX_XD], prev["xdot_plan"])
         if not self.cfg.planner.replan_at_touchdown:
             est[lay.E_TTD] = est[lay.E_T]
             return {}
-        ctrl.dLa, status, ctrl.slope = plan_at_touchdown(est, ctrl.ref, ctrl.cg, ctrl.p, plan["h_plan"], ctrl.dLa,
+        h_plan = self.adapt.target("h", self.cfg.h_cmd(hop))
+        ctrl.dLa, status, ctrl.slope = plan_at_touchdown(est, ctrl.ref, ctrl.cg, ctrl.p, h_plan, ctrl.dLa,
                                                          ctrl.slope)
-        return dict(status_td=int(status))
+        return dict(status_td=int(status), h_plan=h_plan)
 
     def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
-        self.adapt.record("h", row["h_cmd"], row["h_apex"], plan.get("h_plan", math.nan))
-        self.adapt.record("xdot", row["xdot_cmd"], row["xdot_apex"], plan.get("xdot_plan", math.nan))
+        pass
 
 
 class StepLengthPlanner:
@@ -100,6 +121,8 @@ class StepLengthPlanner:
     def __init__(self, cfg, adaptation: Adaptation):
         self.cfg, self.adapt = cfg, adaptation
         self.sl_plan = None  # the plan of the coming or current stance
+        self.foot_x_est = math.nan  # the estimated foothold of the last stance [m]
+        self.prev_plan: dict | None = None  # the plan of the stance before the current one
 
     def plan_flight(self, ctrl, hop: int) -> dict:
         est = ctrl.est
@@ -115,16 +138,20 @@ class StepLengthPlanner:
     def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
         est = ctrl.est
         est[lay.E_TTD] = est[lay.E_T]
+        # The step into this foothold, as the controller estimated the two footholds, is what
+        # the previous stance's plan achieved: learn from it before re-planning the next one.
+        foot_prev, self.foot_x_est = self.foot_x_est, est[lay.E_FOOTX]
+        prev, self.prev_plan = self.prev_plan, plan
+        if prev is not None and prev.get("sl_plan") is not None and prev["sl_plan"].feasible:
+            self.adapt.record("S", self.cfg.step_length_cmd(hop), self.foot_x_est - foot_prev, prev["S_plan"])
         if not self.cfg.planner.replan_at_touchdown:
             return {}
-        self.sl_plan = self._plan(ctrl, pack(est, STANCE), est[lay.E_FOOTX], est[lay.E_FOOTY],
-                                  plan.get("S_plan", self.cfg.step_length_cmd(hop + 1)), self.sl_plan)
-        return dict(sl_plan=self.sl_plan)
+        S_plan = self.adapt.target("S", self.cfg.step_length_cmd(hop + 1))
+        self.sl_plan = self._plan(ctrl, pack(est, STANCE), est[lay.E_FOOTX], est[lay.E_FOOTY], S_plan, self.sl_plan)
+        return dict(sl_plan=self.sl_plan, S_plan=S_plan)
 
     def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
-        # row's step (into foothold hop) was planned in the previous stance, whose target it carries
-        self.adapt.record("S", row.get("step_length_cmd", math.nan), row["step_length"],
-                          row.get("step_length_plan", math.nan))
+        pass
 
     def _plan(self, ctrl, Xs, foot_x, foot_y, S_ref, warm):
         _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], ctrl.cg, ctrl.p)

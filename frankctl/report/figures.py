@@ -239,6 +239,7 @@ def apex_tracking(run: RunDir) -> Figure:
     ax.fill_between(step, st["h_cmd"], st["h_apex"], step="mid", color=COLORS[0], alpha=0.2,
                     label="error")
     ax.set_ylabel("apex height [m]")
+    _mark_clamped(axes[:, 0], st)
     ax.legend(loc="best")
     i = 1
     if has_err:
@@ -251,14 +252,61 @@ def apex_tracking(run: RunDir) -> Figure:
             ax.axhspan(max(mean - std, 0.0), mean + std, color=COLORS[1], alpha=0.25, zorder=0,
                        label=f"mean ± std = {mean:.2f} ± {std:.2f} %")
             ax.axhline(mean, color=COLORS[1], lw=1.0, zorder=3)
-        ax.set_ylabel("apex error [%]")
+        ax.set_ylabel("apex error [% of\n$h_{cmd} - L_0 -$ ground]")
         ax.legend(loc="best")
     if has_xd:
         ax = axes[i, 0]
-        ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=3, lw=1.0)
+        if "xdot_cmd" in st:
+            ax.step(step, st["xdot_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $\dot x$")
+        ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=3, lw=1.0, label=r"achieved $\dot x$")
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
+        ax.legend(loc="best")
     axes[-1, 0].set_xlabel("step")
     fig.suptitle(f"Apex tracking (Fig. 5): {run.label}")
+    return fig
+
+
+def _mark_clamped(axes, st) -> None:
+    """Grey band on hops whose command was out of reach (steps.csv "clamped")."""
+    if "clamped" not in st:
+        return
+    hops = st["step"][st["clamped"] == 1]
+    for ax in axes:
+        for s in hops:
+            ax.axvspan(s - 0.5, s + 0.5, color="0.5", alpha=0.2, lw=0)
+    if hops.size:
+        axes[0].plot([], [], "s", color="0.5", alpha=0.4, label="out of reach (clamped)")
+
+
+# --- adaptation -----------------------------------------------------------------------------
+
+# steps.csv (target, command, label, unit scale, unit)
+ADAPTED = (("h_plan", "h_cmd", r"apex target $-$ $h_{cmd}$", 1e3, "mm"),
+           ("xdot_plan", "xdot_cmd", r"speed target $-$ $\dot x_{cmd}$", 1e3, "mm/s"),
+           ("step_length_plan", "step_length_cmd", r"step target $-$ $S_{ref}$", 1e3, "mm"))
+
+
+def adaptation(run: RunDir) -> Figure:
+    st = run.steps
+    if st is None:
+        raise Skip("no steps.csv")
+    panels = []
+    for target, cmd, label, scale, unit in ADAPTED:
+        if target in st and cmd in st:
+            d = (st[target] - st[cmd]) * scale
+            if np.any(np.isfinite(d) & (np.abs(d) > 1e-9)):
+                panels.append((d, label, unit))
+    if not panels:
+        raise Skip("no adaptation in this run (the planners aimed at the commands)")
+    fig, axes = _new_figure(len(panels), size=(6.4, 1.9 * len(panels) + 0.6))
+    for ax, (d, label, unit) in zip(axes[:, 0], panels):
+        ax.axhline(0.0, color="k", lw=0.8, label="no correction (the paper)")
+        ax.plot(st["step"], d, "o-", color=COLORS[1], ms=3, lw=1.0, label="learnt correction")
+        ax.set_ylabel(f"{label}\n[{unit}]")
+        ax.legend(loc="best")
+    _mark_clamped(axes[:, 0], st)
+    axes[-1, 0].set_xlabel("step")
+    fig.suptitle(f"Adaptation: what the planner aimed at, minus the command: {run.label}")
     return fig
 
 
@@ -617,8 +665,13 @@ def make_figures(
                 f"L − L_ref, and the SEA position L_a, in stance of hops {_list(chosen)}.", run,
                 lambda: stance_tracking(run, chosen))
         attempt("fig5_apex_tracking", "Apex tracking (Fig. 5)",
-                "Commanded against achieved apex height per step; the band in the error panel is "
-                "mean ± std.", run, lambda: apex_tracking(run))
+                "Commanded against achieved apex height and apex forward speed per step; the error "
+                "is a percentage of the commanded clearance h_cmd − L0 − ground, its band mean ± "
+                "std; grey hops had commands out of reach.", run, lambda: apex_tracking(run))
+        attempt("adaptation", "Adaptation",
+                "The planner's target minus the command per hop: the model error learnt hop by hop "
+                "(docs/robustness.md). Zero is the paper's planner, which aims at the command.",
+                run, lambda: adaptation(run))
         attempt("fig6_actuator_profile", "Actuator profile (Fig. 6)",
                 f"Planned piecewise-linear actuator profile L_lin(t) (La_ref, dotted) against the "
                 f"actual SEA position L_a, hops {_list(chosen)}.", run,

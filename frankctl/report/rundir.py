@@ -18,9 +18,7 @@ from typing import Any, Iterable
 import numpy as np
 import yaml
 
-# Statuses after which the run wrote everything it was going to write. "fell" is a legitimate
-# end of an experiment (the robot lost balance), not a broken run.
-FINAL_STATUSES = frozenset({"completed", "fell"})
+from frankctl.runs import COMPLETED_STATUSES, FINAL_STATUSES  # noqa: F401  (re-exported for report modules)
 KNOWN_STATUSES = FINAL_STATUSES | {"running", "interrupted", "error", "aborted"}
 
 # Files written at start: a directory with neither was never a run.

@@ -20,6 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from frankctl.report.rundir import ReportError
+from frankctl.runs import COMPLETED_STATUSES
 
 PNG_DPI = 110
 STYLE = {"font.size": 8, "axes.grid": True, "grid.alpha": 0.3, "legend.fontsize": 7}
@@ -143,7 +144,8 @@ def vs_axes_figure(meta: dict, rows: list[dict[str, str]], metric: str, axes: li
             ax.legend(loc="best")
     for j in range(n, nrows * ncols):
         grid[j // ncols][j % ncols].set_visible(False)
-    counts = {s: sum(r["status"] == s for r in rows) for s in ("completed", "fell", "error")}
+    counts = {s: sum(r["status"] == s for r in rows) for s in ("fell", "error")}
+    counts["completed"] = sum(r["status"] in COMPLETED_STATUSES for r in rows)
     fig.suptitle(f"{meta.get('name', 'sweep')}: {metric} against each axis  "
                  f"({counts['completed']} completed, {counts['fell']} fell, {counts['error']} errors "
                  f"of {meta.get('n_points', len(rows))} points)")
@@ -160,9 +162,9 @@ def heatmap_figure(meta: dict, rows: list[dict[str, str]], metric: str, a: _Axis
     for r in rows:
         i, j = ib[r[b.column]], ia[r[a.column]]
         v = _num(r.get(metric, ""))
-        if r["status"] != "completed":
+        if r["status"] not in COMPLETED_STATUSES:
             fell[i, j] += 1
-        if r["status"] == "completed" and v == v:
+        if r["status"] in COMPLETED_STATUSES and v == v:
             total[i, j] += v
             count[i, j] += 1
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -195,7 +197,7 @@ def heatmap_figure(meta: dict, rows: list[dict[str, str]], metric: str, a: _Axis
 def histogram_figure(meta: dict, rows: list[dict[str, str]], metrics: Sequence[str], split: _Axis | None) -> Figure:
     n = len(metrics)
     fig, grid = _new(1, n, (3.2 * n, 2.6))
-    ok = [r for r in rows if r["status"] == "completed"]
+    ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
     groups = [(lvl, [r for r in ok if r[split.column] == lvl]) for lvl in split.levels] if split else [("all", ok)]
     for k, m in enumerate(metrics):
         ax = grid[0][k]

@@ -32,7 +32,9 @@ def test_fig7_scenario_lands_feasible_steps_within_5_mm(tmp_path):
 def test_infeasible_command_is_marked_not_raised():
     res = run_simulation(load("step_length.yaml", "commands.step_length=[0.22, 0.45, 0.22]", "commands.hops=9"),
                          write=False)
-    assert res.summary["status"] == "completed"
+    assert res.summary["status"] == "completed_with_clamps"
     far = [s for s in res.steps if s["step_length_cmd"] == 0.45]
+    assert all(s["clamped"] == 1 for s in far)
+    assert res.summary["clamped_commands"] == sum(s["feasible"] == 0 for s in res.steps)
     assert far and all(s["feasible"] == 0 and s["infeasible_dist"] > 0.05 for s in far)
     assert all(s["step_length_pred"] < 0.4 for s in far)  # it took the nearest reachable step instead

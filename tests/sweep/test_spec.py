@@ -130,6 +130,7 @@ def test_step_length_metrics_only_for_step_length_runs(tmp_path):
     with pytest.raises(ConfigError, match="step_length"):
         load_sweep(write_sweep(tmp_path, metrics=["step_length_error_mean"]))
     plan = load_sweep(write_sweep(tmp_path, name="sl.yaml", metrics=["step_length_error_mean"],
-                                  set=["kind=step_length", "commands.step_length=[0.3]", "commands.hops=3"]))
+                                  set=["kind=step_length", "touchdown.kind=raibert", "commands.step_length=[0.3]",
+                                       "commands.hops=3"]))
     assert "step_length_error_mean" in columns(plan)
     assert "step_length_error_mean" not in columns(load_sweep(write_sweep(tmp_path, name="a.yaml", **SMALL)))

@@ -1,0 +1,70 @@
+"""Units of the precision work: Kalman gains against the Riccati equation, the adaptation channels."""
+import math
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_discrete_are
+
+from frankctl.control.adaptation import Adaptation, IntegralChannel, RLSChannel
+from frankctl.estimation import kalman_gains
+
+
+@pytest.mark.parametrize("meas_std, accel_std", [(5e-5, 3.0), (2e-4, 2.0), (3e-4, 1.0), (1e-5, 10.0)])
+def test_kalman_gains_are_the_riccati_steady_state(meas_std, accel_std):
+    # independent reference: the filter Riccati equation of a position/velocity pair driven by
+    # piecewise-constant white acceleration, measured in position (Bar-Shalom's model)
+    dt = 1e-3
+    F = np.array([[1.0, dt], [0.0, 1.0]])
+    G = np.array([[0.5 * dt * dt], [dt]])
+    Q = accel_std ** 2 * G @ G.T
+    H = np.array([[1.0, 0.0]])
+    R = np.array([[meas_std ** 2]])
+    P = solve_discrete_are(F.T, H.T, Q, R)  # predicted covariance
+    K = P @ H.T / (H @ P @ H.T + R)
+    alpha, beta = kalman_gains(meas_std, accel_std, dt)
+    assert alpha == pytest.approx(K[0, 0], rel=1e-6)
+    assert beta == pytest.approx(K[1, 0] * dt, rel=1e-6)
+
+
+def test_an_exact_sensor_gets_the_dead_beat_gains():
+    assert kalman_gains(0.0, 3.0, 1e-3) == (1.0, 1.0)
+
+
+def _hop_map(target):
+    return 0.004 + 0.93 * target  # a robot that lands 7 % short of a plan, plus 4 mm
+
+
+@pytest.mark.parametrize("channel", [IntegralChannel(gain=0.6, max_correction=0.1),
+                                     RLSChannel(forgetting=0.9, max_correction=0.1)])
+def test_channels_learn_an_affine_hop_map(channel):
+    rng = np.random.default_rng(0)
+    cmds = rng.uniform(0.60, 0.66, 40)
+    errs = []
+    for c in cmds:
+        t = channel.target(c)
+        achieved = _hop_map(t)
+        channel.record(c, achieved, t)
+        errs.append(abs(achieved - c))
+    # measured: integral 2.0 mm (it lags a bias that moves with the command), rls 2e-6 m
+    tol = 5e-3 if isinstance(channel, IntegralChannel) else 1e-5
+    assert max(errs[-10:]) < tol
+    assert errs[0] > 0.03  # the map really was off
+
+
+def test_corrections_are_clipped():
+    ch = IntegralChannel(gain=1.0, max_correction=0.01)
+    for _ in range(5):
+        ch.record(0.63, 0.53, ch.target(0.63))
+    assert ch.correction == pytest.approx(0.01)
+    r = RLSChannel(forgetting=0.9, max_correction=0.01)
+    for c in (0.60, 0.66, 0.62, 0.64):
+        r.record(c, 0.5 * r.target(c), r.target(c))
+    assert abs(r.target(0.63) - 0.63) <= 0.01 + 1e-15
+
+
+def test_none_is_the_identity_and_nan_is_not_learnt():
+    a = Adaptation("none", 0.6, 0.9, {"h": 0.03})
+    assert a.target("h", 0.63) == 0.63
+    b = Adaptation("integral", 0.6, 0.9, {"h": 0.03})
+    b.record("h", 0.63, math.nan, 0.63)
+    assert b.target("h", 0.63) == 0.63
