@@ -77,6 +77,25 @@ def _sweep(sweep_dir: Path, out: Path | None) -> None:
     typer.echo(f"sweep report: {len(paths)} figures in {out_dir}")
 
 
+def _sweeps(dirs: list[Path], sweeps: list[Path], out: Path | None) -> None:
+    from frankctl.report.sweep_figures import sweep_comparison
+
+    if len(sweeps) != len(dirs):
+        other = next(d for d in dirs if d not in sweeps)
+        typer.echo(f"frankctl report: {other}: not a sweep directory (no sweep.json); sweeps are "
+                   f"compared with sweeps, runs with runs", err=True)
+        raise typer.Exit(2)
+    out_dir = out if out is not None else default_out_dir(dirs)
+    try:
+        paths = sweep_comparison(sweeps, out_dir)
+    except ReportError as exc:
+        typer.echo(f"frankctl report: {exc}", err=True)
+        raise typer.Exit(2) from None
+    for p in paths:
+        typer.echo(str(p))
+    typer.echo(f"sweep comparison: {len(sweeps)} sweeps in {out_dir}")
+
+
 def report_command(
     run_dirs: Annotated[
         list[Path],
@@ -102,8 +121,12 @@ def report_command(
     A sweep directory (from `frankctl sweep`) gets its own figures: each metric against each
     axis, and heat maps for two-axis grids.
     """
-    if len(run_dirs) == 1 and (run_dirs[0] / "sweep.json").is_file():
+    sweeps = [d for d in run_dirs if (d / "sweep.json").is_file()]
+    if len(run_dirs) == 1 and sweeps:
         _sweep(run_dirs[0], out)
+        return
+    if sweeps:
+        _sweeps(run_dirs, sweeps, out)
         return
     try:
         hop_list = parse_hops(hops)

@@ -245,3 +245,82 @@ def sweep_report(sweep_dir: Path, out_dir: Path) -> list[Path]:
         if metrics:
             paths.append(_save(histogram_figure(meta, rows, metrics, split), out_dir / "sweep_histograms.png"))
     return paths
+
+
+COMPARE_QUANTILES = (("p50", 50), ("p95", 95), ("max", 100))
+# What each points.csv metric is, with its unit (summary.json keys, docs/run-format.md)
+METRIC_LABELS = {
+    "apex_error_pct_mean": "mean apex error, all hops [% of clearance]",
+    "apex_error_pct_mean_hop3on": "mean apex error, hops 3+ [% of clearance]",
+    "apex_error_pct_max": "largest apex error [% of clearance]",
+    "apex_error_pct_std": "apex error std [% of clearance]",
+    "xdot_error_pct_abs_mean_hop5on": "mean |apex speed error|, hops 5+ [% of command]",
+    "xdot_error_pct_abs_max_hop5on": "largest |apex speed error|, hops 5+ [% of command]",
+    "L_rms_mm_mean": "stance |L - L_ref| RMS [mm]",
+    "sat_share": "share of stance ticks at the current limit [-]",
+    "u_peak_max": "peak |u_leg| [A]",
+}
+
+
+def comparison_table(sweeps: Sequence[tuple[dict, list[dict[str, str]]]]) -> list[dict]:
+    """Per metric common to the sweeps, each sweep's p50, p95 and max over completed points."""
+    common = [m for m in sweeps[0][0].get("metrics", []) if all(m in s[0].get("metrics", []) for s in sweeps)]
+    out = []
+    for m in common:
+        for meta, rows in sweeps:
+            ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
+            v = _metric(ok, m)
+            v = v[np.isfinite(v)]
+            row = {"metric": m, "sweep": meta.get("name", "sweep"), "points": len(rows), "completed": len(ok)}
+            for name, q in COMPARE_QUANTILES:
+                row[name] = float(np.percentile(v, q)) if v.size else math.nan
+            out.append(row)
+    return out
+
+
+def comparison_figure(sweeps: Sequence[tuple[dict, list[dict[str, str]]]], metric: str) -> Figure:
+    """Empirical distribution of ``metric`` in each sweep, on shared axes."""
+    fig, grid = _new(1, 1, (6.4, 3.4))
+    ax = grid[0][0]
+    positive = True
+    for k, (meta, rows) in enumerate(sweeps):
+        v = _metric([r for r in rows if r["status"] in COMPLETED_STATUSES], metric)
+        v = np.sort(v[np.isfinite(v)])
+        if not v.size:
+            continue
+        positive &= bool(np.all(v > 0))
+        frac = np.arange(1, v.size + 1) / v.size
+        ax.step(v, frac, where="post", lw=1.4,
+                label=f"{meta.get('name', 'sweep')}: p50 {np.median(v):.3g}, p95 {np.percentile(v, 95):.3g}")
+    if positive:
+        ax.set_xscale("log")  # errors before and after differ by an order of magnitude
+    ax.axhline(0.95, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel(METRIC_LABELS.get(metric, metric))
+    ax.set_ylabel("share of completed points")
+    ax.set_ylim(0, 1.02)
+    ax.legend(loc="lower right")
+    ax.set_title(f"{metric}: cumulative distribution per sweep (dotted: p95)")
+    return fig
+
+
+def sweep_comparison(sweep_dirs: Sequence[Path], out_dir: Path) -> list[Path]:
+    """Several sweeps side by side: one distribution figure per common metric and
+    comparison.csv / comparison.md with p50, p95 and max per sweep."""
+    sweeps = [load_sweep_dir(Path(d)) for d in sweep_dirs]
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    table = comparison_table(sweeps)
+    paths: list[Path] = []
+    with matplotlib.rc_context(STYLE):
+        for m in dict.fromkeys(r["metric"] for r in table):
+            paths.append(_save(comparison_figure(sweeps, m), out_dir / f"compare_{_safe(m)}.png"))
+    cols = ["metric", "sweep", "points", "completed"] + [n for n, _ in COMPARE_QUANTILES]
+    with open(out_dir / "comparison.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        w.writerows(table)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in table:
+        lines.append("| " + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
+    (out_dir / "comparison.md").write_text("\n".join(lines) + "\n")
+    return paths + [out_dir / "comparison.csv", out_dir / "comparison.md"]

@@ -160,3 +160,37 @@ def test_cli_bad_scheduler_address(small_sweep, tmp_path):
     res = CliRunner().invoke(app, ["sweep", str(small_sweep), "--out", str(tmp_path / "sw"),
                                    "--scheduler", "no-port-here", "-q"])
     assert res.exit_code == 2 and "cannot reach the dask scheduler" in res.output
+
+
+def test_report_compares_sweeps_side_by_side(client, small_sweep, tmp_path):
+    """`frankctl report SWEEP SWEEP`: one distribution figure per common metric, p50/p95/max per sweep."""
+    import csv
+
+    from frankctl.cli.main import app as main_app
+
+    import yaml
+
+    specs = []
+    for name, extra in (("with_rls", []), ("no_adaptation", ["adaptation.kind=none"])):
+        data = yaml.safe_load(small_sweep.read_text())
+        data.update(name=name, set=data["set"] + extra)
+        specs.append(tmp_path / f"{name}.yaml")
+        specs[-1].write_text(yaml.safe_dump(data))
+    dirs = []
+    for spec, name in zip(specs, ("a", "b")):
+        run_sweep(load_sweep(spec), tmp_path / name, client=client)
+        dirs.append(str(tmp_path / name))
+    res = CliRunner().invoke(main_app, ["report", *dirs, "--out", str(tmp_path / "cmp")])
+    assert res.exit_code == 0 and "sweep comparison: 2 sweeps" in res.output, res.output
+    rows = list(csv.DictReader(open(tmp_path / "cmp" / "comparison.csv")))
+    assert {r["metric"] for r in rows} == {"apex_error_pct_mean", "L_rms_mm_mean"}
+    assert [r["sweep"] for r in rows if r["metric"] == "L_rms_mm_mean"] == ["with_rls", "no_adaptation"]
+    # p50 over the completed points of points.csv, recomputed here
+    pts = [r for r in csv.DictReader(open(tmp_path / "a" / "points.csv")) if r["status"].startswith("completed")]
+    want = sorted(float(r["L_rms_mm_mean"]) for r in pts)
+    got = next(float(r["p50"]) for r in rows if r["metric"] == "L_rms_mm_mean" and r["sweep"] == "with_rls")
+    assert got == pytest.approx(float(__import__("numpy").median(want)))
+    assert (tmp_path / "cmp" / "compare_L_rms_mm_mean.png").stat().st_size > 1000
+    # a run directory among sweeps is refused, not mixed in
+    res = CliRunner().invoke(main_app, ["report", dirs[0], str(tmp_path), "--out", str(tmp_path / "x")])
+    assert res.exit_code == 2 and "not a sweep directory" in res.output
