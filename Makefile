@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare clean-cache
+.PHONY: setup demo test test-fast bench compare robustness clean-cache
 setup: $(STAMP)
 
 demo: $(STAMP)
@@ -29,6 +29,23 @@ compare: $(STAMP)
 	$(VENV)/bin/frankctl simulate configs/apex_height.yaml -q --out results/compare/pfl
 	$(VENV)/bin/frankctl simulate configs/apex_height_baseline.yaml -q --out results/compare/baseline
 	$(VENV)/bin/frankctl report results/compare/baseline results/compare/pfl --out results/compare/report
+
+# docs/robustness.md: the robustness sweep before and after, the ablations between, one report
+RB := results/robustness
+FK := $(VENV)/bin/frankctl
+robustness: $(STAMP)
+	rm -rf $(RB)
+	$(FK) sweep configs/sweep_robustness_before.yaml -q --out $(RB)/before
+	$(FK) sweep configs/sweep_robustness_before.yaml -q --set estimator.kind=kalman --out $(RB)/kalman
+	$(FK) sweep configs/sweep_robustness.yaml -q --set adaptation.kind=none --out $(RB)/kalman_modellaw
+	$(FK) sweep configs/sweep_robustness.yaml -q --set touchdown.kind=raibert --out $(RB)/kalman_eq6_rls
+	$(FK) sweep configs/sweep_robustness.yaml -q --set adaptation.kind=integral --out $(RB)/kalman_modellaw_integral
+	$(FK) sweep configs/sweep_robustness.yaml -q --out $(RB)/after
+	$(FK) report $(RB)/before $(RB)/kalman $(RB)/kalman_modellaw $(RB)/kalman_eq6_rls \
+		$(RB)/kalman_modellaw_integral $(RB)/after --out $(RB)/report
+	$(FK) simulate configs/apex_height.yaml -q --no-trace --out $(RB)/apex_height
+	$(FK) simulate configs/apex_height_realistic.yaml -q --report --out $(RB)/apex_height_realistic
+	$(FK) simulate configs/step_length_realistic.yaml -q --report --out $(RB)/step_length_realistic
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py

@@ -91,6 +91,9 @@ def sweep_command(
     dry_run: Annotated[bool, typer.Option(
         "--dry-run", help="expand and validate every point, print the axes, run nothing")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
+    set_: Annotated[list[str], typer.Option(
+        "--set", help="override a config value at every point: dotted.key=value (repeatable; recorded in "
+        "sweep.json)")] = [],
 ) -> None:
     """Run a sweep (grid, Monte Carlo, seeds, ground profiles) of simulate points on Dask."""
     from frankctl.sweep.run import SchedulerError, prepare_sweep_dir, run_sweep
@@ -104,7 +107,7 @@ def sweep_command(
         if retry_failed and not resume:
             err_console.print("[bold red]error:[/] --retry-failed needs --resume", highlight=False)
             raise typer.Exit(2)
-        plan = load_sweep(sweep)
+        plan = load_sweep(sweep, set_)
         sweep_dir = out if out is not None else default_out(plan)
         axes = ", ".join(f"{a.column} ({a.kind})" for a in plan.axes) or "none"
         console.print(f"sweep [bold]{escape(plan.name)}[/]: {len(plan.points)} points validated; "

@@ -37,6 +37,10 @@ class IntegralChannel:
             self.correction = min(max(c, -self.max_correction), self.max_correction)
 
 
+# in units of the noise variance of one hop (about (1 mm)^2): a prior std of 0.1 on a and b
+P_PRIOR = np.diag([1e4, 1e4])
+
+
 @dataclass
 class RLSChannel:
     """achieved ~ a + b*target around the first target seen (for conditioning)."""
@@ -44,8 +48,7 @@ class RLSChannel:
     forgetting: float
     max_correction: float
     theta: np.ndarray = field(default_factory=lambda: np.array([0.0, 1.0]))   # (a, b)
-    # in units of the noise variance of one hop (about (1 mm)^2): a prior std of 0.1 on both
-    P: np.ndarray = field(default_factory=lambda: np.diag([1e4, 1e4]))
+    P: np.ndarray = field(default_factory=lambda: P_PRIOR.copy())
     origin: float = math.nan
 
     def target(self, command: float) -> float:
@@ -70,6 +73,11 @@ class RLSChannel:
         k = Pphi / (lam + phi @ Pphi)
         self.theta = self.theta + k * (y - phi @ self.theta)
         self.P = (self.P - np.outer(k, Pphi)) / lam
+        # Forgetting inflates P along directions the commands do not excite (a constant command
+        # leaves b unobserved); capped at the prior, a later change of command cannot kick the fit.
+        cap = np.trace(P_PRIOR)
+        if np.trace(self.P) > cap:
+            self.P *= cap / np.trace(self.P)
 
     @property
     def correction(self) -> float:

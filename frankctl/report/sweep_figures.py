@@ -262,6 +262,11 @@ METRIC_LABELS = {
 }
 
 
+def _label(meta: dict) -> str:
+    """A sweep's name in a comparison: its directory (sweeps of one file differ by --set)."""
+    return meta.get("dir") or meta.get("name", "sweep")
+
+
 def comparison_table(sweeps: Sequence[tuple[dict, list[dict[str, str]]]]) -> list[dict]:
     """Per metric common to the sweeps, each sweep's p50, p95 and max over completed points."""
     common = [m for m in sweeps[0][0].get("metrics", []) if all(m in s[0].get("metrics", []) for s in sweeps)]
@@ -271,7 +276,7 @@ def comparison_table(sweeps: Sequence[tuple[dict, list[dict[str, str]]]]) -> lis
             ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
             v = _metric(ok, m)
             v = v[np.isfinite(v)]
-            row = {"metric": m, "sweep": meta.get("name", "sweep"), "points": len(rows), "completed": len(ok)}
+            row = {"metric": m, "sweep": _label(meta), "points": len(rows), "completed": len(ok)}
             for name, q in COMPARE_QUANTILES:
                 row[name] = float(np.percentile(v, q)) if v.size else math.nan
             out.append(row)
@@ -291,7 +296,7 @@ def comparison_figure(sweeps: Sequence[tuple[dict, list[dict[str, str]]]], metri
         positive &= bool(np.all(v > 0))
         frac = np.arange(1, v.size + 1) / v.size
         ax.step(v, frac, where="post", lw=1.4,
-                label=f"{meta.get('name', 'sweep')}: p50 {np.median(v):.3g}, p95 {np.percentile(v, 95):.3g}")
+                label=f"{_label(meta)}: p50 {np.median(v):.3g}, p95 {np.percentile(v, 95):.3g}")
     if positive:
         ax.set_xscale("log")  # errors before and after differ by an order of magnitude
     ax.axhline(0.95, color="0.5", lw=0.8, ls=":")
@@ -306,7 +311,10 @@ def comparison_figure(sweeps: Sequence[tuple[dict, list[dict[str, str]]]], metri
 def sweep_comparison(sweep_dirs: Sequence[Path], out_dir: Path) -> list[Path]:
     """Several sweeps side by side: one distribution figure per common metric and
     comparison.csv / comparison.md with p50, p95 and max per sweep."""
-    sweeps = [load_sweep_dir(Path(d)) for d in sweep_dirs]
+    sweeps = []
+    for d in sweep_dirs:
+        meta, rows = load_sweep_dir(Path(d))
+        sweeps.append(({**meta, "dir": Path(d).name}, rows))
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     table = comparison_table(sweeps)

@@ -407,8 +407,11 @@ def parse_spec(data: Any, path: Path) -> SweepSpec:
         raise _spec_error(path, exc, data) from None
 
 
-def load_sweep(path: str | Path) -> SweepPlan:
-    """Read a sweep file, expand it and validate every point; raises ConfigError, runs nothing."""
+def load_sweep(path: str | Path, overrides: list[str] | None = None) -> SweepPlan:
+    """Read a sweep file, expand it and validate every point; raises ConfigError, runs nothing.
+
+    ``overrides`` (`--set`) are appended to the file's ``set:`` list, so they hold for every
+    point and are recorded in sweep.json's ``fixed_overrides``."""
     path = Path(path)
     try:
         text = path.read_text()
@@ -419,6 +422,8 @@ def load_sweep(path: str | Path) -> SweepPlan:
     except yaml.YAMLError as exc:
         raise ConfigError([f"{path}: not valid YAML: {exc}"]) from None
     spec = parse_spec(data, path)
+    if overrides:
+        spec = spec.model_copy(update={"fixed": [*spec.fixed, *overrides]})
     base_path = (path.parent / spec.base).resolve()
     try:
         base_cfg, base_data = load_experiment(base_path, spec.fixed)

@@ -184,11 +184,11 @@ def test_report_compares_sweeps_side_by_side(client, small_sweep, tmp_path):
     assert res.exit_code == 0 and "sweep comparison: 2 sweeps" in res.output, res.output
     rows = list(csv.DictReader(open(tmp_path / "cmp" / "comparison.csv")))
     assert {r["metric"] for r in rows} == {"apex_error_pct_mean", "L_rms_mm_mean"}
-    assert [r["sweep"] for r in rows if r["metric"] == "L_rms_mm_mean"] == ["with_rls", "no_adaptation"]
+    assert [r["sweep"] for r in rows if r["metric"] == "L_rms_mm_mean"] == ["a", "b"]  # by directory
     # p50 over the completed points of points.csv, recomputed here
     pts = [r for r in csv.DictReader(open(tmp_path / "a" / "points.csv")) if r["status"].startswith("completed")]
     want = sorted(float(r["L_rms_mm_mean"]) for r in pts)
-    got = next(float(r["p50"]) for r in rows if r["metric"] == "L_rms_mm_mean" and r["sweep"] == "with_rls")
+    got = next(float(r["p50"]) for r in rows if r["metric"] == "L_rms_mm_mean" and r["sweep"] == "a")
     assert got == pytest.approx(float(__import__("numpy").median(want)))
     assert (tmp_path / "cmp" / "compare_L_rms_mm_mean.png").stat().st_size > 1000
     # a run directory among sweeps is refused, not mixed in

@@ -134,3 +134,16 @@ def test_step_length_metrics_only_for_step_length_runs(tmp_path):
                                        "commands.hops=3"]))
     assert "step_length_error_mean" in columns(plan)
     assert "step_length_error_mean" not in columns(load_sweep(write_sweep(tmp_path, name="a.yaml", **SMALL)))
+
+
+def test_set_overrides_every_point_and_is_recorded(tmp_path):
+    from frankctl.sweep.run import sweep_meta
+
+    plan = load_sweep(write_sweep(tmp_path, **SMALL), ["adaptation.kind=integral", "touchdown.kind=raibert"])
+    assert {c.adaptation.kind for c in plan.configs} == {"integral"}
+    assert {c.touchdown_law for c in plan.configs} == {"raibert"}
+    assert sweep_meta(plan)["fixed_overrides"][-2:] == ["adaptation.kind=integral", "touchdown.kind=raibert"]
+    # an override changes the sweep's identity, so --resume cannot mix the two
+    assert plan.fingerprint != load_sweep(write_sweep(tmp_path, **SMALL)).fingerprint
+    with pytest.raises(ConfigError, match="adaptation.kind"):
+        load_sweep(write_sweep(tmp_path, **SMALL), ["adaptation.kind=sometimes"])
