@@ -46,17 +46,30 @@ class PFLPoles(StrictModel):
 
 
 class BaselineCfg(StrictModel):
-    """Fig. 2 baseline: thrust amplitude A = A0 + K_h*(h_cmd - h0) + PI on the apex error.
+    """Fig. 2 baseline: a fixed SEA thrust profile whose amplitude A is set step to step.
 
-    Defaults are the best of a grid search on configs/apex_height_baseline.yaml (docs/model.md),
-    so that the comparison with PFL is against a tuned baseline, not a strawman.
+    ``law: pi_ff`` (default): A = A0 + K_h*(h_cmd - h0) + PI on the apex error; its defaults are
+    the best of a grid search on configs/apex_height_baseline.yaml (docs/model.md), so that the
+    comparison with PFL is against a tuned baseline, not a strawman.
+    ``law: pid``: the paper's "simplistic PID" on the step-to-step apex error (feedback only,
+    K_h and h0 unused): A = A0 + Kp*e + Ki*sum(e) + Kd*(e - e_prev), e = h_cmd - h_apex of the
+    last hop and e_prev that of the hop before.
     """
+
+    law: Literal["pi_ff", "pid"] = Field("pi_ff", description="amplitude law: PI + feed-forward, or PID")
 
     A0: float = Field(2.0, description="thrust current at the reference apex h0 [A]", **_fin)
     h0: float = Field(0.63, description="reference apex height for A0 [m]", **_fin)
     K_h: float = Field(150.0, description="feed-forward from the commanded apex [A/m]", **_fin)
     Kp: float = Field(30.0, description="proportional gain on the last apex error [A/m]", **_fin)
     Ki: float = Field(5.0, description="integral gain on the summed apex errors [A/m per hop]", **_fin)
+    Kd: float = Field(0.0, description="pid: derivative gain on the hop-to-hop error change [A/m]", **_fin)
+
+    @model_validator(mode="after")
+    def _kd_needs_pid(self) -> "BaselineCfg":
+        if self.Kd != 0.0 and self.law != "pid":
+            raise _KeyedError("controller.baseline.Kd", self.Kd, "a D term needs controller.baseline.law: pid")
+        return self
 
 
 class ControllerCfg(StrictModel):
@@ -85,9 +98,13 @@ class TouchdownCfg(StrictModel):
 
 
 class PlannerCfg(StrictModel):
-    energy: Literal["model_exact", "symmetry"] = Field(
-        "model_exact", description="take-off targeting: model-exact, or the paper's eq. 7 symmetry")
+    energy: Literal["model_exact", "symmetry", "paper_eq7"] = Field(
+        "model_exact", description="take-off targeting: model-exact; 'symmetry' (eq. 7's approximation "
+        "re-derived for the boom); 'paper_eq7' (the paper's L'_TO formula with eq. 7, as printed)")
     replan_at_touchdown: bool = Field(True, description="re-plan from the measured touch-down state")
+    replan_delay_ticks: int = Field(
+        0, description="planning latency: controller ticks after touch-down before the re-plan applies "
+        "(the flight's plan runs until then; 0 = at once)", ge=0, le=1000)
     La_speed: float | None = Field(None, description="actuator speed of the profile [m/s]; default robot.La_speed_max", gt=0)
     La_accel: float = Field(20.0, description="actuator acceleration rounding the profile's corners [m/s^2]", gt=0)
 
@@ -206,6 +223,9 @@ class ExperimentConfig(StrictModel):
         for i, s in enumerate(self.commands.step_length or []):
             if s <= 0:
                 raise _KeyedError(f"commands.step_length.{i}", s, "step length must be positive (forward hopping)")
+        if self.planner.replan_delay_ticks and not self.planner.replan_at_touchdown:
+            raise _KeyedError("planner.replan_delay_ticks", self.planner.replan_delay_ticks,
+                              "a re-planning delay needs planner.replan_at_touchdown: true")
         if self.initial.y_apex <= L0:
             raise _KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
         return self

@@ -1,9 +1,10 @@
-"""The paper's Fig. 2 baseline: a fixed SEA thrust profile, its amplitude set step to step by PI.
+"""The paper's Fig. 2 baseline: a fixed SEA thrust profile, its amplitude set step to step.
 
 In stance the SEA is servoed to its flight set-point (with the spring force at the measured leg
 length as feed-forward) and a constant thrust current is added while the leg extends (L' > 0).
 The thrust amplitude for each stance comes from the commanded apex and a PI correction on the
-previous apex errors (frankctl.experiments.loop.BaselineTuner). No model of the stance is
+previous apex errors, or (law ``pid``) from a PID on the step-to-step apex error alone
+(frankctl.experiments.loop.BaselineTuner). No model of the stance is
 used: this is what PFL is compared against.
 """
 from numba import njit

@@ -16,7 +16,7 @@ from frankctl.control.pfl import pfl_current
 from frankctl.control.servos import flight_currents
 from frankctl.estimation import estimator_update
 from frankctl.model.hybrid import STANCE
-from frankctl.planning.reference import ref_eval, ref_La
+from frankctl.planning.reference import ref_apply_pending, ref_eval, ref_La
 
 
 @njit(cache=True)
@@ -30,6 +30,7 @@ def controller_command(est, ref, cg, p, cout):
         cout[C_SAT] = 1.0 if abs(u_leg) >= cg[CG_UMAX] else 0.0
     elif int(est[E_PHASE]) == STANCE:
         tau = est[E_T] - est[E_TTD]
+        ref_apply_pending(ref, tau)  # a touch-down re-plan that was still computing (latency)
         r0, r1, r2, r3, r4 = ref_eval(ref, tau)
         u_leg, Ldd, Lddd, sat = pfl_current(est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD],
                                             est[E_LAD], r0, r1, r2, r3, r4, cg, p)

@@ -13,7 +13,7 @@ import numpy as np
 CG_LEN = 27
 KIND_PFL, KIND_BASELINE = 0, 1
 VARIANT_FULL, VARIANT_REDUCED = 0, 1
-ENERGY_SYMMETRY, ENERGY_MODEL_EXACT = 0, 1
+ENERGY_SYMMETRY, ENERGY_MODEL_EXACT, ENERGY_PAPER_EQ7 = 0, 1, 2
 
 # est: estimator state (hip position/velocity in flight, joint states in stance)
 (E_PHASE, E_T, E_TH, E_L, E_LA, E_X, E_Y, E_THD, E_LD, E_LAD, E_XD, E_YD, E_FOOTX, E_FOOTY,

@@ -30,7 +30,8 @@ def controller_array(cfg: ExperimentConfig) -> np.ndarray:
     cg[lay.CG_T_BLEND] = c.t_blend_s
     cg[lay.CG_LA_SPEED] = cfg.planner.La_speed or r.La_speed_max
     cg[lay.CG_LA_ACCEL] = cfg.planner.La_accel
-    cg[lay.CG_ENERGY_MODE] = lay.ENERGY_MODEL_EXACT if cfg.planner.energy == "model_exact" else lay.ENERGY_SYMMETRY
+    cg[lay.CG_ENERGY_MODE] = {"model_exact": lay.ENERGY_MODEL_EXACT, "symmetry": lay.ENERGY_SYMMETRY,
+                              "paper_eq7": lay.ENERGY_PAPER_EQ7}[cfg.planner.energy]
     cg[lay.CG_FF] = 1.0 if c.feedforward else 0.0
     cg[lay.CG_LA_MIN], cg[lay.CG_LA_MAX] = r.La_min, r.La_max
     cg[lay.CG_KIND] = lay.KIND_BASELINE if c.kind == "baseline" else lay.KIND_PFL

@@ -21,7 +21,7 @@ from frankctl.estimation import estimator_init, pack
 from frankctl.experiments.arrays import controller_array, initial_flight_state
 from frankctl.model.hybrid import FLIGHT, STANCE
 from frankctl.planning.hop import plan_at_takeoff, plan_at_touchdown
-from frankctl.planning.reference import R_LD_TO, new_ref
+from frankctl.planning.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, ref_set_pending
 from frankctl.planning.step_length import plan_step_length, touchdown_prediction
 from frankctl.sim import plant as pl
 
@@ -55,7 +55,9 @@ class Controller:
         self.cg = controller_array(cfg)
         self.p = cfg.robot.to_array()
         self.est = np.zeros(lay.E_LEN)
-        self.ref = new_ref()
+        # with a planning latency the reference carries the touch-down plan until it takes over
+        self.replan_delay = cfg.planner.replan_delay_ticks if cfg.planner.replan_at_touchdown else 0
+        self.ref = new_ref(pending=self.replan_delay > 0)
         self.dLa = 0.0
         self.slope = 0.0  # d(objective)/d(dLa) of the last plan: seeds the next one
         self.tuner = BaselineTuner(cfg.controller.baseline)
@@ -86,6 +88,8 @@ class Controller:
         t0 = time.perf_counter()
         cg, est = self.cg, self.est
         info: dict = {}
+        if self.replan_delay:
+            self.ref[R_PEND_FLAG] = 0.0  # a late re-plan never carries into the next stance
         if self.baseline:
             est[lay.E_THTD_CMD] = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], cg[lay.CG_XDOT_R],
                                                    est[lay.E_XD], cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
@@ -110,6 +114,9 @@ class Controller:
         est = self.est
         status = 0
         info: dict = {}
+        delayed = self.replan_delay > 0 and not self.baseline
+        if delayed:
+            flight_plan = self.ref[:R_LEN].copy()
         if self.baseline:
             est[lay.E_TTD] = est[lay.E_T]
             est[lay.E_THRUST_A] = self.tuner.amplitude(self._target(hop))
@@ -123,31 +130,50 @@ class Controller:
         else:
             self.dLa, status, self.slope = plan_at_touchdown(est, self.ref, self.cg, self.p, self._target(hop),
                                                              self.dLa, self.slope)
+        ld_to_des = self.ref[R_LD_TO]
+        if delayed:
+            # The re-plan is only ready replan_delay ticks after touch-down: the flight's plan
+            # runs until then (tick k of stance is at tau = k*dt, so switch at tick d).
+            new_plan = self.ref[:R_LEN].copy()
+            self.ref[:R_LEN] = flight_plan
+            ref_set_pending(self.ref, new_plan, (self.replan_delay - 0.5) * self.cg[lay.CG_DT])
         info.update(replan_ms=1e3 * (time.perf_counter() - t0), status_td=int(status),
-                    ld_to_des=self.ref[R_LD_TO])
+                    ld_to_des=ld_to_des)
         return info
 
     def _plan_step(self, Xs, foot_x, foot_y, S_ref, warm):
         _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], self.cg, self.p)
-        return plan_step_length(Xs, foot_x, foot_y, S_ref, self.cg, self.p, self.ref, Ldd_td=Ldd,
+        return plan_step_length(Xs, foot_x, foot_y, S_ref, self.cg, self.p, self.ref[:R_LEN], Ldd_td=Ldd,
                                 Lddd_td=Lddd, warm=warm)
 
 
 class BaselineTuner:
-    """Step-to-step PI on the apex error for the Fig. 2 baseline's thrust amplitude [A]."""
+    """Step-to-step thrust amplitude [A] of the Fig. 2 baseline (config controller.baseline.law).
+
+    With e_j = h_cmd,j - h_apex,j the apex error of hop j (known at its apex):
+    ``pi_ff``: A_i = A0 + K_h*(h_cmd,i - h0) + Kp*e_{i-1} + Ki*sum(e).
+    ``pid``: the paper's "simplistic PID" on the step-to-step apex error, "feedback of apex state
+    measurements only" (no command feed-forward): A_i = A0 + Kp*e_{i-1} + Ki*sum(e)
+    + Kd*(e_{i-1} - e_{i-2}).
+    """
 
     def __init__(self, b):
         self.b = b
         self.last_error = 0.0
+        self.prev_error = 0.0  # the error before last (D term)
         self.error_sum = 0.0
 
     def record(self, error_m: float) -> None:
         if error_m == error_m:
+            self.prev_error = self.last_error
             self.last_error = error_m
             self.error_sum += error_m
 
     def amplitude(self, h_cmd: float) -> float:
         b = self.b
+        if b.law == "pid":
+            return (b.A0 + b.Kp * self.last_error + b.Ki * self.error_sum
+                    + b.Kd * (self.last_error - self.prev_error))
         return b.A0 + b.K_h * (h_cmd - b.h0) + b.Kp * self.last_error + b.Ki * self.error_sum
 
 

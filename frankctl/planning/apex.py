@@ -8,6 +8,10 @@ coming flight reaches the commanded apex. Two ways to pick the take-off state:
 - ``symmetry``: the paper's energy offset with eq. 7 (theta_TO = -theta_TD,
   thetad_TO = thetad_TD) gives the take-off leg speed, generalised to the boom (effective
   gravity of hip plus leg) and to the exact take-off kinematics; dLa is bisected for it.
+- ``paper_eq7``: the paper's take-off leg speed exactly as printed (Sec. IV),
+  m_s/(m_l+m_s)*Ld_TO = sqrt(2g(h_des - L0)) - L0*thetad_TO*m_l/(2(m_l+m_s)), with eq. 7's
+  thetad_TO = thetad_TD (theta_TO = -theta_TD does not enter it): Table I masses, plain g, no
+  boom, no cos(theta) in the take-off height. dLa is bisected for it as for ``symmetry``.
 - ``model_exact``: theta_TO and thetad_TO come from integrating the theta equation along the
   planned L(t), then the flight is integrated to the apex under the flight servos; dLa is
   root-found on the predicted apex height itself.
@@ -19,11 +23,12 @@ from numba import njit
 
 from frankctl.control.layout import (CG_ENERGY_MODE, CG_K_RAIBERT, CG_LA_FLIGHT, CG_LA_MAX,
                                      CG_LA_ACCEL, CG_LA_MIN, CG_LA_SPEED, CG_T_BLEND, CG_TH_MAX, CG_TH_MIN,
-                                     CG_THETA0, CG_XDOT_R, ENERGY_MODEL_EXACT)
+                                     CG_THETA0, CG_XDOT_R, ENERGY_MODEL_EXACT,
+                                     ENERGY_PAPER_EQ7)
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.model import _equations as eq
 from frankctl.model.hybrid import takeoff_map
-from frankctl.params import P_L0, P_M_h, P_W_h, P_c_main, P_g, P_m_l
+from frankctl.params import P_L0, P_M_h, P_W_h, P_c_main, P_g, P_m_l, P_m_s
 from frankctl.planning.flight import STOP_APEX, predict_flight
 from frankctl.planning.reference import (R_LD_TO, R_TAU_TO, move_duration, ref_add_move, ref_bottom_time,
                                          ref_closed_form, ref_eval, ref_find_takeoff, ref_init,
@@ -95,6 +100,21 @@ def ld_to_symmetry(h_cmd, theta_td, thetad_td, foot_y, p):
 
 
 @njit(cache=True)
+def ld_to_paper_eq7(h_cmd, thetad_td, foot_y, p):
+    """Take-off leg speed [m/s] for apex h_cmd [m] by the paper's formula as printed (Sec. IV).
+
+    m_s/(m_l+m_s)*Ld_TO = sqrt(2*g*(h_des - L0)) - L0*thetad_TO*m_l/(2*(m_l+m_s)) with
+    thetad_TO = thetad_TD [rad/s] (eq. 7); h_des is the apex above the touch-down ground foot_y.
+    Unlike ld_to_symmetry this is not the small-angle form of anything: its thetad term stays at
+    theta = 0, and it ignores the boom's share of the hip's mass and weight.
+    """
+    L0, m_s, m_l = p[P_L0], p[P_m_s], p[P_m_l]
+    h_des = h_cmd - foot_y
+    rhs = math.sqrt(2.0 * p[P_g] * max(h_des - L0, 0.0)) - L0 * thetad_td * m_l / (2.0 * (m_l + m_s))
+    return rhs * (m_l + m_s) / m_s
+
+
+@njit(cache=True)
 def predicted_apex(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
     """Model-exact apex height [m] and forward speed at take-off for the current reference."""
     th_to, thd_to = theta_along_ref(ref, Xs_td[0], Xs_td[3], tau_to, 4e-3, p)
@@ -134,7 +154,10 @@ def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, Ldd_td,
     # off the ground before the leg reaches its stop, which the stance model cannot represent.
     lo = max(max(cg[CG_LA_MIN], LA_SPRING_MARGIN - p[P_c_main]) - La_td, -span)
     hi = min(cg[CG_LA_MAX] - La_td, span)
-    ld_target = ld_to_symmetry(h_cmd, Xs_td[0], Xs_td[3], foot_y, p)
+    if int(cg[CG_ENERGY_MODE]) == ENERGY_PAPER_EQ7:
+        ld_target = ld_to_paper_eq7(h_cmd, Xs_td[3], foot_y, p)
+    else:
+        ld_target = ld_to_symmetry(h_cmd, Xs_td[0], Xs_td[3], foot_y, p)
     tol = 1e-8  # 10 nm of apex, or 10 um/s of take-off speed
 
     x0 = min(max(dLa_guess, lo), hi)

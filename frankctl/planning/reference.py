@@ -25,18 +25,44 @@ from numba import njit
 from frankctl.params import P_L0, P_M_h, P_W_h, P_c_main, P_k
 
 R_OMEGA, R_C, R_NSEG, R_TBLEND = 0, 1, 2, 3
-R_SEG0, SEG_W, MAX_SEG = 4, 6, 6          # per segment: tau_start, La0, La1, La2, A, B
+# Per segment: tau_start, La0, La1, La2, A, B. The planners' profiles are at most two rounded
+# moves: a move takes 4 segments (accelerate, cruise, decelerate, hold) and the first one, at
+# tau = 0, replaces the touch-down hold, so 8 holds every profile of the family (the step-length
+# planner's drop that reaches its travel limit before take-off included: docs/slip.md §2).
+R_SEG0, SEG_W, MAX_SEG = 4, 6, 8
 R_BLEND = R_SEG0 + SEG_W * MAX_SEG        # 8 blend polynomial coefficients in s = tau/T
 R_TAU_TO = R_BLEND + 8                    # planned take-off time since touch-down [s]
 R_LD_TO = R_TAU_TO + 1                    # planned take-off leg speed [m/s]
 R_LEN = R_LD_TO + 1
+# A reference may carry a pending plan behind the active one (planner.replan_delay_ticks):
+# a flag, the tau at which it takes over [s], then R_LEN values. Only refs made with
+# new_ref(pending=True) have the tail; ref_init clears the flag with the rest.
+R_PEND_FLAG = R_LEN
+R_PEND_TAU = R_LEN + 1
+R_PEND0 = R_LEN + 2
+R_LEN_PENDING = R_PEND0 + R_LEN
 
 
-def new_ref() -> np.ndarray:
-    ref = np.zeros(R_LEN)
+def new_ref(pending: bool = False) -> np.ndarray:
+    ref = np.zeros(R_LEN_PENDING if pending else R_LEN)
     ref[R_TAU_TO] = np.nan
     ref[R_LD_TO] = np.nan
     return ref
+
+
+def ref_set_pending(ref: np.ndarray, plan: np.ndarray, tau_switch: float) -> None:
+    """Queue ``plan`` (a ref of R_LEN values) to replace the active reference at tau_switch [s]."""
+    ref[R_PEND0:R_PEND0 + R_LEN] = plan[:R_LEN]
+    ref[R_PEND_TAU] = tau_switch
+    ref[R_PEND_FLAG] = 1.0
+
+
+@njit(cache=True)
+def ref_apply_pending(ref, tau):
+    """Switch to the queued plan once tau [s since touch-down] reaches its time (planning latency)."""
+    if ref.shape[0] >= R_LEN_PENDING and ref[R_PEND_FLAG] == 1.0 and tau >= ref[R_PEND_TAU]:
+        ref[:R_LEN] = ref[R_PEND0:R_PEND0 + R_LEN]
+        ref[R_PEND_FLAG] = 0.0
 
 
 @njit(cache=True)

@@ -9,7 +9,7 @@ from frankctl.control.layout import CG_LA_FLIGHT, CG_XDOT_R
 from frankctl.model.hybrid import takeoff_map, touchdown_map
 from frankctl.params import P_L0
 from frankctl.planning.flight import STOP_APEX, STOP_TOUCHDOWN, predict_flight
-from frankctl.planning.reachable import (PT_OK, RG_LA0, RG_LD_TO, RG_LEN, RG_OK, RG_S, RG_SIGMA, RG_T_FLIGHT,
+from frankctl.planning.reachable import (PT_NO_ROOM, PT_OK, RG_LA0, RG_LD_TO, RG_LEN, RG_OK, RG_S, RG_SIGMA, RG_T_FLIGHT,
                                          RG_TH_NEXT, RG_TH_TO, RG_THD_TO, RG_X_FOOT, RG_XD_APEX, RG_Y_APEX,
                                          SIGMA_MAX, SIGMA_MIN, _servo_response, evaluate_policy,
                                          flight_servo_constants, integrate_flight, servo_saturates)
@@ -102,3 +102,11 @@ def test_thrust_direction_sets_the_energy(fig7):
         ld[sigma] = row[RG_LD_TO]
     assert ld[-0.5] < ld[0.0] < ld[0.5]
     assert math.isfinite(ld[0.0])
+
+
+def test_every_point_of_the_500_point_grid_has_room(fig7):
+    """No policy of the Fig. 7 grid is dropped for want of reference segments (PT_NO_ROOM)."""
+    out = fig7.grid()
+    assert out.shape[0] == 500
+    assert not np.any(out[:, RG_OK] == PT_NO_ROOM)
+    assert (out[:, RG_OK] == PT_OK).sum() > 480

@@ -13,8 +13,8 @@ from frankctl.control.layout import CG_LA_ACCEL, CG_LA_SPEED
 from frankctl.params import P_J_l, P_L0, P_M_h, P_W_h, P_b3, P_c_main, P_d_l, P_g, P_k, P_m_l
 from frankctl.planning.reachable import (RG_LA0, RG_LA_LIMIT, RG_LD_TO, RG_OK, RG_TAU_TO, RG_TH_TO, RG_THD_TO,
                                          RG_TS)
-from frankctl.planning.reference import MAX_SEG, R_NSEG, new_ref, ref_closed_form, ref_La
-from frankctl.planning.slip import (SLIP_NODES, SLIP_T_SUB, STANCE_NO_ROOM, _coeffs, _series, _series_low,
+from frankctl.planning.reference import MAX_SEG, R_NSEG, new_ref, ref_closed_form, ref_La, ref_push_segment
+from frankctl.planning.slip import (SLIP_NODES, SLIP_T_SUB, STANCE_OK, _coeffs, _series, _series_low,
                                     integrate_template, new_workspace, slip_profile, slip_stance, template_rhs)
 from tests.planning.conftest import Scenario
 
@@ -108,15 +108,27 @@ def test_profile_respects_the_actuator_limits(fig7):
             assert (L[0] - 2 * L[1] + L[2]) / h ** 2 == pytest.approx(rhs, abs=2e-3)
 
 
-def test_a_profile_that_outgrows_the_reference_is_flagged(fig7):
-    """An early drop reaches its limit mid-stance: the hold there finds no segment left."""
+def test_the_longest_profile_of_the_family_fits_the_reference(fig7):
+    """An early drop that reaches its travel limit mid-stance needs 7 segments (a profile is at most
+    two moves of accelerate, cruise, decelerate, hold: 8); with 6 it was dropped as PT_NO_ROOM."""
     p = fig7.p
     ref = new_ref()
     _, full = slip_profile(ref, p[P_L0], fig7.Xs[4], 0.02, 0.04, 0.0, 0.5, 20.0, 0.0, p)
-    assert int(ref[R_NSEG]) == MAX_SEG and full < 0.2
+    assert MAX_SEG == 8 and 6 < int(ref[R_NSEG]) <= MAX_SEG and full == math.inf
     res = slip_stance(ref, p[P_L0], fig7.Xs[4], 0.02, fig7.Xs[0], fig7.Xs[3], 0.04, 0.0, 0.5, 20.0, 0.0, 0.4,
                       2, SLIP_T_SUB, SLIP_NODES, p, new_workspace())
-    assert res[6] == STANCE_NO_ROOM and math.isnan(res[0])
+    assert res[6] == STANCE_OK and math.isfinite(res[0])
+
+
+def test_a_reference_without_room_says_so(fig7):
+    """The capacity check itself: a segment past MAX_SEG is refused, the reference left intact."""
+    ref = new_ref()
+    slip_profile(ref, fig7.p[P_L0], fig7.Xs[4], 0.02, 0.04, 0.0, 0.5, 20.0, 0.0, fig7.p)
+    while int(ref[R_NSEG]) < MAX_SEG:
+        assert ref_push_segment(ref, 0.4 + 0.01 * int(ref[R_NSEG]), 0.0)
+    before = ref.copy()
+    assert not ref_push_segment(ref, 0.5, 1.0)
+    np.testing.assert_array_equal(ref, before)
 
 
 def test_leg_length_and_takeoff_are_exact(fig7_grid):
