@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare clean-cache
+.PHONY: setup demo test test-fast bench compare paper clean-cache
 setup: $(STAMP)
 
 demo: $(STAMP)
@@ -29,6 +29,11 @@ compare: $(STAMP)
 	$(VENV)/bin/frankctl simulate configs/apex_height.yaml -q --out results/compare/pfl
 	$(VENV)/bin/frankctl simulate configs/apex_height_baseline.yaml -q --out results/compare/baseline
 	$(VENV)/bin/frankctl report results/compare/baseline results/compare/pfl --out results/compare/report
+
+# The paper's method as printed beside frankctl's improved method: runs and one report (docs/paper.md)
+paper: $(STAMP)
+	rm -rf results/replicate
+	$(VENV)/bin/frankctl replicate --out results/replicate
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py

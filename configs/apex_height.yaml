@@ -1,3 +1,7 @@
+# frankctl's improved method for Fig. 4/5; the paper's method as printed: configs/paper/fig4_fig5.yaml.
+# Improvements enabled here: full PFL (eps with the theta terms) instead of the reduced one, the
+# L''''_ref feed-forward in v_L, planner.energy model_exact instead of eq. 7, re-planning at the
+# measured touch-down, a 0.1 s reference start blend, theta0 = -4.2 deg (spec).
 # Fig. 5 of the paper in simulation: apex-height tracking during forward hopping at 0.42 m/s.
 # configs/apex_height_baseline.yaml is this file with the Fig. 2 baseline controller.
 kind: apex_height

@@ -1,3 +1,6 @@
+# frankctl's improved method for the Fig. 2 baseline; the paper's method as printed (a PID on the
+# apex error alone): configs/paper/fig2_vertical.yaml, fig2_forward.yaml. Improvements enabled
+# here: a feed-forward from the commanded apex (K_h) and gains tuned on this experiment.
 # configs/apex_height.yaml with the paper's Fig. 2 baseline instead of PFL: a fixed SEA thrust
 # profile whose amplitude is set step to step by PI on the apex error (docs/model.md).
 kind: apex_height

@@ -1,3 +1,5 @@
+# frankctl's improved method (as configs/apex_height.yaml: full PFL, L''''_ref feed-forward,
+# model_exact energy, touch-down re-planning, start blend) on a realistic robot.
 # configs/apex_height.yaml with what a real FRANK adds: encoder noise and quantisation, a velocity
 # filter, a plant whose parameters are several percent off the controller's, and uneven ground.
 kind: apex_height

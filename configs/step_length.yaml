@@ -1,3 +1,6 @@
+# frankctl's improved method for Fig. 7; the paper's method as printed: configs/paper/fig7.yaml.
+# Improvements enabled here: the L''''_ref feed-forward in v_L, re-planning at the measured
+# touch-down, a 0.1 s reference start blend.
 # Fig. 7 of the paper in simulation: step-length control with the closed-form SLIP planner
 # (Sec. V) on the full plant (SEA, friction, unsprung leg, boom). Touch-down angles by eq. 6
 # with theta0 = -3 deg and xdot_r = 0.4 m/s; the step-length reference changes every 3 hops and

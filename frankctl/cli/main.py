@@ -2,6 +2,7 @@
 import typer
 
 from frankctl.cli.hardware_cmd import emulate, run_hardware
+from frankctl.cli.replicate_cmd import replicate_command
 from frankctl.cli.report_cmd import report_command
 from frankctl.cli.simulate_cmd import simulate
 from frankctl.cli.sweep_cmd import sweep_command
@@ -14,6 +15,7 @@ app.command("run-hardware")(run_hardware)
 app.command("emulate")(emulate)
 app.command("report")(report_command)
 app.command("sweep")(sweep_command)
+app.command("replicate")(replicate_command)
 app.add_typer(sysid_app, name="sysid", help="Identify the robot's parameters from logged data.")
 
 

@@ -1,0 +1,28 @@
+# The paper's method as printed: Fig. 2, right panel -- the same simplistic PID as
+# fig2_vertical.yaml during forward hopping at 0.42 m/s ("performance will degrade further if
+# such a strategy is attempted during forward motion").
+# frankctl's improved baseline: configs/apex_height_baseline.yaml (PI + command feed-forward).
+# Left open by the text, and chosen here:
+# - the baseline's structure: the text says only "simplistic PID methods" relying on "feedback of
+#   apex state measurements only"; here a fixed SEA thrust profile (servo to the flight set-point
+#   plus a constant thrust current while the leg extends) whose amplitude is a PID on the
+#   step-to-step apex error e_i = h_cmd,i - h_apex,i-1, no feed-forward from the command;
+# - its gains: tuned by a grid search on the vertical panel (docs/paper.md), the same in both panels;
+# - the apex commands: those of configs/paper/fig4_fig5.yaml, so Fig. 2 and Fig. 5 compare directly.
+# - forward hopping as in configs/paper/fig4_fig5.yaml: theta0 = -3 deg, K = 0.3, xdot_r = 0.42 m/s.
+kind: apex_height
+seed: 0
+robot: ../frank.yaml
+controller:
+  kind: baseline
+  baseline: {law: pid, A0: 2.5, Kp: 80.0, Ki: 10.0, Kd: 5.0}
+  rate_hz: 1000
+  La_flight: 0.02
+touchdown: {theta0_deg: -3.0, K: 0.3, xdot_r: 0.42}
+planner: {replan_at_touchdown: false}
+initial: {y_apex: 0.70, xdot: 0.42}
+commands:
+  h_apex: [0.70, 0.72, 0.69, 0.73, 0.71, 0.68, 0.74, 0.70, 0.72, 0.69,
+           0.71, 0.73, 0.68, 0.70, 0.74, 0.69, 0.72, 0.71, 0.68, 0.73,
+           0.70, 0.74, 0.69, 0.71, 0.72, 0.68, 0.73, 0.70, 0.69, 0.72,
+           0.71, 0.70]

@@ -1,0 +1,325 @@
+"""`frankctl replicate`: the paper's method as printed beside frankctl's improved method.
+
+Runs every paper config (configs/paper/) and the improved config that matches it, each into its
+own run directory under ``out``, then writes one report: the paper's figures regenerated through
+frankctl.report, and a table "paper reports -> frankctl, paper method -> frankctl, improved
+method" for each number the paper states. Only the paper's column is typed in here; every other
+cell is computed from the runs just made.
+"""
+from __future__ import annotations
+
+import csv
+import html
+import math
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from frankctl.config import load_experiment
+from frankctl.experiments.loop import NullSink, run_hops
+from frankctl.experiments.simulate import RunResult, make_sim_robot, run_simulation
+from frankctl.planning.step_length import GRID_SHAPE
+from frankctl.report import make_report
+from frankctl.report.figures import FigureFile
+from frankctl.report.html import CSS, data_uri
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
+VERTICAL = ["touchdown.theta0_deg=0", "touchdown.xdot_r=0", "initial.xdot=0"]
+REPLAN_DELAY_TICKS = 10  # 10 ms at 1 kHz: several times the measured touch-down re-plan time
+
+
+@dataclass(frozen=True)
+class Spec:
+    """One run: its directory name, config (relative to configs/) and overrides."""
+
+    name: str
+    config: str
+    overrides: tuple[str, ...] = ()
+    method: str = "paper"  # "paper" or "improved"
+    note: str = ""
+
+
+RUNS = (
+    Spec("paper_fig2_vertical", "paper/fig2_vertical.yaml", note="PID on the apex error, vertical"),
+    Spec("paper_fig2_forward", "paper/fig2_forward.yaml", note="PID on the apex error, forward"),
+    Spec("paper_fig4_fig5", "paper/fig4_fig5.yaml", note="reduced PFL, eq. 5, printed eq. 7, flight planning"),
+    Spec("paper_fig7", "paper/fig7.yaml", note="PFL (4)-(5), SLIP planner at take-off only"),
+    Spec("improved_fig2_vertical", "apex_height_baseline.yaml", tuple(VERTICAL), "improved",
+         "PI + command feed-forward, vertical"),
+    Spec("improved_fig2_forward", "apex_height_baseline.yaml", (), "improved", "PI + command feed-forward"),
+    Spec("improved_fig4_fig5", "apex_height.yaml", (), "improved",
+         "full PFL, feed-forward, model-exact energy, touch-down re-plan"),
+    Spec("improved_fig7", "step_length.yaml", (), "improved", "feed-forward, touch-down re-plan"),
+    # What separates the two methods, one change at a time
+    Spec("paper_fig4_fig5_symmetry", "paper/fig4_fig5.yaml", ("planner.energy=symmetry",), "paper",
+         "as paper_fig4_fig5, eq. 7 re-derived for the boom (planner.energy: symmetry)"),
+    Spec("improved_fig4_fig5_delayed", "apex_height.yaml", (f"planner.replan_delay_ticks={REPLAN_DELAY_TICKS}",),
+         "improved", f"as improved_fig4_fig5, the touch-down re-plan applied {REPLAN_DELAY_TICKS} ticks late"),
+)
+
+
+@dataclass
+class Row:
+    """One line of the table: what the paper reports, and the two methods' numbers."""
+
+    quantity: str
+    paper: str
+    paper_method: str
+    improved: str
+    source: str  # the runs the numbers come from
+
+
+@dataclass
+class ReplicateResult:
+    out_dir: Path
+    html: Path
+    csv: Path
+    markdown: Path
+    rows: list[Row]
+    runs: dict[str, RunResult] = field(default_factory=dict)
+    figures: list[tuple[str, FigureFile]] = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------- numbers from runs
+
+def _arr(res: RunResult, key: str) -> np.ndarray:
+    return np.array([s.get(key, math.nan) for s in res.steps], dtype=float)
+
+
+def stance_s(res: RunResult) -> np.ndarray:
+    """Stance durations [s]: take-off minus touch-down of each hop."""
+    return _arr(res, "t_to") - _arr(res, "t_td")
+
+
+def flight_s(res: RunResult) -> np.ndarray:
+    """Flight durations [s]: the next touch-down minus this take-off."""
+    return _arr(res, "t_td")[1:] - _arr(res, "t_to")[:-1]
+
+
+def _pm(a: float, b: float, fmt: str = ".2f") -> str:
+    return "–" if a != a else f"{a:{fmt}} ± {b:{fmt}}"
+
+
+def _range(a: np.ndarray, scale: float = 1e3, fmt: str = ".0f") -> str:
+    a = a[np.isfinite(a)]
+    return "–" if a.size == 0 else f"{a.min() * scale:{fmt}}–{a.max() * scale:{fmt}}"
+
+
+def _apex(res: RunResult) -> str:
+    s = res.summary
+    return _pm(s["apex_error_pct_mean"], s["apex_error_pct_std"])
+
+
+def _step_err(res: RunResult) -> str:
+    s = res.summary
+    return (f"{1e3 * s['step_length_abs_error_mean']:.2f} (max {1e3 * s['step_length_abs_error_max']:.2f}), "
+            f"{s['feasible_steps']} feasible / {s['infeasible_steps']} infeasible")
+
+
+def table_rows(r: dict[str, RunResult]) -> list[Row]:
+    """The table, every frankctl cell computed from the runs ``r`` (keyed by Spec.name)."""
+    P, I = r["paper_fig4_fig5"], r["improved_fig4_fig5"]
+    P7, I7 = r["paper_fig7"], r["improved_fig7"]
+
+    def rate(res: RunResult) -> str:
+        return f"{res.config.controller.rate_hz / 1e3:g}"
+
+    def xd(res: RunResult) -> str:
+        a = _arr(res, "xdot_apex")
+        return f"{np.nanmean(a):.3f} ({np.nanmin(a):.3f}–{np.nanmax(a):.3f})"
+
+    def plan_vs_flight(res: RunResult) -> str:
+        fl = flight_s(res)
+        return f"{res.summary['plan_ms_p99']:.2f} ms p99 (shortest flight {1e3 * np.nanmin(fl):.0f} ms)"
+
+    grid_points = GRID_SHAPE[0] * GRID_SHAPE[1]
+    rows = [
+        Row("Fig. 5 apex error, mean ± std [% of the commanded clearance]", "1.6 ± 1.3 (hardware)",
+            _apex(P), _apex(I), "fig4_fig5"),
+        Row("… with eq. 7 re-derived for the boom / with the re-plan 10 ticks late", "–",
+            _apex(r["paper_fig4_fig5_symmetry"]), _apex(r["improved_fig4_fig5_delayed"]),
+            "paper_fig4_fig5_symmetry / improved_fig4_fig5_delayed"),
+        Row("Stance duration, min–max [ms]", "as short as 150", _range(stance_s(P)), _range(stance_s(I)),
+            "fig4_fig5"),
+        Row("Controller rate [kHz]", "1", rate(P), rate(I), "fig4_fig5 config"),
+        Row("Flight duration, min–max [ms]", "300–400 (Fig. 3)", _range(flight_s(P)), _range(flight_s(I)),
+            "fig4_fig5"),
+        Row("Planning done within the preceding flight", "required (Fig. 3)", plan_vs_flight(P),
+            plan_vs_flight(I), "fig4_fig5"),
+        Row("Forward speed at apex, mean (range) [m/s]", "commanded 0.42; noisy", xd(P), xd(I), "fig4_fig5"),
+        Row("Step-length grid: points, median time [ms]", "≈500 in ≈250 (2nd-gen i7)",
+            f"{grid_points}, {P7.summary['grid_ms_p50']:.1f}", f"{grid_points}, {I7.summary['grid_ms_p50']:.1f}",
+            "fig7"),
+        Row("Fig. 7 step-length error |S − S_ref|, mean (max) [mm]", "\"good accuracy for feasible step commands\"",
+            _step_err(P7), _step_err(I7), "fig7"),
+        Row("Fig. 2 baseline apex error, vertical [%]", "\"very sub-par\"", _apex(r["paper_fig2_vertical"]),
+            _apex(r["improved_fig2_vertical"]), "fig2_vertical"),
+        Row("Fig. 2 baseline apex error, forward [%]", "\"degrades further\" than vertical",
+            _apex(r["paper_fig2_forward"]), _apex(r["improved_fig2_forward"]), "fig2_forward"),
+        Row("Fig. 2 baseline / PFL apex error (forward)", "PFL \"a considerable improvement\"",
+            _ratio(r["paper_fig2_forward"], P), _ratio(r["improved_fig2_forward"], I), "fig2_forward, fig4_fig5"),
+    ]
+    return rows
+
+
+def _ratio(base: RunResult, pfl: RunResult) -> str:
+    a, b = base.summary["apex_error_pct_mean"], pfl.summary["apex_error_pct_mean"]
+    return "–" if not (a == a and b == b and b > 0) else f"{a / b:.1f}×"
+
+
+# --------------------------------------------------------------------------- the report
+
+WHAT_DIFFERS = """
+<p><b>Paper method</b> (configs/paper/): what Sec. III–V print — the reduced PFL of Sec. IV for
+apex regulation and the construction (4)–(5) for Fig. 7, eq. 5 without an L⁗_ref feed-forward,
+the take-off speed from the printed energy-offset formula with eq. 7, all planning in the
+preceding flight, eq. 6 with θ0 = −3°, and for Fig. 2 a PID on the measured apex error alone.
+<b>Improved method</b> (configs/apex_height*.yaml, step_length.yaml): frankctl's extensions — full
+PFL, the L⁗_ref feed-forward, a model-exact take-off target (θ integrated along the planned L(t),
+flight integrated to the apex), re-planning from the measured touch-down state, a start blend,
+and for Fig. 2 a PI with feed-forward from the commanded apex.</p>
+<p><b>Why the numbers differ.</b> The printed take-off formula ignores the boom (its share of the
+hip's mass and weight) and the cos θ of the take-off height, so it asks for too little take-off
+speed: the paper method's apex falls short by a near-constant offset, the largest part of its
+apex error. The same planner with eq. 7 re-derived for the boom (the second row) is close to the
+paper's hardware figure. The improved method's error is an order of magnitude lower again
+because it predicts θ_TO and θ̇_TO instead of assuming symmetry, and corrects the plan with the
+measured touch-down state; delaying that correction by a realistic planning latency (second row)
+costs little, so most of the gain does not depend on an instantaneous re-plan. The paper's PID
+cannot anticipate command changes (its error is known only after the hop), so on step-to-step
+commands it is far worse than either PFL. On this boom model, forward hopping does not degrade it
+further: the boom couples the vertical and forward motion only weakly at these small angles.
+Hardware effects (noise, model error, body flex, uneven floor) are not in these runs: the paper's
+1.6 ± 1.3 % is a hardware figure, the others are simulation.</p>
+"""
+
+# (group, runs, figure keys to show on the page with the paper's description of the figure)
+GROUPS = (
+    ("fig2_paper", ("paper_fig2_vertical", "paper_fig2_forward", "paper_fig4_fig5")),
+    ("fig2_improved", ("improved_fig2_vertical", "improved_fig2_forward", "improved_fig4_fig5")),
+    ("fig4_fig5", ("paper_fig4_fig5", "improved_fig4_fig5")),
+    ("fig7", ("paper_fig7", "improved_fig7")),
+)
+SHOWN = (
+    ("fig2_paper", "fig2_apex_error_comparison", "Fig. 2 — paper method: the PID baseline (vertical, forward) against PFL",
+     "Paper: \"even in vertical hopping the performance leaves much to be desired, and … performance will "
+     "degrade further if such a strategy is attempted during forward motion.\""),
+    ("fig2_improved", "fig2_apex_error_comparison", "Fig. 2 — improved method: frankctl's tuned baseline against PFL",
+     "The same comparison with frankctl's PI + feed-forward baseline and the improved PFL."),
+    ("fig4_fig5", "fig4_stance_tracking_paper_fig4_fig5", "Fig. 4 — stance tracking, paper method",
+     "Paper: \"FRANK was successfully able to track all references during the stance phase\"; L, L̇, L̈ "
+     "against their references, and L_a \"quite well behaved\"."),
+    ("fig4_fig5", "fig5_apex_tracking_paper_fig4_fig5", "Fig. 5 — apex tracking, paper method",
+     "Paper: apex tracking during forward motion at ẋ_r = 0.42 m/s, \"1.6 % ± 1.3 % of the commanded apex "
+     "height clearance\" on hardware."),
+    ("fig4_fig5", "fig5_apex_tracking_improved_fig4_fig5", "Fig. 5 — apex tracking, improved method",
+     "The same commands with frankctl's improved method."),
+    ("fig4_fig5", "fig6_actuator_profile_paper_fig4_fig5", "Fig. 6 — planned against actual actuator position",
+     "Paper: the approximated L_a(t) against the actual L_a, which PFL need not match."),
+    ("fig7", "fig7_step_lengths_paper_fig7", "Fig. 7 — step lengths, paper method",
+     "Paper: step-length reference changed every 3 hops, θ0 = −3°, ẋ_r = 0.4 m/s; optimizer solution "
+     "against the achieved step; \"good accuracy for feasible step commands\"."),
+    ("fig7", "fig7_step_lengths_improved_fig7", "Fig. 7 — step lengths, improved method",
+     "The same commands with frankctl's improved method."),
+)
+
+
+def _e(v) -> str:
+    return html.escape(str(v), quote=True)
+
+
+def write_tables(rows: list[Row], out_dir: Path, command: str) -> tuple[Path, Path]:
+    csv_path, md_path = out_dir / "replicate.csv", out_dir / "replicate.md"
+    with csv_path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh, lineterminator="\n")
+        w.writerow(["quantity", "paper reports", "frankctl, paper method", "frankctl, improved method", "runs"])
+        for r in rows:
+            w.writerow([r.quantity, r.paper, r.paper_method, r.improved, r.source])
+    lines = [f"Produced by `{command}`.", "",
+             "| quantity | paper reports | frankctl, paper method | frankctl, improved method |",
+             "|---|---|---|---|"]
+    lines += [f"| {r.quantity} | {r.paper} | {r.paper_method} | {r.improved} |" for r in rows]
+    md_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return csv_path, md_path
+
+
+def render_page(rows: list[Row], figures: list[tuple[str, FigureFile, str, str]], runs: dict[str, RunResult],
+                out_dir: Path, command: str) -> str:
+    head = "".join(f"<th>{h}</th>" for h in ("quantity", "paper reports", "frankctl, paper method",
+                                            "frankctl, improved method"))
+    body = "".join(f"<tr><td>{_e(r.quantity)}</td><td>{_e(r.paper)}</td><td class=num>{_e(r.paper_method)}</td>"
+                   f"<td class=num>{_e(r.improved)}</td></tr>" for r in rows)
+    run_rows = "".join(
+        f"<tr><td>{_e(s.name)}</td><td>{_e(s.method)}</td><td><code>configs/{_e(s.config)}"
+        f"{''.join(' --set ' + _e(o) for o in s.overrides)}</code></td><td>{_e(s.note)}</td>"
+        f"<td>{_e(runs[s.name].summary['status'])}, {runs[s.name].summary['hops']} hops</td>"
+        f"<td><a href=\"{_e(s.name)}\">{_e(s.name)}/</a></td></tr>"
+        for s in RUNS if s.name in runs)
+    figs = []
+    for group, fig, title, described in figures:
+        figs.append(f'<figure><img src="{data_uri(fig.image)}" alt="{_e(title)}"><figcaption><b>{_e(title)}.</b> '
+                    f'{_e(described)}<br><span class=note>frankctl: {_e(fig.caption)} All figures of these runs: '
+                    f'<a href="report/{_e(group)}/report.html">report/{_e(group)}</a>.</span></figcaption></figure>')
+    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M:%S UTC")
+    return f"""<!doctype html><html><head><meta charset="utf-8"><title>frankctl replicate</title>
+<style>{CSS}</style></head><body>
+<h1>The paper replicated: paper method against frankctl's improved method</h1>
+<p class=note>Produced by <code>{_e(command)}</code> on {stamp}. Every frankctl number below is computed from
+the runs listed at the end; only the "paper reports" column is quoted from the paper.</p>
+<h2>Numbers the paper states</h2><div class=scroll><table><tr>{head}</tr>{body}</table></div>
+<h2>What differs and why</h2>{WHAT_DIFFERS}
+<h2>The paper's figures, regenerated</h2>{''.join(figs)}
+<h2>Runs</h2><div class=scroll><table><tr><th>run</th><th>method</th><th>config</th><th>what</th><th>status</th>
+<th>directory</th></tr>{run_rows}</table></div>
+</body></html>
+"""
+
+
+def replicate(out: Path, hops: int | None = None, log: Callable[[str], None] = print) -> ReplicateResult:
+    """Run every paper config and its improved counterpart into ``out``, then write the report."""
+    out = Path(out)
+    if out.exists() and any(out.iterdir()):
+        raise FileExistsError(f"{out} exists and is not empty; runs are never overwritten")
+    extra = [f"commands.hops={hops}"] if hops else []
+    command = "frankctl replicate --out " + str(out) + (f" --hops {hops}" if hops else "")
+    # load every config first: a bad one fails before any run is made
+    cfgs = {s.name: load_experiment(CONFIGS / s.config, list(s.overrides) + extra)[0] for s in RUNS}
+    log("compiling (or loading the compiled code of) every controller and planner used ...")
+    for cfg in cfgs.values():  # so that no run's plan times include compilation
+        short = cfg.model_copy(update={"commands": cfg.commands.model_copy(update={"hops": 1})})
+        run_hops(short, make_sim_robot(short), NullSink())
+    runs: dict[str, RunResult] = {}
+    for i, s in enumerate(RUNS, 1):
+        cfg = cfgs[s.name]
+        log(f"[{i}/{len(RUNS)}] {s.name}: configs/{s.config} {' '.join(s.overrides)} ({cfg.n_hops} hops)")
+        argv = ["frankctl", "simulate", str(CONFIGS / s.config)]
+        for o in list(s.overrides) + extra:
+            argv += ["--set", o]
+        argv += ["--out", str(out / s.name)]
+        runs[s.name] = res = run_simulation(cfg, out=out / s.name, overrides=list(s.overrides) + extra,
+                                            stem=s.name, argv=argv)
+        sm = res.summary
+        what = (f"step error {1e3 * sm['step_length_abs_error_mean']:.2f} mm" if cfg.kind == "step_length"
+                else f"apex error {sm['apex_error_pct_mean']:.2f} %")
+        log(f"      {sm['status']}, {sm['hops']} hops, {what}")
+    figures: list[tuple[str, FigureFile, str, str]] = []
+    reports = {}
+    for group, names in GROUPS:
+        log(f"report: figures for {group} ({', '.join(names)})")
+        reports[group] = make_report([out / n for n in names], out / "report" / group, animate=False)
+    for group, key, title, described in SHOWN:
+        match = [f for f in reports[group].figures if f.key == key]
+        if match:
+            figures.append((group, match[0], title, described))
+        else:
+            log(f"warning: figure {key} of {group} was not drawn")
+    rows = table_rows(runs)
+    csv_path, md_path = write_tables(rows, out, command)
+    page = out / "replicate.html"
+    page.write_text(render_page(rows, figures, runs, out, command), encoding="utf-8")
+    log(f"table: {md_path}")
+    log(f"report: {page}")
+    return ReplicateResult(out, page, csv_path, md_path, rows, runs, [(g, f) for g, f, _, _ in figures])
