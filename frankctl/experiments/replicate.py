@@ -58,6 +58,8 @@ RUNS = (
          "as paper_fig4_fig5, eq. 7 re-derived for the boom (planner.energy: symmetry)"),
     Spec("improved_fig4_fig5_delayed", "apex_height.yaml", (f"planner.replan_delay_ticks={REPLAN_DELAY_TICKS}",),
          "improved", f"as improved_fig4_fig5, the touch-down re-plan applied {REPLAN_DELAY_TICKS} ticks late"),
+    Spec("improved_fig4_fig5_flight_only", "apex_height.yaml", ("planner.replan_at_touchdown=false",),
+         "improved", "as improved_fig4_fig5, planning in flight only (no touch-down re-plan)"),
 )
 
 
@@ -132,16 +134,24 @@ def table_rows(r: dict[str, RunResult]) -> list[Row]:
         return f"{np.nanmean(a):.3f} ({np.nanmin(a):.3f}–{np.nanmax(a):.3f})"
 
     def plan_vs_flight(res: RunResult) -> str:
-        fl = flight_s(res)
-        return f"{res.summary['plan_ms_p99']:.2f} ms p99 (shortest flight {1e3 * np.nanmin(fl):.0f} ms)"
+        # wall-clock times on this machine: median and worst hop
+        fl, pl = flight_s(res), _arr(res, "plan_ms")
+        text = (f"flight plan {np.nanmedian(pl):.2f} ms median, {np.nanmax(pl):.2f} max "
+                f"(shortest flight {1e3 * np.nanmin(fl):.0f} ms)")
+        if res.config.planner.replan_at_touchdown:
+            re = _arr(res, "replan_ms")
+            text += f"; touch-down re-plan {np.nanmedian(re):.2f} ms median, {np.nanmax(re):.2f} max"
+        return text
 
     grid_points = GRID_SHAPE[0] * GRID_SHAPE[1]
     rows = [
         Row("Fig. 5 apex error, mean ± std [% of the commanded clearance]", "1.6 ± 1.3 (hardware)",
             _apex(P), _apex(I), "fig4_fig5"),
-        Row("… with eq. 7 re-derived for the boom / with the re-plan 10 ticks late", "–",
-            _apex(r["paper_fig4_fig5_symmetry"]), _apex(r["improved_fig4_fig5_delayed"]),
-            "paper_fig4_fig5_symmetry / improved_fig4_fig5_delayed"),
+        Row("Fig. 5 apex error, one change at a time [%]", "–",
+            f"eq. 7 re-derived for the boom: {_apex(r['paper_fig4_fig5_symmetry'])}",
+            f"re-plan {REPLAN_DELAY_TICKS} ticks late: {_apex(r['improved_fig4_fig5_delayed'])}; "
+            f"flight planning only: {_apex(r['improved_fig4_fig5_flight_only'])}",
+            "paper_fig4_fig5_symmetry, improved_fig4_fig5_delayed, improved_fig4_fig5_flight_only"),
         Row("Stance duration, min–max [ms]", "as short as 150", _range(stance_s(P)), _range(stance_s(I)),
             "fig4_fig5"),
         Row("Controller rate [kHz]", "1", rate(P), rate(I), "fig4_fig5 config"),
@@ -187,8 +197,9 @@ speed: the paper method's apex falls short by a near-constant offset, the larges
 apex error. The same planner with eq. 7 re-derived for the boom (the second row) is close to the
 paper's hardware figure. The improved method's error is an order of magnitude lower again
 because it predicts θ_TO and θ̇_TO instead of assuming symmetry, and corrects the plan with the
-measured touch-down state; delaying that correction by a realistic planning latency (second row)
-costs little, so most of the gain does not depend on an instantaneous re-plan. The paper's PID
+measured touch-down state. Applying that correction only after a planning latency of several
+times the measured re-plan time costs nothing measurable, and dropping it altogether (planning
+in flight only, as the paper) shows what the re-plan itself buys (second row). The paper's PID
 cannot anticipate command changes (its error is known only after the hop), so on step-to-step
 commands it is far worse than either PFL. On this boom model, forward hopping does not degrade it
 further: the boom couples the vertical and forward motion only weakly at these small angles.
@@ -217,8 +228,9 @@ SHOWN = (
      "height clearance\" on hardware."),
     ("fig4_fig5", "fig5_apex_tracking_improved_fig4_fig5", "Fig. 5 — apex tracking, improved method",
      "The same commands with frankctl's improved method."),
-    ("fig4_fig5", "fig6_actuator_profile_paper_fig4_fig5", "Fig. 6 — planned against actual actuator position",
-     "Paper: the approximated L_a(t) against the actual L_a, which PFL need not match."),
+    ("fig7", "fig6_actuator_profile_paper_fig7", "Fig. 6 — planned against actual actuator position, paper method",
+     "Paper: the piecewise-linear L_a(t) of the step-length planner (8) against the actual L_a, which "
+     "\"the high-order PFL ignores\"."),
     ("fig7", "fig7_step_lengths_paper_fig7", "Fig. 7 — step lengths, paper method",
      "Paper: step-length reference changed every 3 hops, θ0 = −3°, ẋ_r = 0.4 m/s; optimizer solution "
      "against the achieved step; \"good accuracy for feasible step commands\"."),

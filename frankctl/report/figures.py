@@ -24,7 +24,7 @@ from matplotlib.patches import Rectangle
 from PIL import Image
 
 from .rundir import RunDir
-from .tables import feasible_mask, mean_std, stance_mask
+from .tables import mean_std, stance_mask
 
 PNG_DPI = 110
 STYLE = {
@@ -305,7 +305,8 @@ def step_lengths(run: RunDir) -> Figure:
                 label="optimizer solution")
     ax.plot(step, st["step_length"], "o", color=COLORS[0], ms=4, mfc="none", label="achieved")
     if "feasible" in st:
-        infeasible = ~feasible_mask(run)
+        # only commands the planner judged infeasible; the first step has no plan (NaN)
+        infeasible = st["feasible"] == 0
         for s in step[infeasible]:
             ax.axvspan(s - 0.5, s + 0.5, color="0.5", alpha=0.2, lw=0)
         if infeasible.any():

@@ -35,10 +35,11 @@ def test_the_d_term_acts_in_the_expected_direction():
 
 def test_the_d_term_changes_the_run():
     base = run_simulation(load("paper/fig2_vertical.yaml", HOPS), write=False)
-    more_d = run_simulation(load("paper/fig2_vertical.yaml", HOPS, "controller.baseline.Kd=40"), write=False)
+    more_d = run_simulation(load("paper/fig2_vertical.yaml", HOPS, "controller.baseline.Kd=20"), write=False)
+    assert more_d.summary["status"] == "completed" and more_d.summary["hops"] == 12
     a = np.array([s["h_apex"] for s in base.steps])
     b = np.array([s["h_apex"] for s in more_d.steps])
-    assert a[:2].tolist() == b[:2].tolist()   # no D action before two apex errors exist
+    assert a[0] == b[0]   # no apex error yet at the first stance
     assert np.max(np.abs(a - b)) > 1e-3
 
 

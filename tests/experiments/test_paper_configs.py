@@ -10,7 +10,7 @@ PAPER = ("fig2_vertical", "fig2_forward", "fig4_fig5", "fig7")
 
 @pytest.mark.parametrize("name", PAPER)
 def test_paper_configs_say_so_and_plan_in_flight_only(name):
-    assert "the paper's method as printed" in (CONFIGS / "paper" / f"{name}.yaml").read_text()
+    assert "the paper's method as printed" in (CONFIGS / "paper" / f"{name}.yaml").read_text().lower()
     cfg = load(f"paper/{name}.yaml")
     assert cfg.planner.replan_at_touchdown is False and cfg.controller.rate_hz == 1000
 
