@@ -60,6 +60,10 @@ RUNS = (
          "improved", f"as improved_fig4_fig5, the touch-down re-plan applied {REPLAN_DELAY_TICKS} ticks late"),
     Spec("improved_fig4_fig5_flight_only", "apex_height.yaml", ("planner.replan_at_touchdown=false",),
          "improved", "as improved_fig4_fig5, planning in flight only (no touch-down re-plan)"),
+    Spec("paper_fig7_reduced", "paper/fig7.yaml", ("controller.variant=reduced",), "paper",
+         "as paper_fig7 with the reduced PFL of Sec. IV"),
+    Spec("improved_fig7_flight_only", "step_length.yaml", ("planner.replan_at_touchdown=false",), "improved",
+         "as improved_fig7, planning at take-off only (no touch-down re-plan)"),
 )
 
 
@@ -101,7 +105,8 @@ def flight_s(res: RunResult) -> np.ndarray:
     return _arr(res, "t_td")[1:] - _arr(res, "t_to")[:-1]
 
 
-def _pm(a: float, b: float, fmt: str = ".2f") -> str:
+def _pm(a: float, b: float) -> str:
+    fmt = ".3f" if abs(a) < 1 else ".2f"  # three decimals for the improved method's hundredths
     return "–" if a != a else f"{a:{fmt}} ± {b:{fmt}}"
 
 
@@ -115,10 +120,10 @@ def _apex(res: RunResult) -> str:
     return _pm(s["apex_error_pct_mean"], s["apex_error_pct_std"])
 
 
-def _step_err(res: RunResult) -> str:
+def _step_err(res: RunResult, counts: bool = True) -> str:
     s = res.summary
-    return (f"{1e3 * s['step_length_abs_error_mean']:.2f} (max {1e3 * s['step_length_abs_error_max']:.2f}), "
-            f"{s['feasible_steps']} feasible / {s['infeasible_steps']} infeasible")
+    text = f"{1e3 * s['step_length_abs_error_mean']:.3f} (max {1e3 * s['step_length_abs_error_max']:.3f})"
+    return text + (f", {s['feasible_steps']} feasible / {s['infeasible_steps']} infeasible" if counts else "")
 
 
 def table_rows(r: dict[str, RunResult]) -> list[Row]:
@@ -165,6 +170,10 @@ def table_rows(r: dict[str, RunResult]) -> list[Row]:
             "fig7"),
         Row("Fig. 7 step-length error |S − S_ref|, mean (max) [mm]", "\"good accuracy for feasible step commands\"",
             _step_err(P7), _step_err(I7), "fig7"),
+        Row("Fig. 7 step-length error, one change at a time [mm]", "–",
+            f"reduced PFL: {_step_err(r['paper_fig7_reduced'], False)}",
+            f"take-off planning only: {_step_err(r['improved_fig7_flight_only'], False)}",
+            "paper_fig7_reduced, improved_fig7_flight_only"),
         Row("Fig. 2 baseline apex error, vertical [%]", "\"very sub-par\"", _apex(r["paper_fig2_vertical"]),
             _apex(r["improved_fig2_vertical"]), "fig2_vertical"),
         Row("Fig. 2 baseline apex error, forward [%]", "\"degrades further\" than vertical",
@@ -194,17 +203,17 @@ and for Fig. 2 a PI with feed-forward from the commanded apex.</p>
 <p><b>Why the numbers differ.</b> The printed take-off formula ignores the boom (its share of the
 hip's mass and weight) and the cos θ of the take-off height, so it asks for too little take-off
 speed: the paper method's apex falls short by a near-constant offset, the largest part of its
-apex error. The same planner with eq. 7 re-derived for the boom (the second row) is close to the
-paper's hardware figure. The improved method's error is an order of magnitude lower again
-because it predicts θ_TO and θ̇_TO instead of assuming symmetry, and corrects the plan with the
-measured touch-down state. Applying that correction only after a planning latency of several
-times the measured re-plan time costs nothing measurable, and dropping it altogether (planning
-in flight only, as the paper) shows what the re-plan itself buys (second row). The paper's PID
-cannot anticipate command changes (its error is known only after the hop), so on step-to-step
-commands it is far worse than either PFL. On this boom model, forward hopping does not degrade it
-further: the boom couples the vertical and forward motion only weakly at these small angles.
-Hardware effects (noise, model error, body flex, uneven floor) are not in these runs: the paper's
-1.6 ± 1.3 % is a hardware figure, the others are simulation.</p>
+apex error. The same paper method with eq. 7 re-derived for the boom is the second row. The
+improved method is lower again because it predicts θ_TO and θ̇_TO instead of assuming symmetry,
+integrates the flight to the apex, and uses the full PFL with the L⁗_ref feed-forward. On this
+flat, noise-free simulation the predicted touch-down is the actual one, so the touch-down re-plan
+does little for Fig. 5 (second row: applied late, or not at all); for Fig. 7 it is most of the
+gain (the row "one change at a time" under Fig. 7), and on uneven ground it absorbs early and late
+touch-downs. The paper's PID cannot anticipate command changes (its error is known only after
+the hop), so on step-to-step commands it is far worse than either PFL. On this boom model,
+forward hopping does not degrade it further: the boom couples the vertical and forward motion only
+weakly at these small angles. Hardware effects (noise, model error, body flex, uneven floor) are
+not in these runs: the paper's 1.6 ± 1.3 % is a hardware figure, the others are simulation.</p>
 """
 
 # (group, runs, figure keys to show on the page with the paper's description of the figure)
@@ -253,7 +262,11 @@ def write_tables(rows: list[Row], out_dir: Path, command: str) -> tuple[Path, Pa
     lines = [f"Produced by `{command}`.", "",
              "| quantity | paper reports | frankctl, paper method | frankctl, improved method |",
              "|---|---|---|---|"]
-    lines += [f"| {r.quantity} | {r.paper} | {r.paper_method} | {r.improved} |" for r in rows]
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|")  # |S - S_ref| must not end a Markdown cell
+
+    lines += [f"| {cell(r.quantity)} | {cell(r.paper)} | {cell(r.paper_method)} | {cell(r.improved)} |"
+              for r in rows]
     md_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return csv_path, md_path
 

@@ -45,7 +45,8 @@ def test_the_table_is_filled_from_the_runs(replicated):
     assert apex["paper reports"].startswith("1.6 ± 1.3")
     # the cell is the run's own summary, not a typed number
     s = json.loads((out / "paper_fig4_fig5" / "summary.json").read_text())
-    assert apex["frankctl, paper method"] == f"{s['apex_error_pct_mean']:.2f} ± {s['apex_error_pct_std']:.2f}"
+    fmt = ".3f" if s["apex_error_pct_mean"] < 1 else ".2f"
+    assert apex["frankctl, paper method"] == f"{s['apex_error_pct_mean']:{fmt}} ± {s['apex_error_pct_std']:{fmt}}"
     rate = next(r for q, r in by.items() if q.startswith("Controller rate"))
     assert rate["frankctl, paper method"] == "1"
     md = (out / "replicate.md").read_text()
