@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare robustness clean-cache
+.PHONY: setup demo test test-fast bench compare paper robustness clean-cache
 setup: $(STAMP)
 
 demo: $(STAMP)
@@ -46,6 +46,11 @@ robustness: $(STAMP)
 	$(FK) simulate configs/apex_height.yaml -q --no-trace --out $(RB)/apex_height
 	$(FK) simulate configs/apex_height_realistic.yaml -q --report --out $(RB)/apex_height_realistic
 	$(FK) simulate configs/step_length_realistic.yaml -q --report --out $(RB)/step_length_realistic
+
+# The paper's method as printed beside frankctl's improved method: runs and one report (docs/paper.md)
+paper: $(STAMP)
+	rm -rf results/replicate
+	$(VENV)/bin/frankctl replicate --out results/replicate
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py

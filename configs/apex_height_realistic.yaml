@@ -1,5 +1,7 @@
-# configs/apex_height.yaml with what a real FRANK adds: encoder noise and quantisation, a velocity
-# filter, a plant whose parameters are several percent off the controller's, and uneven ground.
+# frankctl's improved method (as configs/apex_height.yaml: full PFL, L''''_ref feed-forward,
+# model_exact energy, touch-down re-planning, start blend, model-based touch-down law, RLS
+# adaptation, Kalman-gain estimator) on a realistic robot.
+# configs/apex_height.yaml with what a real FRANK adds: encoder noise and quantisation, a plant whose parameters are several percent off the controller's, and uneven ground.
 kind: apex_height
 seed: 1
 robot: frank.yaml               # the controller's model (Table I)

@@ -20,7 +20,7 @@ from frankctl.experiments.arrays import controller_array, initial_flight_state
 from frankctl.experiments.planners import make_planner
 from frankctl.model.hybrid import STANCE
 from frankctl.planning.apex import PLAN_CLAMPED
-from frankctl.planning.reference import R_LD_TO, new_ref
+from frankctl.planning.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, ref_set_pending
 from frankctl.sim import plant as pl
 
 STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "theta_td_cmd", "theta_td", "theta_to",
@@ -57,7 +57,10 @@ class Controller:
         self.cg = controller_array(cfg)
         self.p = cfg.robot.to_array()
         self.est = np.zeros(lay.E_LEN)
-        self.ref = new_ref()
+        # with a planning latency the reference carries the touch-down plan until it takes over
+        self.replan_delay = (cfg.planner.replan_delay_ticks
+                             if cfg.planner.replan_at_touchdown and cfg.controller.kind == "pfl" else 0)
+        self.ref = new_ref(pending=self.replan_delay > 0)
         self.dLa = 0.0
         self.slope = 0.0  # d(objective)/d(dLa) of the last plan: seeds the next one
         self.planner = make_planner(cfg)
@@ -72,6 +75,8 @@ class Controller:
     def plan_flight(self, hop: int) -> dict:
         """Plan stance ``hop`` during the flight before it (at take-off, or at the start)."""
         t0 = time.perf_counter()
+        if self.replan_delay:
+            self.ref[R_PEND_FLAG] = 0.0  # a late re-plan never carries into the next stance
         info = self.planner.plan_flight(self, hop)
         info.update(plan_ms=1e3 * (time.perf_counter() - t0), ld_to_des=self.ref[R_LD_TO])
         return info
@@ -79,8 +84,17 @@ class Controller:
     def plan_touchdown(self, hop: int, plan: dict) -> dict:
         """Re-plan stance ``hop`` from the estimated state at its detected touch-down."""
         t0 = time.perf_counter()
+        if self.replan_delay:
+            flight_plan = self.ref[:R_LEN].copy()
         info = self.planner.plan_touchdown(self, hop, plan)
-        info.update(replan_ms=1e3 * (time.perf_counter() - t0), ld_to_des=self.ref[R_LD_TO])
+        info.update(ld_to_des=self.ref[R_LD_TO])
+        if self.replan_delay:
+            # The re-plan is only ready replan_delay ticks after touch-down: the flight's plan
+            # runs until then (tick k of stance is at tau = k*dt, so switch at tick d).
+            new_plan = self.ref[:R_LEN].copy()
+            self.ref[:R_LEN] = flight_plan
+            ref_set_pending(self.ref, new_plan, (self.replan_delay - 0.5) * self.cg[lay.CG_DT])
+        info.update(replan_ms=1e3 * (time.perf_counter() - t0))
         return info
 
     def on_apex(self, hop: int, row: dict, plan: dict) -> None:

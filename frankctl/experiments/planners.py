@@ -19,6 +19,7 @@ from frankctl.control.touchdown import theta_td_raibert
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE
 from frankctl.planning.apex import PLAN_CLAMPED
+from frankctl.planning.reference import R_LEN
 from frankctl.planning.hop import plan_at_takeoff_speed, plan_at_touchdown, plan_for_theta
 from frankctl.planning.step_length import plan_step_length, touchdown_prediction
 
@@ -155,25 +156,37 @@ class StepLengthPlanner:
 
     def _plan(self, ctrl, Xs, foot_x, foot_y, S_ref, warm):
         _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], ctrl.cg, ctrl.p)
-        return plan_step_length(Xs, foot_x, foot_y, S_ref, ctrl.cg, ctrl.p, ctrl.ref, Ldd_td=Ldd,
+        return plan_step_length(Xs, foot_x, foot_y, S_ref, ctrl.cg, ctrl.p, ctrl.ref[:R_LEN], Ldd_td=Ldd,
                                 Lddd_td=Lddd, warm=warm)
 
 
 class BaselineTuner:
-    """Step-to-step PI on the apex error for the Fig. 2 baseline's thrust amplitude [A]."""
+    """Step-to-step thrust amplitude [A] of the Fig. 2 baseline (config controller.baseline.law).
+
+    With e_j = h_cmd,j - h_apex,j the apex error of hop j (known at its apex):
+    ``pi_ff``: A_i = A0 + K_h*(h_cmd,i - h0) + Kp*e_{i-1} + Ki*sum(e).
+    ``pid``: the paper's "simplistic PID" on the step-to-step apex error, "feedback of apex state
+    measurements only" (no command feed-forward): A_i = A0 + Kp*e_{i-1} + Ki*sum(e)
+    + Kd*(e_{i-1} - e_{i-2}).
+    """
 
     def __init__(self, b):
         self.b = b
         self.last_error = 0.0
+        self.prev_error = 0.0  # the error before last (D term)
         self.error_sum = 0.0
 
     def record(self, error_m: float) -> None:
         if error_m == error_m:
+            self.prev_error = self.last_error
             self.last_error = error_m
             self.error_sum += error_m
 
     def amplitude(self, h_cmd: float) -> float:
         b = self.b
+        if b.law == "pid":
+            return (b.A0 + b.Kp * self.last_error + b.Ki * self.error_sum
+                    + b.Kd * (self.last_error - self.prev_error))
         return b.A0 + b.K_h * (h_cmd - b.h0) + b.Kp * self.last_error + b.Ki * self.error_sum
 
 
