@@ -63,18 +63,23 @@ def default_out_dir(run_dirs: list[Path], now: datetime | None = None) -> Path:
     return out
 
 
-def _sweep(sweep_dir: Path, out: Path | None) -> None:
-    from frankctl.report.sweep_figures import sweep_report
-
-    out_dir = out if out is not None else sweep_dir / "report"
+def _write_sweep_report(make, out_dir: Path, done: str) -> None:
+    """Run one of the sweep report writers, list what it wrote; a ReportError is exit 2."""
     try:
-        paths = sweep_report(sweep_dir, out_dir)
+        paths = make(out_dir)
     except ReportError as exc:
         typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None
     for p in paths:
         typer.echo(str(p))
-    typer.echo(f"sweep report: {len(paths)} figures in {out_dir}")
+    typer.echo(f"{done}: {len(paths)} files in {out_dir}")
+
+
+def _sweep(sweep_dir: Path, out: Path | None) -> None:
+    from frankctl.report.sweep_figures import sweep_report
+
+    out_dir = out if out is not None else sweep_dir / "report"
+    _write_sweep_report(lambda d: sweep_report(sweep_dir, d), out_dir, "sweep report")
 
 
 def _sweeps(dirs: list[Path], sweeps: list[Path], out: Path | None) -> None:
@@ -86,14 +91,7 @@ def _sweeps(dirs: list[Path], sweeps: list[Path], out: Path | None) -> None:
                    f"compared with sweeps, runs with runs", err=True)
         raise typer.Exit(2)
     out_dir = out if out is not None else default_out_dir(dirs)
-    try:
-        paths = sweep_comparison(sweeps, out_dir)
-    except ReportError as exc:
-        typer.echo(f"frankctl report: {exc}", err=True)
-        raise typer.Exit(2) from None
-    for p in paths:
-        typer.echo(str(p))
-    typer.echo(f"sweep comparison: {len(sweeps)} sweeps in {out_dir}")
+    _write_sweep_report(lambda d: sweep_comparison(sweeps, d), out_dir, f"sweep comparison of {len(sweeps)} sweeps")
 
 
 def report_command(

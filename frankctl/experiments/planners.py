@@ -34,17 +34,22 @@ class HopPlanner(Protocol):
 
 # ---------------------------------------------------------------------------- touch-down laws
 
+def eq6(ctrl, xdot_target: float) -> float:
+    """Paper eq. 6 for the coming touch-down from the estimated hip speed [rad]."""
+    cg = ctrl.cg
+    return theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], xdot_target, ctrl.est[lay.E_XD],
+                            cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
+
+
 class RaibertLaw:
     """Paper eq. 6 at the estimated take-off speed, against the hop's commanded speed."""
 
     name = "raibert"
 
     def plan(self, ctrl, h_target: float, xdot_target: float) -> tuple:
-        cg, est = ctrl.cg, ctrl.est
-        th = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], xdot_target, est[lay.E_XD],
-                              cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
-        ctrl.dLa, status, ctrl.slope, _, _ = plan_for_theta(est, ctrl.ref, cg, ctrl.p, th, h_target, ctrl.dLa,
-                                                            ctrl.slope, False)
+        th = eq6(ctrl, xdot_target)
+        ctrl.dLa, status, ctrl.slope, _, _ = plan_for_theta(ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, th, h_target,
+                                                            ctrl.dLa, ctrl.slope, False)
         return th, status, math.nan
 
 
@@ -54,11 +59,8 @@ class ModelSpeedLaw:
     name = "model"
 
     def plan(self, ctrl, h_target: float, xdot_target: float) -> tuple:
-        cg, est = ctrl.cg, ctrl.est
-        guess = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], xdot_target, est[lay.E_XD],
-                                 cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
         th, ctrl.dLa, status, ctrl.slope, _, xd_pred = plan_at_takeoff_speed(
-            est, ctrl.ref, cg, ctrl.p, h_target, xdot_target, guess, ctrl.dLa, ctrl.slope)
+            ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, h_target, xdot_target, eq6(ctrl, xdot_target), ctrl.dLa, ctrl.slope)
         return th, status, xd_pred
 
 
@@ -198,11 +200,9 @@ class BaselinePlanner:
         self.tuner = BaselineTuner(cfg.controller.baseline)
 
     def plan_flight(self, ctrl, hop: int) -> dict:
-        cg, est = ctrl.cg, ctrl.est
         xdot = self.cfg.xdot_cmd(hop)
-        est[lay.E_THTD_CMD] = theta_td_raibert(cg[lay.CG_THETA0], cg[lay.CG_K_RAIBERT], xdot, est[lay.E_XD],
-                                               cg[lay.CG_TH_MIN], cg[lay.CG_TH_MAX])
-        return dict(theta_td_cmd=est[lay.E_THTD_CMD], status_to=0, xdot_plan=xdot, h_plan=self.cfg.h_cmd(hop))
+        ctrl.est[lay.E_THTD_CMD] = th = eq6(ctrl, xdot)
+        return dict(theta_td_cmd=th, status_to=0, xdot_plan=xdot, h_plan=self.cfg.h_cmd(hop))
 
     def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
         est = ctrl.est

@@ -181,7 +181,7 @@ def test_report_compares_sweeps_side_by_side(client, small_sweep, tmp_path):
         run_sweep(load_sweep(spec), tmp_path / name, client=client)
         dirs.append(str(tmp_path / name))
     res = CliRunner().invoke(main_app, ["report", *dirs, "--out", str(tmp_path / "cmp")])
-    assert res.exit_code == 0 and "sweep comparison: 2 sweeps" in res.output, res.output
+    assert res.exit_code == 0 and "sweep comparison of 2 sweeps" in res.output, res.output
     rows = list(csv.DictReader(open(tmp_path / "cmp" / "comparison.csv")))
     assert {r["metric"] for r in rows} == {"apex_error_pct_mean", "L_rms_mm_mean"}
     assert [r["sweep"] for r in rows if r["metric"] == "L_rms_mm_mean"] == ["a", "b"]  # by directory
