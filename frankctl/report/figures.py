@@ -223,6 +223,10 @@ def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
 # --- Fig. 5: apex tracking ------------------------------------------------------------------
 
 
+# a legend in a row above its panel: per-step markers leave no free corner inside it
+_ABOVE = dict(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, frameon=False, borderaxespad=0.2)
+
+
 def apex_tracking(run: RunDir) -> Figure:
     _require(run.steps, ("step", "h_cmd", "h_apex"), "steps.csv")
     st = run.steps
@@ -231,16 +235,15 @@ def apex_tracking(run: RunDir) -> Figure:
     has_err = "apex_error_pct" in st
     has_xd = "xdot_apex" in st
     n = 1 + has_err + has_xd
-    fig, axes = _new_figure(n, size=(6.4, 2.0 * n + 0.6))
+    fig, axes = _new_figure(n, size=(6.4, 2.3 * n + 0.6))
     step = st["step"]
     ax = axes[0, 0]
     ax.step(step, st["h_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $h_{cmd}$")
     ax.plot(step, st["h_apex"], "o", color=COLORS[0], ms=4, label=r"achieved $h_{apex}$")
-    ax.fill_between(step, st["h_cmd"], st["h_apex"], step="mid", color=COLORS[0], alpha=0.2,
-                    label="error")
+    ax.fill_between(step, st["h_cmd"], st["h_apex"], step="mid", color=COLORS[0], alpha=0.2)
     ax.set_ylabel("apex height [m]")
     _mark_clamped(axes[:, 0], st)
-    ax.legend(loc="best")
+    ax.legend(**_ABOVE)
     i = 1
     if has_err:
         err = st["apex_error_pct"]
@@ -253,14 +256,14 @@ def apex_tracking(run: RunDir) -> Figure:
                        label=f"mean ± std = {mean:.2f} ± {std:.2f} %")
             ax.axhline(mean, color=COLORS[1], lw=1.0, zorder=3)
         ax.set_ylabel("apex error [% of\n$h_{cmd} - L_0 -$ ground]")
-        ax.legend(loc="best")
+        ax.legend(**_ABOVE)
     if has_xd:
         ax = axes[i, 0]
         if "xdot_cmd" in st:
             ax.step(step, st["xdot_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $\dot x$")
         ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=3, lw=1.0, label=r"achieved $\dot x$")
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
-        ax.legend(loc="best")
+        ax.legend(**_ABOVE)
     axes[-1, 0].set_xlabel("step")
     fig.suptitle(f"Apex tracking (Fig. 5): {run.label}")
     return fig
