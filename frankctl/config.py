@@ -9,20 +9,13 @@ from __future__ import annotations
 import copy
 import math
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from frankctl.params import RobotParams
-
-
-class ConfigError(Exception):
-    """A config problem, already phrased for the user: one line per problem."""
-
-    def __init__(self, problems: list[str]):
-        self.problems = problems
-        super().__init__("\n".join(problems))
+from frankctl.params import RobotParams, range_problem
+from frankctl.userfiles import ConfigError, UserFileError, parse_yaml, read_yaml_mapping, shorten  # noqa: F401 - re-exported
 
 
 class StrictModel(BaseModel):
@@ -30,6 +23,12 @@ class StrictModel(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+
+# Limits on what one run may ask for (docs/limits.md); the messages name the rule.
+MAX_HOPS = 100_000          # commands.hops, and the default "every command once"
+MAX_COMMANDS = 10_000       # entries of commands.h_apex / step_length / ground.heights
+MAX_RATE_HZ = 20_000.0      # controller.rate_hz
+MAX_LENGTH_M = 10.0         # |apex, step length, initial apex, ground heights| [m]
 
 _pos = dict(gt=0, allow_inf_nan=False)
 _nonneg = dict(ge=0, allow_inf_nan=False)
@@ -63,7 +62,7 @@ class ControllerCfg(StrictModel):
     kind: Literal["pfl", "baseline"] = Field("pfl", description="4th-order PFL, or the paper's Fig. 2 baseline")
     baseline: BaselineCfg = BaselineCfg()
     variant: Literal["full", "reduced"] = Field("full", description="full 2D eps or reduced (theta terms dropped)")
-    rate_hz: float = Field(1000.0, description="controller rate [Hz]", **_pos)
+    rate_hz: float = Field(1000.0, description="controller rate [Hz]", le=MAX_RATE_HZ, **_pos)
     poles: PFLPoles = PFLPoles()
     feedforward: bool = Field(True, description="add L_ref'''' to v_L")
     t_blend_s: float = Field(0.1, description="reference start blend duration [s] (0 = none)", **_nonneg)
@@ -98,11 +97,12 @@ class CommandsCfg(StrictModel):
     Command k applies to hops k*hold_hops ... (k+1)*hold_hops - 1; the list repeats.
     """
 
-    h_apex: list[float] | None = Field(None, description="apex height commands [m] (hip, world y)", min_length=1)
+    h_apex: list[float] | None = Field(None, description="apex height commands [m] (hip, world y)", min_length=1,
+                                       max_length=MAX_COMMANDS)
     step_length: list[float] | None = Field(None, description="step length commands [m] (foot to foot)",
-                                            min_length=1)
-    hold_hops: int = Field(1, description="hops each command is held for", gt=0)
-    hops: int | None = Field(None, description="number of hops; default: every command once", gt=0)
+                                            min_length=1, max_length=MAX_COMMANDS)
+    hold_hops: int = Field(1, description="hops each command is held for", gt=0, le=MAX_HOPS)
+    hops: int | None = Field(None, description="number of hops; default: every command once", gt=0, le=MAX_HOPS)
 
     @field_validator("h_apex", "step_length")
     @classmethod
@@ -110,12 +110,22 @@ class CommandsCfg(StrictModel):
         for i, h in enumerate(v or []):
             if not math.isfinite(h):
                 raise ValueError(f"item {i} = {h} must be finite")
+            if abs(h) > MAX_LENGTH_M:
+                raise ValueError(f"item {i} = {h:g} must be within +-{MAX_LENGTH_M:g} m")
         return v
+
+    @model_validator(mode="after")
+    def _hop_limit(self) -> "CommandsCfg":
+        n = self.hops or len(self.h_apex or self.step_length or []) * self.hold_hops
+        if n > MAX_HOPS:
+            raise _KeyedError("commands.hold_hops", self.hold_hops,
+                              f"every command once makes {n} hops; at most {MAX_HOPS} hops per run")
+        return self
 
 
 class InitialCfg(StrictModel):
-    y_apex: float = Field(0.62, description="initial apex height [m]", **_fin)
-    xdot: float = Field(0.42, description="initial forward speed [m/s]", **_fin)
+    y_apex: float = Field(0.62, description="initial apex height [m]", le=MAX_LENGTH_M, **_fin)
+    xdot: float = Field(0.42, description="initial forward speed [m/s]", ge=-10, le=10, **_fin)
 
 
 class SensorChannel(StrictModel):
@@ -142,9 +152,10 @@ class EstimatorCfg(StrictModel):
 
 class GroundCfg(StrictModel):
     kind: Literal["flat", "steps", "random"] = "flat"
-    heights: list[float] = Field(default_factory=list, description="steps: per-foothold heights [m], cycled")
-    std: float = Field(0.0, description="random: height std [m]", **_nonneg)
-    max_abs: float = Field(0.02, description="random: heights clipped to +-max_abs [m]", **_nonneg)
+    heights: list[Annotated[float, Field(ge=-1, le=1, allow_inf_nan=False)]] = Field(
+        default_factory=list, description="steps: per-foothold heights [m], cycled", max_length=MAX_COMMANDS)
+    std: float = Field(0.0, description="random: height std [m]", le=1, **_nonneg)
+    max_abs: float = Field(0.02, description="random: heights clipped to +-max_abs [m]", le=1, **_nonneg)
 
     @model_validator(mode="after")
     def _steps_need_heights(self) -> "GroundCfg":
@@ -174,8 +185,8 @@ class SimCfg(StrictModel):
     substeps: int = Field(2, description="plant RK4 steps per control tick", ge=1, le=100)
     y_min: float = Field(0.3, description="fall: hip below this [m]", **_fin)
     theta_max_deg: float = Field(45.0, description="fall: |theta| above this [deg]", **_pos)
-    stance_max_s: float = Field(1.0, **_pos)
-    flight_max_s: float = Field(3.0, **_pos)
+    stance_max_s: float = Field(1.0, le=60, **_pos)
+    flight_max_s: float = Field(3.0, le=60, **_pos)
 
 
 class ExperimentConfig(StrictModel):
@@ -206,6 +217,11 @@ class ExperimentConfig(StrictModel):
         for i, s in enumerate(self.commands.step_length or []):
             if s <= 0:
                 raise _KeyedError(f"commands.step_length.{i}", s, "step length must be positive (forward hopping)")
+        for name, f in self.plant.scale.items():
+            scaled = f * (self.robot.d_l_value if name == "d_l" else getattr(self.robot, name))
+            problem = range_problem(name, scaled)
+            if problem:
+                raise _KeyedError(f"plant.scale.{name}", f, f"makes the plant's {name} {scaled:g}: {problem}")
         if self.initial.y_apex <= L0:
             raise _KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
         return self
@@ -241,24 +257,14 @@ class _KeyedError(ValueError):
 
     def __init__(self, key: str, value: Any, rule: str):
         self.key, self.value, self.rule = key, value, rule
-        super().__init__(f"{key} = {value!r}: {rule}")
+        super().__init__(f"{key} = {shorten(value)}: {rule}")
 
 
 # --------------------------------------------------------------------------- loading
 
-def _read_yaml(path: Path) -> dict:
-    try:
-        with open(path) as fh:
-            data = yaml.safe_load(fh)
-    except FileNotFoundError:
-        raise ConfigError([f"{path}: file not found"]) from None
-    except yaml.YAMLError as exc:
-        raise ConfigError([f"{path}: not valid YAML: {exc}"]) from None
-    if data is None:
-        return {}
-    if not isinstance(data, dict):
-        raise ConfigError([f"{path}: top level must be a mapping, got {type(data).__name__}"])
-    return data
+def _read_yaml(path: Path, what: str = "config file") -> dict:
+    """A user YAML file as a mapping (frankctl.userfiles: size, encoding, alias and type rules)."""
+    return read_yaml_mapping(path, what=what)
 
 
 def parse_override(text: str) -> tuple[list[str], Any]:
@@ -269,10 +275,7 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     key = key.strip()
     if not key or any(not part for part in key.split(".")):
         raise ConfigError([f"--set {text!r}: empty key"])
-    try:
-        value = yaml.safe_load(raw) if raw.strip() else ""
-    except yaml.YAMLError as exc:
-        raise ConfigError([f"--set {key}: value {raw!r} is not valid YAML: {exc}"]) from None
+    value = parse_yaml(raw, f"--set {key}") if raw.strip() else ""
     return key.split("."), value
 
 
@@ -300,7 +303,7 @@ def apply_override(data: dict, parts: list[str], value: Any) -> None:
 def _resolve_robot(data: dict, base: Path) -> None:
     robot = data.get("robot")
     if isinstance(robot, str):
-        data["robot"] = _read_yaml((base / robot).resolve())
+        data["robot"] = _read_yaml((base / robot).resolve(), "robot parameter file")
 
 
 def format_validation_error(exc: ValidationError, data: dict) -> list[str]:
@@ -308,7 +311,7 @@ def format_validation_error(exc: ValidationError, data: dict) -> list[str]:
     for err in exc.errors():
         ctx_err = (err.get("ctx") or {}).get("error")
         if isinstance(ctx_err, _KeyedError):
-            lines.append(f"{ctx_err.key} = {ctx_err.value!r}: {ctx_err.rule}")
+            lines.append(f"{ctx_err.key} = {shorten(ctx_err.value)}: {ctx_err.rule}")
             continue
         key = ".".join(str(x) for x in err["loc"]) or "(top level)"
         value = err.get("input")
@@ -318,9 +321,10 @@ def format_validation_error(exc: ValidationError, data: dict) -> list[str]:
         elif err["type"] == "missing":
             lines.append(f"{key}: required key is missing")
             continue
-        if isinstance(value, dict) and len(repr(value)) > 80:
-            value = "{...}"
-        lines.append(f"{key} = {value!r}: {rule}")
+        if rule.startswith("Value error, "):
+            rule = rule[len("Value error, "):]
+        shown = "{...}" if isinstance(value, dict) and len(repr(value)) > 80 else shorten(value)
+        lines.append(f"{key} = {shown}: {rule}")
     return lines
 
 

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 # Layout of the parameter vector handed to compiled code. M_h and W_h are derived (boom on/off)
 # so the equations never branch on the boom flag.
@@ -30,6 +30,19 @@ N_PARAMS = len(P_NAMES)
 
 _pos = dict(gt=0, allow_inf_nan=False)
 _nonneg = dict(ge=0, allow_inf_nan=False)
+
+
+# Allowed ranges (docs/limits.md): two orders of magnitude either side of Table I (or of the
+# documented default) for scales, 0 .. 100x for frictions and other non-negative terms, and
+# +-1 m for the signed lengths. Generous on purpose: they only keep values that no robot of
+# FRANK's kind has (k = 1e300) from reaching the linear algebra, where they would crash it.
+_SIGNED_M = (-1.0, 1.0)
+_UNITS = {
+    "L0": "m", "m_s": "kg", "m_l": "kg", "m_e": "kg", "J_l": "kg m^2", "k": "N/m", "c_main": "m",
+    "k_p": "N/m", "c_tension": "m", "K_t": "N m/A", "N": "", "gamma": "N/A", "b1": "N s/m", "f1": "N",
+    "b2": "N s/m", "f2": "N", "b3": "N m s/rad", "L_B": "m", "m_B": "kg", "u_max": "A", "g": "m/s^2",
+    "d_l": "m", "mu": "m/s", "La_min": "m", "La_max": "m", "La_speed_max": "m/s", "ground_mu": "",
+}
 
 
 class RobotParams(BaseModel):
@@ -69,6 +82,14 @@ class RobotParams(BaseModel):
     La_max: float = Field(0.12, description="SEA upper travel limit [m]", allow_inf_nan=False)
     La_speed_max: float = Field(0.5, description="SEA maximum speed used by the planners [m/s]", **_pos)
     ground_mu: float = Field(0.8, description="ground friction coefficient (slip warnings only)", **_pos)
+
+    @field_validator(*_UNITS, mode="after")
+    @classmethod
+    def _in_range(cls, v: float | None, info: ValidationInfo) -> float | None:
+        problem = range_problem(info.field_name, v)
+        if problem:
+            raise ValueError(problem)
+        return v
 
     @model_validator(mode="after")
     def _check_geometry(self) -> "RobotParams":
@@ -114,10 +135,46 @@ class RobotParams(BaseModel):
         return hashlib.sha256(blob).hexdigest()[:12]
 
 
+def _bounds() -> dict[str, tuple[float, float]]:
+    out = {}
+    for name, f in RobotParams.model_fields.items():
+        if name not in _UNITS:
+            continue
+        default = f.default if f.default is not None else RobotParams.model_fields["L0"].default / 2
+        lower = next((m for m in f.metadata if hasattr(m, "gt") or hasattr(m, "ge")), None)
+        if name in ("c_main", "c_tension", "La_min", "La_max"):
+            out[name] = _SIGNED_M
+        elif lower is not None and getattr(lower, "gt", None) is not None:
+            out[name] = (default / 100, default * 100)
+        else:
+            out[name] = (0.0, default * 100)
+    out["mu"] = (1e-4, 1.0)
+    return {n: (float(f"{lo:.6g}"), float(f"{hi:.6g}")) for n, (lo, hi) in out.items()}
+
+
+PARAM_BOUNDS: dict[str, tuple[float, float]] = {}  # filled below, once the model exists
+
+
+def range_problem(name: str, value: Any) -> str | None:
+    """Why ``value`` is outside robot parameter ``name``'s allowed range, or None."""
+    if value is None or name not in PARAM_BOUNDS or isinstance(value, bool):
+        return None
+    lo, hi = PARAM_BOUNDS[name]
+    if not (lo <= float(value) <= hi):
+        unit = f" {_UNITS[name]}" if _UNITS.get(name) else ""
+        return (f"outside the allowed range [{lo:g}, {hi:g}]{unit} (two orders of magnitude around "
+                "Table I; docs/limits.md)")
+    return None
+
+
+PARAM_BOUNDS.update(_bounds())
+
+
 def load_params(path: str | Path) -> RobotParams:
     """Load a robot parameter YAML file (validated; unknown keys rejected)."""
-    with open(path) as fh:
-        data: Any = yaml.safe_load(fh) or {}
+    from frankctl.userfiles import read_yaml_mapping
+
+    data: Any = read_yaml_mapping(path, what="robot parameter file")
     return RobotParams.model_validate(data)
 
 

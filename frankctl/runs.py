@@ -6,6 +6,7 @@ Rows are flushed as they are written, so a run that is interrupted keeps every r
 from __future__ import annotations
 
 import csv
+import errno
 import datetime as _dt
 import json
 import math
@@ -87,6 +88,64 @@ def new_run_dir(root: Path, stem: str, seed: int) -> Path:
             path = Path(f"{base}-{n}")
 
 
+LOCK_NAME = ".frankctl-lock"
+
+
+class OutDirError(FileExistsError):
+    """--out cannot be used: it is a file, or cannot be created or written."""
+
+    def __init__(self, path: Path, exc: OSError | None = None, rule: str | None = None):
+        if rule is None:
+            if isinstance(exc, FileExistsError) or (exc is not None and exc.errno == errno.ENOTDIR):
+                rule = "a file (or a path through one) is in the way; --out must be a directory"
+            elif isinstance(exc, PermissionError):
+                rule = "cannot be created or written (permission denied)"
+            else:
+                rule = f"cannot be created or written: {getattr(exc, 'strerror', None) or exc}"
+        super().__init__(f"--out {path}: {rule}")
+
+
+def claim_dir(path: Path, what: str) -> Path:
+    """Create ``path`` for one writer, atomically.
+
+    The directory is made if missing, then claimed by creating a lock file in it with O_EXCL
+    (exactly one of two racing runs succeeds) and checked for emptiness again once the lock is
+    held; :meth:`RunDir.write_start` drops the lock after its first file, from when on the
+    directory is not empty. Anything else raises FileExistsError (a non-empty directory,
+    another writer) or :class:`OutDirError` (a file, unwritable)."""
+    if path.exists() and not path.is_dir():
+        raise OutDirError(path, rule=f"is a file, not a directory; {what} needs a new or empty directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutDirError(path, exc) from None
+    if not path.is_dir():
+        raise OutDirError(path, rule=f"is a file, not a directory; {what} needs a new or empty directory")
+
+    def _not_empty() -> bool:
+        return any(p.name != LOCK_NAME for p in path.iterdir())
+
+    if _not_empty():
+        raise FileExistsError(f"{path} exists and is not empty; runs are never overwritten")
+    try:
+        fd = os.open(path / LOCK_NAME, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+    except FileExistsError:
+        raise FileExistsError(f"{path} is being written by another run (its {LOCK_NAME} exists); "
+                              "runs are never overwritten") from None
+    except OSError as exc:
+        raise OutDirError(path, exc) from None
+    os.close(fd)
+    if _not_empty():  # another run claimed it, wrote and unlocked between our check and our lock
+        (path / LOCK_NAME).unlink(missing_ok=True)
+        raise FileExistsError(f"{path} exists and is not empty; runs are never overwritten")
+    return path
+
+
+def release_claim(path: Path) -> None:
+    """Drop the lock of :func:`claim_dir` once the directory holds a file of its own."""
+    (Path(path) / LOCK_NAME).unlink(missing_ok=True)
+
+
 def _versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for mod in ("numpy", "scipy", "numba", "pydantic"):
@@ -106,17 +165,20 @@ class RunDir:
 
     @classmethod
     def create(cls, out: Path | None, root: Path, stem: str, seed: int) -> "RunDir":
-        if out is not None:
-            out = Path(out)
-            if out.exists() and any(out.iterdir()):
-                raise FileExistsError(f"{out} exists and is not empty; runs are never overwritten")
-            out.mkdir(parents=True, exist_ok=True)
-            return cls(out)
-        return cls(new_run_dir(root, stem, seed))
+        """A new run directory: ``out`` (which must not exist, or be an empty directory), else a
+        fresh one under ``root``. Claimed atomically (:func:`claim_dir`), so of two runs started
+        into the same ``--out`` exactly one proceeds; the other gets FileExistsError."""
+        if out is None:
+            try:
+                return cls(new_run_dir(root, stem, seed))
+            except OSError as exc:
+                raise OutDirError(root, exc) from None
+        return cls(claim_dir(Path(out), "a run"))
 
     def write_start(self, config_yaml: str, overrides: list[str], seed: int, kind: str,
                     params_hash: str, plant_params_hash: str, argv: list[str] | None = None) -> None:
         (self.path / "config.yaml").write_text(config_yaml)
+        release_claim(self.path)  # the directory is not empty from now on
         (self.path / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
         commit, dirty = git_state()
         argv = list(sys.argv if argv is None else argv)

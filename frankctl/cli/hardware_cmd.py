@@ -64,7 +64,7 @@ def run_hardware(
     out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv"),
     max_missed: int = typer.Option(10, "--max-missed", help="consecutive missed deadlines that abort the run"),
-    rt_priority: int = typer.Option(0, "--rt-priority", help="run the loop at SCHED_FIFO priority N (1-99; 0: off)"),
+    rt_priority: int = typer.Option(0, "--rt-priority", min=0, max=99, help="run the loop at SCHED_FIFO priority N (1-99; 0: off)"),
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
     from frankctl.experiments.hardware import run_hardware as _run
@@ -106,17 +106,20 @@ def emulate(
     clock: str = typer.Option("realtime", "--clock", help="realtime (ticks at 1 kHz wall) | lockstep (one tick per command)"),
     fault: List[str] = typer.Option([], "--fault", help="inject a fault (repeatable): drop:P corrupt:P garbage:P "
                                     "drop-rx:P corrupt-rx:P delay:MS stall:T,DUR disconnect:T reset:T (T in s of run time)"),
-    tcp: Optional[int] = typer.Option(None, "--tcp", help="serve on 127.0.0.1:PORT instead of a pty (0: any free port)"),
+    tcp: Optional[int] = typer.Option(None, "--tcp", min=0, max=65535, help="serve on 127.0.0.1:PORT instead of a pty (0: any free port)"),
     set_: List[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (sensor noise, rough ground, fault draws)"),
-    watchdog_ms: int = typer.Option(5, "--watchdog-ms", help="device command watchdog [ms]"),
+    watchdog_ms: int = typer.Option(5, "--watchdog-ms", min=1, max=65535, help="device command watchdog [ms]"),
     u_max: Optional[float] = typer.Option(None, "--u-max", help="device current clamp [A] (default: the robot's u_max)"),
     scaling: str = typer.Option("fine", "--scaling", help="encoder scaling in IDENT: fine (1e8 counts/unit) | default (docs/protocol.md §6)"),
     firmware: str = typer.Option("1.0.0", "--firmware", help="firmware version to announce"),
-    protocol_major: Optional[int] = typer.Option(None, "--protocol-major", help="announce another protocol major (to test refusal)"),
+    protocol_major: Optional[int] = typer.Option(None, "--protocol-major", min=0, max=255, help="announce another protocol major (to test refusal)"),
+    lockstep_watchdog_ms: int = typer.Option(
+        1000, "--lockstep-watchdog-ms", min=1, max=600_000,
+        help="lockstep clock: wall-clock time without a COMMAND after which the armed device trips WATCHDOG [ms]"),
     stats: Optional[Path] = typer.Option(None, "--stats", help="write the device's counters and events as JSON at exit"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no event log on stderr"),
-    rt_priority: int = typer.Option(0, "--rt-priority", help="tick at SCHED_FIFO priority N (1-99; 0: off)"),
+    rt_priority: int = typer.Option(0, "--rt-priority", min=0, max=99, help="tick at SCHED_FIFO priority N (1-99; 0: off)"),
 ) -> None:
     """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
     from frankctl.hardware.device import DeviceConfig
@@ -155,7 +158,8 @@ def emulate(
         try:
             result = run_emulator(cfg, clock=clock, faults=fault, tcp_port=tcp, device=device,
                                   scaling=FINE_SCALING if scaling == "fine" else EncoderScaling(),
-                                  stats_path=stats, announce=announce, log=log, rt_priority=rt_priority)
+                                  stats_path=stats, announce=announce, log=log, rt_priority=rt_priority,
+                                  wall_watchdog_ms=lockstep_watchdog_ms)
         except FaultSpecError as e:
             err.print(f"[bold red]error:[/] {e}", highlight=False)
             raise typer.Exit(2)

@@ -121,6 +121,12 @@ class DeviceConfig:
             raise ValueError("watchdog_ms must be in 1..65535")
         if not 0 < self.u_max_A <= 32.767:
             raise ValueError("u_max_A must be in (0, 32.767] (int16 mA on the wire)")
+        if not (0 <= self.protocol_major <= 255 and 0 <= self.protocol_minor <= 255):
+            raise ValueError("protocol_major and protocol_minor must be in 0..255 (u8 on the wire)")
+        if len(self.firmware) != 3 or not all(0 <= x <= 255 for x in self.firmware):
+            raise ValueError("firmware must be three numbers in 0..255 (u8 on the wire)")
+        if not 0 < self.tick_rate_hz <= 0xFFFF:
+            raise ValueError("tick_rate_hz must be in 1..65535 (u16 on the wire)")
 
 
 @dataclass
@@ -338,6 +344,15 @@ class DeviceProtocol:
         self.armed = False
         self.setpoint_mA = (0, 0)
         self.plant.apply_current(0.0, 0.0)
+
+    def trip_watchdog(self) -> None:
+        """Zero the current, disarm and latch WATCHDOG now, whatever the clock says: for a
+        caller whose own clock is not the device's (the lockstep emulator's wall-clock watchdog,
+        docs/protocol.md §8)."""
+        if self.armed:
+            self.faults |= Fault.WATCHDOG
+            self.stats.watchdog_trips += 1
+            self._disarm()
 
     def _check_watchdog(self, now_us: int) -> None:
         if self.armed and now_us - self.last_cmd_us > self.watchdog_us:

@@ -16,8 +16,11 @@ Clocks:
 - ``lockstep``: one plant step and one tick per accepted COMMAND, and a tick without a step
   after every answered request (HELLO, CLEAR_FAULT, ARM, ...), so the host always has a sample
   to answer. Device time is simulated time: nothing depends on wall time, so a run against it
-  repeats exactly and matches ``frankctl simulate``. The watchdog runs on that time too, so it
-  cannot trip while the device waits; a stall lasts until the host gives up, and ``delay`` holds
+  repeats exactly and matches ``frankctl simulate``. The protocol watchdog runs on that time too,
+  so it cannot trip while the device waits; a second, wall-clock watchdog does: armed and no
+  accepted COMMAND for ``wall_watchdog_ms`` (default 1000 ms) of wall time zeroes the current and
+  latches WATCHDOG, so a host that died or stalled never leaves the device driving current. A
+  stall lasts until the host gives up (and the wall-clock watchdog trips), and ``delay`` holds
   frames until later ticks.
 
 Staging: the robot is held at the config's initial state (the apex, moving at ``initial.xdot``)
@@ -66,6 +69,7 @@ from .protocol import ChannelScale, EncoderScaling, amps_to_mA, fault_names, si_
 # the simulator's own sensor model, and i32 still spans +-21 m of hip travel.
 FINE_SCALING = EncoderScaling(*(ChannelScale(1e8) for _ in range(5)))
 CLOCKS = ("realtime", "lockstep")
+DEFAULT_WALL_WATCHDOG_MS = 1000  # lockstep: wall time without a COMMAND that trips WATCHDOG
 
 
 class FaultSpecError(ValueError):
@@ -391,7 +395,8 @@ class Emulator:
 
     def __init__(self, cfg: ExperimentConfig, *, clock: str = "realtime", faults: EmulatorFaults | None = None,
                  tcp_port: int | None = None, device: DeviceConfig | None = None,
-                 scaling: EncoderScaling = FINE_SCALING, log: Callable[[str], None] | None = None):
+                 scaling: EncoderScaling = FINE_SCALING, log: Callable[[str], None] | None = None,
+                 wall_watchdog_ms: int = DEFAULT_WALL_WATCHDOG_MS):
         if clock not in CLOCKS:
             raise ValueError(f"clock must be one of {CLOCKS}, got {clock!r}")
         self.cfg = cfg
@@ -422,6 +427,11 @@ class Emulator:
         self._t0 = time.perf_counter_ns()
         self._last_faults = self.dev.faults
         self._last_armed = False
+        if not 0 < wall_watchdog_ms <= 600_000:
+            raise ValueError("wall_watchdog_ms must be in 1..600000")
+        self.wall_watchdog_us = int(wall_watchdog_ms) * 1000
+        self._last_cmd_wall_us = self.now_us()
+        self.wall_watchdog_trips = 0
 
     @property
     def url(self) -> str:
@@ -470,6 +480,7 @@ class Emulator:
             with self.lock:
                 if self.clock == "lockstep":
                     out = self._lockstep(data)
+                    self._wall_watchdog()
                 else:
                     out, next_tick = self._realtime(data, next_tick)
                 self._note_changes()
@@ -484,6 +495,8 @@ class Emulator:
         if dev.stats.hellos != hellos:
             self._new_session()
         n_cmd = dev.stats.commands_received - cmds
+        if n_cmd:
+            self._last_cmd_wall_us = self.now_us()
         if n_cmd == 0 and out:
             # An answered request (IDENT, ACK) comes with a sample of the same instant, so the
             # host always has one to answer: after ARM it is the run's first.
@@ -496,6 +509,19 @@ class Emulator:
             self._scheduled(self.sim_us)
             out += dev.tick(self.sim_us)
         return out
+
+    def _wall_watchdog(self) -> None:
+        """Lockstep only: device time stands still without commands, so the protocol watchdog
+        cannot see a dead host; wall time can (docs/protocol.md §8)."""
+        dev = self.dev
+        now = self.now_us()
+        if not dev.armed:
+            self._last_cmd_wall_us = now  # arming gives the host a full period for its first command
+        elif now - self._last_cmd_wall_us > self.wall_watchdog_us:
+            dev.trip_watchdog()
+            self.wall_watchdog_trips += 1
+            self._event("wall_watchdog", f"no COMMAND for {self.wall_watchdog_us // 1000} ms of wall time: "
+                                         "current zeroed, WATCHDOG latched")
 
     def _realtime(self, data: bytes, next_tick: int) -> tuple[bytes, int]:
         dev = self.dev
@@ -585,6 +611,8 @@ class Emulator:
                 "restages": self.plant.restages,
                 "tx_overflow": self.transport.tx_overflow,
                 "overruns": self.overruns,
+                "wall_watchdog_ms": self.wall_watchdog_us // 1000,
+                "wall_watchdog_trips": self.wall_watchdog_trips,
                 "tick_late_us": self._lateness(),
                 "events": list(self.events),
             }
@@ -594,14 +622,15 @@ def run_emulator(cfg: ExperimentConfig, *, clock: str = "realtime", faults: list
                  tcp_port: int | None = None, device: DeviceConfig | None = None,
                  scaling: EncoderScaling = FINE_SCALING, stats_path: Path | None = None,
                  announce: Callable[[str], None] | None = None, log: Callable[[str], None] | None = None,
-                 rt_priority: int = 0) -> dict:
+                 rt_priority: int = 0, wall_watchdog_ms: int = 0) -> dict:
     """Serve in the foreground until Ctrl-C or SIGTERM; returns (and optionally writes) the stats."""
     import signal
 
     from .robot import realtime_scheduling
 
     em = Emulator(cfg, clock=clock, faults=EmulatorFaults.parse(list(faults), cfg.seed), tcp_port=tcp_port,
-                  device=device, scaling=scaling, log=log)
+                  device=device, scaling=scaling, log=log,
+                  wall_watchdog_ms=wall_watchdog_ms or DEFAULT_WALL_WATCHDOG_MS)
     prev = signal.getsignal(signal.SIGTERM)
 
     def _term(signum, frame):
