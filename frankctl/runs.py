@@ -5,6 +5,7 @@ Rows are flushed as they are written, so a run that is interrupted keeps every r
 """
 from __future__ import annotations
 
+import contextlib
 import csv
 import errno
 import datetime as _dt
@@ -12,8 +13,10 @@ import json
 import math
 import os
 import platform
+import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -21,6 +24,25 @@ import numpy as np
 import yaml
 
 import frankctl
+
+
+@contextlib.contextmanager
+def stop_signals():
+    """SIGTERM ends a run like Ctrl-C (a KeyboardInterrupt), so `kill` also ends it cleanly:
+    a hardware run disarms, a simulation or sweep writes its status as interrupted and keeps
+    its data (docs/run-format.md). No-op outside the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+
+    prev = signal.signal(signal.SIGTERM, _term)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, prev)
 
 
 def fmt(v: Any) -> str:

@@ -92,6 +92,7 @@ def sweep_command(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
 ) -> None:
     """Run a sweep (grid, Monte Carlo, seeds, ground profiles) of simulate points on Dask."""
+    from frankctl.runs import stop_signals
     from frankctl.sweep.run import SchedulerError, prepare_sweep_dir, run_sweep
     from frankctl.sweep.spec import load_sweep
 
@@ -133,9 +134,10 @@ def sweep_command(
 
             try:
                 # resume=True: the directory was prepared (or checked) just above.
-                res = run_sweep(plan, sweep_dir, scheduler=scheduler, workers=workers, resume=True,
-                                retry_failed=retry_failed, run_dirs=run_dirs, on_start=on_start,
-                                on_point=on_point)
+                with stop_signals():  # SIGTERM like Ctrl-C: points.csv and sweep.json kept, session marked
+                    res = run_sweep(plan, sweep_dir, scheduler=scheduler, workers=workers, resume=True,
+                                    retry_failed=retry_failed, run_dirs=run_dirs, on_start=on_start,
+                                    on_point=on_point)
             except SchedulerError as exc:
                 err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
                 raise typer.Exit(2) from None

@@ -40,7 +40,7 @@ from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolM
 from frankctl.hardware.protocol import AckStatus, Command, CommandFlags, fault_names
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.hybrid import STANCE, stance_grf
-from frankctl.runs import RunDir, clean_json
+from frankctl.runs import RunDir, clean_json, stop_signals
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
 
 TELEMETRY_COLUMNS = ("rx_ms", "seq", "t_us", "L", "La", "theta", "x", "y", "i_leg_mA", "i_hip_mA", "flags",
@@ -205,23 +205,6 @@ def warm_host(cfg: ExperimentConfig) -> None:
 
 
 @contextlib.contextmanager
-def stop_signals():
-    """SIGTERM ends a run like Ctrl-C (a KeyboardInterrupt), so `kill` also disarms cleanly."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def _term(signum, frame):
-        raise KeyboardInterrupt
-
-    prev = signal.signal(signal.SIGTERM, _term)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, prev)
-
-
-@contextlib.contextmanager
 def shielded():
     """Hold Ctrl-C / SIGTERM while zeroing, disarming and writing the status: a second Ctrl-C
     must not be what leaves the robot armed or the run without its status."""
@@ -335,12 +318,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     finally:
         with shielded():
             if link is not None:
-                if link.ident is not None:
-                    last = link.last_telemetry.seq if link.last_telemetry else 0
-                    rec.command(time.perf_counter(), link.tx_seq,
-                                Command(0, 0, int(CommandFlags.DRY_RUN) if dry_run else 0, last), 0.0, 0.0,
-                                math.nan, "close")
-                disarm_acked = link.close()  # zero current and DISARM before anything else
+                disarm_acked = close_and_log(link, rec)  # zero current and DISARM before anything else
             if gc_was_enabled:
                 gc.enable()
             restore_sched()
@@ -359,6 +337,20 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                 run.write_status(status, reason, len(rec.steps_rows))
                 run.close()
     return HardwareRunResult(cfg, list(rec.steps_rows), summary, run.path if run else None, status, reason)
+
+
+def close_and_log(link: HostLink, rec) -> bool:
+    """Zero current and DISARM (:meth:`HostLink.close`), then log the zero command in
+    commands.csv as it went: kind ``close`` if it was written to the link, ``close_unsent`` if
+    the write failed (a dead device). Logged after the send, so the log never claims a zero
+    that did not leave. Returns whether the DISARM was acknowledged."""
+    had_session = link.ident is not None
+    acked = link.close()
+    sent = getattr(link, "close_command", None)
+    if had_session and sent is not None:
+        tx_s, seq, cmd, ok = sent
+        rec.command(tx_s, seq, cmd, 0.0, 0.0, math.nan, "close" if ok else "close_unsent")
+    return acked
 
 
 def update_metadata(run: RunDir, hw: dict) -> None:

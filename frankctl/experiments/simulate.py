@@ -11,7 +11,7 @@ from frankctl.config import ExperimentConfig, dump_config, load_experiment
 from frankctl.experiments.arrays import ground_heights, sensor_array, sim_array
 from frankctl.experiments.loop import LoopResult, NullSink, run_hops, step_columns
 from frankctl.experiments.summary import summarize
-from frankctl.runs import RunDir, clean_json
+from frankctl.runs import RunDir, clean_json, stop_signals
 from frankctl.sim.plant import TRACE_COLUMNS
 from frankctl.sim.robot import SimRobot
 
@@ -75,7 +75,8 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
         sink = RunDirSink(run, cfg, trace)
     res: LoopResult | None = None
     try:
-        res = run_hops(cfg, robot, sink, on_hop)
+        with stop_signals():  # SIGTERM like Ctrl-C: run_hops ends the run as interrupted
+            res = run_hops(cfg, robot, sink, on_hop)
     finally:
         if run is not None:
             if res is None:

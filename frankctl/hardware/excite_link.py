@@ -42,7 +42,7 @@ import numpy as np
 
 from frankctl.control.layout import M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y
 from frankctl.experiments.hardware import (COMMAND_COLUMNS, TELEMETRY_COLUMNS, HardwareRecorder, LineFile,
-                                           ident_dict, link_stats, shielded, stop_signals,
+                                           close_and_log, ident_dict, link_stats, shielded, stop_signals,
                                            update_metadata, arm_prompt)
 from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
                                     SafetyMonitor, TelemetrySample, UnsafeCommand)
@@ -166,10 +166,7 @@ def run_excite_hardware(cfg: ExciteConfig, port: str, *, baud: int = DEFAULT_BAU
     finally:
         with shielded():
             if link is not None:
-                if link.ident is not None:
-                    last = link.last_telemetry.seq if link.last_telemetry else 0
-                    rec.command(time.perf_counter(), link.tx_seq, Command(0, 0, 0, last), 0.0, 0.0, math.nan, "close")
-                disarm_acked = link.close()  # zero current and DISARM before anything else
+                disarm_acked = close_and_log(link, rec)  # zero current and DISARM before anything else
             rec.close()
             if len(episodes) < len(blocks):  # the episode the run stopped in
                 n = len(blocks[-1])

@@ -188,6 +188,7 @@ class HostLink:
         self._t_last_us: int | None = None
         self.last_telemetry: TelemetrySample | None = None
         self.closed = False
+        self.close_command = None  # set by close()
 
     def __enter__(self) -> "HostLink":
         return self
@@ -328,9 +329,13 @@ class HostLink:
         if self.closed:
             return False
         acked = False
+        last = self.last_telemetry.seq if self.last_telemetry else 0
+        zero = Command(0, 0, int(CommandFlags.DRY_RUN) if self.dry_run else 0, last)
+        # (time, seq, command, sent): what the final zero command did, for the run's commands.csv
+        self.close_command = (time.perf_counter(), self.tx_seq, zero, False)
         try:
-            last = self.last_telemetry.seq if self.last_telemetry else 0
-            self._send(Command(0, 0, int(CommandFlags.DRY_RUN) if self.dry_run else 0, last))
+            self._send(zero)
+            self.close_command = self.close_command[:3] + (True,)
             acked = self._request(Disarm(), timeout_s, retry_s=timeout_s / 2).status == AckStatus.OK
         except Exception:  # noqa: BLE001 - closing must go on whatever the link does
             pass

@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import shutil
+import signal
 import time
 import uuid
 from contextlib import contextmanager
@@ -237,6 +238,12 @@ def prepare_sweep_dir(plan: SweepPlan, sweep_dir: Path, resume: bool) -> dict:
 
 # --------------------------------------------------------------------------- dask
 
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
 @contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
     """A distributed Client: on the scheduler at ``scheduler``, else on a fresh LocalCluster."""
@@ -255,8 +262,19 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     n = workers or os.cpu_count() or 1
     # Processes, one thread each: the simulator holds the GIL, so threads would not run in parallel.
     # Any free port for the scheduler's HTTP server (the dashboard, with bokeh): a fixed one
-    # clashes when two sweeps, or a sweep and a notebook cluster, run side by side.
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
+    # clashes when two sweeps, or a sweep and a notebook cluster, run side by side. Loopback
+    # only, scheduler and dashboard: a sweep is nobody else's business.
+    # The workers are started with SIGINT ignored (a child keeps an ignored signal, and Python
+    # leaves it so): Ctrl-C in the terminal reaches the whole process group, and only the client
+    # should act on it; it cancels the points and closes the cluster, without a traceback from
+    # every worker.
+    prev_int = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0")
+    finally:
+        if prev_int is not None:
+            signal.signal(signal.SIGINT, prev_int)
     client = Client(cluster)
     try:
         yield client
@@ -362,7 +380,8 @@ def run_sweep(plan: SweepPlan, sweep_dir: Path, *, client: Any = None, scheduler
                 result.ran.append(point)
                 if on_point:
                     on_point(text)
-        except BaseException:
+        except BaseException as exc:
+            session["end"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"error: {_one_line(exc)}"
             if futures:
                 cl.cancel(futures)
             raise

@@ -1,0 +1,70 @@
+"""Issue 11 item 4: SIGTERM ends `simulate` and `sweep` like Ctrl-C (status says interrupted, the
+data and the summary are kept), and Ctrl-C on a sweep prints no worker tracebacks.
+
+Event-driven, not timed: each test waits (with a generous deadline) until the run has written
+some rows, then signals it; the runs are far too long to finish in between."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+FRANKCTL = [sys.executable, "-c", "from frankctl.cli.main import app; app()"]
+
+
+def _start(args: list[str]) -> subprocess.Popen:
+    # Own process group (so the test can signal it like a terminal does), SIGINT at its default.
+    return subprocess.Popen(FRANKCTL + args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+
+
+def _wait_rows(path: Path, n: int, proc: subprocess.Popen, deadline_s: float = 180.0) -> None:
+    t_end = time.monotonic() + deadline_s
+    while time.monotonic() < t_end:
+        if path.exists() and len(path.read_text().splitlines()) > n:
+            return
+        if proc.poll() is not None:
+            pytest.fail(f"ended before it was signalled: {proc.stderr.read()}")
+        time.sleep(0.1)
+    proc.kill()
+    pytest.fail(f"{path} never got {n} rows")
+
+
+def test_sigterm_ends_simulate_as_interrupted_with_summary(tmp_path):
+    out = tmp_path / "run"
+    proc = _start(["simulate", "configs/apex_height.yaml", "-q", "--no-trace", "--set", "commands.hops=100000",
+                   "--out", str(out)])
+    _wait_rows(out / "steps.csv", 3, proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    status = json.loads((out / "status.json").read_text())
+    assert status["status"] == "interrupted", (status, err)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["hops"] >= 3 and status["hops"] == summary["hops"]
+    assert "Traceback" not in err
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_sweep_interrupted_keeps_points_and_prints_no_tracebacks(tmp_path, sig):
+    spec = tmp_path / "long.yaml"
+    spec.write_text(f"name: long\nbase: {ROOT / 'configs' / 'apex_height.yaml'}\nset: ['commands.hops=400']\n"
+                    "seeds: {count: 400}\n")
+    out = tmp_path / "sweep"
+    proc = _start(["sweep", str(spec), "-w", "2", "-q", "--out", str(out)])
+    _wait_rows(out / "points.csv", 1, proc)
+    os.killpg(proc.pid, sig)  # the terminal's Ctrl-C reaches the whole group, workers included
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    assert "run again with --resume" in err
+    meta = json.loads((out / "sweep.json").read_text())
+    assert meta["sessions"][-1]["end"] == "interrupted" and meta["sessions"][-1]["complete"] is False
+    assert len((out / "points.csv").read_text().splitlines()) >= 2
