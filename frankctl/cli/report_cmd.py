@@ -10,6 +10,8 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from frankctl.userfiles import ConfigError
+
 from frankctl.report import ReportError, make_report
 from frankctl.report.tables import COLUMNS, format_cell
 
@@ -27,8 +29,12 @@ def _pm(mean: float, std: float, fmt: str) -> str:
     return f"{mean:{fmt}} ± {std:{fmt}}"
 
 
+MAX_REPORT_HOPS = 1000  # hops drawn by one report (docs/limits.md)
+
+
 def parse_hops(text: str | None) -> list[int] | None:
-    """'3,5-7' -> [3, 5, 6, 7]; None or '' -> None (the report picks hops itself)."""
+    """'3,5-7' -> [3, 5, 6, 7]; None or '' -> None (the report picks hops itself).
+    At most MAX_REPORT_HOPS hops, counted before any list is built."""
     if text is None or not text.strip():
         return None
     hops: list[int] = []
@@ -42,11 +48,18 @@ def parse_hops(text: str | None) -> list[int] | None:
                 a, b = int(lo), int(hi)
                 if b < a:
                     raise ValueError
+                if b - a + 1 + len(hops) > MAX_REPORT_HOPS:
+                    raise OverflowError
                 hops.extend(range(a, b + 1))
             else:
                 hops.append(int(part))
+        except OverflowError:
+            raise ValueError(f"--hops: {part[:40]!r} asks for more than {MAX_REPORT_HOPS} hops; "
+                             f"a report draws at most {MAX_REPORT_HOPS}") from None
         except ValueError:
-            raise ValueError(f"--hops: {part!r} is not a hop number or range like 5-7") from None
+            raise ValueError(f"--hops: {part[:40]!r} is not a hop number or range like 5-7") from None
+        if len(hops) > MAX_REPORT_HOPS:
+            raise ValueError(f"--hops: more than {MAX_REPORT_HOPS} hops; a report draws at most {MAX_REPORT_HOPS}")
     if any(h < 0 for h in hops):
         raise ValueError("--hops: hop numbers start at 0")
     return sorted(set(hops))
@@ -69,7 +82,7 @@ def _sweep(sweep_dir: Path, out: Path | None) -> None:
     out_dir = out if out is not None else sweep_dir / "report"
     try:
         paths = sweep_report(sweep_dir, out_dir)
-    except ReportError as exc:
+    except (ReportError, ConfigError) as exc:
         typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None
     for p in paths:
@@ -109,7 +122,7 @@ def report_command(
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)
         result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation)
-    except (ReportError, ValueError) as exc:
+    except (ReportError, ValueError, ConfigError, FileExistsError) as exc:
         typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None
     except OSError as exc:

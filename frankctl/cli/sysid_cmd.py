@@ -15,6 +15,7 @@ from rich.table import Table
 
 from frankctl.cli.common import user_errors
 from frankctl.sysid.errors import SysidError
+from frankctl.userfiles import ConfigError
 
 sysid_app = typer.Typer(no_args_is_help=True, add_completion=False,
                         help="System identification: fit robot parameters to logs, with uncertainty; "
@@ -94,7 +95,7 @@ def fit_cmd(
         io.write_fit_report(report_dir, F.tables(res, true_params), md, F.summary(res) | {"header": header},
                             {k: v for k, v in figs.items() if v is not None}, force)
         io.write_text_new(out, io.params_yaml(res.params, header), force=True)
-    except (SysidError, FileExistsError) as exc:
+    except (SysidError, FileExistsError, ConfigError) as exc:
         _fail("fit", str(exc))
     for note in notes:
         err.print(f"note: {escape(note)}", highlight=False)

@@ -18,6 +18,8 @@ from typing import Any, Iterable
 import numpy as np
 import yaml
 
+from frankctl.userfiles import UserFileError, read_json_object, read_yaml
+
 # Statuses after which the run wrote everything it was going to write. "fell" is a legitimate
 # end of an experiment (the robot lost balance), not a broken run.
 FINAL_STATUSES = frozenset({"completed", "fell"})
@@ -187,23 +189,19 @@ def _read_json(path: Path, problems: list[str]) -> dict | None:
     if not path.exists():
         return None
     try:
-        value = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        problems.append(f"{path.name} is unreadable ({exc})")
+        return read_json_object(path, what=path.name)
+    except UserFileError as exc:
+        problems.append(f"{path.name} is unusable ({exc.rule})")
         return None
-    if not isinstance(value, dict):
-        problems.append(f"{path.name} is not a JSON object")
-        return None
-    return value
 
 
 def _read_yaml(path: Path, problems: list[str]) -> Any:
     if not path.exists():
         return None
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        problems.append(f"{path.name} is unreadable ({exc})")
+        return read_yaml(path, what=path.name, empty=None)
+    except UserFileError as exc:
+        problems.append(f"{path.name} is unusable ({exc.rule})")
         return None
 
 

@@ -5,6 +5,7 @@ on bare Figures, as in figures.py: no pyplot state, safe next to other report co
 """
 from __future__ import annotations
 
+import io
 import csv
 import itertools
 import json
@@ -19,6 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
+from frankctl.userfiles import MAX_CSV_BYTES, read_json_object, read_text
 from frankctl.report.rundir import ReportError
 
 PNG_DPI = 110
@@ -49,11 +51,11 @@ def load_sweep_dir(sweep_dir: Path) -> tuple[dict, list[dict[str, str]]]:
     meta_path, points_path = sweep_dir / "sweep.json", sweep_dir / "points.csv"
     if not meta_path.exists():
         raise NotASweepError(f"{sweep_dir}: no sweep.json, not a sweep directory")
-    meta = json.loads(meta_path.read_text())
+    meta = read_json_object(meta_path, what="sweep.json")
     if not points_path.exists():
         raise NotASweepError(f"{sweep_dir}: no points.csv yet")
-    with open(points_path, newline="") as fh:
-        rows = [r for r in csv.DictReader(fh) if r.get("status")]
+    text = read_text(points_path, what="points.csv", max_bytes=MAX_CSV_BYTES)
+    rows = [r for r in csv.DictReader(io.StringIO(text)) if r.get("status")]
     return meta, rows
 
 

@@ -27,7 +27,9 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from frankctl.config import ConfigError, ExperimentConfig, dump_config
+from frankctl.runs import claim_dir, release_claim
 from frankctl.runs import fmt as run_fmt
+from frankctl.userfiles import MAX_CSV_BYTES, UserFileError, read_json_object, read_text
 from frankctl.sweep.spec import METRICS, STEP_LENGTH_METRICS, SweepPlan, yaml_value
 
 POINTS_CSV = "points.csv"
@@ -133,7 +135,7 @@ class PointsFile:
     def read(self) -> dict[int, dict[str, str]]:
         if not self.path.exists():
             return {}
-        text = self.path.read_text()
+        text = read_text(self.path, what="points.csv", max_bytes=MAX_CSV_BYTES)
         lines = text.splitlines(keepends=True)
         if lines and not lines[-1].endswith("\n"):
             lines = lines[:-1]  # a row cut by a hard kill: that point runs again
@@ -148,6 +150,9 @@ class PointsFile:
             if len(fields) != len(self.cols):
                 continue
             row = dict(zip(self.cols, fields))
+            if not row["point"].isdigit():
+                raise UserFileError(self.path, f"point {row['point'][:20]!r} is not a point number; "
+                                               "not a points.csv this sweep wrote")
             done[int(row["point"])] = row
         return done
 
@@ -220,16 +225,17 @@ def prepare_sweep_dir(plan: SweepPlan, sweep_dir: Path, resume: bool) -> dict:
         if not resume:
             raise FileExistsError(f"{sweep_dir} already holds a sweep; pass --resume to continue it, "
                                   "or --out for a new directory")
-        meta = json.loads(meta_path.read_text())
+        meta = read_json_object(meta_path, what="sweep.json")
         if meta.get("fingerprint") != plan.fingerprint:
             raise ConfigError([f"{sweep_dir} holds a different sweep (fingerprint {meta.get('fingerprint')}, "
                                f"this file gives {plan.fingerprint}): the sweep file, its base config or "
                                "the robot file changed; use a new --out"])
         return meta
-    if sweep_dir.exists() and any(sweep_dir.iterdir()):
+    if sweep_dir.is_dir() and any(sweep_dir.iterdir()):
         raise FileExistsError(f"{sweep_dir} exists, is not empty and holds no sweep")
-    sweep_dir.mkdir(parents=True, exist_ok=True)
+    claim_dir(sweep_dir, "a sweep")  # atomic: of two sweeps started into one --out, one proceeds
     (sweep_dir / "sweep.yaml").write_text(plan.spec_text)
+    release_claim(sweep_dir)
     (sweep_dir / "base_config.yaml").write_text(dump_config(plan.base_config))
     meta = sweep_meta(plan)
     _write_json(meta_path, meta)

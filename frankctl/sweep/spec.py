@@ -23,6 +23,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
+from frankctl.userfiles import parse_yaml, read_text
 from frankctl.config import (ConfigError, ExperimentConfig, apply_override, format_validation_error,
                              load_experiment, parse_override, validate)
 from frankctl.params import RobotParams
@@ -120,10 +121,13 @@ class Perturb(_Strict):
         return np.clip(rng.normal(0.0, s, n), -3 * s, 3 * s)
 
 
+MAX_SWEEP_POINTS = 100_000  # points of one sweep, grid x grounds x seeds x samples (docs/limits.md)
+
+
 class RandomAxis(_Strict):
     """Monte Carlo samples: each sample draws every variable once, the same across grid points."""
 
-    samples: int = Field(ge=1, description="number of samples")
+    samples: int = Field(ge=1, le=MAX_SWEEP_POINTS, description="number of samples")
     seed: int = Field(0, ge=0, description="seed of the draws (not the experiment's seed)")
     draws: dict[str, Draw] = Field(default_factory=dict, description="dotted key -> distribution")
     perturb: dict[str, Union[float, Perturb]] = Field(
@@ -141,7 +145,7 @@ class RandomAxis(_Strict):
 
 
 class SeedRange(_Strict):
-    count: int = Field(ge=1)
+    count: int = Field(ge=1, le=MAX_SWEEP_POINTS)
     start: int = Field(0, ge=0)
 
 
@@ -288,8 +292,29 @@ def _check_overlaps(axes: list[Axis], path: Path) -> None:
         raise ConfigError(problems)
 
 
+def n_points(spec: SweepSpec) -> int:
+    """How many points the sweep expands to, counted without expanding it."""
+    n = math.prod(len(v) for v in spec.grid.values())
+    n *= max(1, len(spec.grounds))
+    if isinstance(spec.seeds, list):
+        n *= len(spec.seeds)
+    elif spec.seeds is not None:
+        n *= spec.seeds.count
+    if spec.random is not None:
+        n *= spec.random.samples
+    return n
+
+
 def expand(spec: SweepSpec, base_data: dict, path: Path = Path("sweep")) -> tuple[list[Axis], list[Point]]:
     """The points of a sweep, in a fixed order: grid (first key slowest), ground, seed, sample."""
+    n = n_points(spec)
+    if n > MAX_SWEEP_POINTS:
+        sizes = [f"{k}: {len(v)}" for k, v in spec.grid.items()] + (
+            [f"grounds: {len(spec.grounds)}"] if spec.grounds else []) + (
+            [f"seeds: {n_points(spec.model_copy(update={'grid': {}, 'grounds': {}, 'random': None}))}"]
+            if spec.seeds is not None else []) + ([f"samples: {spec.random.samples}"] if spec.random else [])
+        raise ConfigError([f"{path}: the sweep has {n} points ({' x '.join(sizes)}); at most "
+                           f"{MAX_SWEEP_POINTS} points per sweep (docs/limits.md)"])
     grid_axes = [Axis(k, "grid", k) for k in spec.grid]
     ground_axis = [Axis("ground", "ground", "ground")] if spec.grounds else []
     seeds = spec.seed_list()
@@ -408,14 +433,8 @@ def parse_spec(data: Any, path: Path) -> SweepSpec:
 def load_sweep(path: str | Path) -> SweepPlan:
     """Read a sweep file, expand it and validate every point; raises ConfigError, runs nothing."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError([f"{path}: file not found"]) from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ConfigError([f"{path}: not valid YAML: {exc}"]) from None
+    text = read_text(path, what="sweep file")
+    data = parse_yaml(text, path)
     spec = parse_spec(data, path)
     base_path = (path.parent / spec.base).resolve()
     try:

@@ -20,6 +20,7 @@ import numpy as np
 import yaml
 from pydantic import ValidationError
 
+from frankctl.userfiles import MAX_CSV_BYTES, UserFileError, read_json_object, read_text, read_yaml_mapping
 from frankctl.config import format_validation_error, load_config
 from frankctl.params import RobotParams
 from frankctl.sysid.errors import LogError, SysidError
@@ -70,9 +71,9 @@ def read_log(path: str | Path) -> Log:
 
 def _read_csv(path: Path) -> tuple[dict[str, str], LogArrays, str, list[str]]:
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LogError(f"{path}: cannot be read: {exc}") from None
+        text = read_text(path, what="log", max_bytes=MAX_CSV_BYTES)
+    except UserFileError as exc:
+        raise LogError(str(exc)) from None
     lines = text.splitlines()
     meta: dict[str, str] = {}
     h = 0
@@ -100,7 +101,10 @@ def _read_csv(path: Path) -> tuple[dict[str, str], LogArrays, str, list[str]]:
         data_lines.pop()
     notes: list[str] = []
     n_fields = len(header)
-    if data_lines and len(data_lines[-1].split(",")) < n_fields:
+    # Rows are written whole with their newline: a last line without one was cut by a kill,
+    # wherever the cut fell (even just after its last comma, when its field count is right).
+    torn = bool(data_lines) and not text.endswith(("\n", "\r")) and data_lines[-1] == lines[-1]
+    if data_lines and (torn or len(data_lines[-1].split(",")) < n_fields):
         # An interrupted run keeps every row up to the moment; the last one may be cut short.
         notes.append(f"{path}: last line {h + 1 + len(data_lines)} is incomplete (interrupted run?); ignored")
         data_lines.pop()
@@ -148,18 +152,20 @@ def _run_identity(run_dir: Path, csv_path: Path) -> tuple[str | None, RobotParam
     h = None
     if meta_path.exists():
         try:
-            h = json.loads(meta_path.read_text()).get("plant_params_hash")
-        except (OSError, json.JSONDecodeError) as exc:
-            raise LogError(f"{meta_path}: not valid JSON: {exc}") from None
+            h = read_json_object(meta_path, what="metadata.json").get("plant_params_hash")
+        except UserFileError as exc:
+            raise LogError(str(exc)) from None
     params = None
     if cfg_path.exists():
         try:
-            cfg = yaml.safe_load(cfg_path.read_text()) or {}
+            cfg = read_yaml_mapping(cfg_path, what="config.yaml")
             robot = cfg.get("robot")
             scale = (cfg.get("plant") or {}).get("scale") or {}
             if isinstance(robot, dict):
                 params = RobotParams.model_validate(robot).scaled(scale)
-        except (yaml.YAMLError, ValidationError, KeyError, TypeError, AttributeError) as exc:
+        except UserFileError as exc:
+            raise LogError(str(exc)) from None
+        except (ValidationError, KeyError, TypeError, AttributeError) as exc:
             raise LogError(f"{cfg_path}: its robot parameters cannot be read: {exc}") from None
     if params is not None and h is not None and params.params_hash() != h:
         raise LogError(f"{run_dir}: metadata.json says plant_params_hash {h}, but config.yaml's robot "
@@ -215,11 +221,10 @@ def _same(a: Any, b: Any) -> bool:
 def load_params_file(path: str | Path) -> RobotParams:
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text()) or {}
-    except FileNotFoundError:
-        raise SysidError(f"{path}: params file not found") from None
-    except (OSError, yaml.YAMLError) as exc:
-        raise SysidError(f"{path}: cannot be read as YAML: {exc}") from None
+        # An empty file is an error, not "the defaults": a prior nobody wrote is no prior.
+        data = read_yaml_mapping(path, what="params file")
+    except UserFileError as exc:
+        raise SysidError(str(exc)) from None
     try:
         return RobotParams.model_validate(data)
     except ValidationError as exc:
