@@ -171,6 +171,14 @@ class SweepSpec(_Strict):
                 raise ValueError(f"grid axis '{key}' has no values")
         return v
 
+    @field_validator("seeds", mode="before")
+    @classmethod
+    def _seed_count(cls, v):
+        count = v.get("count") if isinstance(v, dict) else None
+        if isinstance(count, int) and count > MAX_SWEEP_POINTS:
+            raise ValueError(f"count = {count}: at most {MAX_SWEEP_POINTS} seeds (docs/limits.md)")
+        return v
+
     @field_validator("seeds")
     @classmethod
     def _seeds(cls, v):
