@@ -104,7 +104,7 @@ def run_hardware(
 def emulate(
     config: Path = typer.Argument(..., help="experiment config YAML: plant, sensors, ground and seed"),
     clock: str = typer.Option("realtime", "--clock", help="realtime (ticks at 1 kHz wall) | lockstep (one tick per command)"),
-    fault: List[str] = typer.Option([], "--fault", help="inject a fault (repeatable): drop:P corrupt:P garbage:P "
+    fault: List[str] = typer.Option([], "--fault", help="inject a fault (repeatable): drop:P corrupt:P forge:P garbage:P "
                                     "drop-rx:P corrupt-rx:P delay:MS stall:T,DUR disconnect:T reset:T (T in s of run time)"),
     tcp: Optional[int] = typer.Option(None, "--tcp", min=0, max=65535, help="serve on 127.0.0.1:PORT instead of a pty (0: any free port)"),
     set_: List[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),

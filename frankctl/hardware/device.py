@@ -27,8 +27,13 @@ import random
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
 
+from cobs import cobs
+
 from .protocol import (
+    CRC,
+    DELIMITER,
     DEVICE_TO_HOST,
+    HEADER,
     PROTOCOL_MAJOR,
     PROTOCOL_MINOR,
     Ack,
@@ -51,7 +56,9 @@ from .protocol import (
     TelemetryFlags,
     UnknownMessage,
     amps_to_mA,
+    crc16,
     encode_frame,
+    frame_body,
     mA_to_amps,
     si_to_counts,
 )
@@ -137,6 +144,8 @@ class FaultConfig:
     seed: int = 0
     drop_tx: float = 0.0      # share of outgoing frames lost on the wire
     corrupt_tx: float = 0.0   # share of outgoing frames with one byte changed
+    forge_tx: float = 0.0     # share of outgoing frames with one payload byte changed and the CRC
+                              # recomputed: the corruption CRC cannot catch (1 in 65536 of random ones)
     garbage_tx: float = 0.0   # share of outgoing frames preceded by 1..16 random bytes
     drop_rx: float = 0.0      # share of received (good) frames lost before the firmware sees them
     corrupt_rx: float = 0.0   # share of received byte chunks with one byte changed
@@ -164,6 +173,7 @@ class DeviceStats:
     injected_tx_corruptions: int = 0
     injected_rx_drops: int = 0
     injected_rx_corruptions: int = 0
+    injected_tx_forgeries: int = 0
 
 
 class DeviceProtocol:
@@ -366,6 +376,9 @@ class DeviceProtocol:
         if self._chance("drop_tx", self.fault_config.drop_tx):
             self.stats.injected_tx_drops += 1
             return
+        if self.fault_config.forge_tx and self._rng.random() < self.fault_config.forge_tx:
+            wire = self._forge(msg)
+            self.stats.injected_tx_forgeries += 1
         if self._chance("corrupt_tx", self.fault_config.corrupt_tx):
             b = bytearray(wire)
             b[self._rng.randrange(1, len(b) - 1)] ^= self._rng.randrange(1, 256)  # inside the delimiters
@@ -377,6 +390,14 @@ class DeviceProtocol:
         if self._tx_queue:
             due = max(due, self._tx_queue[-1][0])
         self._tx_queue.append((due, wire))
+
+    def _forge(self, msg) -> bytes:
+        """``msg`` with one payload byte changed under a valid CRC (seq as already sent)."""
+        body = bytearray(frame_body(msg, (self.tx_seq - 1) & 0xFFFF)[:-CRC.size])
+        if len(body) > HEADER.size:
+            body[self._rng.randrange(HEADER.size, len(body))] ^= self._rng.randrange(1, 256)
+        body += CRC.pack(crc16(bytes(body)))
+        return DELIMITER + cobs.encode(bytes(body)) + DELIMITER
 
     def _flush(self, now_us: int) -> bytes:
         n = 0

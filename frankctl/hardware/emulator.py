@@ -30,7 +30,9 @@ emulator repeat.
 
 Faults (``--fault``, repeatable; times are seconds of run time, i.e. since the robot was
 released): ``drop:P`` / ``corrupt:P`` / ``garbage:P`` share of device->host frames lost /
-with one byte changed / preceded by random bytes; ``drop-rx:P`` / ``corrupt-rx:P`` the same for
+with one byte changed / preceded by random bytes; ``forge:P`` share with one payload byte
+changed under a recomputed, valid CRC (what CRC-16 lets through once in 65536 random
+corruptions: only the host's plausibility checks stand between it and the controller); ``drop-rx:P`` / ``corrupt-rx:P`` the same for
 what the host sends; ``delay:MS`` every outgoing frame late by MS ms; ``stall:T,DUR`` the
 firmware stops communicating for DUR s (its safety tick, the watchdog, keeps running);
 ``disconnect:T`` the cable is pulled (the link closes for good, the device keeps running);
@@ -88,7 +90,7 @@ class EmulatorFaults:
     @classmethod
     def parse(cls, specs: list[str] | tuple[str, ...], seed: int = 0) -> "EmulatorFaults":
         out = cls(rates=FaultConfig(seed=seed))
-        rate_fields = {"drop": "drop_tx", "corrupt": "corrupt_tx", "garbage": "garbage_tx",
+        rate_fields = {"drop": "drop_tx", "corrupt": "corrupt_tx", "forge": "forge_tx", "garbage": "garbage_tx",
                        "drop-rx": "drop_rx", "corrupt-rx": "corrupt_rx"}
         for spec in specs:
             kind, _, arg = spec.partition(":")
@@ -123,7 +125,7 @@ class EmulatorFaults:
                 out.reset_at.append(vals[0])
             else:
                 raise FaultSpecError(
-                    f"--fault {spec!r}: unknown fault '{kind}' (drop, corrupt, garbage, drop-rx, corrupt-rx, "
+                    f"--fault {spec!r}: unknown fault '{kind}' (drop, corrupt, forge, garbage, drop-rx, corrupt-rx, "
                     "delay, stall, disconnect, reset)")
         return out
 

@@ -37,6 +37,8 @@ CRC = struct.Struct("<H")
 MIN_FRAME_LEN = HEADER.size + CRC.size
 # Longest decoded frame any version may send; longer runs without a delimiter are garbage.
 MAX_FRAME_LEN = 255
+# The longest COBS encoding of a MAX_FRAME_LEN body: one code byte per 254 data bytes, plus one.
+MAX_ENCODED_LEN = MAX_FRAME_LEN + MAX_FRAME_LEN // 254 + 1  # 257
 SEQ_MOD = 1 << 16
 
 INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
@@ -421,7 +423,10 @@ def frame_body(msg: Message, seq: int) -> bytes:
 
 def encode_frame(msg: Message, seq: int) -> bytes:
     """Bytes for the wire: 0x00, COBS-encoded body, 0x00."""
-    return DELIMITER + cobs.encode(frame_body(msg, seq)) + DELIMITER
+    body = frame_body(msg, seq)
+    if len(body) > MAX_FRAME_LEN:
+        raise ValueError(f"frame body of {len(body)} bytes exceeds the protocol's {MAX_FRAME_LEN}")
+    return DELIMITER + cobs.encode(body) + DELIMITER
 
 
 @dataclass(frozen=True)
@@ -510,7 +515,9 @@ class FrameDecoder:
     """
 
     def __init__(self, max_frame_len: int = MAX_FRAME_LEN):
-        # COBS adds one byte per 254, so the encoded limit is a little above the decoded one.
+        # COBS adds one byte per 254, so the encoded limit is a little above the decoded one
+        # (257 for 255: docs/protocol.md §3 "Limits").
+        self._max_frame = max_frame_len
         self._max_encoded = max_frame_len + max_frame_len // 254 + 1
         self._buf = bytearray()
         self._overflow = False
@@ -557,6 +564,9 @@ class FrameDecoder:
         try:
             body = cobs.decode(chunk)
         except cobs.DecodeError:
+            self.stats.malformed += 1
+            return None
+        if len(body) > self._max_frame:  # an encoding of 257 bytes can decode to 256
             self.stats.malformed += 1
             return None
         try:
