@@ -140,6 +140,9 @@ def emulate(
         except (ValueError, AssertionError):
             err.print(f"[bold red]error:[/] --firmware {firmware!r}: expected MAJOR.MINOR.PATCH", highlight=False)
             raise typer.Exit(2)
+        if stats is not None and (stats.is_dir() or not stats.parent.is_dir()):
+            err.print(f"[bold red]error:[/] --stats {stats}: must be a file in an existing directory", highlight=False)
+            raise typer.Exit(2)
         umax = min(u_max if u_max is not None else cfg.robot.u_max, 32.767)
         try:
             device = DeviceConfig(firmware=fw, watchdog_ms=watchdog_ms, u_max_A=umax,

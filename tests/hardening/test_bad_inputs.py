@@ -271,7 +271,8 @@ def test_unwritable_out_is_a_clean_error(scratch):
 @pytest.mark.parametrize("args, needle", [
     (["--tcp", "99999"], "--tcp"), (["--tcp", "-1"], "--tcp"), (["--protocol-major", "300"], "--protocol-major"),
     (["--watchdog-ms", "0"], "--watchdog-ms"), (["--u-max", "nan"], "u_max"), (["--firmware", "1.2.999"], "--firmware"),
-    (["--lockstep-watchdog-ms", "0"], "--lockstep-watchdog-ms"),
+    (["--lockstep-watchdog-ms", "0"], "--lockstep-watchdog-ms"), (["--stats", "/"], "--stats"),
+    (["--stats", "/nonexistent/dir/s.json"], "--stats"),
 ])
 def test_emulate_options_out_of_range(scratch, args, needle):
     cwd, files, _ = scratch

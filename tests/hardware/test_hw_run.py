@@ -67,7 +67,8 @@ def assert_rows_kept(run_dir: Path) -> None:
     tel = rows(run_dir / "telemetry.csv")
     assert len(trace) == len(control) > 0
     assert sum(int(t["used"]) for t in tel) >= len(control)
-    assert cmds[-1]["kind"] == "close" and cmds[-1]["u_leg_mA"] == "0" and cmds[-1]["u_hip_mA"] == "0"
+    # close: the zero command was written; close_unsent: the link was gone (logged after the try)
+    assert cmds[-1]["kind"] in ("close", "close_unsent") and cmds[-1]["u_leg_mA"] == "0" and cmds[-1]["u_hip_mA"] == "0"
     # the trace ends with the last sample a command answered
     t_us = {t["seq"]: int(t["t_us"]) for t in tel}
     first, last = t_us[control[0]["answers_seq"]], t_us[control[-1]["answers_seq"]]
@@ -336,6 +337,7 @@ def test_disconnect_mid_run(emulator, tmp_path):
     assert "WATCHDOG" in stats["faults"]
     assert_safe_end(stats)
     assert_rows_kept(tmp_path / "run")
+    assert rows(tmp_path / "run" / "commands.csv")[-1]["kind"] == "close_unsent"  # the write failed
 
 
 def test_device_reset_mid_run(emulator, tmp_path):
