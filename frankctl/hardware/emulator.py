@@ -16,8 +16,11 @@ Clocks:
 - ``lockstep``: one plant step and one tick per accepted COMMAND, and a tick without a step
   after every answered request (HELLO, CLEAR_FAULT, ARM, ...), so the host always has a sample
   to answer. Device time is simulated time: nothing depends on wall time, so a run against it
-  repeats exactly and matches ``frankctl simulate``. The watchdog runs on that time too, so it
-  cannot trip while the device waits; a stall lasts until the host gives up, and ``delay`` holds
+  repeats exactly and matches ``frankctl simulate``. The protocol watchdog runs on that time too,
+  so it cannot trip while the device waits; a second, wall-clock watchdog does: armed and no
+  accepted COMMAND for ``wall_watchdog_ms`` (default 1000 ms) of wall time zeroes the current and
+  latches WATCHDOG, so a host that died or stalled never leaves the device driving current. A
+  stall lasts until the host gives up (and the wall-clock watchdog trips), and ``delay`` holds
   frames until later ticks.
 
 Staging: the robot is held at the config's initial state (the apex, moving at ``initial.xdot``)
@@ -27,7 +30,9 @@ emulator repeat.
 
 Faults (``--fault``, repeatable; times are seconds of run time, i.e. since the robot was
 released): ``drop:P`` / ``corrupt:P`` / ``garbage:P`` share of device->host frames lost /
-with one byte changed / preceded by random bytes; ``drop-rx:P`` / ``corrupt-rx:P`` the same for
+with one byte changed / preceded by random bytes; ``forge:P`` share with one payload byte
+changed under a recomputed, valid CRC (what CRC-16 lets through once in 65536 random
+corruptions: only the host's plausibility checks stand between it and the controller); ``drop-rx:P`` / ``corrupt-rx:P`` the same for
 what the host sends; ``delay:MS`` every outgoing frame late by MS ms; ``stall:T,DUR`` the
 firmware stops communicating for DUR s (its safety tick, the watchdog, keeps running);
 ``disconnect:T`` the cable is pulled (the link closes for good, the device keeps running);
@@ -66,6 +71,7 @@ from .protocol import ChannelScale, EncoderScaling, amps_to_mA, fault_names, si_
 # the simulator's own sensor model, and i32 still spans +-21 m of hip travel.
 FINE_SCALING = EncoderScaling(*(ChannelScale(1e8) for _ in range(5)))
 CLOCKS = ("realtime", "lockstep")
+DEFAULT_WALL_WATCHDOG_MS = 1000  # lockstep: wall time without a COMMAND that trips WATCHDOG
 
 
 class FaultSpecError(ValueError):
@@ -84,7 +90,7 @@ class EmulatorFaults:
     @classmethod
     def parse(cls, specs: list[str] | tuple[str, ...], seed: int = 0) -> "EmulatorFaults":
         out = cls(rates=FaultConfig(seed=seed))
-        rate_fields = {"drop": "drop_tx", "corrupt": "corrupt_tx", "garbage": "garbage_tx",
+        rate_fields = {"drop": "drop_tx", "corrupt": "corrupt_tx", "forge": "forge_tx", "garbage": "garbage_tx",
                        "drop-rx": "drop_rx", "corrupt-rx": "corrupt_rx"}
         for spec in specs:
             kind, _, arg = spec.partition(":")
@@ -119,7 +125,7 @@ class EmulatorFaults:
                 out.reset_at.append(vals[0])
             else:
                 raise FaultSpecError(
-                    f"--fault {spec!r}: unknown fault '{kind}' (drop, corrupt, garbage, drop-rx, corrupt-rx, "
+                    f"--fault {spec!r}: unknown fault '{kind}' (drop, corrupt, forge, garbage, drop-rx, corrupt-rx, "
                     "delay, stall, disconnect, reset)")
         return out
 
@@ -391,7 +397,8 @@ class Emulator:
 
     def __init__(self, cfg: ExperimentConfig, *, clock: str = "realtime", faults: EmulatorFaults | None = None,
                  tcp_port: int | None = None, device: DeviceConfig | None = None,
-                 scaling: EncoderScaling = FINE_SCALING, log: Callable[[str], None] | None = None):
+                 scaling: EncoderScaling = FINE_SCALING, log: Callable[[str], None] | None = None,
+                 wall_watchdog_ms: int = DEFAULT_WALL_WATCHDOG_MS):
         if clock not in CLOCKS:
             raise ValueError(f"clock must be one of {CLOCKS}, got {clock!r}")
         self.cfg = cfg
@@ -422,6 +429,11 @@ class Emulator:
         self._t0 = time.perf_counter_ns()
         self._last_faults = self.dev.faults
         self._last_armed = False
+        if not 0 < wall_watchdog_ms <= 600_000:
+            raise ValueError("wall_watchdog_ms must be in 1..600000")
+        self.wall_watchdog_us = int(wall_watchdog_ms) * 1000
+        self._last_cmd_wall_us = self.now_us()
+        self.wall_watchdog_trips = 0
 
     @property
     def url(self) -> str:
@@ -470,6 +482,7 @@ class Emulator:
             with self.lock:
                 if self.clock == "lockstep":
                     out = self._lockstep(data)
+                    self._wall_watchdog()
                 else:
                     out, next_tick = self._realtime(data, next_tick)
                 self._note_changes()
@@ -484,6 +497,8 @@ class Emulator:
         if dev.stats.hellos != hellos:
             self._new_session()
         n_cmd = dev.stats.commands_received - cmds
+        if n_cmd:
+            self._last_cmd_wall_us = self.now_us()
         if n_cmd == 0 and out:
             # An answered request (IDENT, ACK) comes with a sample of the same instant, so the
             # host always has one to answer: after ARM it is the run's first.
@@ -496,6 +511,19 @@ class Emulator:
             self._scheduled(self.sim_us)
             out += dev.tick(self.sim_us)
         return out
+
+    def _wall_watchdog(self) -> None:
+        """Lockstep only: device time stands still without commands, so the protocol watchdog
+        cannot see a dead host; wall time can (docs/protocol.md §8)."""
+        dev = self.dev
+        now = self.now_us()
+        if not dev.armed:
+            self._last_cmd_wall_us = now  # arming gives the host a full period for its first command
+        elif now - self._last_cmd_wall_us > self.wall_watchdog_us:
+            dev.trip_watchdog()
+            self.wall_watchdog_trips += 1
+            self._event("wall_watchdog", f"no COMMAND for {self.wall_watchdog_us // 1000} ms of wall time: "
+                                         "current zeroed, WATCHDOG latched")
 
     def _realtime(self, data: bytes, next_tick: int) -> tuple[bytes, int]:
         dev = self.dev
@@ -585,6 +613,8 @@ class Emulator:
                 "restages": self.plant.restages,
                 "tx_overflow": self.transport.tx_overflow,
                 "overruns": self.overruns,
+                "wall_watchdog_ms": self.wall_watchdog_us // 1000,
+                "wall_watchdog_trips": self.wall_watchdog_trips,
                 "tick_late_us": self._lateness(),
                 "events": list(self.events),
             }
@@ -594,14 +624,15 @@ def run_emulator(cfg: ExperimentConfig, *, clock: str = "realtime", faults: list
                  tcp_port: int | None = None, device: DeviceConfig | None = None,
                  scaling: EncoderScaling = FINE_SCALING, stats_path: Path | None = None,
                  announce: Callable[[str], None] | None = None, log: Callable[[str], None] | None = None,
-                 rt_priority: int = 0) -> dict:
+                 rt_priority: int = 0, wall_watchdog_ms: int = 0) -> dict:
     """Serve in the foreground until Ctrl-C or SIGTERM; returns (and optionally writes) the stats."""
     import signal
 
     from .robot import realtime_scheduling
 
     em = Emulator(cfg, clock=clock, faults=EmulatorFaults.parse(list(faults), cfg.seed), tcp_port=tcp_port,
-                  device=device, scaling=scaling, log=log)
+                  device=device, scaling=scaling, log=log,
+                  wall_watchdog_ms=wall_watchdog_ms or DEFAULT_WALL_WATCHDOG_MS)
     prev = signal.getsignal(signal.SIGTERM)
 
     def _term(signum, frame):

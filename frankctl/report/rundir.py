@@ -19,6 +19,8 @@ import numpy as np
 import yaml
 
 from frankctl.runs import COMPLETED_STATUSES, FINAL_STATUSES  # noqa: F401  (re-exported for report modules)
+from frankctl.userfiles import UserFileError, read_json_object, read_yaml
+
 KNOWN_STATUSES = FINAL_STATUSES | {"running", "interrupted", "error", "aborted"}
 
 # Files written at start: a directory with neither was never a run.
@@ -185,23 +187,19 @@ def _read_json(path: Path, problems: list[str]) -> dict | None:
     if not path.exists():
         return None
     try:
-        value = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        problems.append(f"{path.name} is unreadable ({exc})")
+        return read_json_object(path, what=path.name)
+    except UserFileError as exc:
+        problems.append(f"{path.name} is unusable ({exc.rule})")
         return None
-    if not isinstance(value, dict):
-        problems.append(f"{path.name} is not a JSON object")
-        return None
-    return value
 
 
 def _read_yaml(path: Path, problems: list[str]) -> Any:
     if not path.exists():
         return None
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        problems.append(f"{path.name} is unreadable ({exc})")
+        return read_yaml(path, what=path.name, empty=None)
+    except UserFileError as exc:
+        problems.append(f"{path.name} is unusable ({exc.rule})")
         return None
 
 

@@ -16,6 +16,7 @@ import logging
 import math
 import os
 import shutil
+import signal
 import time
 import uuid
 from contextlib import contextmanager
@@ -26,7 +27,9 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from frankctl.config import ConfigError, ExperimentConfig, dump_config
+from frankctl.runs import claim_dir, release_claim
 from frankctl.runs import fmt as run_fmt
+from frankctl.userfiles import MAX_CSV_BYTES, UserFileError, read_json_object, read_text
 from frankctl.sweep.spec import METRICS, STEP_LENGTH_METRICS, SweepPlan, yaml_value
 
 POINTS_CSV = "points.csv"
@@ -132,7 +135,7 @@ class PointsFile:
     def read(self) -> dict[int, dict[str, str]]:
         if not self.path.exists():
             return {}
-        text = self.path.read_text()
+        text = read_text(self.path, what="points.csv", max_bytes=MAX_CSV_BYTES)
         lines = text.splitlines(keepends=True)
         if lines and not lines[-1].endswith("\n"):
             lines = lines[:-1]  # a row cut by a hard kill: that point runs again
@@ -147,6 +150,9 @@ class PointsFile:
             if len(fields) != len(self.cols):
                 continue
             row = dict(zip(self.cols, fields))
+            if not row["point"].isdigit():
+                raise UserFileError(self.path, f"point {row['point'][:20]!r} is not a point number; "
+                                               "not a points.csv this sweep wrote")
             done[int(row["point"])] = row
         return done
 
@@ -219,16 +225,17 @@ def prepare_sweep_dir(plan: SweepPlan, sweep_dir: Path, resume: bool) -> dict:
         if not resume:
             raise FileExistsError(f"{sweep_dir} already holds a sweep; pass --resume to continue it, "
                                   "or --out for a new directory")
-        meta = json.loads(meta_path.read_text())
+        meta = read_json_object(meta_path, what="sweep.json")
         if meta.get("fingerprint") != plan.fingerprint:
             raise ConfigError([f"{sweep_dir} holds a different sweep (fingerprint {meta.get('fingerprint')}, "
                                f"this file gives {plan.fingerprint}): the sweep file, its base config or "
                                "the robot file changed; use a new --out"])
         return meta
-    if sweep_dir.exists() and any(sweep_dir.iterdir()):
+    if sweep_dir.is_dir() and any(sweep_dir.iterdir()):
         raise FileExistsError(f"{sweep_dir} exists, is not empty and holds no sweep")
-    sweep_dir.mkdir(parents=True, exist_ok=True)
+    claim_dir(sweep_dir, "a sweep")  # atomic: of two sweeps started into one --out, one proceeds
     (sweep_dir / "sweep.yaml").write_text(plan.spec_text)
+    release_claim(sweep_dir)
     (sweep_dir / "base_config.yaml").write_text(dump_config(plan.base_config))
     meta = sweep_meta(plan)
     _write_json(meta_path, meta)
@@ -236,6 +243,12 @@ def prepare_sweep_dir(plan: SweepPlan, sweep_dir: Path, resume: bool) -> dict:
 
 
 # --------------------------------------------------------------------------- dask
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
 
 @contextmanager
 def dask_client(scheduler: str | None = None, workers: int | None = None) -> Iterator[Any]:
@@ -255,8 +268,19 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     n = workers or os.cpu_count() or 1
     # Processes, one thread each: the simulator holds the GIL, so threads would not run in parallel.
     # Any free port for the scheduler's HTTP server (the dashboard, with bokeh): a fixed one
-    # clashes when two sweeps, or a sweep and a notebook cluster, run side by side.
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0")
+    # clashes when two sweeps, or a sweep and a notebook cluster, run side by side. Loopback
+    # only, scheduler and dashboard: a sweep is nobody else's business.
+    # The workers are started with SIGINT ignored (a child keeps an ignored signal, and Python
+    # leaves it so): Ctrl-C in the terminal reaches the whole process group, and only the client
+    # should act on it; it cancels the points and closes the cluster, without a traceback from
+    # every worker.
+    prev_int = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
+    try:
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address="127.0.0.1:0")
+    finally:
+        if prev_int is not None:
+            signal.signal(signal.SIGINT, prev_int)
     client = Client(cluster)
     try:
         yield client
@@ -362,7 +386,8 @@ def run_sweep(plan: SweepPlan, sweep_dir: Path, *, client: Any = None, scheduler
                 result.ran.append(point)
                 if on_point:
                     on_point(text)
-        except BaseException:
+        except BaseException as exc:
+            session["end"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"error: {_one_line(exc)}"
             if futures:
                 cl.cancel(futures)
             raise
