@@ -28,6 +28,7 @@ class StrictModel(BaseModel):
 MAX_HOPS = 100_000          # commands.hops, and the default "every command once"
 MAX_COMMANDS = 10_000       # entries of commands.h_apex / step_length / ground.heights
 MAX_RATE_HZ = 20_000.0      # controller.rate_hz
+MAX_SPEED_M_S = 5.0         # |commands.xdot| [m/s]
 MAX_LENGTH_M = 10.0         # |apex, step length, initial apex, ground heights| [m]
 
 _pos = dict(gt=0, allow_inf_nan=False)
@@ -153,12 +154,13 @@ class CommandsCfg(StrictModel):
 
     @field_validator("h_apex", "step_length", "xdot")
     @classmethod
-    def _finite(cls, v: list[float] | None) -> list[float] | None:
+    def _finite(cls, v: list[float] | None, info) -> list[float] | None:
+        limit, unit = (MAX_SPEED_M_S, "m/s") if info.field_name == "xdot" else (MAX_LENGTH_M, "m")
         for i, h in enumerate(v or []):
             if not math.isfinite(h):
                 raise ValueError(f"item {i} = {h} must be finite")
-            if abs(h) > MAX_LENGTH_M:
-                raise ValueError(f"item {i} = {h:g} must be within +-{MAX_LENGTH_M:g} m")
+            if abs(h) > limit:
+                raise ValueError(f"item {i} = {h:g} must be within +-{limit:g} {unit}")
         return v
 
     @model_validator(mode="after")
@@ -190,14 +192,31 @@ class SensorsCfg(StrictModel):
     contact_delay_ticks: int = Field(0, ge=0, le=31)
 
 
-class EstimatorChannels(StrictModel):
-    """One value per sampled channel, in its own unit (rad for theta, m for the rest)."""
+# Bound per channel: far above any encoder noise [m, rad] or model error [m/s^2, rad/s^2], and
+# low enough that the Kalman-gain closed form stays in floating point.
+MAX_EST_VALUE = 1e4
 
-    theta: float = Field(..., **_nonneg)
-    L: float = Field(..., **_nonneg)
-    La: float = Field(..., **_nonneg)
-    x: float = Field(..., **_nonneg)
-    y: float = Field(..., **_nonneg)
+
+class AccelStd(StrictModel):
+    """Std of the model's acceleration error per channel [rad/s^2 for theta, m/s^2 for the rest];
+    defaults: a 10 % error in k or gamma at full spring force."""
+
+    theta: float = Field(2.0, le=MAX_EST_VALUE, **_nonneg)
+    L: float = Field(3.0, le=MAX_EST_VALUE, **_nonneg)
+    La: float = Field(10.0, le=MAX_EST_VALUE, **_nonneg)
+    x: float = Field(1.0, le=MAX_EST_VALUE, **_nonneg)
+    y: float = Field(1.0, le=MAX_EST_VALUE, **_nonneg)
+
+
+class MeasStd(StrictModel):
+    """Measurement noise std per channel [rad for theta, m for the rest]; a channel left out
+    takes its sensor's noise and quantisation (sensors.*)."""
+
+    theta: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
+    L: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
+    La: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
+    x: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
+    y: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
 
 
 class EstimatorCfg(StrictModel):
@@ -212,11 +231,8 @@ class EstimatorCfg(StrictModel):
     kind: Literal["kalman", "alpha_beta"] = Field("kalman", description="how the correction gains are chosen")
     alpha: float = Field(1.0, description="alpha_beta: position correction gain (0, 1]", gt=0, le=1)
     beta: float = Field(1.0, description="alpha_beta: velocity correction gain (0, 2)", gt=0, lt=2)
-    accel_std: EstimatorChannels = Field(
-        EstimatorChannels(theta=2.0, L=3.0, La=10.0, x=1.0, y=1.0),
-        description="kalman: std of the model's acceleration error [rad/s^2 or m/s^2]")
-    meas_std: EstimatorChannels | None = Field(
-        None, description="kalman: measurement noise std [rad or m]; default from the sensors section")
+    accel_std: AccelStd = Field(AccelStd(), description="kalman: std of the model's acceleration error")
+    meas_std: MeasStd = Field(MeasStd(), description="kalman: measurement noise std; default from the sensors section")
 
     @model_validator(mode="after")
     def _gains_need_alpha_beta(self) -> "EstimatorCfg":

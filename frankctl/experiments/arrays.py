@@ -52,7 +52,9 @@ def estimator_gains(cfg: ExperimentConfig) -> tuple[list[float], list[float]]:
     for name in ESTIMATOR_CHANNELS:
         ch = getattr(cfg.sensors, name)
         # quantisation to steps of q is uniform noise of variance q^2/12
-        sigma = getattr(e.meas_std, name) if e.meas_std else math.hypot(ch.noise_std, ch.resolution / math.sqrt(12.0))
+        sigma = getattr(e.meas_std, name)
+        if sigma is None:
+            sigma = math.hypot(ch.noise_std, ch.resolution / math.sqrt(12.0))
         a, b = kalman_gains(sigma, getattr(e.accel_std, name), dt)
         alphas.append(a)
         betas.append(b)

@@ -68,3 +68,22 @@ def test_none_is_the_identity_and_nan_is_not_learnt():
     b = Adaptation("integral", 0.6, 0.9, {"h": 0.03})
     b.record("h", 0.63, math.nan, 0.63)
     assert b.target("h", 0.63) == 0.63
+
+
+def test_estimator_gains_take_each_channel_from_the_sensors_unless_told():
+    from frankctl.experiments.arrays import estimator_gains
+    from tests.conftest import load
+
+    cfg = load("apex_height_realistic.yaml", "estimator.meas_std.L=1e-3")
+    alphas, betas = estimator_gains(cfg)
+    s = cfg.sensors
+    # theta from its sensor: noise and quantisation step^2/12
+    want_theta = kalman_gains(math.hypot(s.theta.noise_std, s.theta.resolution / math.sqrt(12)), 2.0, 1e-3)
+    assert (alphas[0], betas[0]) == pytest.approx(want_theta)
+    assert (alphas[1], betas[1]) == pytest.approx(kalman_gains(1e-3, 3.0, 1e-3))
+    # hand-set gains everywhere with alpha_beta; refused with kalman
+    ab = load("apex_height_realistic.yaml", "estimator={kind: alpha_beta, alpha: 0.5, beta: 0.08}")
+    assert estimator_gains(ab) == ([0.5] * 5, [0.08] * 5)
+    from frankctl.config import ConfigError
+    with pytest.raises(ConfigError, match="estimator.alpha"):
+        load("apex_height_realistic.yaml", "estimator.alpha=0.5")
