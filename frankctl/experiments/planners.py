@@ -54,13 +54,23 @@ class RaibertLaw:
 
 
 class ModelSpeedLaw:
-    """The touch-down angle whose planned stance ends at the commanded apex speed (one step ahead)."""
+    """The touch-down angle whose planned stance ends at the commanded apex speed (one step ahead).
+
+    Warm-started from the last hop: eq. 6 plus the offset the law ended at, and its speed slope."""
 
     name = "model"
 
+    def __init__(self):
+        self.offset = 0.0  # [rad] last theta_TD minus eq. 6's
+        self.vslope = 0.0  # [m/s per rad] d(apex speed)/d(theta_TD) at the last solution
+
     def plan(self, ctrl, h_target: float, xdot_target: float) -> tuple:
-        th, ctrl.dLa, status, ctrl.slope, _, xd_pred = plan_at_takeoff_speed(
-            ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, h_target, xdot_target, eq6(ctrl, xdot_target), ctrl.dLa, ctrl.slope)
+        th6 = eq6(ctrl, xdot_target)
+        th, ctrl.dLa, status, ctrl.slope, _, xd_pred, vslope = plan_at_takeoff_speed(
+            ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, h_target, xdot_target, th6 + self.offset, ctrl.dLa, ctrl.slope,
+            self.vslope)
+        if xd_pred == xd_pred:
+            self.offset, self.vslope = th - th6, vslope
         return th, status, xd_pred
 
 

@@ -53,28 +53,36 @@ def plan_for_theta(est, ref, cg, p, th_td, h_cmd, dLa_guess, slope_guess, want_s
     return dLa, status, slope, t_fl, xd_apex
 
 
-SPEED_TOL = 1e-4  # [m/s] of predicted apex speed
+SPEED_TOL = 2e-4  # [m/s] of predicted apex speed (0.05 % of FRANK's 0.42 m/s)
 SPEED_ITER = 6
+SPEED_STEP = 0.02  # [rad] first secant step when no slope is known
 
 
 @njit(cache=True)
-def plan_at_takeoff_speed(est, ref, cg, p, h_cmd, xdot_cmd, th_guess, dLa_guess, slope_guess):
+def plan_at_takeoff_speed(est, ref, cg, p, h_cmd, xdot_cmd, th_guess, dLa_guess, slope_guess, vslope_guess):
     """Model-based touch-down law: the angle whose planned stance ends at apex speed xdot_cmd.
 
     One step ahead: for a candidate theta_TD the flight to touch-down is predicted, the apex
     plan made for h_cmd, and the apex speed after that stance predicted by the same model
     (planning.apex.predicted_apex_state); a secant iteration on theta_TD, started at th_guess
-    (eq. 6 is a good one), drives that speed to xdot_cmd. Speed and height couple through the
-    stance, so each candidate carries its own height plan; the last one evaluated stays in
-    ``ref``. Returns (theta_td, dLa, status, slope, t_flight, xdot_pred).
+    (eq. 6 plus the last hop's offset from it is a good one) with the last hop's speed slope
+    ``vslope_guess`` [m/s per rad] (0: unknown), drives that speed to xdot_cmd; warm-started, two
+    or three plans usually do, which matters on the robot, where this runs on a control tick.
+    Speed and height couple through the stance, so each candidate carries its own height plan;
+    the best one stays in ``ref``. Returns (theta_td, dLa, status, slope, t_flight, xdot_pred,
+    vslope).
     """
     lo, hi = cg[CG_TH_MIN], cg[CG_TH_MAX]
     th0 = min(max(th_guess, lo), hi)
     dLa, status, slope, t_fl, v0 = plan_for_theta(est, ref, cg, p, th0, h_cmd, dLa_guess, slope_guess, True)
     if v0 != v0:
-        return th0, dLa, status, slope, t_fl, v0
+        return th0, dLa, status, slope, t_fl, v0, vslope_guess
     f0 = v0 - xdot_cmd
-    th1 = min(max(th0 + (0.02 if f0 < 0.0 else -0.02), lo), hi)
+    if vslope_guess != 0.0:
+        th1 = min(max(th0 - f0 / vslope_guess, lo), hi)
+    else:
+        th1 = min(max(th0 + (SPEED_STEP if f0 < 0.0 else -SPEED_STEP), lo), hi)
+    vslope = vslope_guess
     th_best, f_best, th_last = th0, f0, th0
     for _ in range(SPEED_ITER):
         if abs(f_best) < SPEED_TOL or th1 == th0:
@@ -88,13 +96,14 @@ def plan_at_takeoff_speed(est, ref, cg, p, h_cmd, xdot_cmd, th_guess, dLa_guess,
             th_best, f_best = th1, f1
         if f1 == f0:
             break
-        th2 = th1 - f1 * (th1 - th0) / (f1 - f0)
+        vslope = (f1 - f0) / (th1 - th0)
+        th2 = th1 - f1 / vslope
         th0, f0 = th1, f1
         th1 = min(max(th2, lo), hi)
     if th_best != th_last:  # leave the best candidate's plan in ref
         dLa, status, slope, t_fl, v_best = plan_for_theta(est, ref, cg, p, th_best, h_cmd, dLa, slope, True)
         f_best = v_best - xdot_cmd
-    return th_best, dLa, status, slope, t_fl, f_best + xdot_cmd
+    return th_best, dLa, status, slope, t_fl, f_best + xdot_cmd, vslope
 
 
 @njit(cache=True)
