@@ -7,9 +7,15 @@ from frankctl.experiments.simulate import make_sim_robot, warm_up
 from frankctl.sim.reference import ReferenceRobot
 from tests.conftest import load
 
+# Measured (3 hops of configs/apex_height.yaml, this test with the differences printed): apex heights agree
+# to 7.2e-10 m (full) and 1.4e-9 m (reduced), event times to 1.5e-9 s and 5.1e-9 s. The bounds are
+# about 3.5x that; RK4 weights off by 1 % (1, 2, 1.99, 1.01) move the apex by 1.9e-6 m.
+APEX_TOL_M = 5e-9
+EVENT_TOL_S = 1.5e-8
+
 
 @pytest.mark.parametrize("variant", ["full", "reduced"])
-def test_fast_integrator_matches_solve_ivp_apex_within_10_micrometres(variant):
+def test_fast_integrator_matches_solve_ivp_apex_within_5_nanometres(variant):
     cfg = load("apex_height.yaml", "commands.hops=3", f"controller.variant={variant}")
     warm_up(cfg)
     fast = run_hops(cfg, make_sim_robot(cfg), NullSink())
@@ -19,8 +25,7 @@ def test_fast_integrator_matches_solve_ivp_apex_within_10_micrometres(variant):
     assert fast.status == ref.status == "completed"
     h_fast = np.array([s["h_apex"] for s in fast.steps])
     h_ref = np.array([s["h_apex"] for s in ref.steps])
-    assert np.max(np.abs(h_fast - h_ref)) < 1e-5
-    # event times agree to well under a control tick
+    assert np.max(np.abs(h_fast - h_ref)) < APEX_TOL_M
     for key in ("t_td", "t_to", "t_apex"):
         dt = np.abs(np.array([s[key] for s in fast.steps]) - np.array([s[key] for s in ref.steps]))
-        assert dt.max() < 1e-6, key
+        assert dt.max() < EVENT_TOL_S, key

@@ -1,0 +1,346 @@
+"""Mutation check: plausible bugs in the core, each of which the fast tests must catch.
+
+    python tools/mutants.py [--jobs 2] [--only NAME ...] [--list] [--fresh-cache]
+
+Each mutant is a list of exact (file, old text, new text) edits, applied to a private copy of
+the repository; the chosen tests then run in that copy. A mutant is *killed* when a test fails
+and *survives* when they all pass. The script prints a table and exits 1 if any mutant survives
+(or any edit no longer applies: the code moved, so the table below needs updating, which is
+better than a mutant that silently stops testing anything).
+
+Why a copy and not an in-place edit: other work may be running in the tree, and a crash here
+must never leave a mutated core behind. Each worker slot keeps one copy path so numba's on-disk
+cache (keyed by frankctl/__init__.py on the hash of every compiled source) is reused between
+mutants that do not touch compiled code, and never shared with the developer's own cache.
+
+To update after a refactor: edit MUTANTS (one entry per mutant, nothing else refers to them).
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# The fast tests a mutant runs against, in this order (each mutant's own `tests` go first, so a
+# killed mutant usually stops after seconds). `-m "not slow"` drops the sympy re-derivation and
+# the browser check.
+FAST_TESTS = [
+    "tests/control", "tests/sim", "tests/model", "tests/experiments", "tests/planning",
+    "tests/hardware/test_hw_protocol.py", "tests/hardware/test_hw_device.py",
+    "tests/hardware/test_hw_safety.py",
+]
+
+REGENERATE = [sys.executable, "-m", "frankctl.model.derive"]
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    why: str
+    edits: tuple[tuple[str, str, str], ...]   # (path, old, new): old must occur exactly once
+    tests: tuple[str, ...] = ()               # run first: where we expect the kill
+    post: tuple[str, ...] = ()                # a command run in the copy after the edits
+
+
+def M(name, why, edits, tests=(), post=()):
+    return Mutant(name, why, tuple(edits), tuple(tests), tuple(post))
+
+
+PFL = "frankctl/control/pfl.py"
+GAINS = "frankctl/control/gains.py"
+EST = "frankctl/estimation.py"
+PLANT = "frankctl/sim/plant.py"
+DERIVE = "frankctl/model/derive.py"
+INTEG = "frankctl/model/integrate.py"
+HYBRID = "frankctl/model/hybrid.py"
+PARAMS = "frankctl/params.py"
+APEX = "frankctl/planning/apex.py"
+REF = "frankctl/planning/reference.py"
+SERVOS = "frankctl/control/servos.py"
+TD = "frankctl/control/touchdown.py"
+DEVICE = "frankctl/hardware/device.py"
+
+E2E = "tests/experiments/test_bounds.py"
+
+MUTANTS: list[Mutant] = [
+    # --- the issue's table -----------------------------------------------------------------
+    M("pfl_full_to_reduced", "full PFL replaced by the reduced one",
+      [(PFL, "return eq.pfl_full(th, L, La, thd, Ld, Lad, 0.0, p)", "return eq.pfl_reduced(L, La, Ld, Lad, p)")],
+      [E2E]),
+    M("pfl_no_feedforward", "the L'''' reference feed-forward dropped",
+      [(PFL, "v = (cg[CG_FF] * r4 +", "v = (0.0 * r4 +")], [E2E]),
+    M("est_touchdown_at_sample", "estimator places touch-down at the sample time",
+      [(EST, "if dt > 0.0 and g0 > 0.0 and g1 <= 0.0:", "if False:")], [E2E]),
+    M("est_takeoff_at_sample", "estimator places take-off at the sample time",
+      [(EST, "if dt > 0.0 and g0 < 0.0 and g1 >= 0.0:", "if False:")], [E2E]),
+    M("gains_kddd_no_factor_2", "Kddd without the factor 2",
+      [(GAINS, "Kddd=p3 + p4 + 2 * zeta * omega_n", "Kddd=p3 + p4 + zeta * omega_n")], ["tests/control"]),
+    M("sensor_delay_ignored", "sensor delay ignored",
+      [(PLANT, "d = min(int(sc[SC_DELAY + c]), k, RING - 1)", "d = 0")], ["tests/sim/test_sensors.py"]),
+    M("sensor_quantisation_removed", "encoder quantisation removed",
+      [(PLANT, "if res > 0.0:\n                v = math.floor", "if res < 0.0:\n                v = math.floor")],
+      ["tests/sim/test_sensors.py"]),
+    M("flight_b3_sign", "sign of the flight b3 term flipped in derive.py, module regenerated",
+      [(DERIVE, 'Q = [0, 0, p["N"] * p["K_t"] * u_hip - p["b3"] * thd,',
+        'Q = [0, 0, p["N"] * p["K_t"] * u_hip + p["b3"] * thd,')],
+      ["tests/model/test_eom_by_hand.py"], REGENERATE),
+    M("rk4_weights", "RK4 weights (1, 2, 1.99, 1.01)",
+      [(INTEG, "(k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])", "(k1[i] + 2.0 * k2[i] + 1.99 * k3[i] + 1.01 * k4[i])")],
+      ["tests/sim/test_reference_agreement.py"]),
+    # --- physics ---------------------------------------------------------------------------
+    M("stance_b2_sign", "stance leg friction b2 with the wrong sign, module regenerated",
+      [(DERIVE, '-p["b2"] * Ld - p["f2"] * s_fric(Ld)', '+p["b2"] * Ld - p["f2"] * s_fric(Ld)')],
+      ["tests/model/test_eom_by_hand.py"], REGENERATE),
+    M("touchdown_drops_leg_spin", "touch-down map drops the leg's own angular momentum J_l*thd",
+      [(HYBRID, "thd_plus = (M_h * L0 * v_t + m_l * d_l * v_lc_t + J_l * thd)",
+        "thd_plus = (M_h * L0 * v_t + m_l * d_l * v_lc_t)")], ["tests/model"]),
+    M("takeoff_no_mass_sharing", "take-off map: the body keeps its radial speed (leg mass ignored)",
+      [(HYBRID, "v_r = M_h * Xs[4] / (M_h + m_l)", "v_r = Xs[4]")], ["tests/model"]),
+    M("contact_guard_vertical_leg", "flight contact guard ignores the leg angle",
+      [(INTEG, "return X[1] - p[P_L0] * math.cos(X[2]) - ground_y", "return X[1] - p[P_L0] - ground_y")],
+      ["tests/model", "tests/sim"]),
+    M("event_location_coarse", "event location stops at 1 ms instead of 1e-12 s",
+      [(INTEG, "if gm == 0.0 or b - a < 1e-12:", "if gm == 0.0 or b - a < 1e-3:")],
+      ["tests/sim/test_reference_agreement.py"]),
+    M("boom_inertia_half", "boom adds m_B/2 instead of m_B/3 inertia at the hip",
+      [(PARAMS, "return self.m_s + (self.m_B / 3 if self.boom else 0.0)",
+        "return self.m_s + (self.m_B / 2 if self.boom else 0.0)")], ["tests/model/test_params_spec.py"]),
+    M("boom_weight_third", "boom adds m_B*g/3 instead of m_B*g/2 weight at the hip",
+      [(PARAMS, "return (self.m_s + (self.m_B / 2 if self.boom else 0.0)) * self.g",
+        "return (self.m_s + (self.m_B / 3 if self.boom else 0.0)) * self.g")], ["tests/model/test_params_spec.py"]),
+    # --- sensors and estimator -------------------------------------------------------------
+    M("sensor_delay_off_by_one", "sensor ring read one tick too old",
+      [(PLANT, "v = ring[(k - d) % RING, c]", "v = ring[(k - d - 1) % RING, c]")], ["tests/sim/test_sensors.py"]),
+    M("est_touchdown_full_period", "after the located touch-down the estimator propagates a whole period",
+      [(EST, "Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)", "Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt, p)")],
+      [E2E]),
+    M("est_stale_current", "estimator propagates with zero current instead of the applied one",
+      [(EST, "u_leg, u_hip = est[E_ULEG], est[E_UHIP]", "u_leg, u_hip = 0.0, est[E_UHIP]")], [E2E]),
+    # --- controller --------------------------------------------------------------------------
+    M("pfl_kdd_error_sign", "PFL: the Kdd term on (Ldd - Ldd_ref) instead of (Ldd_ref - Ldd)",
+      [(PFL, "cg[CG_KDD] * (r2 - Ldd)", "cg[CG_KDD] * (Ldd - r2)")], [E2E]),
+    M("current_not_clipped", "PFL current not saturated at u_max",
+      [(SERVOS, "return min(max(u, -u_max), u_max)", "return u")], ["tests/experiments/test_apex_height.py"]),
+    M("raibert_sign", "eq. 6 with the speed error's sign flipped",
+      [(TD, "th = theta0 + K * (xdot_r - xdot_hip)", "th = theta0 - K * (xdot_r - xdot_hip)")], [E2E]),
+    # --- planners ----------------------------------------------------------------------------
+    M("apex_plan_ignores_thetad_to", "model-exact apex planner ignores thetad at take-off",
+      [(APEX, "Xs_to[3], Xs_to[4], Xs_to[5] = thd_to, ref[R_LD_TO], 0.0",
+        "Xs_to[3], Xs_to[4], Xs_to[5] = 0.0, ref[R_LD_TO], 0.0")], [E2E]),
+    M("symmetry_plain_gravity", "eq. 7 planner uses g instead of the boom's effective gravity",
+      [(APEX, "g_eff = (p[P_W_h] + m_l * p[P_g]) / (M_h + m_l)", "g_eff = p[P_g]")], [E2E]),
+    M("reference_no_preload", "closed-form stance reference drops the main-spring preload",
+      [(REF, "ref[R_C] = p[P_L0] + p[P_c_main] - p[P_W_h] / p[P_k]", "ref[R_C] = p[P_L0] - p[P_W_h] / p[P_k]")],
+      ["tests/planning", E2E]),
+    M("reference_blend_jerk_scale", "blend polynomial's third derivative scaled by 1/T^2 instead of 1/T^3",
+      [(REF, "Lddd += d3 / T ** 3", "Lddd += d3 / T ** 2")], ["tests/planning", E2E]),
+    # --- protocol limits ---------------------------------------------------------------------
+    M("device_leg_current_unclamped", "firmware does not clamp the leg current to u_max",
+      [(DEVICE, "self.setpoint_mA = (max(-lim, min(lim, cmd.u_leg_mA)), max(-lim, min(lim, cmd.u_hip_mA)))",
+        "self.setpoint_mA = (cmd.u_leg_mA, max(-lim, min(lim, cmd.u_hip_mA)))")],
+      ["tests/hardware/test_hw_device.py", "tests/hardware/test_hw_safety.py"]),
+    M("device_watchdog_double", "firmware watchdog trips after twice its period",
+      [(DEVICE, "if self.armed and now_us - self.last_cmd_us > self.watchdog_us:",
+        "if self.armed and now_us - self.last_cmd_us > 2 * self.watchdog_us:")],
+      ["tests/hardware/test_hw_device.py", "tests/hardware/test_hw_safety.py"]),
+]
+
+
+# ------------------------------------------------------------------------------------------
+
+IGNORE = shutil.ignore_patterns(".git", ".venv", "results", "__pycache__", ".pytest_cache", "*.egg-info",
+                                "node_modules")
+
+
+@dataclass
+class Outcome:
+    name: str
+    status: str          # killed, survived, error
+    by: str = ""
+    seconds: float = 0.0
+    detail: str = field(default="", repr=False)
+
+
+def apply_edits(root: Path, m: Mutant) -> None:
+    for rel, old, new in m.edits:
+        path = root / rel
+        text = path.read_text()
+        n = text.count(old)
+        if n != 1:
+            raise LookupError(f"{m.name}: {rel}: the text to mutate occurs {n} times (expected once): {old!r}")
+        path.write_text(text.replace(old, new))
+
+
+def check_edits(m: Mutant) -> None:
+    """The edits apply to the tree as it is now (without touching it)."""
+    for rel, old, _ in m.edits:
+        n = (ROOT / rel).read_text().count(old)
+        if n != 1:
+            raise LookupError(f"{m.name}: {rel}: the text to mutate occurs {n} times (expected once): {old!r}")
+
+
+def slot_env(slot: Path) -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(slot / "repo")
+    env["XDG_CACHE_HOME"] = str(slot / "cache")  # frankctl keys the numba cache dir on the sources
+    env.pop("NUMBA_CACHE_DIR", None)
+    env["PYTHONDONTWRITEBYTECODE"] = "1"
+    return env
+
+
+def fresh_copy(slot: Path) -> Path:
+    repo = slot / "repo"
+    if repo.exists():
+        shutil.rmtree(repo)
+    shutil.copytree(ROOT, repo, ignore=IGNORE)  # copy2 keeps mtimes, so numba's index stays valid
+    return repo
+
+
+def assert_imports_copy(slot: Path) -> None:
+    """The copy's frankctl is the one imported, not the editable install's."""
+    env = slot_env(slot)
+    out = subprocess.run([sys.executable, "-c", "import frankctl, os; print(os.environ['NUMBA_CACHE_DIR']);"
+                          "print(frankctl.__file__)"], cwd=slot / "repo", env=env,
+                         capture_output=True, text=True, check=True).stdout.split()
+    cache, mod = Path(out[0]), Path(out[1])
+    if slot / "repo" not in mod.parents or slot / "cache" not in cache.parents:
+        raise RuntimeError(f"the copy is not what gets imported: frankctl from {mod}, numba cache {cache}")
+
+
+def run_tests(slot: Path, tests: list[str], timeout: float) -> tuple[int, str, float]:
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-m", "not slow", "-p", "no:cacheprovider",
+           "--import-mode=importlib", "-o", "addopts=", "--tb=line", "-rN", *tests]
+    t0 = time.perf_counter()
+    try:
+        p = subprocess.run(cmd, cwd=slot / "repo", env=slot_env(slot), capture_output=True, text=True,
+                           timeout=timeout)
+        return p.returncode, p.stdout + p.stderr, time.perf_counter() - t0
+    except subprocess.TimeoutExpired as e:
+        return -9, f"timeout after {timeout:.0f} s\n{e.stdout or ''}", time.perf_counter() - t0
+
+
+def first_failure(output: str) -> str:
+    for line in output.splitlines():
+        if line.startswith(("FAILED ", "ERROR ")):
+            return line.split()[1].split(" - ")[0]
+    for line in output.splitlines():
+        if "Error" in line or "error" in line:
+            return line.strip()[:80]
+    return "?"
+
+
+def ordered_tests(m: Mutant) -> list[str]:
+    seen, out = set(), []
+    for t in (*m.tests, *FAST_TESTS):
+        if t not in seen and (ROOT / t.split("::")[0]).exists():
+            seen.add(t)
+            out.append(t)
+    return out
+
+
+def run_mutant(m: Mutant, slot: Path, timeout: float, fresh_cache: bool) -> Outcome:
+    t0 = time.perf_counter()
+    if fresh_cache and (slot / "cache").exists():
+        shutil.rmtree(slot / "cache")
+    repo = fresh_copy(slot)
+    try:
+        apply_edits(repo, m)
+    except LookupError as e:
+        return Outcome(m.name, "error", str(e), time.perf_counter() - t0)
+    if m.post:
+        p = subprocess.run(list(m.post), cwd=repo, env=slot_env(slot), capture_output=True, text=True)
+        if p.returncode != 0:
+            return Outcome(m.name, "error", f"post step failed: {p.stderr[-300:]}", time.perf_counter() - t0)
+    rc, out, _ = run_tests(slot, ordered_tests(m), timeout)
+    dt = time.perf_counter() - t0
+    if rc == 0:
+        return Outcome(m.name, "survived", "", dt, out)
+    if rc in (1, 2, -9):
+        by = first_failure(out) if rc != -9 else "timeout"
+        return Outcome(m.name, "killed", by, dt, out)
+    return Outcome(m.name, "error", f"pytest exit {rc}", dt, out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--only", nargs="*", default=None, help="mutant names to run")
+    ap.add_argument("--list", action="store_true", help="list the mutants and check their edits apply")
+    ap.add_argument("--timeout", type=float, default=900.0, help="per mutant [s]")
+    ap.add_argument("--fresh-cache", action="store_true", help="compile every mutant from scratch")
+    ap.add_argument("--workdir", type=Path, default=Path(tempfile.gettempdir()) / "frankctl-mutants")
+    ap.add_argument("--verbose", action="store_true", help="print the test output of survivors and errors")
+    args = ap.parse_args(argv)
+
+    mutants = [m for m in MUTANTS if args.only is None or m.name in args.only]
+    if args.only and len(mutants) != len(args.only):
+        ap.error(f"unknown mutants: {sorted(set(args.only) - {m.name for m in MUTANTS})}")
+    stale = []
+    for m in mutants:
+        try:
+            check_edits(m)
+        except LookupError as e:
+            stale.append(str(e))
+    if stale:
+        print("mutants whose text no longer matches the code (update MUTANTS):", file=sys.stderr)
+        for s in stale:
+            print("  " + s, file=sys.stderr)
+        return 2
+    if args.list:
+        for m in mutants:
+            print(f"{m.name:32s} {m.why}")
+        return 0
+
+    slots = [args.workdir / f"slot{i}" for i in range(max(1, args.jobs))]
+    for s in slots:
+        s.mkdir(parents=True, exist_ok=True)
+        fresh_copy(s)
+        assert_imports_copy(s)
+
+    free = list(slots)
+    import threading
+    lock = threading.Lock()
+
+    def job(m: Mutant) -> Outcome:
+        with lock:
+            slot = free.pop()
+        try:
+            o = run_mutant(m, slot, args.timeout, args.fresh_cache)
+        finally:
+            with lock:
+                free.append(slot)
+        print(f"  {o.name:32s} {o.status:8s} {o.seconds:6.1f} s  {o.by}", flush=True)
+        return o
+
+    t0 = time.perf_counter()
+    print(f"{len(mutants)} mutants, {len(slots)} at a time, tests: {' '.join(FAST_TESTS)}", flush=True)
+    with ThreadPoolExecutor(len(slots)) as ex:
+        outcomes = list(ex.map(job, mutants))
+    total = time.perf_counter() - t0
+
+    w = max(len(o.name) for o in outcomes)
+    print()
+    print(f"| {'mutant':{w}s} | result   | killed by | s |")
+    print(f"|{'-' * (w + 2)}|----------|-----------|---|")
+    for o in outcomes:
+        print(f"| {o.name:{w}s} | {o.status:8s} | {o.by} | {o.seconds:.0f} |")
+    killed = sum(o.status == "killed" for o in outcomes)
+    print(f"\n{killed}/{len(outcomes)} killed in {total:.0f} s wall ({args.jobs} jobs)")
+    bad = [o for o in outcomes if o.status != "killed"]
+    if args.verbose:
+        for o in bad:
+            print(f"\n===== {o.name} ({o.status})\n{o.detail[-3000:]}")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
