@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare clean-cache
+.PHONY: setup demo test test-fast bench compare clean-cache browser mutants
 setup: $(STAMP)
 
 demo: $(STAMP)
@@ -22,6 +22,21 @@ test: $(STAMP)
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
+
+# Headless Chromium for the report page check (tests/report/test_page.py), a host package, so
+# an explicit step: `make test` never installs anything. .ci/run calls this before `make test`;
+# without it the page check is skipped locally and fails under CI=true.
+browser:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || { \
+	  test "$$(id -u)" = 0 || { echo "make browser: needs root (apt-get install chromium)" >&2; exit 1; }; \
+	  DEBIAN_FRONTEND=noninteractive apt-get update -q && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium; }
+	@command -v chromium || command -v chromium-browser
+
+# Curated mutations of the core, each applied to a copy and run against the fast tests; exits
+# non-zero if any survives (docs/testing.md)
+mutants: $(STAMP)
+	$(PY) tools/mutants.py --jobs 2
 
 # PFL against the Fig. 2 baseline on the same experiment, one report for both
 compare: $(STAMP)

@@ -218,7 +218,7 @@ def assert_imports_copy(slot: Path) -> None:
 
 def run_tests(slot: Path, tests: list[str], timeout: float) -> tuple[int, str, float]:
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-m", "not slow", "-p", "no:cacheprovider",
-           "--import-mode=importlib", "-o", "addopts=", "--tb=line", "-rN", *tests]
+           "--import-mode=importlib", "-o", "addopts=", "--tb=line", "-rfE", *tests]
     t0 = time.perf_counter()
     try:
         p = subprocess.run(cmd, cwd=slot / "repo", env=slot_env(slot), capture_output=True, text=True,
@@ -279,6 +279,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--fresh-cache", action="store_true", help="compile every mutant from scratch")
     ap.add_argument("--workdir", type=Path, default=Path(tempfile.gettempdir()) / "frankctl-mutants")
     ap.add_argument("--verbose", action="store_true", help="print the test output of survivors and errors")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the unmutated run of the tests")
     args = ap.parse_args(argv)
 
     mutants = [m for m in MUTANTS if args.only is None or m.name in args.only]
@@ -305,6 +306,15 @@ def main(argv: list[str] | None = None) -> int:
         s.mkdir(parents=True, exist_ok=True)
         fresh_copy(s)
         assert_imports_copy(s)
+
+    if not args.no_baseline:
+        # A test that fails without any mutation would "kill" every mutant: the unmutated copy
+        # must pass first (this also fills slot 0's numba cache).
+        rc, out, dt = run_tests(slots[0], ordered_tests(Mutant("baseline", "", ())), args.timeout)
+        print(f"baseline (no mutation): {'passed' if rc == 0 else 'FAILED'} in {dt:.0f} s", flush=True)
+        if rc != 0:
+            print(out[-3000:], file=sys.stderr)
+            return 2
 
     free = list(slots)
     import threading

@@ -225,24 +225,40 @@ def test_lockstep_clock_one_tick_per_command(pty_device):
 
 
 def test_disconnected_armed_device_zeroes_within_watchdog(pty_device):
-    dev = pty_device(config=DeviceConfig(watchdog_ms=20))
+    # Judged on the device's own clock (what its firmware sees), not on the host's wall clock: a
+    # loaded machine delays the device thread too, which is a latency figure for
+    # benchmarks/bench_link.py, not a safety failure. The watchdog is long enough that the host
+    # cannot starve it during the exchange before the cable is pulled.
+    wd_ms = 200
+    dev = pty_device(config=DeviceConfig(watchdog_ms=wd_ms))
+    checks = []  # (now_us, last_cmd_us, armed before, armed after) of every watchdog check
+    orig = dev.dev._check_watchdog
+
+    def record(now_us):
+        before = dev.dev.armed
+        orig(now_us)
+        checks.append((now_us, dev.dev.last_cmd_us, before, dev.dev.armed))
+
+    dev.dev._check_watchdog = record
     link = HostLink(dev.path, u_max_A=15.0)
     link.connect()
     link.clear_fault()
     link.arm()
     exchange(link, 20, u_leg=2.0)
-    assert wait_for(lambda: dev.plant.u == (2.0, -0.5))
+    assert wait_for(lambda: dev.plant.u == (2.0, -0.5), timeout_s=30.0)
     with dev.lock:
         dev.dev.disconnect()
-        t_cut = time.perf_counter()
     # The cable is out: nothing the host does reaches the device, only its watchdog can stop it.
-    assert wait_for(lambda: dev.plant.u == (0.0, 0.0), timeout_s=1.0)
-    t_zero = time.perf_counter()
+    assert wait_for(lambda: dev.plant.u == (0.0, 0.0), timeout_s=30.0)
     with dev.lock:
         assert dev.dev.faults & Fault.WATCHDOG and not dev.dev.armed
         assert dev.dev.stats.watchdog_trips == 1
-    # 20 ms watchdog plus a tick, with slack for scheduling on a loaded box.
-    assert t_zero - t_cut < 0.020 + 0.030
+        trips = [i for i, c in enumerate(checks) if c[2] and not c[3]]
+        assert len(trips) == 1
+        now, last_cmd, _, _ = checks[trips[0]]
+        assert now - last_cmd > wd_ms * 1000  # not early
+        prev_now, prev_last, prev_armed, _ = checks[trips[0] - 1]
+        assert prev_armed and prev_now - prev_last <= wd_ms * 1000  # at the first check after expiry
     assert dev._thread.is_alive()  # still ticking after the link closed
     link.close()
 
@@ -263,22 +279,37 @@ def _lose_arm_acks(dev, n=1):
 
 
 def test_lost_arm_ack_is_answered_by_armed_telemetry(pty_device):
-    # A retry after 100 ms would come long after the 10 ms watchdog had tripped.
-    dev = pty_device(config=DeviceConfig(watchdog_ms=10))
+    # With FRANK's 5-10 ms watchdog a retry after retry_s would come long after the watchdog had
+    # tripped, so the link must take the first armed TELEMETRY as the ACK and feed the watchdog
+    # at once. Asserted on what was sent and received, not on how fast (a loaded machine can
+    # delay any frame): retry_s is long, so that a retry can only come from a link that ignored
+    # the armed telemetry, and it would show as a second ARM at the device.
+    dev = pty_device(config=RELAXED)
+    arms = []
+    orig = dev.dev._ack
+
+    def count_arms(req_type, req_seq, status, now_us):
+        if req_type == 0x02:
+            arms.append(req_seq)
+        orig(req_type, req_seq, status, now_us)
+
+    dev.dev._ack = count_arms
     with HostLink(dev.path, u_max_A=15.0) as link:
         link.connect()
         link.clear_fault()
         _lose_arm_acks(dev)
         sent_before = link.stats.commands_sent
-        t0 = time.perf_counter()
-        ack = link.arm()
-        took = time.perf_counter() - t0
+        with dev.lock:
+            received_before = dev.dev.stats.commands_received
+        ack = link.arm(timeout_s=30.0, retry_s=30.0)
         assert ack.status == AckStatus.OK and ack.armed
         assert link.stats.arm_acked_by_telemetry == 1 and dev.dev.stats.injected_tx_drops == 1
-        assert took < 0.1  # no retry
-        assert link.stats.commands_sent == sent_before + 1  # the zero command that fed the watchdog
+        assert len(arms) == 1  # one ARM reached the device: no retry
+        assert link.stats.commands_sent == sent_before + 1  # the zero command that feeds the watchdog
+        # ... and it reached the device while armed
+        assert wait_for(lambda: dev.dev.stats.commands_received == received_before + 1, timeout_s=30.0)
         exchange(link, 100, u_leg=1.0)
-        assert wait_for(lambda: dev.plant.u == (1.0, -0.5))
+        assert wait_for(lambda: dev.plant.u == (1.0, -0.5), timeout_s=30.0)
         s = link.poll_telemetry(1.0)
         assert s.armed and s.faults == 0
         with dev.lock:

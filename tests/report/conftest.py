@@ -12,7 +12,6 @@ import json
 import math
 import os
 import shutil
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -337,24 +336,16 @@ def _find_chromium() -> str | None:
 
 @pytest.fixture(scope="session")
 def chromium() -> str:
-    """Debian's chromium, installed here when missing and we may (root with apt-get)."""
+    """Headless Chromium, installed beforehand by `make browser` (.ci/run does that).
+
+    A test never installs anything on the host. Without the browser the page check is skipped
+    on a developer's machine, and fails under CI=true, where a skip would pass a check that
+    never ran.
+    """
     found = _find_chromium()
     if found:
         return found
-    if os.geteuid() != 0 or not shutil.which("apt-get"):
-        pytest.skip("headless Chromium is not installed and cannot be: not root or no apt-get "
-                    "(install Debian's 'chromium' package to run the page check)")
-    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive"}
-    log = []
-    for cmd in (["apt-get", "install", "-y", "chromium"],
-                ["apt-get", "update"],
-                ["apt-get", "install", "-y", "chromium"]):
-        try:
-            proc = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=900)
-        except (OSError, subprocess.TimeoutExpired) as exc:
-            log.append(f"{' '.join(cmd)}: {exc}")
-            continue
-        log.append(f"{' '.join(cmd)}: exit {proc.returncode} {proc.stderr.strip()[-300:]}")
-        if cmd[1] == "install" and proc.returncode == 0 and _find_chromium():
-            return _find_chromium()
-    pytest.skip("headless Chromium could not be installed: " + " | ".join(log))
+    msg = "headless Chromium is not installed: run `make browser` (Debian's 'chromium' package)"
+    if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+        pytest.fail(msg + " (CI=true: the page check must run)")
+    pytest.skip(msg)
