@@ -60,17 +60,35 @@ class CsvStream:
             self._fh.close()
 
 
-def git_state(cwd: Path | None = None) -> tuple[str, bool]:
-    """(commit, dirty) of the checkout holding frankctl, or ('unknown', False) outside git."""
-    cwd = cwd or Path(frankctl.__file__).resolve().parent
+def git_state(src: Path | None = None) -> tuple[str, bool, bool]:
+    """(commit, dirty, untracked) of frankctl's own source checkout; ('unknown', False, False)
+    when the package is not in one.
+
+    The checkout must be the project itself (its top level holds this package, tracked): an
+    installed copy that happens to sit inside some other repository, or a run started from
+    inside another checkout, must not record that repository's commit as frankctl's.
+    ``dirty`` is a change to a tracked file of the project; ``untracked`` an unignored file git
+    does not know (a new module or config a run may have used).
+    """
+    pkg = (src or Path(frankctl.__file__)).resolve()
+    pkg = pkg if pkg.is_dir() else pkg.parent
+
+    def git(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run(["git", "-C", str(pkg), *args], capture_output=True, text=True, timeout=5)
+
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=cwd, capture_output=True, text=True,
-                                timeout=5).stdout.strip() or "unknown"
-        dirty = bool(subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=cwd,
-                                    capture_output=True, text=True, timeout=5).stdout.strip())
-        return commit, dirty
+        top = git("rev-parse", "--show-toplevel").stdout.strip()
+        if not top or Path(top).resolve() != pkg.parent:
+            return "unknown", False, False
+        if git("ls-files", "--error-unmatch", "--", "__init__.py").returncode != 0:
+            return "unknown", False, False
+        commit = git("rev-parse", "HEAD").stdout.strip() or "unknown"
+        status = git("-C", top, "status", "--porcelain", "--untracked-files=all").stdout.splitlines()
+        dirty = any(not line.startswith("??") for line in status)
+        untracked = any(line.startswith("??") for line in status)
+        return commit, dirty, untracked
     except (OSError, subprocess.SubprocessError):
-        return "unknown", False
+        return "unknown", False, False
 
 
 def new_run_dir(root: Path, stem: str, seed: int) -> Path:
@@ -118,7 +136,7 @@ class RunDir:
                     params_hash: str, plant_params_hash: str, argv: list[str] | None = None) -> None:
         (self.path / "config.yaml").write_text(config_yaml)
         (self.path / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
-        commit, dirty = git_state()
+        commit, dirty, untracked = git_state()
         argv = list(sys.argv if argv is None else argv)
         meta = {
             "seed": seed,
@@ -127,6 +145,7 @@ class RunDir:
             "frankctl_version": frankctl.__version__,
             "git_commit": commit,
             "git_dirty": dirty,
+            "git_untracked": untracked,
             **_versions(),
             "started_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(),
             "kind": kind,

@@ -29,7 +29,7 @@ def test_nominal_run_completes_every_hop_and_writes_the_run_dir(nominal):
                  "summary.json"):
         assert (d / name).stat().st_size > 0, name
     meta = json.loads((d / "metadata.json").read_text())
-    for key in ("seed", "command", "frankctl_version", "git_commit"):
+    for key in ("seed", "command", "frankctl_version", "git_commit", "git_dirty", "git_untracked"):
         assert key in meta
     assert json.loads((d / "status.json").read_text())["status"] == "completed"
     steps = _read_csv(d / "steps.csv")
