@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare clean-cache browser mutants
+.PHONY: setup demo test test-fast bench compare clean-cache browser mutants figures
 setup: $(STAMP)
 
 demo: $(STAMP)
@@ -44,6 +44,10 @@ compare: $(STAMP)
 	$(VENV)/bin/frankctl simulate configs/apex_height.yaml -q --out results/compare/pfl
 	$(VENV)/bin/frankctl simulate configs/apex_height_baseline.yaml -q --out results/compare/baseline
 	$(VENV)/bin/frankctl report results/compare/baseline results/compare/pfl --out results/compare/report
+
+# The README's measured figures, regenerated (tests/test_readme_figures.py checks they match)
+figures: $(STAMP)
+	$(PY) tools/figures.py --write
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py

@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 # killed mutant usually stops after seconds). `-m "not slow"` drops the sympy re-derivation and
 # the browser check.
 FAST_TESTS = [
-    "tests/control", "tests/sim", "tests/model", "tests/experiments", "tests/planning",
+    "tests/control", "tests/estimation", "tests/sim", "tests/model", "tests/experiments", "tests/planning",
     "tests/hardware/test_hw_protocol.py", "tests/hardware/test_hw_device.py",
     "tests/hardware/test_hw_safety.py",
 ]
@@ -79,9 +79,9 @@ MUTANTS: list[Mutant] = [
     M("pfl_no_feedforward", "the L'''' reference feed-forward dropped",
       [(PFL, "v = (cg[CG_FF] * r4 +", "v = (0.0 * r4 +")], [E2E]),
     M("est_touchdown_at_sample", "estimator places touch-down at the sample time",
-      [(EST, "if dt > 0.0 and g0 > 0.0 and g1 <= 0.0:", "if False:")], [E2E]),
+      [(EST, "if dt > 0.0 and g0 > 0.0 and g1 <= 0.0:", "if False:")], ["tests/estimation", E2E]),
     M("est_takeoff_at_sample", "estimator places take-off at the sample time",
-      [(EST, "if dt > 0.0 and g0 < 0.0 and g1 >= 0.0:", "if False:")], [E2E]),
+      [(EST, "if dt > 0.0 and g0 < 0.0 and g1 >= 0.0:", "if False:")], ["tests/estimation", E2E]),
     M("gains_kddd_no_factor_2", "Kddd without the factor 2",
       [(GAINS, "Kddd=p3 + p4 + 2 * zeta * omega_n", "Kddd=p3 + p4 + zeta * omega_n")], ["tests/control"]),
     M("sensor_delay_ignored", "sensor delay ignored",
@@ -122,9 +122,9 @@ MUTANTS: list[Mutant] = [
       [(PLANT, "v = ring[(k - d) % RING, c]", "v = ring[(k - d - 1) % RING, c]")], ["tests/sim/test_sensors.py"]),
     M("est_touchdown_full_period", "after the located touch-down the estimator propagates a whole period",
       [(EST, "Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)", "Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt, p)")],
-      [E2E]),
+      ["tests/estimation", E2E]),
     M("est_stale_current", "estimator propagates with zero current instead of the applied one",
-      [(EST, "u_leg, u_hip = est[E_ULEG], est[E_UHIP]", "u_leg, u_hip = 0.0, est[E_UHIP]")], [E2E]),
+      [(EST, "u_leg, u_hip = est[E_ULEG], est[E_UHIP]", "u_leg, u_hip = 0.0, est[E_UHIP]")], ["tests/estimation", E2E]),
     # --- controller --------------------------------------------------------------------------
     M("pfl_kdd_error_sign", "PFL: the Kdd term on (Ldd - Ldd_ref) instead of (Ldd_ref - Ldd)",
       [(PFL, "cg[CG_KDD] * (r2 - Ldd)", "cg[CG_KDD] * (Ldd - r2)")], [E2E]),
