@@ -8,6 +8,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+import os
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -96,10 +97,21 @@ def _figure(fig: FigureFile, out_dir: Path) -> str:
 
 
 def _rel(path: Path, base: Path) -> str:
-    try:
-        return path.resolve().relative_to(base.resolve()).as_posix()
-    except ValueError:
-        return path.resolve().as_uri()
+    # Relative even outside base: a report is moved and shared, and an absolute path would
+    # leak the author's directory layout into it and break on any other machine.
+    return Path(os.path.relpath(path.resolve(), base.resolve())).as_posix()
+
+
+def _portable(value: Any, base: Path) -> Any:
+    """``value`` with every absolute path string (argv, command) shown relative to ``base``."""
+    if isinstance(value, list):
+        return [_portable(v, base) for v in value]
+    if isinstance(value, str) and value.startswith("/"):
+        return _rel(Path(value), base) if " " not in value else " ".join(
+            _rel(Path(w), base) if w.startswith("/") else w for w in value.split(" "))
+    if isinstance(value, str) and " /" in value:
+        return " ".join(_rel(Path(w), base) if w.startswith("/") else w for w in value.split(" "))
+    return value
 
 
 def _kv_table(mapping: dict[str, Any]) -> str:
@@ -110,15 +122,16 @@ def _kv_table(mapping: dict[str, Any]) -> str:
     return f"<table>{rows}</table>"
 
 
-def _run_section(run: RunDir) -> str:
+def _run_section(run: RunDir, out_dir: Path) -> str:
     parts = [f'<h3 id="run-{_e(run.name)}">{_e(run.label)}</h3>',
-             f"<p><code>{_e(run.path.resolve())}</code></p>"]
+             f"<p><code>{_e(_rel(run.path, out_dir))}</code></p>"]
     status = f"{run.status_name}" + (f" — {run.status.get('reason')}" if run.status.get("reason") else "")
     parts.append(f"<p>status: <b>{_e(status)}</b>, kind: {_e(run.kind or 'unknown')}</p>")
     if run.problems:
         items = "".join(f"<li>{_e(p)}</li>" for p in run.problems)
         parts.append(f'<div class="warn">Incomplete run:<ul>{items}</ul></div>')
-    parts.append("<h4>metadata.json</h4>" + (_kv_table(run.metadata) if run.metadata else "<p>(none)</p>"))
+    meta = {k: _portable(v, out_dir) for k, v in run.metadata.items()} if run.metadata else None
+    parts.append("<h4>metadata.json</h4>" + (_kv_table(meta) if meta else "<p>(none)</p>"))
     if run.summary:
         parts.append("<h4>summary.json</h4>" + _kv_table(run.summary))
     if run.overrides:
@@ -175,6 +188,6 @@ def render_html(
                    f"</summary><ul>{items}</ul></details>")
 
     out.append("<h2>Runs</h2>")
-    out.extend(_run_section(r) for r in runs)
+    out.extend(_run_section(r, out_dir) for r in runs)
     out.append("</body></html>")
     return "\n".join(out)
