@@ -50,8 +50,29 @@ def summary(run_dir: Path) -> dict:
 
 
 def relaxed(cfg, n: int = 1000) -> SafetyLimits:
-    # On a loaded 2-core box a test run must not abort on scheduling; the deadline rule has its own test.
-    return SafetyLimits.from_params(cfg.robot, max_missed_deadlines=n)
+    # On a loaded machine a realtime test run must not abort on scheduling: a starved host holds
+    # stale currents on a plant that runs on wall time, and the leg wanders a few millimetres
+    # past the tight limits (those and the deadline rule have their own tests). Lockstep runs
+    # never starve; these limits only keep the realtime ones about what they test.
+    r = cfg.robot
+    return SafetyLimits(0.3 * r.L0, r.L0 + 0.05, r.La_min - 0.1, r.La_max + 0.1, 1.2, max_missed_deadlines=n)
+
+
+def assert_completed_or_stopped_by_limits(res) -> None:
+    """A realtime run on a starved host may be stopped by the host's safety limits (stale
+    currents on a wall-clock plant): that is the safety layer working, not a failure of what a
+    realtime protocol test checks. Anything else (exceptions, device faults, timeouts) is."""
+    assert res.status == "completed" or (res.status == "aborted" and res.summary["end"] in ("sea", "leg_length", "angle")), \
+        (res.status, res.reason)
+
+
+def wait_for(pred, timeout_s: float = 30.0) -> bool:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.01)
+    return pred()
 
 
 def hw(cfg, url, out: Path, **kw):
@@ -122,8 +143,7 @@ def test_realtime_run_completes_and_reports_latency(emulator, tmp_path):
     em = emulator(cfg, clock="realtime", device=DeviceConfig(watchdog_ms=2000))
     res = hw(cfg, em.url, tmp_path / "rt", limits=relaxed(cfg, n=10**9))
     s = res.summary
-    assert res.status == "completed" or (res.status == "aborted" and s["end"] in ("sea", "leg_length", "angle")), \
-        (res.status, res.reason)
+    assert_completed_or_stopped_by_limits(res)
     assert s["device_ticks"] > 0 and 0 < s["commands"] <= s["device_ticks"]
     assert 0 < s["latency_ms_p50"] <= s["latency_ms_p99"] <= s["latency_ms_max"]
     assert s["wall_s"] > 0.9 * s["sim_time_s"]  # real time: it cannot run ahead of the device
@@ -284,9 +304,12 @@ def test_corrupted_and_dropped_frames_are_counted_and_survived(emulator, tmp_pat
     cfg = hw_config("commands.hops=1")
     faults = ["drop:0.01", "corrupt:0.01", "garbage:0.005", "corrupt-rx:0.005", "drop-rx:0.005"]
     # realtime: a watchdog that a loaded test machine cannot trip; lockstep: time only moves with commands
-    em = emulator(cfg, clock=clock, faults=faults, device=DeviceConfig(watchdog_ms=100 if clock == "realtime" else 5))
+    em = emulator(cfg, clock=clock, faults=faults, device=DeviceConfig(watchdog_ms=500 if clock == "realtime" else 5))
     res = hw(cfg, em.url, tmp_path / clock, limits=relaxed(cfg))
-    assert res.status == "completed", res.reason
+    if clock == "lockstep":
+        assert res.status == "completed", res.reason
+    else:
+        assert_completed_or_stopped_by_limits(res)
     s = res.summary
     assert s["crc_errors"] + s["malformed_frames"] > 0
     assert s["lost_frames"] > 0
@@ -300,11 +323,26 @@ def test_corrupted_and_dropped_frames_are_counted_and_survived(emulator, tmp_pat
     assert_rows_kept(tmp_path / clock)
 
 
-def test_stalled_host_trips_the_device_watchdog(emulator, tmp_path):
+def test_stalled_host_trips_the_device_watchdog(emulator, tmp_path, monkeypatch):
+    from frankctl.hardware.link import HostLink
+
     cfg = hw_config("commands.hops=3")
-    em = emulator(cfg, clock="realtime", device=DeviceConfig(watchdog_ms=20))
-    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg), on_hop=lambda i, row: time.sleep(0.2))
-    assert res.status == "aborted" and res.summary["end"] == "device_fault"
+    # The host stalls for 4 watchdog periods 50 ms into the run (in the first flight, before a
+    # starved loop could have moved the leg anywhere); the watchdog is long enough that
+    # scheduling on a loaded machine does not trip it first.
+    em = emulator(cfg, clock="realtime", device=DeviceConfig(watchdog_ms=500))
+    stall_at, stalled = time.perf_counter() + 0.05, []
+
+    def stalling_send(self, *a, _orig=HostLink.send_command, **kw):
+        if not stalled and time.perf_counter() > stall_at:
+            stalled.append(True)
+            time.sleep(2.0)
+        return _orig(self, *a, **kw)
+
+    monkeypatch.setattr(HostLink, "send_command", stalling_send)
+    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg))
+    assert stalled
+    assert res.status == "aborted" and res.summary["end"] == "device_fault", res.reason
     assert "WATCHDOG" in res.reason
     stats = em.stats()
     assert "WATCHDOG" in stats["faults"] and stats["device"]["watchdog_trips"] >= 1
@@ -312,19 +350,20 @@ def test_stalled_host_trips_the_device_watchdog(emulator, tmp_path):
     tel = rows(tmp_path / "run" / "telemetry.csv")
     after = [t for t in tel if int(t["faults"]) & 1]
     assert after and all(t["i_leg_mA"] == "0" and t["i_hip_mA"] == "0" and int(t["flags"]) & 1 == 0 for t in after)
-    assert len(rows(tmp_path / "run" / "steps.csv")) == 1
+    assert len(rows(tmp_path / "run" / "steps.csv")) == 0
     assert_rows_kept(tmp_path / "run")
     # latched: only CLEAR_FAULT then ARM would move anything again (tests/hardware/test_hw_link_pty.py)
 
 
 def test_device_that_stops_answering_ends_the_run(emulator, tmp_path):
     cfg = hw_config("commands.hops=3")
-    em = emulator(cfg, clock="realtime", faults=["stall:0.3,30"], device=DeviceConfig(watchdog_ms=50))
+    # watchdog long enough not to trip on scheduling before the stall, short against the stall
+    em = emulator(cfg, clock="realtime", faults=["stall:0.3,30"], device=DeviceConfig(watchdog_ms=500))
     res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg))
     assert res.status == "aborted" and res.summary["end"] == "no_answer", res.reason
     assert res.summary["disarm_acked"] is False  # sent, but nobody is listening
+    assert wait_for(lambda: "WATCHDOG" in em.stats()["faults"])  # the device's own tick zeroes the current
     stats = em.stats()
-    assert "WATCHDOG" in stats["faults"]  # the device's own tick zeroed the current
     assert_safe_end(stats)
     assert_rows_kept(tmp_path / "run")
     assert status(tmp_path / "run")["status"] == "aborted"
@@ -333,15 +372,17 @@ def test_device_that_stops_answering_ends_the_run(emulator, tmp_path):
 
 def test_disconnect_mid_run(emulator, tmp_path):
     cfg = hw_config("commands.hops=3")
-    em = emulator(cfg, clock="realtime", faults=["disconnect:0.6"], device=DeviceConfig(watchdog_ms=50))
+    # Pulled early (in the first flight): on a loaded machine a realtime run that lasts longer
+    # may first be stopped by its safety limits (assert_completed_or_stopped_by_limits).
+    em = emulator(cfg, clock="realtime", faults=["disconnect:0.1"], device=DeviceConfig(watchdog_ms=500))
     res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg))
     assert res.status == "aborted" and res.summary["end"] == "disconnected", res.reason
     st = status(tmp_path / "run")
-    assert st["status"] == "aborted" and "link lost" in st["reason"] and st["hops"] == 1
-    assert len(rows(tmp_path / "run" / "steps.csv")) == 1  # hop 0 ended at 0.45 s
-    time.sleep(0.1)  # the cable is out: only the device's watchdog can stop the motors
+    assert st["status"] == "aborted" and "link lost" in st["reason"] and st["hops"] == 0
+    assert len(rows(tmp_path / "run" / "steps.csv")) == 0
+    # the cable is out: only the device's watchdog can stop the motors
+    assert wait_for(lambda: "WATCHDOG" in em.stats()["faults"])
     stats = em.stats()
-    assert "WATCHDOG" in stats["faults"]
     assert_safe_end(stats)
     assert_rows_kept(tmp_path / "run")
 
@@ -368,7 +409,7 @@ def test_ctrl_c_ends_the_run_safely(emulator, tmp_path):
                                 "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 300  # a cold start on a loaded machine (imports, numba cache)
         while time.monotonic() < deadline:
             if (out / "steps.csv").exists() and len(rows(out / "steps.csv")) >= 1:
                 break

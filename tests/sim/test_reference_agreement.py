@@ -9,13 +9,14 @@ from tests.conftest import load
 
 # Measured (3 hops of configs/apex_height.yaml, this test with the differences printed): apex heights agree
 # to 7.2e-10 m (full) and 1.4e-9 m (reduced), event times to 1.5e-9 s and 5.1e-9 s. The bounds are
-# about 3.5x that; RK4 weights off by 1 % (1, 2, 1.99, 1.01) move the apex by 1.9e-6 m.
-APEX_TOL_M = 5e-9
-EVENT_TOL_S = 1.5e-8
+# about 4-7x that, because the difference depends on the trajectory (a plant a few percent
+# heavier already gives 5e-9 m); RK4 weights off by 1 % (1, 2, 1.99, 1.01) give 1.9e-6 m.
+APEX_TOL_M = 1e-8
+EVENT_TOL_S = 2e-8
 
 
 @pytest.mark.parametrize("variant", ["full", "reduced"])
-def test_fast_integrator_matches_solve_ivp_apex_within_5_nanometres(variant):
+def test_fast_integrator_matches_solve_ivp_apex_within_10_nanometres(variant):
     cfg = load("apex_height.yaml", "commands.hops=3", f"controller.variant={variant}")
     warm_up(cfg)
     fast = run_hops(cfg, make_sim_robot(cfg), NullSink())
