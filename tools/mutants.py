@@ -68,6 +68,10 @@ REF = "frankctl/planning/reference.py"
 SERVOS = "frankctl/control/servos.py"
 TD = "frankctl/control/touchdown.py"
 DEVICE = "frankctl/hardware/device.py"
+ADAPT = "frankctl/control/adaptation.py"
+HOP = "frankctl/planning/hop.py"
+PLANNERS = "frankctl/experiments/planners.py"
+ROBUST = "tests/experiments/test_robustness.py"
 
 E2E = "tests/experiments/test_bounds.py"
 
@@ -152,6 +156,24 @@ MUTANTS: list[Mutant] = [
       [(DEVICE, "if self.armed and now_us - self.last_cmd_us > self.watchdog_us:",
         "if self.armed and now_us - self.last_cmd_us > 2 * self.watchdog_us:")],
       ["tests/hardware/test_hw_device.py", "tests/hardware/test_hw_safety.py"]),
+    # --- precision on an imperfect robot (docs/robustness.md) ---------------------------------
+    M("kalman_beta_factor", "steady-state Kalman velocity gain with 2 in place of 4",
+      [(EST, "beta = 2.0 * (2.0 - alpha) - 4.0 * math.sqrt(1.0 - alpha)",
+        "beta = 2.0 * (2.0 - alpha) - 2.0 * math.sqrt(1.0 - alpha)")], ["tests/control"]),
+    M("rls_inverse_sign", "RLS target: the fitted offset added instead of removed",
+      [(ADAPT, "t = self.origin + (command - self.origin - a) / b", "t = self.origin + (command - self.origin + a) / b")],
+      ["tests/control", ROBUST]),
+    M("integral_sign", "integral adaptation: correction grows with the overshoot",
+      [(ADAPT, "c = self.correction + self.gain * (command - achieved)",
+        "c = self.correction - self.gain * (command - achieved)")], ["tests/control", ROBUST]),
+    M("speed_law_secant_sign", "model touch-down law steps the wrong way along its secant",
+      [(HOP, "th2 = th1 - f1 / vslope", "th2 = th1 + f1 / vslope")], [ROBUST]),
+    M("adapt_learns_clamped", "adaptation learns from a hop whose command was out of reach",
+      [(PLANNERS, "if prev is not None and new_apex and not _clamped(prev):", "if prev is not None and new_apex:")],
+      [ROBUST]),
+    M("adapt_wrong_hop", "adaptation pairs an apex with the next hop's command",
+      [(PLANNERS, 'self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"])',
+        'self.adapt.record("h", self.cfg.h_cmd(hop), est[lay.E_APEX_Y], prev["h_plan"])')], [ROBUST]),
 ]
 
 

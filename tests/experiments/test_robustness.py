@@ -32,10 +32,10 @@ def test_adaptation_none_with_eq6_reproduces_the_numbers_before_it():
 
 
 def test_model_speed_law_holds_the_commanded_speed_on_the_nominal_robot():
-    # measured: |xdot error| hops 5+ mean 0.02 %, max 0.07 %; apex error 0.022 %
+    # measured: |xdot error| hops 5+ max 0.062 %; apex error 0.0188 %
     res = run_simulation(load("apex_height.yaml"), write=False)
-    assert res.summary["xdot_error_pct_abs_max_hop5on"] < 0.25
-    assert res.summary["apex_error_pct_mean"] < 0.07
+    assert res.summary["xdot_error_pct_abs_max_hop5on"] < 0.2
+    assert res.summary["apex_error_pct_mean"] < 0.06
     # eq. 6 with the same seed settles 24 % slow: the law is what fixes it
     raib = run_simulation(load("apex_height.yaml", "touchdown.kind=raibert", "adaptation.kind=none",
                                "commands.hops=12"), write=False)
@@ -43,15 +43,16 @@ def test_model_speed_law_holds_the_commanded_speed_on_the_nominal_robot():
 
 
 def test_speed_law_follows_a_commanded_speed_change():
-    # 0.3 m/s for 8 hops, then 0.5 m/s: measured within 0.45 % from the first hop after the change
+    # 0.3 m/s for 8 hops, then 0.5 m/s: measured 0.41 % off before the change, 0.25 % after
+    # (the issue asks for 2 %; the bounds are three times the measured figures)
     res = run_simulation(load("apex_height.yaml", "commands.xdot=[0.3, 0.5]", "commands.hold_hops=8",
                               "commands.hops=16", "commands.h_apex=[0.63]", "initial.xdot=0.3"), write=False)
     assert res.summary["status"] == "completed"
     after = [s for s in res.steps if s["step"] >= 8 + 5]
     assert after and all(s["xdot_cmd"] == 0.5 for s in after)
-    assert max(abs(s["xdot_apex"] - 0.5) / 0.5 for s in after) < 0.02
+    assert max(abs(s["xdot_apex"] - 0.5) / 0.5 for s in after) < 0.008
     before = [s for s in res.steps if 5 <= s["step"] < 8]
-    assert max(abs(s["xdot_apex"] - 0.3) / 0.3 for s in before) < 0.02
+    assert max(abs(s["xdot_apex"] - 0.3) / 0.3 for s in before) < 0.013
 
 
 @pytest.fixture(scope="module")
@@ -61,7 +62,7 @@ def mismatched():
 
 
 def test_rls_adaptation_learns_a_ten_percent_model_error(mismatched):
-    # measured (k +10 %, m_s -10 %): hops 6+ mean 0.19 % with rls, 5.4 % without
+    # measured (k +10 %, m_s -10 %): hops 6+ mean 0.19 % with rls, 8.5 % without
     none, rls = mismatched["none"], mismatched["rls"]
     assert _mean_from(none.steps, "apex_error_pct", 6) > 3.0
     assert _mean_from(rls.steps, "apex_error_pct", 6) < 0.5
@@ -72,7 +73,7 @@ def test_rls_adaptation_learns_a_ten_percent_model_error(mismatched):
 
 
 def test_integral_adaptation_learns_it_too_and_rls_does_better(mismatched):
-    # measured hops 6+: integral 1.97 %, rls 0.19 %, none 5.4 %
+    # measured hops 6+: integral 2.95 %, rls 0.19 %, none 8.5 %
     integral, rls, none = mismatched["integral"], mismatched["rls"], mismatched["none"]
     e_int = _mean_from(integral.steps, "apex_error_pct", 6)
     assert e_int < 0.5 * _mean_from(none.steps, "apex_error_pct", 6)
@@ -80,7 +81,7 @@ def test_integral_adaptation_learns_it_too_and_rls_does_better(mismatched):
 
 
 def test_realistic_config_meets_the_precision_goal():
-    # measured: hops 3+ 0.54 %, speed within 1.98 % from hop 5
+    # measured: hops 3+ 0.55 %, speed within 2.31 % from hop 5 (the issue's goals: 0.8 %, 3 %)
     res = run_simulation(load("apex_height_realistic.yaml"), write=False)
     assert res.summary["status"] == "completed"
     assert res.summary["apex_error_pct_mean_hop3on"] < 0.8
@@ -88,7 +89,7 @@ def test_realistic_config_meets_the_precision_goal():
 
 
 def test_step_length_realistic_config_stays_within_five_millimetres():
-    # measured: mean |S - S_ref| 4.35 mm over 32 feasible steps (10.8 mm without adaptation)
+    # measured: mean |S - S_ref| 3.0 mm over 32 feasible steps (10.4 mm without adaptation)
     res = run_simulation(load("step_length_realistic.yaml"), write=False)
     feas = [s for s in res.steps if s["feasible"] == 1]
     assert len(feas) >= 30
@@ -96,7 +97,8 @@ def test_step_length_realistic_config_stays_within_five_millimetres():
 
 
 def test_kalman_estimator_cuts_the_noise_cost(tmp_path):
-    # measured on the realistic config with the exact plant: 0.33 % (kalman) vs 1.63 % (alpha-beta 0.5/0.08)
+    # measured on the realistic config with the exact plant, 16 hops: 0.37 % (kalman) vs 1.82 %
+    # (alpha-beta 0.5/0.08)
     base = ("plant.scale={}", "adaptation.kind=none", "commands.hops=16")
     kf = run_simulation(load("apex_height_realistic.yaml", *base), write=False)
     ab = run_simulation(load("apex_height_realistic.yaml", *base, "estimator={kind: alpha_beta, alpha: 0.5, beta: 0.08}"),
@@ -116,4 +118,4 @@ def test_an_unreachable_command_is_clamped_said_and_not_learnt(tmp_path):
     status = json.loads((res.run_dir / "status.json").read_text())
     assert status["status"] == "completed_with_clamps" and "hops 1-2" in status["reason"]
     # the 2 m miss is not taken for a model error: the hops after it are still precise
-    assert res.steps[3]["apex_error_pct"] < 0.3
+    assert res.steps[3]["apex_error_pct"] < 0.12  # measured 0.040 %
