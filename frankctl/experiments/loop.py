@@ -115,6 +115,20 @@ class NullSink:
         pass
 
 
+class MemorySink(NullSink):
+    """Keeps the controller-rate trace in memory (trace.csv's columns), for notebooks and tests."""
+
+    def __init__(self):
+        self.rows: list[np.ndarray] = []
+
+    def trace(self, rows: np.ndarray) -> None:
+        self.rows.append(np.array(rows))
+
+    @property
+    def trace_array(self) -> np.ndarray:
+        return np.concatenate(self.rows)
+
+
 @dataclass
 class LoopResult:
     steps: list[dict] = field(default_factory=list)

@@ -8,7 +8,7 @@ from frankctl.control.layout import (E_LAD, E_LD, E_LEN, E_PHASE, E_THD, E_UHIP,
                                      M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y)
 from frankctl.estimation import estimator_init, estimator_update
 from frankctl.experiments.arrays import controller_array
-from frankctl.experiments.loop import run_hops
+from frankctl.experiments.loop import MemorySink, run_hops
 from frankctl.experiments.simulate import make_sim_robot, warm_up
 from frankctl.model.hybrid import STANCE
 from frankctl.sim.plant import TRACE_COLUMNS
@@ -18,25 +18,14 @@ COL = {c: i for i, c in enumerate(TRACE_COLUMNS)}
 MEAS = ((M_TH, "m_theta"), (M_L, "m_L"), (M_LA, "m_La"), (M_X, "m_x"), (M_Y, "m_y"), (M_CONTACT, "m_contact"))
 
 
-class TraceSink:
-    def __init__(self):
-        self.rows = []
-
-    def trace(self, rows):
-        self.rows.append(np.array(rows))
-
-    def step(self, row):
-        pass
-
-
 @pytest.fixture(scope="module")
 def replay():
     # exact sensors (the shipped nominal config); the replay sees only what the controller saw
     cfg = load("apex_height.yaml", "commands.hops=6")
     warm_up(cfg)
-    sink = TraceSink()
+    sink = MemorySink()
     assert run_hops(cfg, make_sim_robot(cfg), sink).status == "completed"
-    tr = np.concatenate(sink.rows)
+    tr = sink.trace_array
     cg, p = controller_array(cfg), cfg.robot.to_array()
     est = np.zeros(E_LEN)
     r0 = tr[0]

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from frankctl.experiments.simulate import make_sim_robot, warm_up
-from frankctl.experiments.loop import run_hops
+from frankctl.experiments.loop import MemorySink, run_hops
 from frankctl.params import load_params
 from frankctl.sim.plant import TRACE_COLUMNS
 from tests.conftest import CONFIGS, load
@@ -85,26 +85,15 @@ STANCE_COLS = ("theta", "L", "La", "thetad", "Ld", "Lad")
 FLIGHT_COLS = ("x", "y", "theta", "La", "xd", "yd", "thetad", "Lad")
 
 
-class TraceSink:
-    def __init__(self):
-        self.rows = []
-
-    def trace(self, rows):
-        self.rows.append(np.array(rows))
-
-    def step(self, row):
-        pass
-
-
 @pytest.fixture(scope="module")
 def ticks():
     cfg = load("apex_height.yaml", "commands.hops=6")
     assert cfg.plant_params() == cfg.robot and cfg.robot == TP  # the plant is Table I, no mismatch
     warm_up(cfg)
-    sink = TraceSink()
+    sink = MemorySink()
     res = run_hops(cfg, make_sim_robot(cfg), sink)
     assert res.status == "completed"
-    tr = np.concatenate(sink.rows)
+    tr = sink.trace_array
     dt = 1.0 / cfg.controller.rate_hz
     a, b = tr[:-1], tr[1:]
     # pairs of consecutive ticks without a contact change in between
