@@ -79,10 +79,6 @@ class RLSChannel:
         if np.trace(self.P) > cap:
             self.P *= cap / np.trace(self.P)
 
-    @property
-    def correction(self) -> float:
-        return self.target(self.origin) - self.origin if math.isfinite(self.origin) else 0.0
-
 
 class Adaptation:
     """The corrections of one run, one channel per adapted quantity (names as in steps.csv)."""

@@ -17,7 +17,7 @@ from frankctl.config import ExperimentConfig
 from frankctl.control import layout as lay
 from frankctl.estimation import estimator_init
 from frankctl.experiments.arrays import controller_array, initial_flight_state
-from frankctl.experiments.planners import make_planner
+from frankctl.experiments.planners import make_planner, plan_status
 from frankctl.model.hybrid import STANCE
 from frankctl.planning.apex import PLAN_CLAMPED
 from frankctl.planning.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, ref_set_pending
@@ -163,7 +163,7 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
         "xdot_plan": plan.get("xdot_plan", math.nan),
         "xdot_pred": plan.get("xdot_pred", math.nan),
         # the planner could not reach the command and planned the nearest reachable hop instead
-        "clamped": int(max(plan.get("status_to", 0), plan.get("status_td", 0)) == PLAN_CLAMPED),
+        "clamped": int(plan_status(plan) == PLAN_CLAMPED),
         "foot_x": hs[pl.HS_FOOT_X],
         "ground_y": hs[pl.HS_GROUND_Y],
         "step_length": hs[pl.HS_FOOT_X] - prev_foot_x,
@@ -178,7 +178,7 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
         "t_td": hs[pl.HS_T_TD],
         "t_to": hs[pl.HS_T_TO],
         "t_apex": hs[pl.HS_T_APEX],
-        "plan_status": max(plan.get("status_to", 0), plan.get("status_td", 0)),
+        "plan_status": plan_status(plan),
         "plan_ms": plan.get("plan_ms", math.nan),
         "replan_ms": plan.get("replan_ms", math.nan),
     }

@@ -9,7 +9,6 @@ steps.csv logs of the plan. The touch-down law and the adaptation are components
 from __future__ import annotations
 
 import math
-import time
 from typing import Protocol
 
 from frankctl.control import layout as lay
@@ -44,8 +43,6 @@ def eq6(ctrl, xdot_target: float) -> float:
 class RaibertLaw:
     """Paper eq. 6 at the estimated take-off speed, against the hop's commanded speed."""
 
-    name = "raibert"
-
     def plan(self, ctrl, h_target: float, xdot_target: float) -> tuple:
         th = eq6(ctrl, xdot_target)
         ctrl.dLa, status, ctrl.slope, _, _ = plan_for_theta(ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, th, h_target,
@@ -57,8 +54,6 @@ class ModelSpeedLaw:
     """The touch-down angle whose planned stance ends at the commanded apex speed (one step ahead).
 
     Warm-started from the last hop: eq. 6 plus the offset the law ended at, and its speed slope."""
-
-    name = "model"
 
     def __init__(self):
         self.offset = 0.0  # [rad] last theta_TD minus eq. 6's
@@ -79,8 +74,13 @@ TOUCHDOWN_LAWS = {"raibert": RaibertLaw, "model": ModelSpeedLaw}
 
 # ---------------------------------------------------------------------------- experiment kinds
 
+def plan_status(plan: dict) -> int:
+    """The worse of a hop's take-off plan and touch-down re-plan statuses (steps.csv plan_status)."""
+    return max(plan.get("status_to", 0), plan.get("status_td", 0))
+
+
 def _clamped(plan: dict) -> bool:
-    return max(plan.get("status_to", 0), plan.get("status_td", 0)) == PLAN_CLAMPED
+    return plan_status(plan) == PLAN_CLAMPED
 
 
 class ApexHeightPlanner:

@@ -1,33 +1,22 @@
 """The per-hop planning calls of Fig. 3, on the controller's arrays (pure, compiled).
 
-``plan_at_takeoff`` runs in flight: eq. 6 for the coming touch-down angle, flight prediction to
-the touch-down (ground assumed at the last foothold's estimated height, since the controller is
-not told the ground), and the stance plan from the predicted touch-down state.
+``plan_for_theta`` runs in flight for a chosen touch-down angle (eq. 6's, or the model law's
+candidates in ``plan_at_takeoff_speed``): flight prediction to the touch-down (ground assumed at
+the last foothold's estimated height, since the controller is not told the ground), and the
+stance plan from the predicted touch-down state.
 ``plan_at_touchdown`` re-plans from the measured touch-down state, warm-started by the first plan;
 this is how early or late touch-downs on uneven ground are absorbed.
 """
 import numpy as np
 from numba import njit
 
-from frankctl.control.layout import (CG_K_RAIBERT, CG_LA_FLIGHT, CG_TH_MAX, CG_TH_MIN, CG_THETA0,
-                                     CG_XDOT_R, E_FOOTX, E_FOOTY, E_T, E_THTD_CMD, E_TTD, E_XD)
+from frankctl.control.layout import CG_LA_FLIGHT, CG_TH_MAX, CG_TH_MIN, E_FOOTX, E_FOOTY, E_T, E_THTD_CMD, E_TTD
 from frankctl.control.pfl import pfl_terms
-from frankctl.control.touchdown import theta_td_raibert
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE, touchdown_map
 from frankctl.planning.apex import plan_apex, predicted_apex_state
 from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
 from frankctl.planning.reference import R_TAU_TO
-
-
-@njit(cache=True)
-def plan_at_takeoff(est, ref, cg, p, h_cmd, dLa_guess, slope_guess):
-    """Eq. 6 for the coming touch-down angle, then the stance plan for it.
-
-    Returns (theta_td_cmd, dLa, status, slope, predicted flight time to touch-down)."""
-    th_td = theta_td_raibert(cg[CG_THETA0], cg[CG_K_RAIBERT], cg[CG_XDOT_R], est[E_XD], cg[CG_TH_MIN], cg[CG_TH_MAX])
-    dLa, status, slope, t_fl, _ = plan_for_theta(est, ref, cg, p, th_td, h_cmd, dLa_guess, slope_guess, False)
-    return th_td, dLa, status, slope, t_fl
 
 
 @njit(cache=True)
