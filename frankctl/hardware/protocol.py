@@ -28,7 +28,7 @@ from cobs import cobs
 # device refuses to arm). Minor versions only append payload fields or give meaning to
 # reserved bits, so a receiver accepts payloads longer than it knows and ignores the tail.
 PROTOCOL_MAJOR = 1
-PROTOCOL_MINOR = 0
+PROTOCOL_MINOR = 1  # 1.1: the command horizon (IDENT horizon_max, COMMAND horizon entries)
 
 DELIMITER = b"\x00"
 CRC_INIT = 0xFFFF
@@ -43,6 +43,10 @@ SEQ_MOD = 1 << 16
 
 INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
 INT16_MIN, INT16_MAX = -(1 << 15), (1 << 15) - 1
+
+# Most horizon entries one COMMAND can carry: the body is 3 + 8 + 4 n + 2 bytes and must stay
+# within MAX_FRAME_LEN (docs/protocol.md §5 COMMAND).
+HORIZON_LIMIT = (MAX_FRAME_LEN - 3 - 8 - 2) // 4  # 60
 
 # Currents travel as signed milliamps (1 mA per count, +-32.767 A range) in both directions.
 MA_PER_A = 1000.0
@@ -235,18 +239,24 @@ class Ident:
     watchdog_ms: int
     u_max_mA: int
     scaling: EncoderScaling = field(default_factory=EncoderScaling)
+    # 1.1: horizon entries per COMMAND the device stores (0 = none). Absent in a 1.0 IDENT,
+    # which is what a device of minor version 0 sends (pack omits it for proto_minor 0).
+    horizon_max: int = 0
 
     TYPE = MsgType.IDENT
-    LAYOUT = struct.Struct("<BBBBBIIHHH" + "di" * 5)
+    LAYOUT = struct.Struct("<BBBBBIIHHH" + "di" * 5)  # the 1.0 part (79 bytes)
 
     def pack(self) -> bytes:
         scale = []
         for ch in self.scaling.channels():
             scale += [float(ch.counts_per_unit), int(ch.offset_counts)]
-        return self.LAYOUT.pack(
+        base = self.LAYOUT.pack(
             self.proto_major, self.proto_minor, *self.firmware, self.device_id, self.nonce,
             self.tick_rate_hz, self.watchdog_ms, self.u_max_mA, *scale,
         )
+        if self.proto_minor >= 1:
+            return base + struct.pack("<B", self.horizon_max)
+        return base
 
     @classmethod
     def unpack(cls, payload: bytes) -> "Ident":
@@ -254,7 +264,10 @@ class Ident:
         chans = [ChannelScale(v[10 + 2 * i], v[11 + 2 * i]) for i in range(5)]
         if not all(math.isfinite(c.counts_per_unit) and c.counts_per_unit != 0 for c in chans):
             raise ValueError("IDENT carries a zero or non-finite encoder scale")
-        return cls(v[0], v[1], (v[2], v[3], v[4]), v[5], v[6], v[7], v[8], v[9], EncoderScaling(*chans))
+        # A 1.0 device sends no horizon_max: it stores no horizon.
+        horizon_max = payload[cls.LAYOUT.size] if v[1] >= 1 and len(payload) > cls.LAYOUT.size else 0
+        return cls(v[0], v[1], (v[2], v[3], v[4]), v[5], v[6], v[7], v[8], v[9], EncoderScaling(*chans),
+                   horizon_max)
 
     @property
     def firmware_str(self) -> str:
@@ -374,22 +387,47 @@ class Telemetry:
 
 @dataclass(frozen=True)
 class Command:
-    """Host -> device: motor currents to hold until the next COMMAND."""
+    """Host -> device: motor currents for the tick after TELEMETRY ``answers_seq``, and (1.1)
+    the host's predicted currents for the ticks after that (docs/protocol.md §5a)."""
 
     u_leg_mA: int     # leg (SEA) motor current [mA], +-u_max
     u_hip_mA: int     # hip motor current [mA], +-u_max
     flags: int = 0    # CommandFlags
     answers_seq: int = 0  # seq of the TELEMETRY frame this command was computed from
+    # 1.1: ((u_leg_mA, u_hip_mA), ...); entry j (1-based) is for the tick period that starts j
+    # ticks after the TELEMETRY answered, the main setpoint for the period that TELEMETRY starts.
+    # None is the 1.0 layout (no horizon_n byte at all); () a 1.1 COMMAND with horizon_n = 0.
+    horizon: tuple[tuple[int, int], ...] | None = None
 
     TYPE = MsgType.COMMAND
-    LAYOUT = struct.Struct("<hhBH")
+    LAYOUT = struct.Struct("<hhBH")  # the 1.0 part (7 bytes); 1.1 appends u8 horizon_n + n x (i16, i16)
+    ENTRY = struct.Struct("<hh")
 
     def pack(self) -> bytes:
-        return self.LAYOUT.pack(self.u_leg_mA, self.u_hip_mA, self.flags, self.answers_seq)
+        base = self.LAYOUT.pack(self.u_leg_mA, self.u_hip_mA, self.flags, self.answers_seq)
+        if self.horizon is None:
+            return base
+        if len(self.horizon) > HORIZON_LIMIT:
+            raise ValueError(f"a COMMAND carries at most {HORIZON_LIMIT} horizon entries, got {len(self.horizon)}")
+        return base + bytes([len(self.horizon)]) + b"".join(self.ENTRY.pack(a, b) for a, b in self.horizon)
 
     @classmethod
     def unpack(cls, payload: bytes) -> "Command":
-        return cls(*cls.LAYOUT.unpack_from(payload))
+        v = cls.LAYOUT.unpack_from(payload)
+        n0 = cls.LAYOUT.size
+        if len(payload) == n0:
+            return cls(*v)  # a 1.0 host: no horizon
+        n = payload[n0]
+        need = n0 + 1 + n * cls.ENTRY.size
+        if len(payload) < need:
+            # Cut short: the device must not guess which entries are missing (docs/protocol.md §5a).
+            raise ValueError(f"horizon_n {n} needs {need} payload bytes, got {len(payload)}")
+        horizon = tuple(cls.ENTRY.unpack_from(payload, n0 + 1 + i * cls.ENTRY.size) for i in range(n))
+        return cls(*v, horizon)
+
+    @property
+    def horizon_n(self) -> int:
+        return len(self.horizon) if self.horizon else 0
 
     @property
     def u_leg_A(self) -> float:

@@ -10,7 +10,9 @@ import pytest
 from cobs import cobs
 
 from frankctl.hardware.protocol import (
+    HORIZON_LIMIT,
     MAX_FRAME_LEN,
+    PROTOCOL_MINOR,
     Ack,
     AckStatus,
     Arm,
@@ -50,6 +52,9 @@ MESSAGES = [
     Ack(int(MsgType.ARM), 77, int(AckStatus.REFUSED_FAULT), int(Fault.WATCHDOG | Fault.RESET), False),
     TEL,
     Command(-15000, 14999, 1, 65535),
+    Command(-15000, 14999, 1, 65535, ()),
+    Command(100, -200, 0, 7, tuple((i, -i) for i in range(HORIZON_LIMIT))),
+    Ident(1, 1, (1, 1, 0), 0x4B4E5246, 5, 1000, 5, 15000, EncoderScaling(), 60),
 ]
 
 
@@ -126,8 +131,12 @@ def test_short_payload_malformed_longer_payload_accepted():
     assert dec.feed(framed(MsgType.COMMAND, Command(5, 6, 0, 7).pack()[:-1])) == []
     assert dec.stats.malformed == 1
     # A newer minor version may append fields: they are ignored, the frame is used.
-    got = dec.feed(framed(MsgType.COMMAND, Command(5, 6, 0, 7).pack() + b"\x01\x02"))
-    assert [f.msg for f in got] == [Command(5, 6, 0, 7)]
+    cmd11 = Command(5, 6, 0, 7, ((8, 9),))
+    got = dec.feed(framed(MsgType.COMMAND, cmd11.pack() + b"\x01\x02"))
+    assert [f.msg for f in got] == [cmd11]
+    ident10 = Ident(1, 0, (1, 0, 0), 1, 2, 1000, 5, 15000)
+    got = dec.feed(framed(MsgType.IDENT, ident10.pack() + b"\x07"))  # minor 0: byte 79 is not horizon_max
+    assert got[0].msg.horizon_max == 0
     got = dec.feed(framed(0x42, b"xyz"))
     assert isinstance(got[0].msg, UnknownMessage) and got[0].msg_type == 0x42
 
@@ -193,6 +202,30 @@ def test_doc_example_frames_decode():
         assert len(got) == 1, ex
     assert FrameDecoder().feed(bytes.fromhex(examples[0]))[0].msg == Command(1500, -250, 0, 41)
     assert FrameDecoder().feed(bytes.fromhex(examples[1]))[0].msg == TEL
+    hello = FrameDecoder().feed(bytes.fromhex(examples[2]))[0].msg
+    assert (hello.proto_major, hello.proto_minor) == (1, PROTOCOL_MINOR) == (1, 1)
+    with_horizon = Command(1500, -250, 0, 41, ((1480, -240), (1460, -230), (1440, -220)))
+    decoded = [FrameDecoder().feed(bytes.fromhex(ex))[0].msg for ex in examples]
+    assert with_horizon in decoded and Command(1500, -250, 0, 41, ()) in decoded
+    assert encode_frame(with_horizon, 42).hex(" ") in examples
+    assert "version 1.1" in text.splitlines()[0]
+
+
+def test_horizon_layout_limits():
+    # 3 + 8 + 4 * 60 + 2 = 253 bytes: the most entries a 255-byte body holds.
+    assert HORIZON_LIMIT == 60
+    assert len(frame_body(Command(0, 0, 0, 0, ((1, 1),) * HORIZON_LIMIT), 0)) <= MAX_FRAME_LEN
+    with pytest.raises(ValueError):
+        Command(0, 0, 0, 0, ((1, 1),) * (HORIZON_LIMIT + 1)).pack()
+    # horizon_n says 3 entries, 2 are there: malformed, never used in part
+    head = bytes([MsgType.COMMAND, 1, 0]) + Command(5, 6, 0, 7, ((1, 2), (3, 4), (5, 6))).pack()[:-4]
+    dec = FrameDecoder()
+    assert dec.feed(b"\x00" + cobs.encode(head + crc16(head).to_bytes(2, "little")) + b"\x00") == []
+    assert dec.stats.malformed == 1
+    # 1.0 layouts round-trip as 1.0: no horizon byte appears
+    assert len(Command(1, 2, 0, 3).pack()) == 7 and Command.unpack(Command(1, 2, 0, 3).pack()).horizon is None
+    assert len(Ident(1, 0, (1, 0, 0), 1, 2, 1000, 5, 15000, horizon_max=9).pack()) == 79
+    assert len(Ident(1, 1, (1, 0, 0), 1, 2, 1000, 5, 15000, horizon_max=9).pack()) == 80
 
 
 def test_reorder_window_and_reboot_hint():
