@@ -19,6 +19,12 @@ followed by ARM undoes, and it keeps running after the link is gone (:meth:`disc
 only communication). Currents are clamped to the device's own ``u_max`` as a second line
 behind the host's clamp.
 
+Protocol 1.1's command horizon (docs/protocol.md §5a): a COMMAND may carry predicted
+setpoints for the ticks after its own; the device aligns them to its ticks by the lag since
+the TELEMETRY answered, plays the next one at each tick without a newer COMMAND, holds the
+last, and moves the watchdog deadline to the end of the horizon. Every entry is clamped like
+the main setpoint, and ARM, DISARM, HELLO, faults and reset drop the horizon.
+
 Times are integer microseconds on the caller's clock (``now_us``).
 """
 from __future__ import annotations
@@ -44,6 +50,7 @@ from .protocol import (
     Disarm,
     EncoderCounts,
     EncoderScaling,
+    HORIZON_LIMIT,
     Fault,
     ForeignVersion,
     Frame,
@@ -64,6 +71,10 @@ from .protocol import (
 )
 
 U32 = 1 << 32
+# Ticks of telemetry seqs the device remembers to align a late COMMAND (§5a); more than any
+# horizon (60), so a command older than this has no entry left to play anyway.
+SEQ_RING = 64
+_NOT_SENT = -1
 
 
 @dataclass(frozen=True)
@@ -122,6 +133,8 @@ class DeviceConfig:
     # does not trip it, low enough to catch a runaway driver.
     overcurrent_A: float = 20.0
     scaling: EncoderScaling = field(default_factory=EncoderScaling)
+    # Horizon entries stored per COMMAND (1.1; a device of minor version 0 stores none).
+    horizon_max: int = HORIZON_LIMIT
 
     def __post_init__(self):
         if not 0 < self.watchdog_ms <= 0xFFFF:
@@ -134,6 +147,13 @@ class DeviceConfig:
             raise ValueError("firmware must be three numbers in 0..255 (u8 on the wire)")
         if not 0 < self.tick_rate_hz <= 0xFFFF:
             raise ValueError("tick_rate_hz must be in 1..65535 (u16 on the wire)")
+        if not 0 <= self.horizon_max <= HORIZON_LIMIT:
+            raise ValueError(f"horizon_max must be in 0..{HORIZON_LIMIT} (a COMMAND body holds at most that many)")
+
+    @property
+    def stored_horizon(self) -> int:
+        """What IDENT announces and the device plays: nothing for a 1.0 device."""
+        return self.horizon_max if self.protocol_minor >= 1 else 0
 
 
 @dataclass
@@ -165,6 +185,12 @@ class DeviceStats:
     commands_received: int = 0    # valid, in-order COMMANDs (they feed the watchdog)
     commands_applied: int = 0     # ... of which applied (armed, no fault)
     watchdog_trips: int = 0
+    # Ticks that started while the answer to the previous TELEMETRY was still missing (a missed
+    # deadline, armed): played from the active command's horizon, or holding its last entry.
+    horizon_ticks: int = 0
+    held_ticks: int = 0
+    late_commands: int = 0        # COMMANDs accepted armed with lag >= 1 (aligned into their horizon)
+    expired_commands: int = 0     # ... of which the whole horizon had passed (lag > h)
     resets: int = 0
     ticks: int = 0
     tx_frames: int = 0
@@ -220,8 +246,12 @@ class DeviceProtocol:
         self._active_faults = 0
         self.setpoint_mA = (0, 0)
         self.last_cmd_us = now_us
+        self.deadline_us = now_us + self.watchdog_us
         self.last_cmd_seq = 0
         self.tx_seq = 0
+        self.tick_n = 0
+        self._tel_seqs = [_NOT_SENT] * SEQ_RING
+        self._clear_horizon()
         self._rx_pending = bytearray()
         self._tx_queue.clear()
         self.decoder.reset()
@@ -232,6 +262,10 @@ class DeviceProtocol:
     @property
     def watchdog_us(self) -> int:
         return self.config.watchdog_ms * 1000
+
+    @property
+    def tick_us(self) -> int:
+        return 1_000_000 // self.config.tick_rate_hz
 
     @property
     def setpoint_A(self) -> tuple[float, float]:
@@ -247,7 +281,7 @@ class DeviceProtocol:
     def ident(self, nonce: int = 0) -> Ident:
         c = self.config
         return Ident(c.protocol_major, c.protocol_minor, tuple(c.firmware), c.device_id, nonce,
-                     c.tick_rate_hz, c.watchdog_ms, self._u_max_mA, c.scaling)
+                     c.tick_rate_hz, c.watchdog_ms, self._u_max_mA, c.scaling, c.stored_horizon)
 
     # -- fault injection at run time ----------------------------------------------------------
 
@@ -303,10 +337,16 @@ class DeviceProtocol:
                 self._handle(frame, now_us)
         return self._flush(now_us)
 
-    def tick(self, now_us: int) -> bytes:
-        """One device control tick: watchdog, sensors, fault latching, TELEMETRY."""
+    def tick(self, now_us: int, send: bool = True) -> bytes:
+        """One device control tick: watchdog, horizon playback, sensors, fault latching, TELEMETRY.
+
+        ``send=False``: a tick whose TELEMETRY is not sent (the emulator catching up on ticks it
+        overslept); everything else happens, so the horizon advances one entry per tick.
+        """
         out = self.service(now_us)
         self.stats.ticks += 1
+        self.tick_n += 1
+        self._play_next()
         sample = self.plant.read_raw()
         active = int(sample.faults)
         if max(abs(sample.i_leg_mA), abs(sample.i_hip_mA)) > self._overcurrent_mA:
@@ -317,7 +357,9 @@ class DeviceProtocol:
         if self.faults and self.armed:
             self._disarm()
         self.plant.apply_current(*self.setpoint_A)
-        if self.stalled(now_us) or self.disconnected:
+        slot = self.tick_n % SEQ_RING
+        self._tel_seqs[slot] = _NOT_SENT
+        if self.stalled(now_us) or self.disconnected or not send:
             return out  # no telemetry, but the safety work above has run
         flags = (TelemetryFlags.ARMED if self.armed else 0) | (TelemetryFlags.CONTACT if sample.contact else 0) \
             | (TelemetryFlags.SESSION if self.session else 0)
@@ -327,6 +369,7 @@ class DeviceProtocol:
             (now_us - self.boot_us) % U32, c.L, c.La, c.theta, c.x, c.y, sample.i_leg_mA, sample.i_hip_mA,
             int(flags), self.faults, self.last_cmd_seq, (st.crc_errors + st.malformed) & 0xFFFF,
         )
+        self._tel_seqs[slot] = self.tx_seq
         self._send(tel, now_us)
         return out + self._flush(now_us)
 
@@ -352,8 +395,39 @@ class DeviceProtocol:
 
     def _disarm(self) -> None:
         self.armed = False
+        self._clear_horizon()
         self.setpoint_mA = (0, 0)
         self.plant.apply_current(0.0, 0.0)
+
+    def _clear_horizon(self) -> None:
+        # E[0..h] of the active command (docs/protocol.md §5a) and the index playing now
+        self._entries: list[tuple[int, int]] = []
+        self._since = 0  # ticks since the TELEMETRY the active command answers (its lag now)
+
+    def _clamped(self, entry: tuple[int, int]) -> tuple[int, int]:
+        lim = self._u_max_mA
+        return max(-lim, min(lim, entry[0])), max(-lim, min(lim, entry[1]))
+
+    def _play_next(self) -> None:
+        """At a tick: the next entry of the active command, the last one held (§5a item 2)."""
+        if not (self.armed and self._entries):
+            return
+        h = len(self._entries) - 1
+        self._since = min(self._since + 1, SEQ_RING)
+        if self._since >= 2:  # period since_ - 1 had no answer of its own
+            if self._since <= h:
+                self.stats.horizon_ticks += 1
+            else:
+                self.stats.held_ticks += 1
+        self.setpoint_mA = self._entries[min(self._since, h)]
+
+    def _lag(self, answers_seq: int) -> int | None:
+        """Ticks since the TELEMETRY ``answers_seq`` was sent; None if not among the last SEQ_RING."""
+        ring, n = self._tel_seqs, self.tick_n
+        for j in range(SEQ_RING):
+            if ring[(n - j) % SEQ_RING] == answers_seq:
+                return j
+        return None
 
     def trip_watchdog(self) -> None:
         """Zero the current, disarm and latch WATCHDOG now, whatever the clock says: for a
@@ -365,7 +439,7 @@ class DeviceProtocol:
             self._disarm()
 
     def _check_watchdog(self, now_us: int) -> None:
-        if self.armed and now_us - self.last_cmd_us > self.watchdog_us:
+        if self.armed and now_us > self.deadline_us:
             self.faults |= Fault.WATCHDOG
             self.stats.watchdog_trips += 1
             self._disarm()
@@ -444,8 +518,10 @@ class DeviceProtocol:
             else:
                 if not self.armed:
                     self.armed = True
+                    self._clear_horizon()
                     self.setpoint_mA = (0, 0)
                     self.last_cmd_us = now_us  # the host gets a full watchdog period for its first command
+                    self.deadline_us = now_us + self.watchdog_us
                 self._ack(frame.msg_type, frame.seq, AckStatus.OK, now_us)
         elif isinstance(msg, Disarm):
             self._disarm()
@@ -462,9 +538,23 @@ class DeviceProtocol:
         self.stats.commands_received += 1
         self.last_cmd_us = now_us
         self.last_cmd_seq = seq
+        self.deadline_us = now_us + self.watchdog_us
         if not self.armed:
-            return
-        lim = self._u_max_mA
-        self.setpoint_mA = (max(-lim, min(lim, cmd.u_leg_mA)), max(-lim, min(lim, cmd.u_hip_mA)))
+            return  # not stored: nothing from before an ARM is played after it
+        h_max = self.config.stored_horizon
+        entries = [(cmd.u_leg_mA, cmd.u_hip_mA)] + list((cmd.horizon or ())[:h_max])
+        self._entries = [self._clamped(e) for e in entries]
+        h = len(self._entries) - 1
+        lag = self._lag(cmd.answers_seq)
+        if lag is None or lag > h:
+            # the whole horizon has passed: hold the last entry, deadline as in 1.0
+            self._since = SEQ_RING if lag is None else lag
+            self.stats.expired_commands += 1
+        else:
+            self._since = lag
+            self.deadline_us += (h - lag) * self.tick_us
+        if lag != 0:
+            self.stats.late_commands += 1
+        self.setpoint_mA = self._entries[min(self._since, h)]
         self.stats.commands_applied += 1
         self.plant.apply_current(*self.setpoint_A)
