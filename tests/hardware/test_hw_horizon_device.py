@@ -109,6 +109,7 @@ def test_horizon_dropped_on_disarm_hello_fault(fake_plant, clear):
         fake_plant.active_faults = int(Fault.ESTOP)
         h.tick(1500)
         fake_plant.active_faults = 0
+        h.tick(1550)  # the cause is gone once a tick has seen it go
     assert fake_plant.u == (0.0, 0.0)
     assert h.ack(ClearFault(), 1600).status == AckStatus.OK
     assert h.ack(Arm(), 1600).status == AckStatus.OK
