@@ -36,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 FAST_TESTS = [
     "tests/control", "tests/estimation", "tests/sim", "tests/model", "tests/experiments", "tests/planning",
     "tests/hardware/test_hw_protocol.py", "tests/hardware/test_hw_device.py",
+    "tests/hardware/test_hw_horizon_device.py",
     "tests/hardware/test_hw_safety.py",
 ]
 
@@ -149,13 +150,19 @@ MUTANTS: list[Mutant] = [
       [(REF, "Lddd += d3 / T ** 3", "Lddd += d3 / T ** 2")], ["tests/planning", E2E]),
     # --- protocol limits ---------------------------------------------------------------------
     M("device_leg_current_unclamped", "firmware does not clamp the leg current to u_max",
-      [(DEVICE, "self.setpoint_mA = (max(-lim, min(lim, cmd.u_leg_mA)), max(-lim, min(lim, cmd.u_hip_mA)))",
-        "self.setpoint_mA = (cmd.u_leg_mA, max(-lim, min(lim, cmd.u_hip_mA)))")],
+      [(DEVICE, "return max(-lim, min(lim, entry[0])), max(-lim, min(lim, entry[1]))",
+        "return entry[0], max(-lim, min(lim, entry[1]))")],
       ["tests/hardware/test_hw_device.py", "tests/hardware/test_hw_safety.py"]),
     M("device_watchdog_double", "firmware watchdog trips after twice its period",
-      [(DEVICE, "if self.armed and now_us - self.last_cmd_us > self.watchdog_us:",
-        "if self.armed and now_us - self.last_cmd_us > 2 * self.watchdog_us:")],
+      [(DEVICE, "if self.armed and now_us > self.deadline_us:",
+        "if self.armed and now_us > self.deadline_us + self.watchdog_us:")],
       ["tests/hardware/test_hw_device.py", "tests/hardware/test_hw_safety.py"]),
+    M("device_horizon_deadline_from_arrival", "firmware watchdog ignores the horizon's length (trips mid-horizon)",
+      [(DEVICE, "self.deadline_us += (h - lag) * self.tick_us", "self.deadline_us += 0 * (h - lag)")],
+      ["tests/hardware/test_hw_horizon_device.py"]),
+    M("device_horizon_not_aligned", "firmware plays a late COMMAND from its main setpoint, not from its lag",
+      [(DEVICE, "            self._since = lag\n", "            self._since = 0\n")],
+      ["tests/hardware/test_hw_horizon_device.py"]),
     # --- precision on an imperfect robot (docs/robustness.md) ---------------------------------
     M("kalman_beta_factor", "steady-state Kalman velocity gain with 2 in place of 4",
       [(EST, "beta = 2.0 * (2.0 - alpha) - 4.0 * math.sqrt(1.0 - alpha)",
