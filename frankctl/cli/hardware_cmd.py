@@ -16,6 +16,7 @@ from rich.table import Table
 
 from frankctl.cli.common import user_errors
 from frankctl.config import load_experiment
+from frankctl.hardware.protocol import DEFAULT_HORIZON
 from frankctl.runs import FINAL_STATUSES
 
 console = Console()
@@ -66,6 +67,9 @@ def run_hardware(
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv"),
     max_missed: int = typer.Option(10, "--max-missed", help="consecutive missed deadlines that abort the run"),
     rt_priority: int = typer.Option(0, "--rt-priority", min=0, max=99, help="run the loop at SCHED_FIFO priority N (1-99; 0: off)"),
+    horizon: int = typer.Option(DEFAULT_HORIZON, "--horizon", min=0, max=60,
+                                help="predicted ticks per COMMAND the device plays when the host is late "
+                                     "(protocol 1.1; 0: 1.0 behaviour; over a 921600-baud UART use 8 or less)"),
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
     from frankctl.experiments.hardware import run_hardware as _run
@@ -96,10 +100,11 @@ def run_hardware(
         argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
         argv += (["--dry-run"] if dry_run else []) + (["--yes"] if yes else []) + (["--no-trace"] if no_trace else [])
         argv += ["--max-missed", str(max_missed)] + (["--rt-priority", str(rt_priority)] if rt_priority else [])
+        argv += ["--horizon", str(horizon)]
         res = _run(cfg, port, baud=baud, dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
                    overrides=set_, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
                    on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
-                   rt_priority=rt_priority)
+                   rt_priority=rt_priority, horizon=horizon)
     console.print(hardware_table(res.summary, res.run_dir))
     if res.status not in FINAL_STATUSES:
         raise typer.Exit(1)
@@ -118,6 +123,9 @@ def emulate(
     scaling: str = typer.Option("fine", "--scaling", help="encoder scaling in IDENT: fine (1e8 counts/unit) | default (docs/protocol.md §6)"),
     firmware: str = typer.Option("1.0.0", "--firmware", help="firmware version to announce"),
     protocol_major: Optional[int] = typer.Option(None, "--protocol-major", min=0, max=255, help="announce another protocol major (to test refusal)"),
+    protocol_minor: Optional[int] = typer.Option(None, "--protocol-minor", min=0, max=255,
+                                                 help="announce another protocol minor (0: a 1.0 device, no horizon)"),
+    horizon_max: int = typer.Option(60, "--horizon-max", min=0, max=60, help="horizon entries per COMMAND the device stores"),
     lockstep_watchdog_ms: int = typer.Option(
         1000, "--lockstep-watchdog-ms", min=1, max=600_000,
         help="lockstep clock: wall-clock time without a COMMAND after which the armed device trips WATCHDOG [ms]"),
@@ -128,7 +136,7 @@ def emulate(
     """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
     from frankctl.hardware.device import DeviceConfig
     from frankctl.hardware.emulator import CLOCKS, FINE_SCALING, FaultSpecError, run_emulator
-    from frankctl.hardware.protocol import PROTOCOL_MAJOR, EncoderScaling
+    from frankctl.hardware.protocol import PROTOCOL_MAJOR, PROTOCOL_MINOR, EncoderScaling
 
     with user_errors():
         cfg, _ = load_experiment(config, set_, seed)
@@ -151,7 +159,9 @@ def emulate(
         try:
             device = DeviceConfig(firmware=fw, watchdog_ms=watchdog_ms, u_max_A=umax,
                                   overcurrent_A=min(umax * 4 / 3, 32.767),
-                                  protocol_major=PROTOCOL_MAJOR if protocol_major is None else protocol_major)
+                                  protocol_major=PROTOCOL_MAJOR if protocol_major is None else protocol_major,
+                                  protocol_minor=PROTOCOL_MINOR if protocol_minor is None else protocol_minor,
+                                  horizon_max=horizon_max)
         except ValueError as e:
             err.print(f"[bold red]error:[/] {e}", highlight=False)
             raise typer.Exit(2)

@@ -29,6 +29,7 @@ import numpy as np
 
 from frankctl.config import ExperimentConfig, dump_config, load_experiment
 from frankctl.control.controller import controller_command, controller_estimate
+from frankctl.control.horizon import predict_horizon
 from frankctl.control.layout import C_LEN, M_LEN
 from frankctl.estimation import pack, rk4_step
 from frankctl.experiments.arrays import initial_flight_state
@@ -37,7 +38,7 @@ from frankctl.experiments.simulate import warm_up
 from frankctl.experiments.summary import summarize
 from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
                                     TelemetrySample)
-from frankctl.hardware.protocol import AckStatus, Command, CommandFlags, fault_names
+from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, CommandFlags, fault_names
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.runs import RunDir, clean_json, stop_signals
@@ -202,6 +203,7 @@ def warm_host(cfg: ExperimentConfig) -> None:
     stance_grf(x6, 0.0, 0.0, ctrl.p)
     rk4_step(STANCE, x6, 0.0, 0.0, 1e-4, ctrl.p)
     rk4_step(0, pack(ctrl.est, 0), 0.0, 0.0, 1e-4, ctrl.p)
+    predict_horizon(ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, 2, 1e-3, 1.0, np.zeros((2, 2)))
 
 
 @contextlib.contextmanager
@@ -229,6 +231,7 @@ def ident_dict(ident) -> dict:
         "tick_rate_hz": ident.tick_rate_hz,
         "watchdog_ms": ident.watchdog_ms,
         "u_max_A": ident.u_max_A,
+        "horizon_max": ident.horizon_max,
         "scaling_counts_per_unit": {n: ch.counts_per_unit for n, ch in
                                     zip(("L", "La", "theta", "x", "y"), ident.scaling.channels())},
     }
@@ -249,12 +252,15 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                  expect_device_id: int | None = None, min_firmware: tuple[int, int, int] | None = None,
                  limits: SafetyLimits | None = None, connect_timeout_s: float = 2.0,
                  robot_options: dict | None = None, rt_priority: int = 0,
-                 on_connect: Callable[[dict], None] | None = None) -> HardwareRunResult:
+                 on_connect: Callable[[dict], None] | None = None,
+                 horizon: int = DEFAULT_HORIZON) -> HardwareRunResult:
     """Run one experiment on FRANK (or the emulator) at ``port``, any pyserial URL.
 
     ``confirm(prompt) -> bool`` is asked before arming unless ``assume_yes``; without either the
     run stops before anything is armed. ``u_max_A`` lowers the host's current clamp below the
-    robot's ``u_max`` (never raises it above the device's own limit).
+    robot's ``u_max`` (never raises it above the device's own limit). ``horizon``: predicted
+    ticks per COMMAND (protocol 1.1, docs/protocol.md §5a; 0 = 1.0 behaviour), cut to what the
+    device stores.
     """
     warm_host(cfg)
     run = None
@@ -265,7 +271,8 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     rec = HardwareRecorder(run, cfg, trace)
     host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
     sched, restore_sched = realtime_scheduling(rt_priority)
-    hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max, "scheduling": sched}
+    hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max, "scheduling": sched,
+               "host_horizon": horizon}
     link: HostLink | None = None
     robot: HardwareRobot | None = None
     res: LoopResult | None = None
@@ -276,10 +283,11 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     try:
         with stop_signals():
             link = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run, expect_device_id=expect_device_id,
-                            min_firmware=min_firmware)
+                            min_firmware=min_firmware, horizon=horizon)
             ident = link.connect(timeout_s=connect_timeout_s)
             hw_meta["device"] = ident_dict(ident)
             hw_meta["u_max_A"] = link.u_max_A
+            hw_meta["horizon"] = link.horizon
             if run is not None:
                 update_metadata(run, hw_meta)
             if on_connect is not None:

@@ -413,12 +413,12 @@ class DeviceProtocol:
         if not (self.armed and self._entries):
             return
         h = len(self._entries) - 1
-        self._since = min(self._since + 1, SEQ_RING)
-        if self._since >= 2:  # period since_ - 1 had no answer of its own
+        if self._since >= 1:  # the period that just ended got no answer of its own: entry _since ran it
             if self._since <= h:
                 self.stats.horizon_ticks += 1
             else:
                 self.stats.held_ticks += 1
+        self._since = min(self._since + 1, SEQ_RING)
         self.setpoint_mA = self._entries[min(self._since, h)]
 
     def _lag(self, answers_seq: int) -> int | None:

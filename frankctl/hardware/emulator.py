@@ -11,8 +11,9 @@ Clocks:
 - ``realtime``: the device ticks every 1/tick_rate s of wall time whatever the host does. Each
   tick integrates the plant one control period under the current setpoint, then samples. Tick
   timestamps are the nominal tick times (a firmware timer is exact; scheduling jitter of this
-  process is not the robot's), and a tick this process overslept is integrated but its
-  telemetry is skipped, as a UART that cannot keep up would lose it.
+  process is not the robot's), and a tick this process overslept still runs on the device
+  (watchdog, horizon playback, one plant period) but its telemetry is skipped, as a UART that
+  cannot keep up would lose it.
 - ``lockstep``: one plant step and one tick per accepted COMMAND, and a tick without a step
   after every answered request (HELLO, CLEAR_FAULT, ARM, ...), so the host always has a sample
   to answer. Device time is simulated time: nothing depends on wall time, so a run against it
@@ -536,15 +537,18 @@ class Emulator:
             self.plant.release()
         if now >= next_tick:
             n = 1 + (now - next_tick) // self.tick_us
-            for _ in range(n):
+            # Every overslept tick still happens on the device (a firmware timer does not
+            # oversleep): the plant is integrated period by period under the setpoint the device
+            # had for it, so a command horizon plays on; only the last tick's TELEMETRY is sent.
+            for i in range(n):
                 self.plant.step()
+                tick_at = next_tick + i * self.tick_us
+                self._scheduled(tick_at)
+                out += dev.tick(tick_at, send=i == n - 1)
             self.overruns += n - 1
-            tick_at = next_tick + (n - 1) * self.tick_us
             self._late[self._n_late % len(self._late)] = now - tick_at
             self._n_late += 1
             next_tick = tick_at + self.tick_us
-            self._scheduled(tick_at)
-            out += dev.tick(tick_at)
         return out, next_tick
 
     def _new_session(self) -> None:

@@ -35,6 +35,7 @@ from .protocol import (
     Fault,
     ForeignVersion,
     FrameDecoder,
+    HORIZON_LIMIT,
     Hello,
     Ident,
     SensorSI,
@@ -43,6 +44,7 @@ from .protocol import (
     Telemetry,
     UnknownMessage,
     amps_to_mA,
+    mA_to_amps,
     counts_to_si,
     encode_frame,
     fault_names,
@@ -159,9 +161,14 @@ class HostLink:
         expect_device_id: int | None = None,
         min_firmware: tuple[int, int, int] | None = None,
         telemetry_queue: int = 10_000,
+        horizon: int = 0,
     ):
         if not (math.isfinite(u_max_A) and u_max_A > 0):
             raise ValueError(f"u_max_A must be a positive number, got {u_max_A!r}")
+        if not 0 <= horizon <= HORIZON_LIMIT:
+            raise ValueError(f"horizon must be in 0..{HORIZON_LIMIT} ticks, got {horizon!r}")
+        # Entries per COMMAND the host is willing to send (protocol 1.1); the device may allow fewer.
+        self.host_horizon = int(horizon)
         self.url = url
         self.host_u_max_A = float(u_max_A)
         self.dry_run = dry_run
@@ -208,6 +215,22 @@ class HostLink:
     @property
     def u_max_mA(self) -> int:
         return int(math.floor(self.u_max_A * 1000.0 + 1e-9))
+
+    @property
+    def horizon(self) -> int:
+        """Horizon entries per COMMAND in this session: ``min(host horizon, IDENT horizon_max)``,
+        0 for a 1.0 device (docs/protocol.md §9) or before connect()."""
+        if self.ident is None or self.ident.proto_minor < 1:
+            return 0
+        return min(self.host_horizon, self.ident.horizon_max)
+
+    def wire_A(self, u_A: float) -> float:
+        """The current [A] a COMMAND carries for a request of ``u_A``: clamped to u_max, whole mA,
+        zero in a dry run. What the device will apply, so what a prediction must assume."""
+        if self.dry_run:
+            return 0.0
+        lim_A, lim_mA = self.u_max_A, self.u_max_mA
+        return mA_to_amps(max(-lim_mA, min(lim_mA, amps_to_mA(max(-lim_A, min(lim_A, u_A))))))
 
     # -- session ----------------------------------------------------------------------------
 
@@ -373,13 +396,21 @@ class HostLink:
         self._telemetry.clear()
         return out
 
-    def send_command(self, u_leg_A: float, u_hip_A: float, answering_seq: int, flags: int = 0) -> Command:
+    def send_command(self, u_leg_A: float, u_hip_A: float, answering_seq: int, flags: int = 0,
+                     horizon_A=None) -> Command:
         """Send motor currents [A], clamped here to +-u_max; returns what was actually sent.
 
-        Raises :class:`UnsafeCommand` (sending nothing) for NaN or infinite currents.
+        ``horizon_A``: predicted (u_leg, u_hip) [A] pairs for the following ticks (protocol 1.1),
+        clamped the same way and cut to :attr:`horizon` entries; a 1.0 device gets none.
+        Raises :class:`UnsafeCommand` (sending nothing) for NaN or infinite currents, in the
+        main setpoint or any entry.
         """
         if not (math.isfinite(u_leg_A) and math.isfinite(u_hip_A)):
             raise UnsafeCommand(f"refusing non-finite currents u_leg={u_leg_A!r}, u_hip={u_hip_A!r}")
+        entries = list(horizon_A[:self.horizon]) if horizon_A is not None else []
+        for a, b in entries:
+            if not (math.isfinite(a) and math.isfinite(b)):
+                raise UnsafeCommand(f"refusing non-finite horizon currents u_leg={a!r}, u_hip={b!r}")
         if self.dry_run:
             u_leg_A = u_hip_A = 0.0
             flags |= CommandFlags.DRY_RUN
@@ -390,7 +421,9 @@ class HostLink:
         u_hip_mA = max(-lim_mA, min(lim_mA, amps_to_mA(max(-lim_A, min(lim_A, u_hip_A)))))
         if clamped:
             self.stats.clamped_commands += 1
-        cmd = Command(u_leg_mA, u_hip_mA, int(flags) & 0xFF, answering_seq & 0xFFFF)
+        # wire_A is the same clamp and rounding, so every entry stays within +-u_max_mA
+        horizon = tuple((amps_to_mA(self.wire_A(a)), amps_to_mA(self.wire_A(b))) for a, b in entries)
+        cmd = Command(u_leg_mA, u_hip_mA, int(flags) & 0xFF, answering_seq & 0xFFFF, horizon)
         self._send(cmd)
         self.stats.commands_sent += 1
         return cmd
@@ -612,13 +645,17 @@ class SafetyMonitor:
         return (self.check_device(sample.faults, sample.armed, expect_armed)
                 or self.check_state(sample.si.L, sample.si.La, sample.si.theta))
 
-    def record_deadline(self, missed: bool) -> SafetyTrip | None:
+    def record_deadline(self, missed: bool, horizon: int = 0) -> SafetyTrip | None:
+        """``horizon``: entries the command the device is playing carries; those ticks are the
+        host's prediction, not a stale setpoint, so the limit counts from the horizon's end."""
         if not missed:
             self.missed_in_row = 0
             return None
         self.missed_in_row += 1
         self.missed_total += 1
-        if self.missed_in_row >= self.limits.max_missed_deadlines:
+        limit = self.limits.max_missed_deadlines + horizon
+        if self.missed_in_row >= limit:
             return self._trip("missed_deadlines",
-                              f"{self.missed_in_row} consecutive missed deadlines (limit {self.limits.max_missed_deadlines})")
+                              f"{self.missed_in_row} consecutive missed deadlines (limit {limit}: "
+                              f"{self.limits.max_missed_deadlines} past a horizon of {horizon})")
         return None

@@ -47,6 +47,9 @@ INT16_MIN, INT16_MAX = -(1 << 15), (1 << 15) - 1
 # Most horizon entries one COMMAND can carry: the body is 3 + 8 + 4 n + 2 bytes and must stay
 # within MAX_FRAME_LEN (docs/protocol.md §5 COMMAND).
 HORIZON_LIMIT = (MAX_FRAME_LEN - 3 - 8 - 2) // 4  # 60
+# frankctl's default horizon [ticks]: covers the host stalls measured under `stress-ng --cpu 2`
+# (docs/hardware.md "Host jitter"); not part of the wire contract.
+DEFAULT_HORIZON = 25
 
 # Currents travel as signed milliamps (1 mA per count, +-32.767 A range) in both directions.
 MA_PER_A = 1000.0

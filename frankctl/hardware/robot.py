@@ -49,6 +49,7 @@ from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF
                                      C_SAT, C_UHIP, C_ULEG, E_L, E_LA, E_LAD, E_LD, E_LEN, E_PHASE, E_T,
                                      E_TH, E_THD, E_UHIP, E_ULEG, E_X, E_XD, E_Y, E_YD, E_FOOTX, E_FOOTY,
                                      M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y)
+from frankctl.control.horizon import predict_horizon
 from frankctl.estimation import pack
 from frankctl.experiments.arrays import sim_array
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf
@@ -143,6 +144,11 @@ class HardwareRobot:
         self.resend_after_s = max(resend_after_s, 4 * wd_s)
         self.no_answer_s = max(no_answer_s, 2 * self.resend_after_s)
         self.max_resends = max_resends
+        # Protocol 1.1 command horizon: entries per COMMAND this session (0: none, a 1.0 device)
+        self.horizon = link.horizon
+        self.dt = period
+        self.tick_us = 1e6 * period
+        self._hbuf = np.zeros((max(self.horizon, 1), 2))
         self.trace = np.zeros((chunk, pl.N_TRACE))
         self.hs = np.zeros(pl.HS_LEN)
         self.meas = np.zeros(M_LEN)
@@ -157,6 +163,12 @@ class HardwareRobot:
         self.resends = 0
         self.samples_used = 0
         self.samples_skipped = 0
+        self.horizon_ticks_played = 0  # missed ticks the device covered with a horizon entry
+        self.horizon_held_ticks = 0    # missed ticks past the end of the horizon (last entry held)
+        self.horizon_run = 0
+        self.horizon_max_run = 0
+        self.horizon_sent = 0          # entries sent, summed over control commands
+        self.max_gap_s = 0.0           # longest time between two control commands
         self.armed_at_s: float | None = None
         self.reset(np.zeros(8))
 
@@ -172,7 +184,9 @@ class HardwareRobot:
         self._t_us: int | None = None
         self._prev_seq: int | None = None
         self._answered: tuple[int, int] | None = None  # (telemetry seq, command seq) of the last answer
-        self._last_cmd: tuple[float, float, TelemetrySample] | None = None
+        self._last_cmd: tuple | None = None  # (u_leg, u_hip, sample, horizon) for a resend
+        self._cmd_info: dict[int, tuple[int, int]] = {}  # command seq -> (answered t_us, horizon_n)
+        self._last_ctrl_tx: float | None = None
         self._last_rx = self._last_tx = time.perf_counter()
         self._resends_in_row = 0
         self._event: _Event | None = None
@@ -218,7 +232,8 @@ class HardwareRobot:
                     return pl.EXIT_FELL, tr_buf[:rows]
                 controller_command(est, ref, cg, p, cout)
                 u_leg_req, u_hip_req = float(cout[C_ULEG]), float(cout[C_UHIP])
-                cmd = self._send(u_leg_req, u_hip_req, s, "control")
+                horizon = self._predict(est, ref, cg, p, u_leg_req, u_hip_req)
+                cmd = self._send(u_leg_req, u_hip_req, s, "control", horizon)
                 u_leg, u_hip = cmd.u_leg_A, cmd.u_hip_A
                 est[E_ULEG], est[E_UHIP] = u_leg, u_hip
                 grf_t = grf_n = 0.0
@@ -297,7 +312,7 @@ class HardwareRobot:
                     # Arming was acknowledged, so an unarmed sample with a fault is the device refusing.
                     if s.faults:
                         trip = self.monitor.check_device(s.faults, s.armed, expect_armed=True)
-                        raise RunAborted(trip.kind, trip.message)
+                        raise self._aborted(trip)
             if first is not None:
                 break
         if first is None:
@@ -325,8 +340,8 @@ class HardwareRobot:
             if now >= dead_at:
                 raise RunAborted("no_answer", f"no telemetry from the device for {1e3 * (now - self._last_rx):.0f} ms")
             if now >= resend_at:
-                u_leg, u_hip, s = self._last_cmd
-                self._send(u_leg, u_hip, s, "resend")
+                u_leg, u_hip, s, horizon = self._last_cmd
+                self._send(u_leg, u_hip, s, "resend", horizon)
                 self._resends_in_row += 1
                 self.resends += 1
 
@@ -348,12 +363,13 @@ class HardwareRobot:
                 late = 0 if (ans_tel == self._prev_seq and s.tel.cmd_seq == ans_cmd) else 1
                 self.device_ticks += 1
                 self.missed += late
-                trip = mon.record_deadline(bool(late))
+                h = self._count_horizon(s, late)
+                trip = mon.record_deadline(bool(late), h)
                 self.max_missed_in_row = max(self.max_missed_in_row, mon.missed_in_row)
                 if trip is not None:
                     for rest in samples[i:]:
                         rec.telemetry(rest, False, late if rest is s else 0)
-                    raise RunAborted(trip.kind, trip.message)
+                    raise self._aborted(trip)
             self._prev_seq = s.seq
             used = i == used_idx
             if used:
@@ -362,10 +378,64 @@ class HardwareRobot:
                 self.samples_skipped += 1
             rec.telemetry(s, used, late)
 
+    def _count_horizon(self, s: TelemetrySample, late: int) -> int:
+        """Horizon accounting for one TELEMETRY; returns the horizon_n of the command the
+        device is playing. On a missed deadline the period just ended ran on entry j of that
+        command, j = ticks from the TELEMETRY it answered to this one, less one (§5a)."""
+        info = self._cmd_info.get(s.tel.cmd_seq)
+        if info is None:
+            self.horizon_run = 0
+            return 0
+        t_us, h = info
+        if late:
+            j = round(((s.tel.t_us - t_us) % U32) / self.tick_us) - 1
+            if 1 <= j <= h:
+                self.horizon_ticks_played += 1
+                self.horizon_run += 1
+                self.horizon_max_run = max(self.horizon_max_run, self.horizon_run)
+                return h
+            self.horizon_held_ticks += 1
+        self.horizon_run = 0
+        return h
+
+    def _predict(self, est, ref, cg, p, u_leg_req: float, u_hip_req: float):
+        """The horizon entries [A] for the command about to be sent (None without a horizon)."""
+        if self.horizon <= 0:
+            return None
+        link = self.link
+        # Roll from the currents the device will actually apply (clamped, whole mA).
+        est[E_ULEG], est[E_UHIP] = link.wire_A(u_leg_req), link.wire_A(u_hip_req)
+        n = predict_horizon(est, ref, cg, p, self.horizon, self.dt, link.u_max_A, self._hbuf)
+        return self._hbuf[:n].tolist()
+
+    def _aborted(self, trip) -> "RunAborted":
+        return RunAborted(trip.kind, trip.message + self._late_hint(trip))
+
+    def _late_hint(self, trip) -> str:
+        """What to try when the host was too late for the device (docs/hardware.md)."""
+        if not (trip.kind == "missed_deadlines" or (trip.kind == "device_fault" and "WATCHDOG" in trip.message)):
+            return ""
+        lat = np.array(self.latencies_s) * 1e3
+        seen = (f"latency p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.1f} ms over {lat.size} commands, "
+                f"longest gap between commands {1e3 * self.max_gap_s:.1f} ms" if lat.size else "no command was sent")
+        ident = self.link.ident
+        wd = ident.watchdog_ms if ident is not None else 5
+        hmax = ident.horizon_max if ident is not None and ident.proto_minor >= 1 else 0
+        if hmax:
+            h_try = min(hmax, max(2 * self.horizon, 25))
+            horizon = (f"--horizon {h_try} (now {self.horizon}: the device covers a gap of "
+                       f"{self.horizon} ticks + {wd} ms; it stores up to {hmax})")
+        else:
+            horizon = "a device with protocol 1.1 and --horizon (this one stores no horizon)"
+        return (f". The host answered too late for the device ({seen}). Try: {horizon}; --rt-priority 50 "
+                "(SCHED_FIFO for the loop; needs root or CAP_SYS_NICE); fewer other programs on this machine; "
+                "on the emulator a TCP port (frankctl emulate --tcp 0, --port socket://127.0.0.1:PORT) or "
+                "--clock lockstep, which does not depend on timing")
+
     def _check(self, s: TelemetrySample) -> None:
         trip = self.monitor.check_telemetry(s, expect_armed=True)
         if trip is not None:
-            raise RunAborted(trip.kind, trip.message)
+            raise self._aborted(trip)
 
     def _fill_meas(self, s: TelemetrySample) -> None:
         tel = s.tel
@@ -378,17 +448,23 @@ class HardwareRobot:
         m[M_TH], m[M_L], m[M_LA], m[M_X], m[M_Y] = si.theta, si.L, si.La, si.x, si.y
         m[M_CONTACT] = 1.0 if tel.contact else 0.0
 
-    def _send(self, u_leg: float, u_hip: float, s: TelemetrySample, kind: str) -> Command:
+    def _send(self, u_leg: float, u_hip: float, s: TelemetrySample, kind: str, horizon=None) -> Command:
         link = self.link
-        cmd = link.send_command(u_leg, u_hip, s.seq)
+        cmd = link.send_command(u_leg, u_hip, s.seq, horizon_A=horizon)
         tx = time.perf_counter()
         seq = (link.tx_seq - 1) & 0xFFFF
         self._answered = (s.seq, seq)
         self._last_tx = tx
-        self._last_cmd = (u_leg, u_hip, s)
+        self._last_cmd = (u_leg, u_hip, s, horizon)
+        self._cmd_info[seq] = (s.tel.t_us, cmd.horizon_n)
+        self._cmd_info.pop((seq - 256) & 0xFFFF, None)  # a device plays nothing older
         lat = tx - s.host_rx_s
         if kind == "control":
             self.latencies_s.append(lat)
+            self.horizon_sent += cmd.horizon_n
+            if self._last_ctrl_tx is not None:
+                self.max_gap_s = max(self.max_gap_s, tx - self._last_ctrl_tx)
+            self._last_ctrl_tx = tx
         self.rec.command(tx, seq, cmd, u_leg, u_hip, lat, kind)
         return cmd
 
@@ -493,6 +569,12 @@ class HardwareRobot:
             "telemetry_used": self.samples_used,
             "telemetry_skipped": self.samples_skipped,
             "resends": self.resends,
+            "horizon": self.horizon,
+            "horizon_mean_sent": self.horizon_sent / lat.size if lat.size else math.nan,
+            "horizon_ticks_played": self.horizon_ticks_played,
+            "horizon_max_run": self.horizon_max_run,
+            "horizon_held_ticks": self.horizon_held_ticks,
+            "max_command_gap_ms": 1e3 * self.max_gap_s,
         }
 
 

@@ -55,8 +55,8 @@ def test_doc_worked_example_on_time(fake_plant):
     assert dev.armed
     h.tick(109_000)
     assert not dev.armed and dev.faults & Fault.WATCHDOG and fake_plant.u == (0.0, 0.0)
-    # ticks 102, 103 ran on the horizon because no answer came; 104..108 held E[3]
-    assert dev.stats.horizon_ticks == 2 and dev.stats.held_ticks == 5
+    # periods 101..103 ran on E[1..3] because no answer came; 104..107 on E[3] held
+    assert dev.stats.horizon_ticks == 3 and dev.stats.held_ticks == 4
 
 
 def test_late_command_is_aligned_into_its_horizon(fake_plant):
