@@ -645,17 +645,15 @@ class SafetyMonitor:
         return (self.check_device(sample.faults, sample.armed, expect_armed)
                 or self.check_state(sample.si.L, sample.si.La, sample.si.theta))
 
-    def record_deadline(self, missed: bool, horizon: int = 0) -> SafetyTrip | None:
-        """``horizon``: entries the command the device is playing carries; those ticks are the
-        host's prediction, not a stale setpoint, so the limit counts from the horizon's end."""
+    def record_deadline(self, missed: bool) -> SafetyTrip | None:
+        """``missed``: a tick the device ran on a stale setpoint. With a command horizon the
+        caller passes only misses past the horizon's end (docs/protocol.md §11)."""
         if not missed:
             self.missed_in_row = 0
             return None
         self.missed_in_row += 1
         self.missed_total += 1
-        limit = self.limits.max_missed_deadlines + horizon
-        if self.missed_in_row >= limit:
+        if self.missed_in_row >= self.limits.max_missed_deadlines:
             return self._trip("missed_deadlines",
-                              f"{self.missed_in_row} consecutive missed deadlines (limit {limit}: "
-                              f"{self.limits.max_missed_deadlines} past a horizon of {horizon})")
+                              f"{self.missed_in_row} consecutive missed deadlines (limit {self.limits.max_missed_deadlines})")
         return None

@@ -363,8 +363,9 @@ class HardwareRobot:
                 late = 0 if (ans_tel == self._prev_seq and s.tel.cmd_seq == ans_cmd) else 1
                 self.device_ticks += 1
                 self.missed += late
-                h = self._count_horizon(s, late)
-                trip = mon.record_deadline(bool(late), h)
+                covered = self._count_horizon(s, late)
+                # A miss the horizon covered ran on the host's prediction, not a stale setpoint.
+                trip = mon.record_deadline(bool(late) and not covered)
                 self.max_missed_in_row = max(self.max_missed_in_row, mon.missed_in_row)
                 if trip is not None:
                     for rest in samples[i:]:
@@ -378,25 +379,24 @@ class HardwareRobot:
                 self.samples_skipped += 1
             rec.telemetry(s, used, late)
 
-    def _count_horizon(self, s: TelemetrySample, late: int) -> int:
-        """Horizon accounting for one TELEMETRY; returns the horizon_n of the command the
-        device is playing. On a missed deadline the period just ended ran on entry j of that
-        command, j = ticks from the TELEMETRY it answered to this one, less one (§5a)."""
-        info = self._cmd_info.get(s.tel.cmd_seq)
-        if info is None:
-            self.horizon_run = 0
-            return 0
-        t_us, h = info
-        if late:
+    def _count_horizon(self, s: TelemetrySample, late: int) -> bool:
+        """Horizon accounting for one TELEMETRY; True if a missed deadline was covered by the
+        horizon. On a miss the period just ended ran on entry j of the command the device
+        reports (``cmd_seq``), j = ticks from the TELEMETRY it answered to this one, less one
+        (docs/protocol.md §5a); covered if 1 <= j <= its horizon_n."""
+        info = self._cmd_info.get(s.tel.cmd_seq) if late else None
+        if info is not None:
+            t_us, h = info
             j = round(((s.tel.t_us - t_us) % U32) / self.tick_us) - 1
             if 1 <= j <= h:
                 self.horizon_ticks_played += 1
                 self.horizon_run += 1
                 self.horizon_max_run = max(self.horizon_max_run, self.horizon_run)
-                return h
+                return True
+        if late:
             self.horizon_held_ticks += 1
         self.horizon_run = 0
-        return h
+        return False
 
     def _predict(self, est, ref, cg, p, u_leg_req: float, u_hip_req: float):
         """The horizon entries [A] for the command about to be sent (None without a horizon)."""

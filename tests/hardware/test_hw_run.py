@@ -503,8 +503,39 @@ def test_consecutive_missed_deadlines_abort(emulator, tmp_path, monkeypatch):
         return _orig(self, *a, **kw)
 
     monkeypatch.setattr(HostLink, "send_command", slow_send)
-    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg, 5))
+    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg, 5), horizon=0)
     assert res.status == "aborted" and res.summary["end"] == "missed_deadlines", res.reason
     assert res.summary["max_consecutive_missed"] == 5
+    # the message says what to try and what latency it saw
+    assert "--horizon" in res.reason and "--rt-priority" in res.reason and "latency p99" in res.reason
     assert_safe_end(em.stats())
     assert_rows_kept(tmp_path / "run")
+
+
+def test_late_host_is_covered_by_the_horizon(emulator, tmp_path, monkeypatch):
+    """The same late host as above with a command horizon: every late tick runs on the host's
+    prediction, nothing aborts, and the summary counts the ticks played from the horizon."""
+    from frankctl.hardware.link import HostLink
+
+    cfg = hw_config("commands.hops=1")
+    em = emulator(cfg, clock="realtime", device=DeviceConfig(watchdog_ms=500))
+    slow_after = time.perf_counter() + 0.1
+
+    def slow_send(self, *a, _orig=HostLink.send_command, **kw):
+        if time.perf_counter() > slow_after:
+            time.sleep(0.0015)
+        return _orig(self, *a, **kw)
+
+    monkeypatch.setattr(HostLink, "send_command", slow_send)
+    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg, 5), horizon=25)
+    sm, st = res.summary, em.stats()
+    # A busy machine can still stall the host for longer than the whole horizon (30 ms here);
+    # only then may the run end on missed deadlines.
+    assert res.status == "completed" or (sm["end"] == "missed_deadlines" and sm["max_command_gap_ms"] > 25), \
+        res.reason
+    assert sm["missed_deadlines"] > 20 and sm["horizon_ticks_played"] > 20
+    assert sm["horizon_ticks_played"] + sm["horizon_held_ticks"] == sm["missed_deadlines"]
+    assert sm["horizon_max_run"] >= 1 and sm["horizon"] == 25
+    # the device's own count of missed ticks it played from a horizon agrees within the frames
+    # the host did not see (the last ones before the end)
+    assert abs(st["device"]["horizon_ticks"] - sm["horizon_ticks_played"]) <= 0.1 * sm["horizon_ticks_played"] + 30
