@@ -61,6 +61,8 @@ class FuzzReport:
     host_max_queue: int = 0
     device_max_abs_mA: int = 0
     device_armed_ticks: int = 0
+    device_horizon_ticks: int = 0    # ticks the device played a horizon entry for a missed answer
+    device_late_commands: int = 0    # COMMANDs it aligned into their horizon (lag >= 1)
     problems: list[str] = field(default_factory=list)
 
     def fail(self, msg: str) -> None:
@@ -79,11 +81,24 @@ class _StillPlant:
         self.u = (u_leg_A, u_hip_A)
 
 
-def _random_msg(rng: random.Random, to_device: bool):
+def _random_command(rng: random.Random, answers=None) -> Command:
+    """A 1.0 COMMAND, or a 1.1 one with 0..60 horizon entries over the whole int16 range (so the
+    device's clamp of every entry is exercised); ``answers()`` gives a recent TELEMETRY seq so
+    late commands are aligned into their horizon rather than all taken as expired."""
+    base = Command.unpack(rng.randbytes(Command.LAYOUT.size))
+    if rng.random() < 0.4:
+        return base
+    n = rng.choice((0, 1, 3, rng.randrange(61)))
+    entries = tuple((rng.randrange(-32768, 32768), rng.randrange(-32768, 32768)) for _ in range(n))
+    seq = answers() if answers is not None and rng.random() < 0.8 else base.answers_seq
+    return Command(base.u_leg_mA, base.u_hip_mA, base.flags, seq & 0xFFFF, entries)
+
+
+def _random_msg(rng: random.Random, to_device: bool, answers=None):
     if to_device:
         k = rng.random()
         if k < 0.6:
-            return Command.unpack(rng.randbytes(Command.LAYOUT.size))
+            return _random_command(rng, answers)
         if k < 0.7:
             return Hello(PROTOCOL_MAJOR if rng.random() < 0.9 else rng.randrange(256), PROTOCOL_MINOR,
                          rng.getrandbits(32))
@@ -93,11 +108,11 @@ def _random_msg(rng: random.Random, to_device: bool):
     return Ack.unpack(rng.randbytes(Ack.LAYOUT.size))
 
 
-def stream(rng: random.Random, n: int, to_device: bool):
+def stream(rng: random.Random, n: int, to_device: bool, answers=None):
     """``n`` frames as (mutation, intact body or None, wire bytes)."""
     seq = rng.getrandbits(16)
     for _ in range(n):
-        msg = _random_msg(rng, to_device)
+        msg = _random_msg(rng, to_device, answers)
         body = frame_body(msg, seq)
         seq = (seq + 1) & 0xFFFF
         kind = rng.choices(MUTATIONS, WEIGHTS)[0]
@@ -221,7 +236,7 @@ def fuzz_device(n: int, seed: int = 2, report: FuzzReport | None = None) -> Fuzz
     check = FrameDecoder()
     lim = round(cfg.u_max_A * 1000)
     now = 0
-    items = stream(rng, n, to_device=True)
+    items = stream(rng, n, to_device=True, answers=lambda: dev.tx_seq - rng.randrange(1, 8))
     while True:
         wire = b"".join(w for _, _, w in (next(items, (None, None, b"")) for _ in range(20)))
         if not wire:
@@ -237,10 +252,14 @@ def fuzz_device(n: int, seed: int = 2, report: FuzzReport | None = None) -> Fuzz
             rep.device_max_abs_mA = max(rep.device_max_abs_mA, m)
             if m > lim:
                 rep.fail(f"device setpoint {dev.setpoint_mA} mA beyond its u_max {lim} mA")
+            if m and not dev.armed:
+                rep.fail(f"device setpoint {dev.setpoint_mA} mA while disarmed")
             if dev.armed:
                 rep.device_armed_ticks += 1
                 if not dev.session or dev.faults:
                     rep.fail(f"device armed without a session or with faults {dev.faults:#x}")
+    rep.device_horizon_ticks += dev.stats.horizon_ticks
+    rep.device_late_commands += dev.stats.late_commands
     st = check.stats
     if st.crc_errors or st.malformed:
         rep.fail(f"the device sent {st.crc_errors} bad-CRC and {st.malformed} malformed frames")

@@ -37,6 +37,8 @@ def test_device_fuzz():
     assert rep.problems == [] and rep.frames == N
     assert rep.device_max_abs_mA <= 10_000
     assert rep.device_armed_ticks > 0  # the fuzz did reach the armed state, so the clamp was exercised
+    # 1.1 commands reached horizon playback and late alignment, so entries were clamped and played
+    assert rep.device_horizon_ticks > 0 and rep.device_late_commands > 0
 
 
 def _body(n: int) -> bytes:

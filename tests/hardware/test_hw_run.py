@@ -183,6 +183,8 @@ def test_lockstep_run_hardware_matches_simulate(emulator, tmp_path):
     em = emulator(cfg, clock="lockstep")
     res = hw(cfg, em.url, tmp_path / "hw", **patient(cfg))
     assert res.status == sim.summary["status"] == "completed"
+    # with the default command horizon on the wire: lockstep never plays it (docs/protocol.md §5a)
+    assert res.summary["horizon"] == 25 and res.summary["horizon_mean_sent"] > 10
     a, b = rows(tmp_path / "hw" / "steps.csv"), rows(tmp_path / "sim" / "steps.csv")
     assert list(a[0]) == list(b[0]) and len(a) == len(b) == 5
     for col in a[0]:
