@@ -2,6 +2,16 @@
 
     .venv/bin/python benchmarks/bench_link.py                 # default scheduling, then SCHED_FIFO
     .venv/bin/python benchmarks/bench_link.py --mode fifo --seconds 60
+    .venv/bin/python benchmarks/bench_link.py --load          # idle vs `stress-ng --cpu 2`, horizon on
+
+``--load`` (issue 12): two 30 s runs of configs/apex_height.yaml over a pty with the protocol's
+own 5 ms watchdog and the default command horizon, host at default scheduling: one on the
+machine as it is, one while ``stress-ng --cpu 2`` (started here, bounded by its own --timeout,
+stopped by its pid afterwards) keeps both CPUs busy. The emulator stands in for FRANK's
+firmware, which has a microcontroller to itself, so it runs at SCHED_FIFO on its own CPU; the
+host, what the issue is about, gets no help. Prints watchdog trips, missed deadlines, ticks
+played from the horizon, latency and apex error, idle against loaded. ``--baseline`` adds a
+loaded run with ``--horizon 0`` (protocol 1.0 behaviour) for comparison.
 
 The emulator runs in its own process (as FRANK's firmware runs on its own board), ticking on wall
 time behind a pseudo-terminal; this process is the host. For each mode it prints the
@@ -36,7 +46,7 @@ HOP_S = 0.455  # one hop of configs/apex_height.yaml in simulated (= wall) time
 
 
 def start_emulator(rt_priority: int, pin: int | None, stats: Path, watchdog_ms: int,
-                   tcp: bool = False) -> tuple[subprocess.Popen, str]:
+                   tcp: bool = False, extra: list[str] | None = None) -> tuple[subprocess.Popen, str]:
     def pre():
         if pin is not None:
             os.sched_setaffinity(0, {pin})
@@ -47,6 +57,7 @@ def start_emulator(rt_priority: int, pin: int | None, stats: Path, watchdog_ms: 
         args += ["--rt-priority", str(rt_priority)]
     if tcp:
         args += ["--tcp", "0"]
+    args += extra or []
     p = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=pre)
     url = p.stdout.readline().strip()
     if not url:
@@ -96,6 +107,86 @@ def bench(mode: str, seconds: float, pin: bool, watchdog_ms: int, max_missed: in
             "late_runs_5": _runs_at_least(tel["late"].astype(int), 5), "run_dir": tmp / "run"}
 
 
+def start_stress(seconds: float) -> subprocess.Popen:
+    """``stress-ng --cpu 2`` for at most ``seconds`` (its own timeout bounds it if we die)."""
+    try:
+        return subprocess.Popen(["stress-ng", "--cpu", "2", "--timeout", f"{int(seconds)}s", "--quiet"],
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    except FileNotFoundError:
+        raise SystemExit("bench_link --load needs stress-ng (Debian package stress-ng: apt-get install stress-ng)")
+
+
+def stop_stress(p: subprocess.Popen) -> None:
+    if p.poll() is None:
+        os.killpg(p.pid, signal.SIGTERM)  # its own session: the workers it forked, nothing else
+        try:
+            p.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+
+
+def bench_load(seconds: float, stressed: bool, horizon: int) -> dict:
+    """One --load run: pty, protocol watchdog (5 ms), host at default scheduling."""
+    import time
+
+    hops = max(1, math.ceil(seconds / HOP_S))
+    cfg, _ = load_experiment(CONFIG, [f"commands.hops={hops}"])
+    warm_host(cfg)
+    tmp = Path(tempfile.mkdtemp(prefix="bench_link_load_"))
+    print(f"-- {'stress-ng --cpu 2' if stressed else 'idle'}, --horizon {horizon}: {hops} hops (~{seconds:g} s) ...",
+          flush=True)
+    em, url = start_emulator(50, 1, tmp / "emulator.json", 5)
+    stress = None
+    load0 = os.getloadavg()
+    try:
+        if stressed:
+            stress = start_stress(seconds * 3 + 60)
+            time.sleep(1.0)  # let the workers take the CPUs before the run starts
+        res = run_hardware(cfg, url, assume_yes=True, out=tmp / "run", horizon=horizon)
+    finally:
+        load1 = os.getloadavg()
+        if stress is not None:
+            stop_stress(stress)
+        stop(em)
+    em_stats = json.loads((tmp / "emulator.json").read_text()) if (tmp / "emulator.json").exists() else {}
+    return {"label": ("stress-ng --cpu 2" if stressed else "idle") + f", horizon {horizon}", "summary": res.summary,
+            "emulator": em_stats, "load": (load0, load1), "run_dir": tmp / "run", "seconds": seconds}
+
+
+def report_load(runs: list[dict]) -> None:
+    cols = [("status", lambda s, e: s["status"]),
+            ("end", lambda s, e: s["end"]),
+            ("hops", lambda s, e: f"{s['hops']}"),
+            ("run time [s]", lambda s, e: f"{s['sim_time_s']:.1f}"),
+            ("watchdog trips (device)", lambda s, e: f"{e.get('device', {}).get('watchdog_trips', 'n/a')}"),
+            ("missed deadlines", lambda s, e: f"{s['missed_deadlines']} ({s['missed_deadline_share']:.2%})"),
+            ("ticks played from the horizon", lambda s, e: f"{s.get('horizon_ticks_played', 0)}"),
+            ("longest run on the horizon [ticks]", lambda s, e: f"{s.get('horizon_max_run', 0)}"),
+            ("ticks past the horizon (held)", lambda s, e: f"{s.get('horizon_held_ticks', 0)}"),
+            ("mean horizon sent [entries]", lambda s, e: f"{s.get('horizon_mean_sent', math.nan):.1f}"),
+            ("latency p50 / p99 / max [ms]",
+             lambda s, e: f"{s['latency_ms_p50']:.3f} / {s['latency_ms_p99']:.3f} / {s['latency_ms_max']:.1f}"),
+            ("longest gap between commands [ms]", lambda s, e: f"{s.get('max_command_gap_ms', math.nan):.1f}"),
+            ("apex error mean / max [%]",
+             lambda s, e: f"{s['apex_error_pct_mean']:.3f} / {s['apex_error_pct_max']:.3f}"),
+            ("emulator ticks late p99 / max [us]",
+             lambda s, e: f"{(e.get('tick_late_us') or {}).get('p99', math.nan):.0f} / "
+                          f"{(e.get('tick_late_us') or {}).get('max', math.nan):.0f}")]
+    w = max(len(c) for c, _ in cols)
+    print("\n" + " " * (w + 2) + "  ".join(f"{r['label']:>30}" for r in runs))
+    for name, f in cols:
+        print(f"{name:<{w}}  " + "  ".join(f"{f(r['summary'], r['emulator']):>30}" for r in runs))
+    print(f"{'load average before/after':<{w}}  " + "  ".join(
+        f"{r['load'][0][0]:>13.2f} / {r['load'][1][0]:<14.2f}" for r in runs))
+    for r in runs:
+        print(f"   {r['label']}: {r['run_dir']}")
+    idle, loaded = runs[0]["summary"], runs[1]["summary"]
+    d = loaded["apex_error_pct_mean"] - idle["apex_error_pct_mean"]
+    trips = runs[1]["emulator"].get("device", {}).get("watchdog_trips")
+    print(f"\nloaded - idle apex error: {d:+.3f} percentage points (must be within +-0.2); watchdog trips under "
+          f"load: {trips} (must be 0); both runs {runs[0]['seconds']:g} s.")
+
+
 def _runs_at_least(late: np.ndarray, n: int) -> int:
     """Stretches of >= n consecutive late ticks: each would have tripped an n-ms watchdog."""
     runs, cur = 0, 0
@@ -139,7 +230,8 @@ def report(r: dict) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seconds", type=float, default=32.0, help="run length (>= 30 for the figure of merit)")
+    ap.add_argument("--seconds", type=float, default=None,
+                    help="run length (>= 30 for the figure of merit; default 32, with --load 30)")
     ap.add_argument("--mode", choices=("default", "fifo", "both"), default="both",
                     help="default scheduling, SCHED_FIFO for host and emulator, or both in turn")
     ap.add_argument("--no-pin", action="store_true", help="do not pin host and emulator to separate CPUs")
@@ -150,7 +242,24 @@ def main() -> None:
                     help="pseudo-terminal (as a serial port), TCP on loopback, or both in turn")
     ap.add_argument("--max-missed", type=int, default=1000,
                     help="consecutive misses that abort (high: measure the tail instead of stopping at it)")
+    ap.add_argument("--load", action="store_true",
+                    help="idle vs stress-ng --cpu 2, pty, 5 ms watchdog, default horizon (issue 12's figures)")
+    ap.add_argument("--horizon", type=int, default=None, help="--load: host horizon (default: run-hardware's)")
+    ap.add_argument("--baseline", action="store_true", help="--load: also a loaded run with --horizon 0")
     args = ap.parse_args()
+    if args.load:
+        from frankctl.hardware.protocol import DEFAULT_HORIZON
+
+        h = DEFAULT_HORIZON if args.horizon is None else args.horizon
+        secs = 30.0 if args.seconds is None else args.seconds
+        print(f"bench_link --load: run-hardware vs emulate --clock realtime over a pty, {secs:g} s of "
+              f"configs/apex_height.yaml each, watchdog 5 ms, {os.cpu_count()} CPUs")
+        runs = [bench_load(secs, False, h), bench_load(secs, True, h)]
+        if args.baseline:
+            runs.append(bench_load(secs, True, 0))
+        report_load(runs)
+        return
+    args.seconds = 32.0 if args.seconds is None else args.seconds
     modes = ("default", "fifo") if args.mode == "both" else (args.mode,)
     transports = ("pty", "tcp") if args.transport == "both" else (args.transport,)
     print(f"bench_link: run-hardware vs emulate --clock realtime, {args.seconds:g} s at 1 kHz, "

@@ -40,6 +40,7 @@ from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolM
                                     TelemetrySample)
 from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, CommandFlags, fault_names
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
+from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.runs import RunDir, clean_json, stop_signals
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
@@ -204,6 +205,13 @@ def warm_host(cfg: ExperimentConfig) -> None:
     rk4_step(STANCE, x6, 0.0, 0.0, 1e-4, ctrl.p)
     rk4_step(0, pack(ctrl.est, 0), 0.0, 0.0, 1e-4, ctrl.p)
     predict_horizon(ctrl.est, ctrl.ref, ctrl.cg, ctrl.p, 2, 1e-3, 1.0, np.zeros((2, 2)))
+    # The robot locates each event inside its tick (guard, locate_event): loading those from the
+    # cache at the first touch-down stalled the loop for ~30 ms, a watchdog trip on a 5 ms device.
+    xf = pack(ctrl.est, 0)
+    for which in (GUARD_CONTACT, GUARD_APEX):
+        for phase, X in ((0, xf), (STANCE, x6)):
+            guard(phase, X, which, 0.0, ctrl.p)
+            locate_event(phase, X, 0.0, 0.0, 1e-3, 1.0, -1.0, which, 0.0, ctrl.p)
 
 
 @contextlib.contextmanager

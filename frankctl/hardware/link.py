@@ -18,6 +18,7 @@ from collections import deque
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING
 
+import numpy as np
 import serial
 
 from .protocol import (
@@ -36,6 +37,7 @@ from .protocol import (
     ForeignVersion,
     FrameDecoder,
     HORIZON_LIMIT,
+    MA_PER_A,
     Hello,
     Ident,
     SensorSI,
@@ -407,10 +409,10 @@ class HostLink:
         """
         if not (math.isfinite(u_leg_A) and math.isfinite(u_hip_A)):
             raise UnsafeCommand(f"refusing non-finite currents u_leg={u_leg_A!r}, u_hip={u_hip_A!r}")
-        entries = list(horizon_A[:self.horizon]) if horizon_A is not None else []
-        for a, b in entries:
-            if not (math.isfinite(a) and math.isfinite(b)):
-                raise UnsafeCommand(f"refusing non-finite horizon currents u_leg={a!r}, u_hip={b!r}")
+        n = self.horizon if horizon_A is not None else 0
+        h = np.asarray(horizon_A, dtype=float).reshape(-1, 2)[:n] if n else None
+        if h is not None and not np.isfinite(h).all():
+            raise UnsafeCommand(f"refusing non-finite horizon currents {h[~np.isfinite(h).all(axis=1)][0].tolist()}")
         if self.dry_run:
             u_leg_A = u_hip_A = 0.0
             flags |= CommandFlags.DRY_RUN
@@ -421,8 +423,14 @@ class HostLink:
         u_hip_mA = max(-lim_mA, min(lim_mA, amps_to_mA(max(-lim_A, min(lim_A, u_hip_A)))))
         if clamped:
             self.stats.clamped_commands += 1
-        # wire_A is the same clamp and rounding, so every entry stays within +-u_max_mA
-        horizon = tuple((amps_to_mA(self.wire_A(a)), amps_to_mA(self.wire_A(b))) for a, b in entries)
+        # The main setpoint's clamp and rounding (ties to even), vectorised: this is on the
+        # deadline's path, and per-entry Python cost 150 us for 25 entries.
+        horizon: tuple = ()
+        if h is not None and len(h):
+            if self.dry_run:
+                h = np.zeros_like(h)
+            h_mA = np.clip(np.rint(np.clip(h, -lim_A, lim_A) * MA_PER_A), -lim_mA, lim_mA).astype(np.int64)
+            horizon = tuple(map(tuple, h_mA.tolist()))
         cmd = Command(u_leg_mA, u_hip_mA, int(flags) & 0xFF, answering_seq & 0xFFFF, horizon)
         self._send(cmd)
         self.stats.commands_sent += 1

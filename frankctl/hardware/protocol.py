@@ -412,7 +412,8 @@ class Command:
             return base
         if len(self.horizon) > HORIZON_LIMIT:
             raise ValueError(f"a COMMAND carries at most {HORIZON_LIMIT} horizon entries, got {len(self.horizon)}")
-        return base + bytes([len(self.horizon)]) + b"".join(self.ENTRY.pack(a, b) for a, b in self.horizon)
+        n = len(self.horizon)
+        return base + struct.pack(f"<B{2 * n}h", n, *(x for e in self.horizon for x in e))
 
     @classmethod
     def unpack(cls, payload: bytes) -> "Command":
@@ -425,8 +426,8 @@ class Command:
         if len(payload) < need:
             # Cut short: the device must not guess which entries are missing (docs/protocol.md §5a).
             raise ValueError(f"horizon_n {n} needs {need} payload bytes, got {len(payload)}")
-        horizon = tuple(cls.ENTRY.unpack_from(payload, n0 + 1 + i * cls.ENTRY.size) for i in range(n))
-        return cls(*v, horizon)
+        flat = struct.unpack_from(f"<{2 * n}h", payload, n0 + 1)
+        return cls(*v, tuple(zip(flat[0::2], flat[1::2])))
 
     @property
     def horizon_n(self) -> int:

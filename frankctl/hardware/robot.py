@@ -406,7 +406,7 @@ class HardwareRobot:
         # Roll from the currents the device will actually apply (clamped, whole mA).
         est[E_ULEG], est[E_UHIP] = link.wire_A(u_leg_req), link.wire_A(u_hip_req)
         n = predict_horizon(est, ref, cg, p, self.horizon, self.dt, link.u_max_A, self._hbuf)
-        return self._hbuf[:n].tolist()
+        return self._hbuf[:n].copy()
 
     def _aborted(self, trip) -> "RunAborted":
         return RunAborted(trip.kind, trip.message + self._late_hint(trip))

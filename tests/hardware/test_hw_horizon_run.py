@@ -1,0 +1,45 @@
+"""The host's command horizon in a lockstep run: its predictions against the currents the host
+really sends a few ticks later (computed from the emulated plant's samples, a separate
+integration of the model), and the wire carrying them."""
+from __future__ import annotations
+
+import numpy as np
+
+from frankctl.hardware.robot import HardwareRobot
+from frankctl.control.layout import E_PHASE
+
+from .test_hw_run import hw, hw_config, patient, rows
+
+
+def test_horizon_predicts_the_next_commands(emulator, tmp_path, monkeypatch):
+    cfg = hw_config("commands.hops=2")
+    preds = []  # (tick index, phase, entries [A])
+    orig = HardwareRobot._predict
+
+    def spy(self, est, ref, cg, p, u_leg, u_hip):
+        h = orig(self, est, ref, cg, p, u_leg, u_hip)
+        preds.append((len(self.latencies_s), int(est[E_PHASE]), None if h is None else h.copy()))
+        return h
+
+    monkeypatch.setattr(HardwareRobot, "_predict", spy)
+    em = emulator(cfg, clock="lockstep")
+    res = hw(cfg, em.url, tmp_path / "hw", horizon=25, **patient(cfg))
+    assert res.status == "completed", res.reason
+    sent = np.array([(int(c["u_leg_mA"]), int(c["u_hip_mA"])) for c in rows(tmp_path / "hw" / "commands.csv")
+                     if c["kind"] == "control"]) / 1000.0
+    assert len(preds) == len(sent)
+    # every command carried the full horizon: the roll goes through touch-down, take-off and apex
+    assert all(h is not None and len(h) == 25 for _, _, h in preds)
+    err = {1: [], 5: [], 25: []}
+    for k, _, h in preds:
+        for j in err:
+            if k + j < len(sent):
+                err[j].append(np.abs(h[j - 1] - sent[k + j]).max())
+    worst = {j: max(v) for j, v in err.items()}
+    p99 = {j: float(np.percentile(v, 99)) for j, v in err.items()}
+    # The entries are what the host sends later but for the plant's finer integration (2 RK4
+    # substeps against the host's 1), the estimator's corrections and contact timing (a contact
+    # seen a tick apart, a touch-down re-plan). Measured on this config, seed 0, p99 of the
+    # worst channel: 1 tick ahead 0.006 A, 5 ticks 0.11 A, 25 ticks 0.47 A; max 1.7 A, at a
+    # contact change. Bounds about 3x that.
+    assert p99[1] <= 0.02 and p99[5] <= 0.35 and p99[25] <= 1.5 and max(worst.values()) <= 5.0, (p99, worst)
