@@ -49,7 +49,7 @@ INT16_MIN, INT16_MAX = -(1 << 15), (1 << 15) - 1
 HORIZON_LIMIT = (MAX_FRAME_LEN - 3 - 8 - 2) // 4  # 60
 # frankctl's default horizon [ticks]: covers the host stalls measured under `stress-ng --cpu 2`
 # (docs/hardware.md "Host jitter"); not part of the wire contract.
-DEFAULT_HORIZON = 25
+DEFAULT_HORIZON = 40
 
 # Currents travel as signed milliamps (1 mA per count, +-32.767 A range) in both directions.
 MA_PER_A = 1000.0

@@ -19,6 +19,7 @@ from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.experiments.simulate import make_sim_robot, run_simulation
 from frankctl.hardware.device import DeviceConfig
 from frankctl.hardware.link import SafetyLimits
+from frankctl.hardware.protocol import DEFAULT_HORIZON
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.sim import plant as pl
 
@@ -184,7 +185,7 @@ def test_lockstep_run_hardware_matches_simulate(emulator, tmp_path):
     res = hw(cfg, em.url, tmp_path / "hw", **patient(cfg))
     assert res.status == sim.summary["status"] == "completed"
     # with the default command horizon on the wire: lockstep never plays it (docs/protocol.md §5a)
-    assert res.summary["horizon"] == 25 and res.summary["horizon_mean_sent"] > 10
+    assert res.summary["horizon"] == DEFAULT_HORIZON and res.summary["horizon_mean_sent"] == DEFAULT_HORIZON
     a, b = rows(tmp_path / "hw" / "steps.csv"), rows(tmp_path / "sim" / "steps.csv")
     assert list(a[0]) == list(b[0]) and len(a) == len(b) == 5
     for col in a[0]:
