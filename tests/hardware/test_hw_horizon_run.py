@@ -42,4 +42,5 @@ def test_horizon_predicts_the_next_commands(emulator, tmp_path, monkeypatch):
     # seen a tick apart, a touch-down re-plan). Measured on this config, seed 0, p99 of the
     # worst channel: 1 tick ahead 0.006 A, 5 ticks 0.11 A, 25 ticks 0.47 A; max 1.7 A, at a
     # contact change. Bounds about 3x that.
+    print(f"horizon prediction error p99 [A] by ticks ahead: {p99}; max {max(worst.values()):.3f} A")
     assert p99[1] <= 0.02 and p99[5] <= 0.35 and p99[25] <= 1.5 and max(worst.values()) <= 5.0, (p99, worst)
