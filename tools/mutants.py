@@ -69,6 +69,9 @@ REF = "frankctl/planning/reference.py"
 SERVOS = "frankctl/control/servos.py"
 TD = "frankctl/control/touchdown.py"
 DEVICE = "frankctl/hardware/device.py"
+HOST_LINK = "frankctl/hardware/link.py"
+HW_ROBOT = "frankctl/hardware/robot.py"
+HORIZON = "frankctl/control/horizon.py"
 ADAPT = "frankctl/control/adaptation.py"
 HOP = "frankctl/planning/hop.py"
 PLANNERS = "frankctl/experiments/planners.py"
@@ -160,6 +163,16 @@ MUTANTS: list[Mutant] = [
     M("device_horizon_deadline_from_arrival", "firmware watchdog ignores the horizon's length (trips mid-horizon)",
       [(DEVICE, "self.deadline_us += (h - lag) * self.tick_us", "self.deadline_us += 0 * (h - lag)")],
       ["tests/hardware/test_hw_horizon_device.py"]),
+    M("host_horizon_entries_unclamped", "host sends horizon entries without its u_max clamp",
+      [(HOST_LINK, "h_mA = np.clip(np.rint(np.clip(h, -lim_A, lim_A) * MA_PER_A), -lim_mA, lim_mA).astype(np.int64)",
+        "h_mA = np.rint(h * MA_PER_A).astype(np.int64)")],
+      ["tests/hardware/test_hw_safety.py"]),
+    M("host_counts_covered_misses", "host aborts on missed deadlines the horizon covered",
+      [(HW_ROBOT, "trip = mon.record_deadline(bool(late) and not covered)", "trip = mon.record_deadline(bool(late))")],
+      ["tests/hardware/test_hw_run.py::test_late_host_is_covered_by_the_horizon"]),
+    M("horizon_misses_touchdown", "horizon prediction rolls flight dynamics through a touch-down",
+      [(HORIZON, "            if g0 > 0.0 and g1 <= 0.0:\n", "            if g0 > 0.0 and g1 <= 0.0 and False:\n")],
+      ["tests/hardware/test_hw_horizon_run.py"]),
     M("device_horizon_not_aligned", "firmware plays a late COMMAND from its main setpoint, not from its lag",
       [(DEVICE, "            self._since = lag\n", "            self._since = 0\n")],
       ["tests/hardware/test_hw_horizon_device.py"]),

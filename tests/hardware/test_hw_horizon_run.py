@@ -44,3 +44,24 @@ def test_horizon_predicts_the_next_commands(emulator, tmp_path, monkeypatch):
     # contact change. Bounds about 3x that.
     print(f"horizon prediction error p99 [A] by ticks ahead: {p99}; max {max(worst.values()):.3f} A")
     assert p99[1] <= 0.02 and p99[5] <= 0.35 and p99[25] <= 1.5 and max(worst.values()) <= 5.0, (p99, worst)
+
+
+def test_horizon_negotiated_with_the_device(emulator, tmp_path):
+    """A 1.1 host against a 1.0 device sends no entries; against a 1.1 device that stores 10,
+    10. Both runs complete and match in lockstep (the horizon is never played there)."""
+    from frankctl.hardware.device import DeviceConfig
+
+    cfg = hw_config("commands.hops=1")
+    got = {}
+    for name, dev in (("v10", DeviceConfig(protocol_minor=0)), ("h10", DeviceConfig(horizon_max=10))):
+        em = emulator(cfg, clock="lockstep", device=dev)
+        res = hw(cfg, em.url, tmp_path / name, horizon=40, **patient(cfg))
+        assert res.status == "completed", res.reason
+        got[name] = res
+    assert got["v10"].summary["horizon"] == 0 and got["v10"].summary["horizon_mean_sent"] == 0
+    assert got["v10"].summary["device"]["protocol"] == "1.0"
+    assert got["h10"].summary["horizon"] == 10 and got["h10"].summary["horizon_mean_sent"] == 10
+    assert got["h10"].summary["device"]["horizon_max"] == 10
+    a, b = rows(tmp_path / "v10" / "steps.csv"), rows(tmp_path / "h10" / "steps.csv")
+    strip = lambda rs: [{k: v for k, v in r.items() if not k.endswith("_ms")} for r in rs]  # noqa: E731
+    assert strip(a) == strip(b)

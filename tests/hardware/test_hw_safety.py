@@ -97,3 +97,34 @@ def test_socket_url(fake_plant):
         stop.set()
         th.join(2.0)
         srv.close()
+
+
+def test_horizon_entries_clamped_refused_and_negotiated_on_the_host():
+    from frankctl.hardware.link import UnsafeCommand
+    from frankctl.hardware.protocol import Command, EncoderScaling, FrameDecoder, Ident
+
+    class Wire:
+        def __init__(self):
+            self.out = b""
+
+        def write(self, b):
+            self.out += b
+
+        def close(self):
+            pass
+
+    link = HostLink("loop://", u_max_A=15.0, horizon=3)
+    link._ser = w = Wire()
+    assert link.horizon == 0  # not connected: no device has said what it stores
+    link.ident = Ident(1, 1, (1, 0, 0), 1, 2, 1000, 5, 10_000, EncoderScaling(), 60)
+    assert link.horizon == 3 and link.u_max_A == 10.0  # the smaller of host and device
+    cmd = link.send_command(1.0, 0.0, 7, horizon_A=[(30.0, -30.0), (0.0015, -0.0025), (1.0, 1.0), (2.0, 2.0)])
+    assert cmd.horizon == ((10_000, -10_000), (2, -2), (1000, 1000))  # clamped, ties to even, cut to 3
+    assert FrameDecoder().feed(w.out)[0].msg == cmd
+    with pytest.raises(UnsafeCommand):
+        link.send_command(1.0, 0.0, 8, horizon_A=[(0.0, math.nan)])
+    link.ident = Ident(1, 0, (1, 0, 0), 1, 2, 1000, 5, 10_000, EncoderScaling())  # a 1.0 device
+    assert link.horizon == 0 and link.send_command(1.0, 0.0, 9, horizon_A=[(1.0, 1.0)]).horizon == ()
+    link.dry_run, link.ident = True, Ident(1, 1, (1, 0, 0), 1, 2, 1000, 5, 10_000, EncoderScaling(), 60)
+    assert link.send_command(1.0, 0.0, 10, horizon_A=[(5.0, 5.0)]).horizon == ((0, 0),)
+    assert isinstance(cmd, Command)
