@@ -185,8 +185,8 @@ class DeviceStats:
     commands_received: int = 0    # valid, in-order COMMANDs (they feed the watchdog)
     commands_applied: int = 0     # ... of which applied (armed, no fault)
     watchdog_trips: int = 0
-    # Ticks that started while the answer to the previous TELEMETRY was still missing (a missed
-    # deadline, armed): played from the active command's horizon, or holding its last entry.
+    # Tick periods that ended without their own answer (a missed deadline, armed): run on an
+    # entry of the active command's horizon, or past its end on the held last entry.
     horizon_ticks: int = 0
     held_ticks: int = 0
     late_commands: int = 0        # COMMANDs accepted armed with lag >= 1 (aligned into their horizon)
