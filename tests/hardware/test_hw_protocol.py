@@ -237,3 +237,22 @@ def test_reorder_window_and_reboot_hint():
     assert t.observe(11) is SeqVerdict.NEW
     assert t.observe(5, restarted=True) is SeqVerdict.RESYNC  # the frame says it rebooted
     assert t.lost == 0 and t.discontinuities == 2
+
+
+def test_doc_uart_budget_and_default_horizon():
+    """docs/protocol.md §1's UART table: bytes on the wire per horizon length, and the shares of a
+    1 ms tick at 921 600 and 3 000 000 baud (10 bits per byte); the default horizon quoted in
+    the docs is the code's."""
+    from frankctl.hardware.protocol import DEFAULT_HORIZON
+
+    text = DOC.read_text()
+    table = re.findall(r"^  \| (\d+) \| (\d+) \| (\d+) %[^|]*\| (\d+) %", text, flags=re.M)
+    assert len(table) >= 5
+    for n, nbytes, share921, share3m in map(lambda r: tuple(map(int, r)), table):
+        wire = encode_frame(Command(0, 0, 0, 0, ((0, 256),) * n), 0)  # zeros inside: COBS still adds one
+        assert len(wire) == nbytes == 16 + 4 * n
+        assert share921 == round(100 * nbytes * 10 / 921_600 * 1000)
+        assert share3m == round(100 * nbytes * 10 / 3_000_000 * 1000)
+    hw = (DOC.parent / "hardware.md").read_text()
+    assert f"default {DEFAULT_HORIZON}, 0 = 1.0 behaviour" in text
+    assert f"default {DEFAULT_HORIZON}, 0 = protocol 1.0" in hw and f"horizon of {DEFAULT_HORIZON} ticks" in hw
