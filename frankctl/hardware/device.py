@@ -520,8 +520,11 @@ class DeviceProtocol:
                     self.armed = True
                     self._clear_horizon()
                     self.setpoint_mA = (0, 0)
-                    self.last_cmd_us = now_us  # the host gets a full watchdog period for its first command
-                    self.deadline_us = now_us + self.watchdog_us
+                    self.last_cmd_us = now_us
+                    # The current is zero until the first COMMAND, so the host may take as long
+                    # for it as for any tick: a watchdog period, plus the horizon it could have
+                    # sent (docs/protocol.md §7). A busy host's first answer is often its slowest.
+                    self.deadline_us = now_us + self.watchdog_us + self.config.stored_horizon * self.tick_us
                 self._ack(frame.msg_type, frame.seq, AckStatus.OK, now_us)
         elif isinstance(msg, Disarm):
             self._disarm()

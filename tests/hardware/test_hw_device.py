@@ -111,6 +111,7 @@ def test_late_command_trips_watchdog_without_a_tick(fake_plant):
     dev, plant = make(fake_plant, watchdog_ms=5)
     h = Host(dev)
     h.open_and_arm(0)
+    h.send(Command(1000, 0, 0, 0), 1000)
     h.send(Command(3000, 0, 0, 0), 10_000)
     assert plant.u == (0.0, 0.0) and dev.faults & Fault.WATCHDOG
 

@@ -184,3 +184,14 @@ def test_horizon_max_bounds():
     with pytest.raises(ValueError):
         DeviceConfig(horizon_max=HORIZON_LIMIT + 1)
     assert DeviceConfig().horizon_max == HORIZON_LIMIT
+
+
+@pytest.mark.parametrize("minor, grace_ms", [(1, 5 + 60), (0, 5)])
+def test_arm_deadline_covers_the_horizon(fake_plant, minor, grace_ms):
+    """After ARM the current is zero; a 1.1 device waits watchdog + horizon_max ticks for the
+    first COMMAND (docs/protocol.md §7), a 1.0 device its watchdog."""
+    dev, h = armed(fake_plant, protocol_minor=minor, watchdog_ms=5)
+    h.tick(grace_ms * 1000)
+    assert dev.armed and fake_plant.u == (0.0, 0.0)
+    h.tick(grace_ms * 1000 + 1)
+    assert not dev.armed and dev.faults & Fault.WATCHDOG
