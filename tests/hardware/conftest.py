@@ -9,7 +9,8 @@ import time
 
 import pytest
 
-from frankctl.hardware.device import DeviceConfig, DeviceProtocol, FaultConfig, RawSample
+from frankctl.hardware.cdevice import DEVICE_KINDS, make_device
+from frankctl.hardware.device import DeviceConfig, FaultConfig, RawSample
 from frankctl.hardware.link import open_raw_pty
 from frankctl.hardware.protocol import EncoderScaling
 
@@ -42,9 +43,10 @@ class PtyDevice:
     """
 
     def __init__(self, config: DeviceConfig | None = None, faults: FaultConfig | None = None,
-                 clock: str = "realtime"):
+                 clock: str = "realtime", device: str = "python"):
         self.plant = FakePlant((config or DeviceConfig()).scaling)
-        self.dev = DeviceProtocol(self.plant, config, faults, now_us=0)
+        self.kind = device
+        self.dev = make_device(device, self.plant, config, faults, now_us=0)
         self.clock = clock
         self.master, self.slave, self.path = open_raw_pty()
         os.set_blocking(self.master, False)
@@ -124,16 +126,37 @@ class PtyDevice:
                     # ... and the device keeps ticking: its watchdog must still stop the motors
 
 
+def need_c_device() -> None:
+    """The C firmware needs a C compiler: skipped locally without one, a failure under CI=true."""
+    from frankctl.hardware.cdevice import FirmwareBuildError, load_library
+
+    try:
+        load_library()
+    except FirmwareBuildError as e:
+        if os.environ.get("CI", "").lower() == "true":
+            raise
+        pytest.skip(f"C firmware unavailable: {e}")
+
+
+@pytest.fixture(params=DEVICE_KINDS)
+def device_kind(request) -> str:
+    """Each device-driving test runs against the Python device and the C reference firmware."""
+    if request.param == "c":
+        need_c_device()
+    return request.param
+
+
 @pytest.fixture
 def fake_plant():
     return FakePlant()
 
 
 @pytest.fixture
-def pty_device():
+def pty_device(device_kind):
     made = []
 
     def make(**kw) -> PtyDevice:
+        kw.setdefault("device", device_kind)
         d = PtyDevice(**kw).__enter__()
         made.append(d)
         return d

@@ -1,6 +1,7 @@
 """The device state machine on simulated time: arming, watchdog, reset, fault injection."""
 from __future__ import annotations
 
+from frankctl.hardware.cdevice import make_device
 from frankctl.hardware.device import DeviceConfig, DeviceProtocol, FaultConfig
 from frankctl.hardware.protocol import (
     Ack,
@@ -47,13 +48,13 @@ class Host:
         assert self.ack(Arm(), now_us).status == AckStatus.OK
 
 
-def make(fake_plant, **cfg):
+def make(fake_plant, kind, **cfg):
     faults = cfg.pop("faults", None)
-    return DeviceProtocol(fake_plant, DeviceConfig(**cfg), faults), fake_plant
+    return make_device(kind, fake_plant, DeviceConfig(**cfg), faults), fake_plant
 
 
-def test_nothing_moves_before_arm(fake_plant):
-    dev, plant = make(fake_plant)
+def test_nothing_moves_before_arm(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind)
     h = Host(dev)
     (ident,) = h.send(Hello(nonce=42), 0)
     assert isinstance(ident, Ident) and ident.nonce == 42 and ident.watchdog_ms == 5
@@ -63,8 +64,8 @@ def test_nothing_moves_before_arm(fake_plant):
     assert plant.max_abs_u == 0.0 and dev.stats.commands_applied == 0
 
 
-def test_arm_needs_session_and_no_latched_fault(fake_plant):
-    dev, plant = make(fake_plant)
+def test_arm_needs_session_and_no_latched_fault(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind)
     h = Host(dev)
     assert h.ack(Arm(), 0).status == AckStatus.REFUSED_NO_SESSION
     h.send(Hello(), 0)
@@ -74,8 +75,8 @@ def test_arm_needs_session_and_no_latched_fault(fake_plant):
     assert h.ack(Arm(), 0).armed
 
 
-def test_commands_applied_and_clamped_by_device(fake_plant):
-    dev, plant = make(fake_plant, u_max_A=10.0)
+def test_commands_applied_and_clamped_by_device(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind, u_max_A=10.0)
     h = Host(dev)
     h.open_and_arm()
     h.send(Command(2500, -1200, 0, 0), 100)
@@ -87,8 +88,8 @@ def test_commands_applied_and_clamped_by_device(fake_plant):
     assert h.ack(Disarm(), 1100).armed is False and plant.u == (0.0, 0.0)
 
 
-def test_watchdog_zeroes_latches_and_needs_rearm(fake_plant):
-    dev, plant = make(fake_plant, watchdog_ms=5)
+def test_watchdog_zeroes_latches_and_needs_rearm(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind, watchdog_ms=5)
     h = Host(dev)
     h.open_and_arm(0)
     h.send(Command(3000, 0, 0, 0), 1000)
@@ -106,17 +107,17 @@ def test_watchdog_zeroes_latches_and_needs_rearm(fake_plant):
     assert plant.u == (1.0, 0.0) and dev.stats.watchdog_trips == 1
 
 
-def test_late_command_trips_watchdog_without_a_tick(fake_plant):
+def test_late_command_trips_watchdog_without_a_tick(fake_plant, device_kind):
     # Lockstep callers may not tick between commands; the deadline still holds.
-    dev, plant = make(fake_plant, watchdog_ms=5)
+    dev, plant = make(fake_plant, device_kind, watchdog_ms=5)
     h = Host(dev)
     h.open_and_arm(0)
     h.send(Command(3000, 0, 0, 0), 10_000)
     assert plant.u == (0.0, 0.0) and dev.faults & Fault.WATCHDOG
 
 
-def test_reset_clears_arm_and_restarts(fake_plant):
-    dev, plant = make(fake_plant)
+def test_reset_clears_arm_and_restarts(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind)
     h = Host(dev)
     h.open_and_arm(0)
     h.send(Command(3000, 0, 0, 0), 100)
@@ -129,8 +130,8 @@ def test_reset_clears_arm_and_restarts(fake_plant):
     assert h.ack(Arm(), 2100).status == AckStatus.REFUSED_NO_SESSION
 
 
-def test_hello_disarms(fake_plant):
-    dev, plant = make(fake_plant)
+def test_hello_disarms(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind)
     h = Host(dev)
     h.open_and_arm(0)
     h.send(Command(3000, 0, 0, 0), 100)
@@ -138,8 +139,8 @@ def test_hello_disarms(fake_plant):
     assert not dev.armed and plant.u == (0.0, 0.0)
 
 
-def test_stale_and_duplicate_commands_ignored(fake_plant):
-    dev, plant = make(fake_plant)
+def test_stale_and_duplicate_commands_ignored(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind)
     h = Host(dev)
     h.open_and_arm(0)
     s = h.seq + 1  # one frame lost before this one
@@ -151,8 +152,8 @@ def test_stale_and_duplicate_commands_ignored(fake_plant):
     assert plant.u == (1.0, 0.0) and dev.stats.rx_lost == 2
 
 
-def test_plant_fault_latches_and_persists_while_active(fake_plant):
-    dev, plant = make(fake_plant)
+def test_plant_fault_latches_and_persists_while_active(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind)
     h = Host(dev)
     h.open_and_arm(0)
     h.send(Command(3000, 0, 0, 0), 100)
@@ -165,8 +166,8 @@ def test_plant_fault_latches_and_persists_while_active(fake_plant):
     assert h.ack(ClearFault(), 2100).status == AckStatus.OK
 
 
-def test_overcurrent_measured_trips(fake_plant):
-    dev, plant = make(fake_plant, overcurrent_A=5.0)
+def test_overcurrent_measured_trips(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind, overcurrent_A=5.0)
     h = Host(dev)
     h.open_and_arm(0)
     h.send(Command(6000, 0, 0, 0), 100)  # within u_max, but the measured current exceeds the trip
@@ -174,8 +175,8 @@ def test_overcurrent_measured_trips(fake_plant):
     assert tel.faults & Fault.OVERCURRENT and plant.u == (0.0, 0.0)
 
 
-def test_injected_drop_and_corrupt_are_seen_by_receiver(fake_plant):
-    dev, _ = make(fake_plant)
+def test_injected_drop_and_corrupt_are_seen_by_receiver(fake_plant, device_kind):
+    dev, _ = make(fake_plant, device_kind)
     h = Host(dev)
     for t in range(5):
         h.tick(t * 1000)
@@ -188,9 +189,9 @@ def test_injected_drop_and_corrupt_are_seen_by_receiver(fake_plant):
     assert h.dec.stats.crc_errors + h.dec.stats.malformed >= 1
 
 
-def test_rates_are_seeded_and_repeatable(fake_plant):
+def test_rates_are_seeded_and_repeatable(fake_plant, device_kind):
     def seqs(seed):
-        dev = DeviceProtocol(type(fake_plant)(), faults=FaultConfig(seed=seed, drop_tx=0.2, corrupt_tx=0.1,
+        dev = make_device(device_kind, type(fake_plant)(), faults=FaultConfig(seed=seed, drop_tx=0.2, corrupt_tx=0.1,
                                                                      garbage_tx=0.2))
         h = Host(dev)
         for t in range(300):
@@ -202,8 +203,8 @@ def test_rates_are_seeded_and_repeatable(fake_plant):
     assert 150 < len(a) < 280  # roughly 30 % lost to drops and corruption
 
 
-def test_delay_stall_reset_disconnect(fake_plant):
-    dev, plant = make(fake_plant, faults=FaultConfig(delay_tx_us=3000, stall_at_us=10_000, stall_for_us=4000,
+def test_delay_stall_reset_disconnect(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind, faults=FaultConfig(delay_tx_us=3000, stall_at_us=10_000, stall_for_us=4000,
                                                      reset_at_us=30_000, disconnect_at_us=40_000))
     h = Host(dev)
     assert h.tick(0) == [] and dev.next_output_us == 3000
@@ -225,8 +226,8 @@ def test_delay_stall_reset_disconnect(fake_plant):
     assert dev.disconnected and dev.tick(41_000) == b"" and dev.on_bytes(b"\x00", 41_000) == b""
 
 
-def test_stall_trips_watchdog(fake_plant):
-    dev, plant = make(fake_plant, watchdog_ms=5)
+def test_stall_trips_watchdog(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind, watchdog_ms=5)
     h = Host(dev)
     h.open_and_arm(0)
     h.send(Command(3000, 0, 0, 0), 500)
@@ -237,10 +238,10 @@ def test_stall_trips_watchdog(fake_plant):
     assert plant.u == (0.0, 0.0) and dev.faults & Fault.WATCHDOG
 
 
-def test_disconnected_armed_device_still_trips_its_watchdog(fake_plant):
+def test_disconnected_armed_device_still_trips_its_watchdog(fake_plant, device_kind):
     # The host vanished with the device armed at 3 A: whatever the transport does, the tick
     # must zero the current and latch WATCHDOG within watchdog_ms of the last command.
-    dev, plant = make(fake_plant, watchdog_ms=5)
+    dev, plant = make(fake_plant, device_kind, watchdog_ms=5)
     h = Host(dev)
     h.open_and_arm(0)
     h.send(Command(3000, 0, 0, 0), 1000)
@@ -259,8 +260,8 @@ def test_disconnected_armed_device_still_trips_its_watchdog(fake_plant):
     assert dev.faults & Fault.WATCHDOG and plant.u == (0.0, 0.0)  # latched, stays zero
 
 
-def test_scheduled_disconnect_while_armed_trips_the_watchdog(fake_plant):
-    dev, plant = make(fake_plant, watchdog_ms=5, faults=FaultConfig(disconnect_at_us=3000))
+def test_scheduled_disconnect_while_armed_trips_the_watchdog(fake_plant, device_kind):
+    dev, plant = make(fake_plant, device_kind, watchdog_ms=5, faults=FaultConfig(disconnect_at_us=3000))
     h = Host(dev)
     h.open_and_arm(0)
     for t in range(0, 3000, 1000):

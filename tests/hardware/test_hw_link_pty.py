@@ -5,6 +5,7 @@ import math
 import time
 
 import pytest
+from cobs import cobs
 
 from frankctl.hardware.device import DeviceConfig, FaultConfig
 from frankctl.hardware.link import (
@@ -232,14 +233,15 @@ def test_disconnected_armed_device_zeroes_within_watchdog(pty_device):
     wd_ms = 200
     dev = pty_device(config=DeviceConfig(watchdog_ms=wd_ms))
     checks = []  # (now_us, last_cmd_us, armed before, armed after) of every watchdog check
-    orig = dev.dev._check_watchdog
+    if dev.kind == "python":  # the C firmware's checks are inside its tick; test_hw_device pins their edges
+        orig = dev.dev._check_watchdog
 
-    def record(now_us):
-        before = dev.dev.armed
-        orig(now_us)
-        checks.append((now_us, dev.dev.last_cmd_us, before, dev.dev.armed))
+        def record(now_us):
+            before = dev.dev.armed
+            orig(now_us)
+            checks.append((now_us, dev.dev.last_cmd_us, before, dev.dev.armed))
 
-    dev.dev._check_watchdog = record
+        dev.dev._check_watchdog = record
     link = HostLink(dev.path, u_max_A=15.0)
     link.connect()
     link.clear_fault()
@@ -253,29 +255,52 @@ def test_disconnected_armed_device_zeroes_within_watchdog(pty_device):
     with dev.lock:
         assert dev.dev.faults & Fault.WATCHDOG and not dev.dev.armed
         assert dev.dev.stats.watchdog_trips == 1
-        trips = [i for i, c in enumerate(checks) if c[2] and not c[3]]
-        assert len(trips) == 1
-        now, last_cmd, _, _ = checks[trips[0]]
-        assert now - last_cmd > wd_ms * 1000  # not early
-        prev_now, prev_last, prev_armed, _ = checks[trips[0] - 1]
-        assert prev_armed and prev_now - prev_last <= wd_ms * 1000  # at the first check after expiry
+        if dev.kind == "python":
+            trips = [i for i, c in enumerate(checks) if c[2] and not c[3]]
+            assert len(trips) == 1
+            now, last_cmd, _, _ = checks[trips[0]]
+            assert now - last_cmd > wd_ms * 1000  # not early
+            prev_now, prev_last, prev_armed, _ = checks[trips[0] - 1]
+            assert prev_armed and prev_now - prev_last <= wd_ms * 1000  # at the first check after expiry
     assert dev._thread.is_alive()  # still ticking after the link closed
     link.close()
+
+
+def _on_ack(dev, fn):
+    """Call fn(req_type) just before the device sends each ACK: DeviceProtocol's _ack, or the
+    C firmware's outgoing frames as the rig sees them (before its wire-fault draws)."""
+    d = dev.dev
+    if dev.kind == "c":
+        orig_send = d._send_wire
+
+        def tapped(wire, now_us):
+            body = cobs.decode(wire.strip(b"\x00"))
+            if body[0] == 0x82:  # ACK: payload byte 0 is the type answered
+                fn(body[3])
+            orig_send(wire, now_us)
+
+        d._send_wire = tapped
+        return
+    orig = d._ack
+
+    def wrapped(req_type, req_seq, status, now_us):
+        fn(req_type)
+        orig(req_type, req_seq, status, now_us)
+
+    d._ack = wrapped
 
 
 def _lose_arm_acks(dev, n=1):
     """Drop the device's next n ACKs to ARM on the wire (its drop_tx injection, aimed at them)."""
     d = dev.dev
-    orig = d._ack
     left = [n]
 
-    def lossy(req_type, req_seq, status, now_us):
+    def lossy(req_type):
         if req_type == 0x02 and left[0] > 0:
             left[0] -= 1
             d.inject_drop_tx(1)
-        orig(req_type, req_seq, status, now_us)
 
-    d._ack = lossy
+    _on_ack(dev, lossy)
 
 
 def test_lost_arm_ack_is_answered_by_armed_telemetry(pty_device):
@@ -286,14 +311,7 @@ def test_lost_arm_ack_is_answered_by_armed_telemetry(pty_device):
     # the armed telemetry, and it would show as a second ARM at the device.
     dev = pty_device(config=RELAXED)
     arms = []
-    orig = dev.dev._ack
-
-    def count_arms(req_type, req_seq, status, now_us):
-        if req_type == 0x02:
-            arms.append(req_seq)
-        orig(req_type, req_seq, status, now_us)
-
-    dev.dev._ack = count_arms
+    _on_ack(dev, lambda req_type: arms.append(req_type) if req_type == 0x02 else None)
     with HostLink(dev.path, u_max_A=15.0) as link:
         link.connect()
         link.clear_fault()
