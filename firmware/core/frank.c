@@ -117,11 +117,6 @@ int frank_decode_body(const uint8_t *body, size_t n) {
         for (ch = 0; ch < 5; ch++)
             if (!f64_usable(get_u64(body + HDR + 19 + 12 * ch))) return FRANK_V_MALFORMED;
     }
-    if (type == FRANK_COMMAND && plen > COMMAND_LEN) {
-        /* 1.1: a horizon must be complete; a longer payload is a newer minor's business */
-        size_t k = body[HDR + COMMAND_LEN];
-        if (plen < COMMAND_LEN + 1u + 4u * k) return FRANK_V_MALFORMED;
-    }
     return FRANK_V_GOOD;
 }
 
@@ -210,10 +205,13 @@ static void latch_watchdog(frank_dev *dev) {
 
 /* The deadline runs from the last accepted COMMAND plus the ticks its horizon covers. */
 static void check_watchdog(frank_dev *dev, uint32_t now) {
-    uint32_t limit = (uint32_t)dev->cfg.watchdog_ms * 1000u;
+    uint32_t limit = (uint32_t)dev->cfg.watchdog_ms * 1000u, elapsed;
     if (dev->armed && dev->horizon_n)
         limit += (uint32_t)dev->horizon_n * (1000000u / dev->cfg.tick_rate_hz);
-    if (dev->armed && (uint32_t)(now - dev->last_cmd_us) > limit) latch_watchdog(dev);
+    /* Modular difference read as signed: a tick stamped with its nominal time can come just
+     * after a COMMAND accepted a little later; that is not 71 minutes of silence. */
+    elapsed = now - dev->last_cmd_us;
+    if (dev->armed && elapsed < 0x80000000u && elapsed > limit) latch_watchdog(dev);
 }
 
 void frank_trip_watchdog(frank_dev *dev) {
@@ -294,6 +292,7 @@ static void on_command(frank_dev *dev, uint16_t seq, const uint8_t *p, size_t pl
     /* a newer command replaces the whole horizon of the previous one */
     if (plen > COMMAND_LEN && dev->cfg.proto_minor >= 1) n = p[COMMAND_LEN];
     if (n > dev->cfg.horizon_max) n = dev->cfg.horizon_max; /* the host never sends more; ignore extra */
+    if (n && plen < COMMAND_LEN + 1u + 4u * n) n = (plen - COMMAND_LEN - 1u) / 4u; /* only whole entries */
     dev->horizon_next = 0;
     if (!dev->armed) { dev->horizon_n = 0; return; }
     for (k = 0; k < n; k++) {

@@ -108,6 +108,8 @@ def run_hardware(
 def emulate(
     config: Path = typer.Argument(..., help="experiment config YAML: plant, sensors, ground and seed"),
     clock: str = typer.Option("realtime", "--clock", help="realtime (ticks at 1 kHz wall) | lockstep (one tick per command)"),
+    device_kind: str = typer.Option("python", "--device", help="device firmware: python (frankctl/hardware/device.py) | "
+                                    "c (the reference C firmware in firmware/, compiled on first use)"),
     fault: List[str] = typer.Option([], "--fault", help="inject a fault (repeatable): drop:P corrupt:P forge:P garbage:P "
                                     "drop-rx:P corrupt-rx:P delay:MS stall:T,DUR disconnect:T reset:T (T in s of run time)"),
     tcp: Optional[int] = typer.Option(None, "--tcp", min=0, max=65535, help="serve on 127.0.0.1:PORT instead of a pty (0: any free port)"),
@@ -126,6 +128,7 @@ def emulate(
     rt_priority: int = typer.Option(0, "--rt-priority", min=0, max=99, help="tick at SCHED_FIFO priority N (1-99; 0: off)"),
 ) -> None:
     """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
+    from frankctl.hardware.cdevice import DEVICE_KINDS, FirmwareBuildError, load_library
     from frankctl.hardware.device import DeviceConfig
     from frankctl.hardware.emulator import CLOCKS, FINE_SCALING, FaultSpecError, run_emulator
     from frankctl.hardware.protocol import PROTOCOL_MAJOR, EncoderScaling
@@ -135,6 +138,16 @@ def emulate(
         if clock not in CLOCKS:
             err.print(f"[bold red]error:[/] --clock must be one of {', '.join(CLOCKS)}", highlight=False)
             raise typer.Exit(2)
+        if device_kind not in DEVICE_KINDS:
+            err.print(f"[bold red]error:[/] --device {device_kind!r}: must be one of {', '.join(DEVICE_KINDS)}",
+                      highlight=False)
+            raise typer.Exit(2)
+        if device_kind == "c":
+            try:
+                load_library(log=lambda m: err.print(m, highlight=False))
+            except FirmwareBuildError as e:
+                err.print(f"[bold red]error:[/] --device c: {e}", highlight=False)
+                raise typer.Exit(2)
         if scaling not in ("fine", "default"):
             err.print("[bold red]error:[/] --scaling must be fine or default", highlight=False)
             raise typer.Exit(2)
@@ -158,7 +171,7 @@ def emulate(
 
         def announce(url: str) -> None:
             print(url, flush=True)  # the first stdout line is the port, for scripts
-            err.print(f"FRANK emulator ({clock} clock, {config.name}, seed {cfg.seed}) on {url}; Ctrl-C to stop",
+            err.print(f"FRANK emulator ({device_kind} device, {clock} clock, {config.name}, seed {cfg.seed}) on {url}; Ctrl-C to stop",
                       highlight=False)
 
         log = None if quiet else (lambda msg: err.print(msg, highlight=False))
@@ -166,7 +179,7 @@ def emulate(
             result = run_emulator(cfg, clock=clock, faults=fault, tcp_port=tcp, device=device,
                                   scaling=FINE_SCALING if scaling == "fine" else EncoderScaling(),
                                   stats_path=stats, announce=announce, log=log, rt_priority=rt_priority,
-                                  wall_watchdog_ms=lockstep_watchdog_ms)
+                                  wall_watchdog_ms=lockstep_watchdog_ms, device_kind=device_kind)
         except FaultSpecError as e:
             err.print(f"[bold red]error:[/] {e}", highlight=False)
             raise typer.Exit(2)

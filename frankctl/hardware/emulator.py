@@ -63,7 +63,8 @@ from frankctl.experiments.simulate import make_sim_robot
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.sim import plant as pl
 
-from .device import DeviceConfig, DeviceProtocol, FaultConfig, RawSample
+from .cdevice import make_device
+from .device import DeviceConfig, FaultConfig, RawSample
 from .link import open_raw_pty
 from .protocol import ChannelScale, EncoderScaling, amps_to_mA, fault_names, si_to_counts
 
@@ -398,7 +399,7 @@ class Emulator:
     def __init__(self, cfg: ExperimentConfig, *, clock: str = "realtime", faults: EmulatorFaults | None = None,
                  tcp_port: int | None = None, device: DeviceConfig | None = None,
                  scaling: EncoderScaling = FINE_SCALING, log: Callable[[str], None] | None = None,
-                 wall_watchdog_ms: int = DEFAULT_WALL_WATCHDOG_MS):
+                 wall_watchdog_ms: int = DEFAULT_WALL_WATCHDOG_MS, device_kind: str = "python"):
         if clock not in CLOCKS:
             raise ValueError(f"clock must be one of {CLOCKS}, got {clock!r}")
         self.cfg = cfg
@@ -410,7 +411,9 @@ class Emulator:
         self.device_config = replace(base, scaling=scaling, tick_rate_hz=int(round(cfg.controller.rate_hz)))
         warm_plant(cfg)
         self.plant = SimPlant(cfg, scaling)
-        self.dev = DeviceProtocol(self.plant, self.device_config, self.faults.rates, now_us=0)
+        # python: DeviceProtocol; c: the reference firmware (firmware/) through its POSIX port
+        self.device_kind = device_kind
+        self.dev = make_device(device_kind, self.plant, self.device_config, self.faults.rates, now_us=0)
         self.transport = _TcpTransport(tcp_port) if tcp_port is not None else _PtyTransport()
         self.lock = threading.Lock()
         self.log = log or (lambda msg: None)
@@ -600,6 +603,7 @@ class Emulator:
             return {
                 "url": self.url,
                 "clock": self.clock,
+                "device_kind": self.device_kind,
                 "device": asdict(dev.stats),
                 "faults": fault_names(dev.faults),
                 "armed": dev.armed,
@@ -624,7 +628,7 @@ def run_emulator(cfg: ExperimentConfig, *, clock: str = "realtime", faults: list
                  tcp_port: int | None = None, device: DeviceConfig | None = None,
                  scaling: EncoderScaling = FINE_SCALING, stats_path: Path | None = None,
                  announce: Callable[[str], None] | None = None, log: Callable[[str], None] | None = None,
-                 rt_priority: int = 0, wall_watchdog_ms: int = 0) -> dict:
+                 rt_priority: int = 0, wall_watchdog_ms: int = 0, device_kind: str = "python") -> dict:
     """Serve in the foreground until Ctrl-C or SIGTERM; returns (and optionally writes) the stats."""
     import signal
 
@@ -632,7 +636,7 @@ def run_emulator(cfg: ExperimentConfig, *, clock: str = "realtime", faults: list
 
     em = Emulator(cfg, clock=clock, faults=EmulatorFaults.parse(list(faults), cfg.seed), tcp_port=tcp_port,
                   device=device, scaling=scaling, log=log,
-                  wall_watchdog_ms=wall_watchdog_ms or DEFAULT_WALL_WATCHDOG_MS)
+                  wall_watchdog_ms=wall_watchdog_ms or DEFAULT_WALL_WATCHDOG_MS, device_kind=device_kind)
     prev = signal.getsignal(signal.SIGTERM)
 
     def _term(signum, frame):

@@ -199,13 +199,15 @@ def compiled():
 
 
 @pytest.fixture
-def emulator(compiled):
-    """In-process emulator factory: ``emulator(cfg, clock=..., faults=[...], **Emulator kwargs)``."""
+def emulator(compiled, device_kind):
+    """In-process emulator factory: ``emulator(cfg, clock=..., faults=[...], **Emulator kwargs)``,
+    with the Python device and with the C firmware (``device_kind``)."""
     from frankctl.hardware.emulator import Emulator, EmulatorFaults
 
     made = []
 
     def make(cfg, faults=(), **kw):
+        kw.setdefault("device_kind", device_kind)
         em = Emulator(cfg, faults=EmulatorFaults.parse(list(faults), cfg.seed), **kw).__enter__()
         made.append(em)
         return em
@@ -218,9 +220,9 @@ def emulator(compiled):
 class EmulatorProcess:
     """`frankctl emulate` in its own process; its first stdout line is the port."""
 
-    def __init__(self, args: list[str], stats: Path):
+    def __init__(self, args: list[str], stats: Path, device: str = "python"):
         self.stats_path = stats
-        self.proc = subprocess.Popen(CLI + ["emulate", *args, "--stats", str(stats), "--quiet"], cwd=ROOT,
+        self.proc = subprocess.Popen(CLI + ["emulate", *args, "--device", device, "--stats", str(stats), "--quiet"], cwd=ROOT,
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.url = self.proc.stdout.readline().strip()
         if not self.url:
@@ -238,11 +240,11 @@ class EmulatorProcess:
 
 
 @pytest.fixture
-def emulator_process(compiled, tmp_path):
+def emulator_process(compiled, tmp_path, device_kind):
     made = []
 
     def make(*args: str) -> EmulatorProcess:
-        ep = EmulatorProcess(list(args), tmp_path / f"emulator{len(made)}.json")
+        ep = EmulatorProcess(list(args), tmp_path / f"emulator{len(made)}.json", device_kind)
         made.append(ep)
         return ep
 
