@@ -117,6 +117,9 @@ int frank_decode_body(const uint8_t *body, size_t n) {
         for (ch = 0; ch < 5; ch++)
             if (!f64_usable(get_u64(body + HDR + 19 + 12 * ch))) return FRANK_V_MALFORMED;
     }
+    if (type == FRANK_COMMAND && plen > COMMAND_LEN &&
+        plen < COMMAND_LEN + 1u + 4u * (size_t)body[HDR + COMMAND_LEN])
+        return FRANK_V_MALFORMED; /* a horizon cut short is never used in part (§5) */
     return FRANK_V_GOOD;
 }
 
@@ -190,10 +193,12 @@ static void send(frank_dev *dev, uint8_t type, const uint8_t *payload, size_t pl
     dev->hal->send(dev->hal->ctx, dev->tx, n + 2);
 }
 
+static void clear_horizon(frank_dev *dev) { dev->n_entries = 0; dev->since = 0; }
+
 static void disarm(frank_dev *dev) {
     dev->armed = 0;
+    clear_horizon(dev);
     dev->setpoint[0] = dev->setpoint[1] = 0;
-    dev->horizon_n = dev->horizon_next = 0;
     apply(dev);
 }
 
@@ -203,15 +208,14 @@ static void latch_watchdog(frank_dev *dev) {
     disarm(dev);
 }
 
-/* The deadline runs from the last accepted COMMAND plus the ticks its horizon covers. */
+static uint32_t tick_us(const frank_dev *dev) { return 1000000u / dev->cfg.tick_rate_hz; }
+static uint32_t watchdog_us(const frank_dev *dev) { return (uint32_t)dev->cfg.watchdog_ms * 1000u; }
+
+/* Past the deadline: the modular difference read as signed, so a tick stamped with its nominal
+ * time just before a COMMAND accepted a little later is not 71 minutes of silence. */
 static void check_watchdog(frank_dev *dev, uint32_t now) {
-    uint32_t limit = (uint32_t)dev->cfg.watchdog_ms * 1000u, elapsed;
-    if (dev->armed && dev->horizon_n)
-        limit += (uint32_t)dev->horizon_n * (1000000u / dev->cfg.tick_rate_hz);
-    /* Modular difference read as signed: a tick stamped with its nominal time can come just
-     * after a COMMAND accepted a little later; that is not 71 minutes of silence. */
-    elapsed = now - dev->last_cmd_us;
-    if (dev->armed && elapsed < 0x80000000u && elapsed > limit) latch_watchdog(dev);
+    uint32_t past = now - dev->deadline_us;
+    if (dev->armed && past != 0 && past < 0x80000000u) latch_watchdog(dev);
 }
 
 void frank_trip_watchdog(frank_dev *dev) {
@@ -227,10 +231,16 @@ void frank_boot(frank_dev *dev) {
     dev->faults = FRANK_F_RESET; /* every boot reports itself until CLEAR_FAULT */
     dev->active_faults = 0;
     dev->setpoint[0] = dev->setpoint[1] = 0;
-    dev->horizon_n = dev->horizon_next = 0;
+    clear_horizon(dev);
     dev->last_cmd_us = dev->boot_us;
+    dev->deadline_us = dev->boot_us + watchdog_us(dev);
     dev->last_cmd_seq = 0;
     dev->tx_seq = 0;
+    dev->tick_n = 0;
+    {
+        unsigned j;
+        for (j = 0; j < FRANK_SEQ_RING; j++) dev->tel_seqs[j] = -1;
+    }
     frank_decoder_reset(&dev->dec);
     dev->rx_seq.has_last = 0;
     apply(dev);
@@ -255,6 +265,9 @@ static void ack(frank_dev *dev, uint8_t type, uint16_t seq, uint8_t status) {
     send(dev, FRANK_ACK, p, sizeof p);
 }
 
+/* What IDENT announces and the device plays: nothing for a device of minor version 0. */
+static uint8_t stored_horizon(const frank_dev *dev) { return dev->cfg.proto_minor >= 1 ? dev->cfg.horizon_max : 0; }
+
 static void ident(frank_dev *dev, uint32_t nonce) {
     const frank_config *c = &dev->cfg;
     uint8_t p[IDENT_LEN];
@@ -273,9 +286,9 @@ static void ident(frank_dev *dev, uint32_t nonce) {
         put_f64(p + 19 + 12 * ch, c->scale[ch].counts_per_unit);
         put_u32(p + 27 + 12 * ch, (uint32_t)c->scale[ch].offset);
     }
-    p[79] = c->horizon_max;
-    /* A 1.0 device sends the 1.0 layout; the extra byte only means something from 1.1 on. */
-    send(dev, FRANK_IDENT, p, (c->proto_major == 1 && c->proto_minor == 0) ? IDENT_LEN_1_0 : IDENT_LEN);
+    p[79] = stored_horizon(dev);
+    /* A device of minor version 0 sends the 1.0 layout. */
+    send(dev, FRANK_IDENT, p, c->proto_minor >= 1 ? IDENT_LEN : IDENT_LEN_1_0);
 }
 
 static int16_t clamp_mA(const frank_dev *dev, int16_t v) {
@@ -283,27 +296,65 @@ static int16_t clamp_mA(const frank_dev *dev, int16_t v) {
     return (int16_t)(v > lim ? lim : v < -lim ? -lim : v);
 }
 
+/* Ticks since the TELEMETRY answers_seq was sent, or -1 if not among the last FRANK_SEQ_RING. */
+static int32_t lag_of(const frank_dev *dev, uint16_t answers_seq) {
+    uint32_t j;
+    for (j = 0; j < FRANK_SEQ_RING; j++)
+        if (dev->tel_seqs[(dev->tick_n - j) % FRANK_SEQ_RING] == (int32_t)answers_seq) return (int32_t)j;
+    return -1;
+}
+
 static void on_command(frank_dev *dev, uint16_t seq, const uint8_t *p, size_t plen, uint32_t now) {
     size_t k, n = 0;
+    int32_t lag;
+    uint32_t h;
     check_watchdog(dev, now); /* a command arriving after the deadline must not move anything */
     dev->stats.commands_received++;
     dev->last_cmd_us = now;
     dev->last_cmd_seq = seq;
-    /* a newer command replaces the whole horizon of the previous one */
-    if (plen > COMMAND_LEN && dev->cfg.proto_minor >= 1) n = p[COMMAND_LEN];
-    if (n > dev->cfg.horizon_max) n = dev->cfg.horizon_max; /* the host never sends more; ignore extra */
-    if (n && plen < COMMAND_LEN + 1u + 4u * n) n = (plen - COMMAND_LEN - 1u) / 4u; /* only whole entries */
-    dev->horizon_next = 0;
-    if (!dev->armed) { dev->horizon_n = 0; return; }
+    dev->deadline_us = now + watchdog_us(dev);
+    if (!dev->armed) return; /* not stored: nothing from before an ARM is played after it */
+    if (plen > COMMAND_LEN) n = p[COMMAND_LEN]; /* complete: the decoder checked */
+    if (n > stored_horizon(dev)) n = stored_horizon(dev);
+    /* a newer command replaces the whole horizon of the previous one (§5a item 2) */
+    dev->entries[0][0] = clamp_mA(dev, get_i16(p));
+    dev->entries[0][1] = clamp_mA(dev, get_i16(p + 2));
     for (k = 0; k < n; k++) {
-        dev->horizon[k][0] = clamp_mA(dev, get_i16(p + COMMAND_LEN + 1 + 4 * k));
-        dev->horizon[k][1] = clamp_mA(dev, get_i16(p + COMMAND_LEN + 3 + 4 * k));
+        dev->entries[k + 1][0] = clamp_mA(dev, get_i16(p + COMMAND_LEN + 1 + 4 * k));
+        dev->entries[k + 1][1] = clamp_mA(dev, get_i16(p + COMMAND_LEN + 3 + 4 * k));
     }
-    dev->horizon_n = (uint8_t)n;
-    dev->setpoint[0] = clamp_mA(dev, get_i16(p));
-    dev->setpoint[1] = clamp_mA(dev, get_i16(p + 2));
+    dev->n_entries = (uint8_t)(n + 1);
+    h = (uint32_t)n;
+    lag = lag_of(dev, get_u16(p + 5));
+    if (lag < 0 || (uint32_t)lag > h) {
+        /* the whole horizon has passed: hold the last entry, deadline as in 1.0 (§5a item 4) */
+        dev->since = (uint8_t)(lag < 0 ? (int32_t)FRANK_SEQ_RING : lag);
+        dev->stats.expired_commands++;
+    } else {
+        dev->since = (uint8_t)lag;
+        dev->deadline_us += (h - (uint32_t)lag) * tick_us(dev);
+    }
+    if (lag != 0) dev->stats.late_commands++;
+    k = dev->since < h ? dev->since : h;
+    dev->setpoint[0] = dev->entries[k][0];
+    dev->setpoint[1] = dev->entries[k][1];
     dev->stats.commands_applied++;
     apply(dev);
+}
+
+/* At a tick: the next entry of the active command, the last one held (§5a item 2). */
+static void play_next(frank_dev *dev) {
+    uint32_t h, k;
+    if (!(dev->armed && dev->n_entries)) return;
+    h = (uint32_t)dev->n_entries - 1u;
+    if (dev->since < FRANK_SEQ_RING) dev->since++;
+    if (dev->since >= 2) { /* period since - 1 had no answer of its own */
+        if (dev->since <= h) dev->stats.horizon_ticks++;
+        else dev->stats.held_ticks++;
+    }
+    k = dev->since < h ? dev->since : h;
+    dev->setpoint[0] = dev->entries[k][0];
+    dev->setpoint[1] = dev->entries[k][1];
 }
 
 typedef struct { frank_dev *dev; uint32_t now; } rx_ctx;
@@ -342,9 +393,10 @@ static void on_frame(void *vctx, const uint8_t *body, size_t n, int verdict) {
         else {
             if (!dev->armed) {
                 dev->armed = 1;
+                clear_horizon(dev);
                 dev->setpoint[0] = dev->setpoint[1] = 0;
-                dev->horizon_n = dev->horizon_next = 0;
                 dev->last_cmd_us = rc->now; /* the host gets a full watchdog period for its first command */
+                dev->deadline_us = rc->now + watchdog_us(dev);
             }
             ack(dev, type, seq, FRANK_ACK_OK);
         }
@@ -375,8 +427,11 @@ void frank_tick(frank_dev *dev, int link_up) {
     frank_sample s;
     uint32_t now = now_us(dev);
     uint16_t active;
+    uint32_t slot;
     check_watchdog(dev, now);
     dev->stats.ticks++;
+    dev->tick_n++;
+    play_next(dev);
     memset(&s, 0, sizeof s);
     dev->hal->read_sensors(dev->hal->ctx, &s);
     active = (uint16_t)s.faults;
@@ -386,6 +441,8 @@ void frank_tick(frank_dev *dev, int link_up) {
     dev->faults |= active;
     if (dev->faults && dev->armed) disarm(dev);
     apply(dev);
+    slot = dev->tick_n % FRANK_SEQ_RING;
+    dev->tel_seqs[slot] = -1;
     if (link_up) {
         uint8_t p[TELEMETRY_LEN];
         uint8_t flags = (uint8_t)((dev->armed ? 1u : 0u) | (s.contact ? 2u : 0u) | (dev->session ? 4u : 0u));
@@ -401,6 +458,7 @@ void frank_tick(frank_dev *dev, int link_up) {
         put_u16(p + 29, dev->faults);
         put_u16(p + 31, dev->last_cmd_seq);
         put_u16(p + 33, (uint16_t)(dev->dec.crc_errors + dev->dec.malformed));
+        dev->tel_seqs[slot] = dev->tx_seq;
         send(dev, FRANK_TELEMETRY, p, sizeof p);
     }
 }

@@ -21,16 +21,19 @@
 #include <stdint.h>
 
 #define FRANK_PROTO_MAJOR 1
-#define FRANK_PROTO_MINOR 0
+#define FRANK_PROTO_MINOR 1
 
 /* docs/protocol.md §2 "Limits" */
 #define FRANK_MAX_BODY 255u
 #define FRANK_MAX_ENCODED 257u /* 255 + 255/254 + 1 */
 #define FRANK_TX_MAX (FRANK_MAX_ENCODED + 2u)
 
-/* Predicted setpoints a COMMAND may carry (protocol 1.1 command horizon); the device
- * announces its own limit in IDENT (frank_config.horizon_max <= FRANK_HORIZON_CAP). */
-#define FRANK_HORIZON_CAP 32u
+/* Predicted setpoints a COMMAND may carry (protocol 1.1 command horizon, docs/protocol.md
+ * §5a): (255 - 3 - 8 - 2) / 4. The device announces its own limit in IDENT
+ * (frank_config.horizon_max <= FRANK_HORIZON_CAP; RAM is 4 bytes per entry). */
+#define FRANK_HORIZON_CAP 60u
+/* Ticks of TELEMETRY seqs kept to align a late COMMAND (more than any horizon). */
+#define FRANK_SEQ_RING 64u
 
 enum frank_msg_type {
     FRANK_HELLO = 0x01,
@@ -119,7 +122,9 @@ typedef struct {
 
 typedef struct {
     uint32_t rx_unexpected, hellos, commands_received, commands_applied, watchdog_trips, ticks;
-    uint32_t horizon_played; /* ticks that played a predicted setpoint (1.1) */
+    /* 1.1: ticks that started without the answer to the previous TELEMETRY, played from the
+     * horizon / holding its last entry; COMMANDs accepted late / with their horizon passed */
+    uint32_t horizon_ticks, held_ticks, late_commands, expired_commands;
 } frank_stats;
 
 typedef struct {
@@ -130,17 +135,20 @@ typedef struct {
     frank_stats stats;
     uint32_t boot_us;
     uint32_t last_cmd_us;  /* when the last COMMAND was accepted */
+    uint32_t deadline_us;  /* the watchdog trips at the first check after this (§8, §5a item 3) */
+    uint32_t tick_n;       /* ticks since boot */
     uint16_t tx_seq;
     uint16_t last_cmd_seq;
     uint16_t faults;       /* latched */
     uint16_t active_faults;/* conditions seen at the last tick */
     uint8_t armed, session;
     int16_t setpoint[2];   /* applied now [mA] */
-    /* Command horizon (1.1): predicted setpoints of the last COMMAND, played one per tick
-     * after it while no newer COMMAND has arrived. */
-    int16_t horizon[FRANK_HORIZON_CAP][2];
-    uint8_t horizon_n;     /* predicted setpoints held */
-    uint8_t horizon_next;  /* index of the next one to play */
+    /* Command horizon (1.1, §5a): E[0..h] of the active command, clamped; since = ticks since
+     * the TELEMETRY it answers (its lag now, saturating at FRANK_SEQ_RING). n_entries = 0: none. */
+    int16_t entries[FRANK_HORIZON_CAP + 1u][2];
+    uint8_t n_entries;
+    uint8_t since;
+    int32_t tel_seqs[FRANK_SEQ_RING]; /* seq of the TELEMETRY sent at tick n (n mod 64), -1: none */
     uint8_t tx[FRANK_TX_MAX];
 } frank_dev;
 

@@ -58,8 +58,8 @@ void fp_trip_watchdog(fp_device *d) { frank_trip_watchdog(&d->dev); }
 enum {
     K_ARMED, K_SESSION, K_FAULTS, K_ACTIVE_FAULTS, K_SP_LEG, K_SP_HIP, K_LAST_CMD_US, K_LAST_CMD_SEQ, K_TX_SEQ,
     K_BOOT_US, K_RX_LOST, K_RX_REORDERED, K_RX_DISCONT, K_RX_UNEXPECTED, K_HELLOS, K_CMD_RECEIVED, K_CMD_APPLIED,
-    K_WATCHDOG_TRIPS, K_TICKS, K_CRC_ERRORS, K_MALFORMED, K_FRAMES, K_UNKNOWN, K_HORIZON_N, K_HORIZON_NEXT,
-    K_HORIZON_PLAYED
+    K_WATCHDOG_TRIPS, K_TICKS, K_CRC_ERRORS, K_MALFORMED, K_FRAMES, K_UNKNOWN, K_DEADLINE_US, K_TICK_N,
+    K_N_ENTRIES, K_SINCE, K_HORIZON_TICKS, K_HELD_TICKS, K_LATE_COMMANDS, K_EXPIRED_COMMANDS
 };
 
 int64_t fp_get(const fp_device *d, int key) {
@@ -88,9 +88,14 @@ int64_t fp_get(const fp_device *d, int key) {
     case K_MALFORMED: return v->dec.malformed;
     case K_FRAMES: return v->dec.frames;
     case K_UNKNOWN: return v->dec.unknown_type;
-    case K_HORIZON_N: return v->horizon_n;
-    case K_HORIZON_NEXT: return v->horizon_next;
-    case K_HORIZON_PLAYED: return v->stats.horizon_played;
+    case K_DEADLINE_US: return v->deadline_us;
+    case K_TICK_N: return v->tick_n;
+    case K_N_ENTRIES: return v->n_entries;
+    case K_SINCE: return v->since;
+    case K_HORIZON_TICKS: return v->stats.horizon_ticks;
+    case K_HELD_TICKS: return v->stats.held_ticks;
+    case K_LATE_COMMANDS: return v->stats.late_commands;
+    case K_EXPIRED_COMMANDS: return v->stats.expired_commands;
     default: return -1;
     }
 }

@@ -50,7 +50,8 @@ U32 = 1 << 32
 KEYS = ("armed", "session", "faults", "active_faults", "sp_leg", "sp_hip", "last_cmd_us", "last_cmd_seq", "tx_seq",
         "boot_us", "rx_lost", "rx_reordered", "rx_discontinuities", "rx_unexpected", "hellos", "commands_received",
         "commands_applied", "watchdog_trips", "ticks", "crc_errors", "malformed", "frames", "unknown_type",
-        "horizon_n", "horizon_next", "horizon_played")
+        "deadline_us", "tick_n", "n_entries", "since", "horizon_ticks", "held_ticks", "late_commands",
+        "expired_commands")
 K = {name: i for i, name in enumerate(KEYS)}
 
 
@@ -247,6 +248,29 @@ class CDevice:
         return self._get("tx_seq")
 
     @property
+    def tick_n(self) -> int:
+        return self._get("tick_n")
+
+    @property
+    def deadline_us(self) -> int:
+        """The watchdog deadline on the caller's clock (the firmware keeps it mod 2^32)."""
+        d = self._get("deadline_us")
+        return d + ((self._now - d + (1 << 31)) // U32) * U32  # the unwrapped value nearest to now
+
+    @property
+    def tick_us(self) -> int:
+        return 1_000_000 // self.config.tick_rate_hz
+
+    def ident(self, nonce: int = 0):
+        """The IDENT the firmware sends, as it sends it: a HELLO to a scratch copy, decoded."""
+        from .protocol import FrameDecoder, Hello, Ident, encode_frame
+
+        scratch = CDevice(_NullPlant(), self.config)
+        frames = FrameDecoder().feed(scratch.on_bytes(encode_frame(Hello(nonce=nonce), 0), 0))
+        (msg,) = [f.msg for f in frames if isinstance(f.msg, Ident)]
+        return msg
+
+    @property
     def watchdog_us(self) -> int:
         return self.config.watchdog_ms * 1000
 
@@ -256,7 +280,8 @@ class CDevice:
         return DeviceStats(
             rx_lost=g("rx_lost"), rx_reordered=g("rx_reordered"), rx_unexpected=g("rx_unexpected"),
             hellos=g("hellos"), commands_received=g("commands_received"), commands_applied=g("commands_applied"),
-            watchdog_trips=g("watchdog_trips"), resets=p.resets, ticks=g("ticks"), tx_frames=p.tx_frames,
+            watchdog_trips=g("watchdog_trips"), horizon_ticks=g("horizon_ticks"), held_ticks=g("held_ticks"),
+            late_commands=g("late_commands"), expired_commands=g("expired_commands"), resets=p.resets, ticks=g("ticks"), tx_frames=p.tx_frames,
             tx_bytes=p.tx_bytes, injected_tx_drops=p.injected_tx_drops,
             injected_tx_corruptions=p.injected_tx_corruptions, injected_rx_drops=p.injected_rx_drops,
             injected_rx_corruptions=p.injected_rx_corruptions, injected_tx_forgeries=p.injected_tx_forgeries)
@@ -327,10 +352,11 @@ class CDevice:
             self._lib.fp_rx(self._p, now_us % U32, data, len(data))
         return self._flush(now_us)
 
-    def tick(self, now_us: int) -> bytes:
+    def tick(self, now_us: int, send: bool = True) -> bytes:
+        """One firmware tick; ``send=False`` skips only its TELEMETRY (as DeviceProtocol.tick)."""
         out = self.service(now_us)
         self._now = now_us
-        link_up = not (self.stalled(now_us) or self.disconnected)
+        link_up = send and not (self.stalled(now_us) or self.disconnected)
         self._lib.fp_tick(self._p, now_us % U32, 1 if link_up else 0)
         return out + self._flush(now_us)
 
@@ -392,6 +418,17 @@ class CDevice:
         self._py.tx_frames += n
         self._py.tx_bytes += len(out)
         return out
+
+
+class _NullPlant:
+    def read_raw(self):
+        from .device import RawSample
+        from .protocol import EncoderCounts
+
+        return RawSample(EncoderCounts(0, 0, 0, 0, 0))
+
+    def apply_current(self, u_leg_A: float, u_hip_A: float) -> None:
+        pass
 
 
 class CFrameDecoder:

@@ -101,6 +101,49 @@ def test_c_device_answers_byte_for_byte_like_the_python_device(seed):
     assert py.stats.watchdog_trips > 0 and py.stats.injected_tx_forgeries > 0 and py.stats.injected_rx_drops > 0
 
 
+@pytest.mark.parametrize("seed", [0, 1])
+def test_c_device_plays_horizons_like_the_python_device(seed):
+    """A host that answers late, skips answers, sends horizons of random length (some longer
+    than horizon_max), re-arms after the watchdog: both devices apply the same
+    setpoint at every tick and agree on every horizon counter."""
+    from frankctl.hardware.cdevice import CDevice
+    from frankctl.hardware.protocol import Arm, ClearFault, Command, FrameDecoder, Hello, Telemetry, encode_frame
+
+    cfg = DeviceConfig(u_max_A=10.0, watchdog_ms=3, horizon_max=12)
+    pp, cp = FakePlant(), FakePlant()
+    py, c = DeviceProtocol(pp, cfg), CDevice(cp, cfg)
+    rng = random.Random(seed)
+    dec = FrameDecoder()
+    seq, now, tel = 500, 0, []
+
+    def both(wire: bytes, t: int, tick: bool = False) -> None:
+        a = py.tick(t) if tick else py.on_bytes(wire, t)
+        b = c.tick(t) if tick else c.on_bytes(wire, t)
+        assert a == b
+        tel.extend(f.seq for f in dec.feed(a) if isinstance(f.msg, Telemetry))
+        assert _state(py) == _state(c) and py.deadline_us == c.deadline_us and pp.u == cp.u
+
+    for _ in range(3000):
+        now += 1000
+        both(b"", now, tick=True)
+        if not py.armed:
+            for m in (Hello(nonce=1), ClearFault(), Arm()):
+                both(encode_frame(m, seq), now + 10)
+                seq += 1
+            continue
+        if rng.random() < 0.25:
+            continue  # no answer this tick: the horizon plays
+        k = tel[-1 - min(len(tel) - 1, rng.choice((0, 0, 0, 1, 2, 5, 20, 70)))]
+        n = rng.randrange(0, 20)
+        h = tuple((rng.randrange(-15000, 15000), rng.randrange(-15000, 15000)) for _ in range(n))
+        wire = encode_frame(Command(rng.randrange(-15000, 15000), rng.randrange(-15000, 15000), 0, k, h), seq)
+        seq += 1
+        both(wire, now + rng.randrange(1, 900))
+    st = py.stats
+    assert st.horizon_ticks > 100 and st.held_ticks > 10 and st.late_commands > 100 and st.expired_commands > 10
+    assert st.watchdog_trips > 5
+
+
 def test_watchdog_elapsed_is_signed(fake_plant):
     """A tick stamped with its nominal time just after a COMMAND accepted later (the real-time
     emulator does this) is not 71 minutes of silence: no trip."""
