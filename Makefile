@@ -11,7 +11,8 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare paper robustness clean-cache browser mutants figures
+.PHONY: setup demo test test-fast bench compare paper robustness clean-cache browser mutants figures \
+	firmware firmware-posix firmware-cortexm firmware-deps fuzz
 setup: $(STAMP)
 
 demo: $(STAMP)
@@ -76,3 +77,60 @@ bench: $(STAMP)
 
 clean-cache:
 	rm -rf $${XDG_CACHE_HOME:-$$HOME/.cache}/frankctl/numba
+
+# The reference firmware (firmware/, docs/firmware.md): the POSIX port `emulate --device c`
+# loads (compiled into the user cache, as on first use) and the bare-metal Cortex-M4F image,
+# whose sizes it prints. Host tools: `make firmware-deps` (root; .ci/run calls it).
+FW := firmware
+FWB := $(FW)/build
+FW_WARN := -std=c99 -Wall -Wextra -Werror -pedantic
+ARM_CC ?= arm-none-eabi-gcc
+ARM_FLAGS := -Os -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 -ffreestanding \
+	-ffunction-sections -fdata-sections
+firmware: firmware-posix firmware-cortexm
+
+firmware-posix: $(STAMP)
+	@echo "compiling firmware: POSIX port for the emulator (system gcc)"
+	@$(PY) -c "from frankctl.hardware.cdevice import build_library; print('  ', build_library())"
+
+firmware-cortexm:
+	@command -v $(ARM_CC) >/dev/null 2>&1 || { echo "make firmware: $(ARM_CC) not found (make firmware-deps installs it)" >&2; exit 1; }
+	@mkdir -p $(FWB)/cortexm
+	@echo "compiling firmware: Cortex-M4F bare metal ($(ARM_CC), freestanding, -nostdlib)"
+	@$(ARM_CC) $(FW_WARN) $(ARM_FLAGS) -c $(FW)/core/frank.c -o $(FWB)/cortexm/frank.o
+	@$(ARM_CC) $(FW_WARN) $(ARM_FLAGS) -nostdlib -Wl,--gc-sections -T $(FW)/cortexm/stm32f4.ld \
+		$(FW)/core/frank.c $(FW)/cortexm/board.c $(FW)/cortexm/startup.c -o $(FWB)/cortexm/frank.elf
+	@echo "sizes [bytes] (core: the portable protocol code; image: core + skeleton board + startup; frank_dev is the image's state):"
+	@arm-none-eabi-size $(FWB)/cortexm/frank.o $(FWB)/cortexm/frank.elf
+	@sz=$$(arm-none-eabi-nm -S $(FWB)/cortexm/frank.elf | awk '$$4 == "dev" {print $$2}'); \
+	  echo "frank_dev (the whole protocol state): $$((0x$$sz)) bytes of RAM"
+	@echo "core's external symbols: $$(arm-none-eabi-nm -u $(FWB)/cortexm/frank.o | awk '{print $$2}' | tr '\n' ' ')"
+
+# Debian packages the firmware build and its tests need (C compilers, the cross toolchain,
+# clang with libFuzzer). A no-op when they are installed; otherwise apt-get, as root.
+FW_PKGS := gcc gcc-arm-none-eabi libnewlib-arm-none-eabi clang
+firmware-deps:
+	@missing=""; \
+	command -v gcc >/dev/null 2>&1 || missing="$$missing gcc"; \
+	command -v arm-none-eabi-gcc >/dev/null 2>&1 || missing="$$missing gcc-arm-none-eabi libnewlib-arm-none-eabi"; \
+	command -v clang >/dev/null 2>&1 || missing="$$missing clang"; \
+	if [ -n "$$missing" ]; then \
+	  test "$$(id -u)" = 0 || { echo "make firmware-deps: needs root (apt-get install$$missing)" >&2; exit 1; }; \
+	  DEBIAN_FRONTEND=noninteractive apt-get update -q && \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -q $(FW_PKGS); \
+	fi
+	@command -v gcc arm-none-eabi-gcc clang
+
+# libFuzzer on the firmware's receive path (firmware/fuzz/fuzz_decoder.c) with ASan and UBSan,
+# seeded with frankctl.hardware.fuzz's streams; FUZZ_SECONDS of fuzzing (docs/firmware.md).
+FUZZ_SECONDS ?= 60
+fuzz: $(STAMP)
+	@mkdir -p $(FWB)/fuzz
+	@echo "compiling firmware: libFuzzer target (clang -fsanitize=fuzzer,address,undefined)"
+	@clang -std=c99 -g -O1 -Wall -Wextra -Werror -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
+		$(FW)/core/frank.c $(FW)/fuzz/fuzz_decoder.c -o $(FWB)/fuzz/fuzz_decoder
+	@$(PY) $(FW)/fuzz/make_corpus.py $(FWB)/fuzz/seeds
+	@rm -rf $(FWB)/fuzz/corpus && mkdir -p $(FWB)/fuzz/corpus
+	@echo "fuzzing for $(FUZZ_SECONDS) s"
+	@$(FWB)/fuzz/fuzz_decoder -max_total_time=$(FUZZ_SECONDS) -print_final_stats=1 $(FWB)/fuzz/corpus $(FWB)/fuzz/seeds 2>&1 \
+		| grep -E "^(fuzz_decoder:|stat::number_of_executed|stat::average_exec|==.*ERROR|SUMMARY)"
