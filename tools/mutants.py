@@ -38,6 +38,7 @@ FAST_TESTS = [
     "tests/hardware/test_hw_protocol.py", "tests/hardware/test_hw_device.py",
     "tests/hardware/test_hw_horizon_device.py",
     "tests/hardware/test_hw_safety.py",
+    "tests/hardware/test_hw_cdevice.py", "tests/hardware/test_hw_horizon_cdevice.py",
 ]
 
 REGENERATE = [sys.executable, "-m", "frankctl.model.derive"]
@@ -69,6 +70,8 @@ REF = "frankctl/planning/reference.py"
 SERVOS = "frankctl/control/servos.py"
 TD = "frankctl/control/touchdown.py"
 DEVICE = "frankctl/hardware/device.py"
+FIRMWARE = "firmware/core/frank.c"
+CDEV = "tests/hardware/test_hw_cdevice.py"
 ADAPT = "frankctl/control/adaptation.py"
 HOP = "frankctl/planning/hop.py"
 PLANNERS = "frankctl/experiments/planners.py"
@@ -163,6 +166,24 @@ MUTANTS: list[Mutant] = [
     M("device_horizon_not_aligned", "firmware plays a late COMMAND from its main setpoint, not from its lag",
       [(DEVICE, "            self._since = lag\n", "            self._since = 0\n")],
       ["tests/hardware/test_hw_horizon_device.py"]),
+    # --- the C reference firmware (docs/firmware.md); run as the C device of the same tests ------
+    M("firmware_watchdog_double", "C firmware watchdog trips a watchdog period late",
+      [(FIRMWARE, "uint32_t past = now - dev->deadline_us;", "uint32_t past = now - dev->deadline_us - watchdog_us(dev);")],
+      ["tests/hardware/test_hw_device.py", CDEV]),
+    M("firmware_leg_unclamped", "C firmware does not clamp the main leg setpoint to u_max",
+      [(FIRMWARE, "dev->entries[0][0] = clamp_mA(dev, get_i16(p));", "dev->entries[0][0] = get_i16(p);")],
+      ["tests/hardware/test_hw_device.py", CDEV]),
+    M("firmware_stale_command_applied", "C firmware acts on duplicate and reordered COMMANDs",
+      [(FIRMWARE, "if (d == 0 || d >= 65536 - 32) { s->reordered++; return SEQ_STALE; }",
+        "if (d == 0 || d >= 65536 - 32) { s->reordered++; return SEQ_NEW; }")],
+      ["tests/hardware/test_hw_device.py", CDEV]),
+    M("firmware_horizon_not_aligned", "C firmware plays a late COMMAND from its main setpoint, not from its lag",
+      [(FIRMWARE, "        dev->since = (uint8_t)lag;\n", "        dev->since = 0;\n")],
+      ["tests/hardware/test_hw_horizon_cdevice.py", CDEV]),
+    M("firmware_horizon_length_unchecked", "C decoder accepts a COMMAND whose horizon is cut short",
+      [(FIRMWARE, "        return FRANK_V_MALFORMED; /* a horizon cut short is never used in part (§5) */",
+        "        return FRANK_V_GOOD;")],
+      [CDEV]),
     # --- precision on an imperfect robot (docs/robustness.md) ---------------------------------
     M("kalman_beta_factor", "steady-state Kalman velocity gain with 2 in place of 4",
       [(EST, "beta = 2.0 * (2.0 - alpha) - 4.0 * math.sqrt(1.0 - alpha)",
@@ -187,7 +208,7 @@ MUTANTS: list[Mutant] = [
 # ------------------------------------------------------------------------------------------
 
 IGNORE = shutil.ignore_patterns(".git", ".venv", "results", "__pycache__", ".pytest_cache", "*.egg-info",
-                                "node_modules")
+                                "node_modules", "build")
 
 
 @dataclass

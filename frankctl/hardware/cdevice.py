@@ -102,14 +102,19 @@ def build_library(log=None) -> Path:
     out = cache_dir() / _source_hash() / "libfrank.so"
     if out.is_file():
         return out
-    cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
+    want = os.environ.get("CC")
+    cc = shutil.which(want) if want else (shutil.which("gcc") or shutil.which("cc"))
     if not cc:
-        raise FirmwareBuildError("--device c needs a C compiler (gcc or cc on PATH, or CC=...)")
+        raise FirmwareBuildError(f"C compiler {want!r} (CC) not found" if want else
+                                 "no C compiler: gcc or cc on PATH, or CC=... (make firmware-deps installs gcc)")
     (log or (lambda m: print(m, file=sys.stderr, flush=True)))(f"compiling firmware ({cc}) into {out.parent}")
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_suffix(f".{os.getpid()}.tmp")
     srcs = [str(FIRMWARE_DIR / s) for s in SOURCES if s.endswith(".c")]
-    res = subprocess.run([cc, *CFLAGS, "-o", str(tmp), *srcs], capture_output=True, text=True)
+    try:
+        res = subprocess.run([cc, *CFLAGS, "-o", str(tmp), *srcs], capture_output=True, text=True)
+    except OSError as e:
+        raise FirmwareBuildError(f"cannot run the C compiler {cc!r}: {e.strerror or e}") from None
     if res.returncode != 0:
         raise FirmwareBuildError(f"compiling firmware failed ({cc}): {res.stderr.strip()[:2000]}")
     os.replace(tmp, out)  # atomic: a concurrent build never loads half a file

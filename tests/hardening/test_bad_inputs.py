@@ -272,7 +272,7 @@ def test_unwritable_out_is_a_clean_error(scratch):
     (["--tcp", "99999"], "--tcp"), (["--tcp", "-1"], "--tcp"), (["--protocol-major", "300"], "--protocol-major"),
     (["--watchdog-ms", "0"], "--watchdog-ms"), (["--u-max", "nan"], "u_max"), (["--firmware", "1.2.999"], "--firmware"),
     (["--lockstep-watchdog-ms", "0"], "--lockstep-watchdog-ms"), (["--stats", "/"], "--stats"),
-    (["--stats", "/nonexistent/dir/s.json"], "--stats"),
+    (["--stats", "/nonexistent/dir/s.json"], "--stats"), (["--device", "rust"], "--device"),
 ])
 def test_emulate_options_out_of_range(scratch, args, needle):
     cwd, files, _ = scratch
@@ -280,6 +280,21 @@ def test_emulate_options_out_of_range(scratch, args, needle):
     assert r.exit_code == 2, r.output
     assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
     assert needle in r.output
+    assert not any(cwd.iterdir())
+
+
+def test_emulate_device_c_without_a_compiler_is_a_clean_error(scratch, monkeypatch, tmp_path):
+    from frankctl.hardware import cdevice
+
+    cwd, files, _ = scratch
+    monkeypatch.setattr(cdevice, "_lib", None)  # not the library an earlier test loaded
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))  # nothing cached: it must compile
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.delenv("FRANKCTL_FIRMWARE_LIB", raising=False)
+    r = runner.invoke(app, ["emulate", str(CONFIGS / "apex_height.yaml"), "--quiet", "--device", "c"])
+    assert r.exit_code == 2, r.output
+    assert "Traceback" not in r.output and isinstance(r.exception, SystemExit)
+    assert "--device c" in r.output and "no-such-cc" in r.output
     assert not any(cwd.iterdir())
 
 
