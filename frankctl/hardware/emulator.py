@@ -1,6 +1,8 @@
 """`frankctl emulate`: the simulated FRANK behind the device side of the serial protocol.
 
-The firmware logic is :class:`~frankctl.hardware.device.DeviceProtocol`, unchanged; the robot
+The firmware logic is :class:`~frankctl.hardware.device.DeviceProtocol`, unchanged, or with
+``device_kind="c"`` (``--device c``) the reference C firmware of ``firmware/`` through its POSIX
+port (:class:`~frankctl.hardware.cdevice.CDevice`, the same interface); the robot
 under it is the project's simulator (the plant pieces of :class:`~frankctl.sim.robot.SimRobot`:
 the config's plant parameters with their mismatch, its sensor noise, quantisation and delay, its
 ground), reached through the device's ``Plant`` interface. The link is a raw pseudo-terminal or
