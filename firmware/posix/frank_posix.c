@@ -59,8 +59,11 @@ enum {
     K_ARMED, K_SESSION, K_FAULTS, K_ACTIVE_FAULTS, K_SP_LEG, K_SP_HIP, K_LAST_CMD_US, K_LAST_CMD_SEQ, K_TX_SEQ,
     K_BOOT_US, K_RX_LOST, K_RX_REORDERED, K_RX_DISCONT, K_RX_UNEXPECTED, K_HELLOS, K_CMD_RECEIVED, K_CMD_APPLIED,
     K_WATCHDOG_TRIPS, K_TICKS, K_CRC_ERRORS, K_MALFORMED, K_FRAMES, K_UNKNOWN, K_DEADLINE_US, K_TICK_N,
-    K_N_ENTRIES, K_SINCE, K_HORIZON_TICKS, K_HELD_TICKS, K_LATE_COMMANDS, K_EXPIRED_COMMANDS
+    K_N_ENTRIES, K_SINCE, K_HORIZON_TICKS, K_HELD_TICKS, K_LATE_COMMANDS, K_EXPIRED_COMMANDS,
+    K_COUNT
 };
+
+int fp_key_count(void) { return K_COUNT; }
 
 int64_t fp_get(const fp_device *d, int key) {
     const frank_dev *v = &d->dev;
@@ -98,6 +101,12 @@ int64_t fp_get(const fp_device *d, int key) {
     case K_EXPIRED_COMMANDS: return v->stats.expired_commands;
     default: return -1;
     }
+}
+
+/* All of them in one call (the emulator reads the counters several times per tick). */
+void fp_get_all(const fp_device *d, int64_t *out, int n) {
+    int k;
+    for (k = 0; k < n; k++) out[k] = fp_get(d, k);
 }
 
 /* The decoder alone, for the verdict comparison with protocol.FrameDecoder. */

@@ -135,12 +135,15 @@ def load_library(log=None) -> ctypes.CDLL:
                                ("fp_decoder_counts", [vp, ctypes.POINTER(ctypes.c_uint32)])):
                 getattr(lib, name).argtypes = args
             lib.fp_get.argtypes = [vp, ctypes.c_int]
+            lib.fp_get_all.argtypes = [vp, ctypes.POINTER(ctypes.c_int64), ctypes.c_int]
             lib.fp_get.restype = ctypes.c_int64
             for name in ("fp_size", "fp_config_size", "fp_sample_size", "fp_decoder_size"):
                 getattr(lib, name).restype = sz
             lib.fp_decoder_feed.restype = sz
-            if lib.fp_config_size() != ctypes.sizeof(_Config) or lib.fp_sample_size() != ctypes.sizeof(_Sample):
-                raise FirmwareBuildError("firmware/posix and cdevice.py disagree on frank_config/frank_sample layout")
+            if lib.fp_config_size() != ctypes.sizeof(_Config) or lib.fp_sample_size() != ctypes.sizeof(_Sample) \
+                    or lib.fp_key_count() != len(KEYS):
+                raise FirmwareBuildError("firmware/posix and cdevice.py disagree on frank_config, frank_sample or "
+                                         "the fp_get keys")
             _lib = lib
         return _lib
 
@@ -175,6 +178,7 @@ class CDevice:
         self.disconnected = False
         self._py = DeviceStats()  # the rig's counters: resets, tx, injections
         self._now = now_us
+        self._all = (ctypes.c_int64 * len(KEYS))()
         self.decoder = _DecoderView(self)
         c = self.config
         cfg = _Config(device_id=c.device_id, fw_major=c.firmware[0], fw_minor=c.firmware[1], fw_patch=c.firmware[2],
@@ -281,7 +285,12 @@ class CDevice:
 
     @property
     def stats(self) -> DeviceStats:
-        g, p = self._get, self._py
+        self._lib.fp_get_all(self._p, self._all, len(KEYS))
+        v, p = self._all, self._py
+
+        def g(key: str) -> int:
+            return int(v[K[key]])
+
         return DeviceStats(
             rx_lost=g("rx_lost"), rx_reordered=g("rx_reordered"), rx_unexpected=g("rx_unexpected"),
             hellos=g("hellos"), commands_received=g("commands_received"), commands_applied=g("commands_applied"),
