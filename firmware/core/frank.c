@@ -347,11 +347,11 @@ static void play_next(frank_dev *dev) {
     uint32_t h, k;
     if (!(dev->armed && dev->n_entries)) return;
     h = (uint32_t)dev->n_entries - 1u;
-    if (dev->since < FRANK_SEQ_RING) dev->since++;
-    if (dev->since >= 2) { /* period since - 1 had no answer of its own */
+    if (dev->since >= 1) { /* the period that just ended got no answer of its own: entry since ran it */
         if (dev->since <= h) dev->stats.horizon_ticks++;
         else dev->stats.held_ticks++;
     }
+    if (dev->since < FRANK_SEQ_RING) dev->since++;
     k = dev->since < h ? dev->since : h;
     dev->setpoint[0] = dev->entries[k][0];
     dev->setpoint[1] = dev->entries[k][1];

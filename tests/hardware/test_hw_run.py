@@ -315,7 +315,8 @@ def test_lockstep_replays_the_simulators_sensor_noise(emulator, tmp_path):
 @pytest.mark.parametrize("clock", ["lockstep", "realtime"])
 def test_corrupted_and_dropped_frames_are_counted_and_survived(emulator, tmp_path, clock):
     cfg = hw_config("commands.hops=1")
-    faults = ["drop:0.01", "corrupt:0.01", "garbage:0.005", "corrupt-rx:0.005", "drop-rx:0.005"]
+    # corrupt-rx at 0.02: about 500 host frames in a hop, so at 0.005 one run in 12 saw none (e^-2.5)
+    faults = ["drop:0.01", "corrupt:0.01", "garbage:0.005", "corrupt-rx:0.02", "drop-rx:0.005"]
     # realtime: a watchdog that a loaded test machine cannot trip; lockstep: time only moves with commands
     em = emulator(cfg, clock=clock, faults=faults, device=DeviceConfig(watchdog_ms=500 if clock == "realtime" else 5))
     res = hw(cfg, em.url, tmp_path / clock, limits=relaxed(cfg))
