@@ -180,7 +180,7 @@ static uint32_t now_us(frank_dev *dev) { return dev->hal->micros(dev->hal->ctx);
 static void apply(frank_dev *dev) { dev->hal->set_currents(dev->hal->ctx, dev->setpoint[0], dev->setpoint[1]); }
 
 static void send(frank_dev *dev, uint8_t type, const uint8_t *payload, size_t plen) {
-    uint8_t body[HDR + 96 + CRCLEN];
+    uint8_t body[HDR + IDENT_LEN + CRCLEN]; /* IDENT is the longest payload the device sends */
     size_t n;
     body[0] = type;
     put_u16(body + 1, dev->tx_seq);
