@@ -8,6 +8,8 @@ the backend of a session that imports it.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 import re
 from dataclasses import dataclass, field
@@ -23,8 +25,8 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 from PIL import Image
 
-from .rundir import RunDir
-from .tables import mean_std, stance_mask
+from .rundir import RunDir, load_run
+from .tables import SAT_REL_TOL, mean_std, stance_mask
 
 PNG_DPI = 110
 STYLE = {
@@ -33,8 +35,49 @@ STYLE = {
     "grid.alpha": 0.3,
     "legend.fontsize": 8,
     "legend.framealpha": 0.8,
-    "pdf.fonttype": 42,  # TrueType in PDFs, so papers can edit the labels
+    "pdf.fonttype": 42,  # TrueType, embedded whole: papers can edit the labels, pdffonts says "emb yes"
+    "svg.fonttype": "none",  # text stays text in SVGs
 }
+
+
+@dataclass(frozen=True)
+class Preset:
+    """Figure size and resolution for one destination (``frankctl report --style``)."""
+
+    name: str
+    width_in: float  # every figure is this wide [in]
+    dpi: int  # of the PNG
+    font_size: float  # [pt]
+    height_scale: float  # heights are the screen layout's times this
+
+
+# IEEE: one column is 3.5 in (88.9 mm), two columns 7.16 in (181.9 mm); 8 pt is the smallest
+# size the template asks for in figures, 300 dpi its raster minimum.
+PRESETS = {
+    "screen": Preset("screen", 6.4, PNG_DPI, 9.0, 1.0),
+    "ieee-column": Preset("ieee-column", 3.5, 300, 7.0, 0.75),
+    "ieee-double": Preset("ieee-double", 7.16, 300, 8.0, 0.85),
+}
+FORMATS = ("png", "pdf", "svg")  # PNG is always written: the page shows it
+_preset: contextvars.ContextVar[Preset] = contextvars.ContextVar("preset", default=PRESETS["screen"])
+
+
+@contextlib.contextmanager
+def style(name: str = "screen"):
+    """Draw the figures made inside the block with preset ``name`` (a key of PRESETS)."""
+    if name not in PRESETS:
+        raise ValueError(f"style {name!r} is not one of {', '.join(PRESETS)}")
+    preset = PRESETS[name]
+    token = _preset.set(preset)
+    rc = {**STYLE, "font.size": preset.font_size, "legend.fontsize": preset.font_size - 1,
+          "axes.titlesize": preset.font_size, "figure.titlesize": preset.font_size + 1}
+    try:
+        with matplotlib.rc_context(rc):
+            yield preset
+    finally:
+        _preset.reset(token)
+
+
 COLORS = matplotlib.colormaps["tab10"].colors
 
 # Animation: sim time between frames and playback rate; 8 ms at 25 fps is 0.2x real time, slow
@@ -57,6 +100,7 @@ class FigureFile:
     caption: str
     run: str | None  # None for figures spanning all runs
     files: list[Path] = field(default_factory=list)
+    base: str = ""  # the figure's kind ("fig4_stance_tracking"), same for every run
 
     @property
     def image(self) -> Path:
@@ -78,19 +122,30 @@ class FigureSet:
 
 
 def _new_figure(nrows: int, ncols: int = 1, *, size: tuple[float, float], sharex=True):
-    fig = Figure(figsize=size, layout="constrained")
+    """A figure laid out for the screen at ``size`` [in], resized to the current preset's width."""
+    preset = _preset.get()
+    w, h = size
+    if preset.name != "screen":
+        h = max(1.6, h * preset.height_scale * (preset.width_in / 6.4) ** 0.5)
+        w = preset.width_in
+    fig = Figure(figsize=(w, h), layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(nrows, ncols, sharex=sharex, squeeze=False)
     return fig, axes
 
 
-def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
-    paths = [out_dir / f"{stem}.png", out_dir / f"{stem}.pdf"]
-    fig.savefig(paths[0], dpi=PNG_DPI)
-    # The PNG's draw already placed the axes (in figure fractions, so independent of dpi);
-    # freezing them spares the PDF a second constrained-layout solve, a third of its time.
-    fig.set_layout_engine("none")
-    fig.savefig(paths[1])
+def save_figure(fig: Figure, out_dir: Path, stem: str, fmt: str = "pdf") -> list[Path]:
+    """PNG (for the page) plus ``fmt`` if it is "pdf" or "svg"; returns the paths written."""
+    if fmt not in FORMATS:
+        raise ValueError(f"format {fmt!r} is not one of {', '.join(FORMATS)}")
+    paths = [out_dir / f"{stem}.png"]
+    fig.savefig(paths[0], dpi=_preset.get().dpi)
+    if fmt != "png":
+        paths.append(out_dir / f"{stem}.{fmt}")
+        # The PNG's draw already placed the axes (in figure fractions, so independent of dpi);
+        # freezing them spares the vector file a second constrained-layout solve.
+        fig.set_layout_engine("none")
+        fig.savefig(paths[1])
     return paths
 
 
@@ -180,19 +235,33 @@ def _thin(values: np.ndarray) -> np.ndarray:
 # --- Fig. 4: stance tracking ----------------------------------------------------------------
 
 
+def _any_finite(table, name: str, rows: np.ndarray | None = None) -> bool:
+    if name not in table:
+        return False
+    v = table[name] if rows is None else table[name][rows]
+    return bool(np.any(np.isfinite(v)))
+
+
 def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
-    _require(run.trace, ("t", "step", "phase", "L", "L_ref"), "trace.csv")
+    _require(run.trace, ("t", "step", "phase", "L"), "trace.csv")
     if not hops:
         raise Skip("no hops with stance ticks in trace.csv")
     tr = run.trace
-    panels = [("L", "L_ref", r"$L$ [m]")]
-    # PFL tracks to well under a millimetre, where L and L_ref overlap: show the error itself.
-    panels.append(("L_err_mm", None, r"$L - L_{ref}$ [mm]"))
-    if "Ld" in tr or "Ld_ref" in tr:
-        panels.append(("Ld", "Ld_ref", r"$\dot L$ [m/s]"))
-    if "Ldd" in tr or "Ldd_ref" in tr:
-        panels.append(("Ldd", "Ldd_ref", r"$\ddot L$ [m/s$^2$]"))
-    if "La" in tr:
+    stance_rows = np.concatenate([_stance_rows(run, h) for h in hops])
+    has_ref = _any_finite(tr, "L_ref", stance_rows)
+    # (column, reference column or None, y label); a panel whose data is all NaN in the drawn
+    # stances (the baseline has no reference and no model L̈) is left out, not drawn empty.
+    panels = [("L", "L_ref" if has_ref else None, r"$L$ [m]")]
+    if has_ref:
+        # PFL tracks to well under a millimetre, where L and L_ref overlap: show the error itself.
+        panels.append(("L_err_mm", None, r"$L - L_{ref}$ [mm]"))
+    if _any_finite(tr, "Ld", stance_rows):
+        panels.append(("Ld", "Ld_ref" if _any_finite(tr, "Ld_ref", stance_rows) else None,
+                       r"$\dot L$ [m/s]"))
+    if _any_finite(tr, "Ldd", stance_rows) or _any_finite(tr, "Ldd_ref", stance_rows):
+        panels.append(("Ldd", "Ldd_ref" if _any_finite(tr, "Ldd_ref", stance_rows) else None,
+                       r"$\ddot L$ [m/s$^2$]"))
+    if _any_finite(tr, "La", stance_rows):
         panels.append(("La", None, r"$L_a$ [m]"))
     fig, axes = _new_figure(len(panels), size=(6.4, 1.7 * len(panels) + 0.6))
     for k, hop in enumerate(hops):
@@ -206,18 +275,36 @@ def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
                 ax.plot(t, 1e3 * (tr["L"][rows] - tr["L_ref"][rows]), color=color, lw=1.2)
             elif actual in tr:
                 ax.plot(t, tr[actual][rows], color=color, lw=1.4, label=f"hop {hop}")
-            if ref is not None and ref in tr:
+            if ref is not None:
                 ax.plot(t, tr[ref][rows], color=color, lw=1.0, ls="--")
     for ax, (_, ref, ylabel) in zip(axes[:, 0], panels):
         ax.set_ylabel(ylabel)
-    _style_legend(axes[0, 0], [_ACT_STYLE, _REF_STYLE], loc="best", ncol=2)
+    actual = Line2D([], [], color="0.3", ls="-", label="actual: plant truth")
+    extra = [actual, _REF_STYLE] if has_ref else [actual]
+    _style_legend(axes[0, 0], extra, loc="best", ncol=2)
     axes[-1, 0].set_xlabel("time since touch-down [s]")
-    if any(p[0] == "Ldd" for p in panels):
-        i = [p[0] for p in panels].index("Ldd")
-        axes[i, 0].set_title(r"$\ddot L$ from the controller's model on its estimated state",
-                             fontsize=8, loc="left")
+    names = [p[0] for p in panels]
+    if "Ldd" in names:
+        axes[names.index("Ldd"), 0].set_title(
+            r"$\ddot L$: the controller's model on its estimated state (not plant truth)",
+            fontsize="small", loc="left")
+    if not has_ref:
+        axes[0, 0].set_title(f"{run.controller_kind or 'this'} controller: no stance reference "
+                             f"to track", fontsize="small", loc="left")
     fig.suptitle(f"Stance tracking (Fig. 4): {run.label}")
     return fig
+
+
+def stance_tracking_caption(run: RunDir, hops: Sequence[int]) -> str:
+    tr = run.trace
+    if tr is not None and _any_finite(tr, "L_ref"):
+        return (f"Leg length L, its rate L̇ (solid: plant truth from trace.csv) against the "
+                f"references L_ref, L̇_ref, L̈_ref (dashed), the tracking error L − L_ref, the "
+                f"controller's model L̈ on its estimated state, and the SEA position L_a, in "
+                f"stance of hops {_list(hops)}.")
+    return (f"Leg length L, its rate L̇ and the SEA position L_a (plant truth from trace.csv) in "
+            f"stance of hops {_list(hops)}. This controller plans no stance trajectory, so there "
+            f"is no reference to draw.")
 
 
 # --- Fig. 5: apex tracking ------------------------------------------------------------------
@@ -240,7 +327,6 @@ def apex_tracking(run: RunDir) -> Figure:
     ax = axes[0, 0]
     ax.step(step, st["h_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $h_{cmd}$")
     ax.plot(step, st["h_apex"], "o", color=COLORS[0], ms=4, label=r"achieved $h_{apex}$")
-    ax.fill_between(step, st["h_cmd"], st["h_apex"], step="mid", color=COLORS[0], alpha=0.2)
     ax.set_ylabel("apex height [m]")
     _mark_clamped(axes[:, 0], st)
     ax.legend(**_ABOVE)
@@ -253,13 +339,13 @@ def apex_tracking(run: RunDir) -> Figure:
         mean, std = mean_std(err)
         if math.isfinite(mean):
             ax.axhspan(max(mean - std, 0.0), mean + std, color=COLORS[1], alpha=0.25, zorder=0,
-                       label=f"mean ± std = {mean:.2f} ± {std:.2f} %")
+                       label=f"mean ± std = {mean:.2g} ± {std:.2g} %")
             ax.axhline(mean, color=COLORS[1], lw=1.0, zorder=3)
         ax.set_ylabel("apex error [% of\n$h_{cmd} - L_0 -$ ground]")
         ax.legend(**_ABOVE)
     if has_xd:
         ax = axes[i, 0]
-        if "xdot_cmd" in st:
+        if "xdot_cmd" in st and np.any(np.isfinite(st["xdot_cmd"])):
             ax.step(step, st["xdot_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $\dot x$")
         ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=3, lw=1.0, label=r"achieved $\dot x$")
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
@@ -315,13 +401,40 @@ def adaptation(run: RunDir) -> Figure:
 
 # --- Fig. 6: actuator profile ---------------------------------------------------------------
 
+HOLD_SPEED_M_S = 1e-4  # |dL_lin/dt| below this is the hold at L_a0 (the moves run at ~0.5 m/s)
+
+
+def policy_marks(t: np.ndarray, la_ref: np.ndarray) -> tuple[float, float] | None:
+    """(L_a0 [m], t_s [s]) of a planned profile: the hold before its last move, as in eq. 8.
+
+    L_lin moves to L_a0, holds, and from t_s moves towards a travel limit; the corners are
+    rounded, so the hold is found as the last run of ticks where the profile does not move
+    that is followed by a move. None when the profile has no such hold (no thrust).
+    """
+    ok = np.isfinite(la_ref)
+    t, la = t[ok], la_ref[ok]
+    if t.size < 3:
+        return None
+    speed = np.abs(np.diff(la) / np.diff(t))
+    hold = speed < HOLD_SPEED_M_S
+    moving_after = np.flatnonzero(~hold)
+    if not hold.any() or moving_after.size == 0:
+        return None
+    last_hold = np.flatnonzero(hold & (np.arange(hold.size) < moving_after[-1]))
+    if last_hold.size == 0:
+        return None
+    end = last_hold[-1]
+    return float(la[end]), float(t[end])
+
 
 def actuator_profile(run: RunDir, hops: list[int]) -> Figure:
-    _require(run.trace, ("t", "step", "phase", "La", "La_ref"), "trace.csv")
+    _require(run.trace, ("t", "step", "phase", "La"), "trace.csv")
     if not hops:
         raise Skip("no hops with stance ticks in trace.csv")
-    fig, axes = _new_figure(1, size=(6.4, 3.2))
+    has_plan = _any_finite(run.trace, "La_ref", np.concatenate([_stance_rows(run, h) for h in hops]))
+    fig, axes = _new_figure(1, size=(6.4, 3.4))
     ax = axes[0, 0]
+    marks = []
     for k, hop in enumerate(hops):
         rows = _stance_rows(run, hop)
         if rows.size == 0:
@@ -329,14 +442,44 @@ def actuator_profile(run: RunDir, hops: list[int]) -> Figure:
         t = _time_since_td(run, hop, rows)
         color = COLORS[k % len(COLORS)]
         ax.plot(t, run.trace["La"][rows], color=color, lw=1.4, label=f"hop {hop}")
-        ax.plot(t, run.trace["La_ref"][rows], color=color, lw=1.2, ls=":")
-    _style_legend(ax, [Line2D([], [], color="0.3", label=r"actual $L_a$"),
-                       Line2D([], [], color="0.3", ls=":", label=r"planned $L_{lin}(t)$")],
-                  loc="best")
+        if has_plan:
+            la_ref = run.trace["La_ref"][rows]
+            ax.plot(t, la_ref, color=color, lw=1.2, ls=":")
+            m = policy_marks(t, la_ref)
+            if m is not None:
+                la0, ts = m
+                ax.plot([t[0], ts], [la0, la0], color=color, lw=0.8, ls="-.", alpha=0.8)
+                ax.axvline(ts, color=color, lw=0.8, ls="-.", alpha=0.8)
+                marks.append(f"hop {hop}: $L_{{a0}}$ = {la0:.3f} m, $t_s$ = {ts:.3f} s")
+    extra = [Line2D([], [], color="0.3", label=r"actual $L_a$ (plant truth)")]
+    if has_plan:
+        extra.append(Line2D([], [], color="0.3", ls=":", label=r"planned $L_{lin}(t)$"))
+        if marks:
+            extra.append(Line2D([], [], color="0.3", ls="-.", lw=0.8,
+                                label=r"$L_{a0}$ and $t_s$ of the plan"))
+    _style_legend(ax, extra, loc="upper left", fontsize="small")
+    if marks:
+        ax.text(0.99, 0.03, "\n".join(marks), transform=ax.transAxes, ha="right", va="bottom",
+                fontsize="x-small", bbox=dict(fc="white", ec="0.8", alpha=0.85))
+    if not has_plan:
+        ax.set_title(f"{run.controller_kind or 'this'} controller: no planned profile",
+                     fontsize="small", loc="left")
     ax.set_xlabel("time since touch-down [s]")
     ax.set_ylabel(r"SEA position $L_a$ [m]")
     fig.suptitle(f"Actuator profile against actual $L_a$ (Fig. 6): {run.label}")
     return fig
+
+
+def actuator_profile_caption(run: RunDir, hops: Sequence[int]) -> str:
+    if run.trace is not None and _any_finite(run.trace, "La_ref"):
+        return (f"Planned actuator profile L_lin(t) (La_ref, dotted) against the actual SEA "
+                f"position L_a (solid), hops {_list(hops)}. L_lin is the paper's eq. 8 policy: to "
+                f"L_a0 at full speed, hold, from t_s at full speed towards a travel limit; its "
+                f"corners are rounded by constant accelerations (a sharp corner is a jump in the "
+                f"reference's jerk), which is why it looks smooth. Dash-dotted: each plan's L_a0 "
+                f"and t_s (the paper's example: L_a0 = 0.03 m, t_s = 0.118 s).")
+    return (f"Actual SEA position L_a in stance of hops {_list(hops)}. This controller plans no "
+            f"actuator profile, so there is no L_lin(t) to compare with.")
 
 
 # --- Fig. 7: step lengths -------------------------------------------------------------------
@@ -348,71 +491,158 @@ def step_lengths(run: RunDir) -> Figure:
     _require(run.steps, ("step", "step_length_cmd", "step_length"), "steps.csv")
     st = run.steps
     step = st["step"]
-    fig, axes = _new_figure(1, size=(6.4, 3.2))
+    # A step length needs the previous foothold: step 0 (NaN) is undefined, neither met nor
+    # infeasible, and is left out of every series.
+    defined = np.isfinite(st["step_length"])
+    has_err = "step_length_error" in st and np.any(np.isfinite(st["step_length_error"]))
+    fig, axes = _new_figure(1 + has_err, size=(6.4, 3.0 + 2.0 * has_err))
     ax = axes[0, 0]
-    ax.step(step, st["step_length_cmd"], where="mid", color="k", lw=1.2, label="commanded")
+    cmd = np.where(defined, st["step_length_cmd"], np.nan)
+    ax.step(step, cmd, where="mid", color="k", lw=1.2, label="commanded $S_{ref}$")
     if "step_length_pred" in st:
         ax.plot(step, st["step_length_pred"], "x", color=COLORS[1], ms=6,
                 label="optimizer solution")
-    ax.plot(step, st["step_length"], "o", color=COLORS[0], ms=4, mfc="none", label="achieved")
+    ax.plot(step, st["step_length"], "o", color=COLORS[0], ms=4, mfc="none", label="achieved $S$")
+    infeasible = np.zeros(step.size, dtype=bool)
     if "feasible" in st:
-        # only commands the planner judged infeasible; the first step has no plan (NaN)
-        infeasible = st["feasible"] == 0
-        for s in step[infeasible]:
-            ax.axvspan(s - 0.5, s + 0.5, color="0.5", alpha=0.2, lw=0)
+        # only commands the planner judged infeasible (feasible == 0); NaN is "no plan"
+        infeasible = defined & (st["feasible"] == 0)
+        for a in axes[:, 0]:
+            for s in step[infeasible]:
+                a.axvspan(s - 0.5, s + 0.5, color="0.5", alpha=0.2, lw=0)
         if infeasible.any():
             ax.plot([], [], "s", color="0.5", alpha=0.4, label="infeasible command")
-    ax.set_xlabel("step")
     ax.set_ylabel("step length $S$ [m]")
-    ax.legend(loc="best")
+    ax.legend(**{**_ABOVE, "ncol": 4})
+    if has_err:
+        ax = axes[1, 0]
+        err_um = 1e6 * st["step_length_error"]
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.plot(step, err_um, "o-", color=COLORS[0], ms=3, lw=0.8, label="achieved − commanded")
+        if "step_length_pred" in st:
+            ax.plot(step, 1e6 * (st["step_length_pred"] - st["step_length_cmd"]), "x",
+                    color=COLORS[1], ms=5, label="optimizer − commanded")
+        ok = defined & ~infeasible
+        mean, std = mean_std(err_um[ok])
+        if math.isfinite(mean):
+            ax.axhspan(mean - std, mean + std, color=COLORS[0], alpha=0.15, lw=0,
+                       label=f"mean ± std (feasible) = {mean:.0f} ± {std:.0f} µm")
+        ax.set_ylabel("step-length error [µm]")
+        ax.legend(**{**_ABOVE, "ncol": 3})
+    axes[-1, 0].set_xlabel("step")
+    first = int(step[0]) if step.size else 0
+    if step.size and not defined[0]:
+        axes[0, 0].annotate(f"step {first}: no previous foothold", (step[0], np.nanmin(cmd)),
+                            fontsize="x-small", color="0.4", va="top")
     fig.suptitle(f"Step lengths (Fig. 7): {run.label}")
     return fig
 
 
-# --- Fig. 2: controllers compared -----------------------------------------------------------
+# --- Fig. 2: runs compared ------------------------------------------------------------------
+
+VERTICAL_XDOT_M_S = 0.05  # an apex speed command below this is vertical hopping (Fig. 2, top)
+LOG_FLOOR_PCT = 1e-3  # apex errors below this sit on the log axis' floor
+
+
+def _xdot_command(run: RunDir) -> float:
+    st = run.steps
+    if "xdot_cmd" in st and np.any(np.isfinite(st["xdot_cmd"])):
+        return float(np.nanmedian(st["xdot_cmd"]))
+    td = run.config.get("touchdown") if isinstance(run.config, dict) else None
+    try:
+        return float(td.get("xdot_r")) if isinstance(td, dict) else math.nan
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def comparison_title(runs: Sequence[RunDir]) -> str:
+    """What the compared runs differ in: controllers, sim against hardware, or other settings."""
+    controllers = {r.controller_kind for r in runs}
+    sources = {r.source for r in runs}
+    if len(controllers) > 1:
+        return "controllers compared"
+    what = next(iter(controllers)) or "one controller"
+    if len(sources) > 1:
+        return f"simulation against hardware, {what}"
+    return f"runs of {what} compared"
 
 
 def apex_comparison(runs: Sequence[RunDir]) -> Figure:
-    usable = [r for r in runs if r.steps is not None and r.steps.has("step", "h_apex")]
+    usable = [r for r in runs if r.steps is not None and r.steps.has("step", "h_apex")
+              and np.any(np.isfinite(r.steps["h_apex"]))]
     if len(usable) < 2:
         raise Skip("needs two or more runs with h_apex in steps.csv")
     has_err = any("apex_error_pct" in r.steps for r in usable)
+    # Paper Fig. 2: vertical hopping and forward motion side by side, when both are here.
+    xdot = {r.name: _xdot_command(r) for r in usable}
+    groups = [("vertical hopping", [r for r in usable if abs(xdot[r.name]) < VERTICAL_XDOT_M_S]),
+              ("forward motion", [r for r in usable if not abs(xdot[r.name]) < VERTICAL_XDOT_M_S])]
+    groups = [g for g in groups if g[1]]
     n = 1 + has_err
-    fig, axes = _new_figure(n, size=(6.4, 2.3 * n + 0.5 + 0.22 * (len(usable) + 1)))
-    ax = axes[0, 0]
-    drawn_cmd: list[np.ndarray] = []
+    ncol = len(groups)
+    fig, axes = _new_figure(n, ncol, size=(6.4 if ncol == 1 else 9.0,
+                                           2.4 * n + 0.5 + 0.2 * (len(usable) + 1)))
+    colors = {r.name: COLORS[k % len(COLORS)] for k, r in enumerate(usable)}
     handles, labels = [], []
-    for k, run in enumerate(usable):
-        st, color = run.steps, COLORS[k % len(COLORS)]
-        if "h_cmd" in st and not any(
-            c.shape == st["h_cmd"].shape and np.allclose(c, st["h_cmd"], equal_nan=True)
-            for c in drawn_cmd
-        ):
-            # Runs sharing a command sequence get one commanded line, so differences stand out.
-            (line,) = ax.step(st["step"], st["h_cmd"], where="mid", color="k", lw=1.0,
-                              ls="-" if not drawn_cmd else ":")
+    for c, (title, group) in enumerate(groups):
+        ax = axes[0, c]
+        drawn_cmd: list[np.ndarray] = []
+        for run in group:
+            st, color = run.steps, colors[run.name]
+            if "h_cmd" in st and not any(
+                cm.shape == st["h_cmd"].shape and np.allclose(cm, st["h_cmd"], equal_nan=True)
+                for cm in drawn_cmd
+            ):
+                # Runs sharing a command sequence get one commanded line, so differences stand out.
+                (line,) = ax.step(st["step"], st["h_cmd"], where="mid", color="k", lw=1.0,
+                                  ls="-" if not drawn_cmd else ":")
+                lab = "commanded $h_{cmd}$" if not drawn_cmd else f"commanded ({run.name})"
+                if lab not in labels:
+                    handles.append(line)
+                    labels.append(lab)
+                drawn_cmd.append(st["h_cmd"])
+            (line,) = ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=3, lw=0.8)
+            label = run.label
+            if "apex_error_pct" in st:
+                mean, std = mean_std(st["apex_error_pct"])
+                if math.isfinite(mean):
+                    label += f": apex error {mean:.2g} ± {std:.2g} %"
+                axes[1, c].plot(st["step"], np.maximum(st["apex_error_pct"], LOG_FLOOR_PCT),
+                                "o-", color=color, ms=3, lw=0.8)
             handles.append(line)
-            labels.append("commanded" if not drawn_cmd else f"commanded ({run.name})")
-            drawn_cmd.append(st["h_cmd"])
-        (line,) = ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=3, lw=0.8)
-        label = run.label
-        if "apex_error_pct" in st:
-            mean, std = mean_std(st["apex_error_pct"])
-            if math.isfinite(mean):
-                label += f": apex error {mean:.2f} ± {std:.2f} %"
-        if has_err and "apex_error_pct" in st:
-            axes[1, 0].plot(st["step"], st["apex_error_pct"], "o-", color=color, ms=3, lw=0.8)
-        handles.append(line)
-        labels.append(label)
-    ax.set_ylabel("apex height [m]")
+            labels.append(label)
+        v = np.nanmedian([xdot[r.name] for r in group])
+        ax.set_title(f"{title}" + (f", $\\dot x_{{cmd}}$ = {v:.2g} m/s" if math.isfinite(v) else ""),
+                     fontsize="small")
+        if c == 0:
+            ax.set_ylabel("apex height [m]")
+        if has_err:
+            # PFL's errors are hundredths of a percent, the baseline's tens: only a log axis
+            # shows both.
+            axes[1, c].set_yscale("log")
+            if c == 0:
+                axes[1, c].set_ylabel("apex error [% of\n$h_{cmd} - L_0 -$ ground], log")
+        axes[-1, c].set_xlabel("step")
     if has_err:
-        axes[1, 0].set_ylabel("apex error [%]")
-        axes[1, 0].set_ylim(bottom=0)
-    axes[-1, 0].set_xlabel("step")
+        lo = min(a.get_ylim()[0] for a in axes[1, :])
+        hi = max(a.get_ylim()[1] for a in axes[1, :])
+        for a in axes[1, :]:
+            a.set_ylim(lo, hi)
     # Below the axes: run names are long, and inside they would hide the data.
-    fig.legend(handles, labels, loc="outside lower center", ncol=1)
-    fig.suptitle("Apex height and error per step, controllers compared (Fig. 2)")
+    fig.legend(handles, labels, loc="outside lower center", ncol=1 if ncol == 1 else 2)
+    fig.suptitle(f"Apex height and error per step, {comparison_title(usable)} (Fig. 2)")
     return fig
+
+
+def apex_comparison_caption(runs: Sequence[RunDir]) -> str:
+    usable = [r for r in runs if r.steps is not None and r.steps.has("step", "h_apex")]
+    vertical = any(abs(_xdot_command(r)) < VERTICAL_XDOT_M_S for r in usable)
+    note = "" if vertical else (
+        " The paper's top panel, vertical hopping, needs a run with no forward speed "
+        "(`--set touchdown.xdot_r=0 --set initial.xdot=0`); none is among these runs.")
+    return (f"Achieved apex height and apex error per step, {comparison_title(usable)}; errors on "
+            f"a log axis (floor {LOG_FLOOR_PCT:g} %), the legend gives each run's mean ± std."
+            + note)
 
 
 # --- phase portraits ------------------------------------------------------------------------
@@ -463,21 +693,92 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
 # --- current use ----------------------------------------------------------------------------
 
 
-def current_use(run: RunDir) -> Figure:
+def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
+    """Where in stance |u_leg| sits at the limit, and for how long per hop.
+
+    Top: |u_leg| against time since touch-down for every stance (grey), ``hops`` in colour,
+    saturated ticks in red. Bottom: the time at the limit per hop [ms]. Without the trace's
+    currents, the per-hop saturated share from steps.csv.
+    """
     st = run.steps
     _require(st, ("step",), "steps.csv")
+    tr = run.trace
+    u_max = run.u_max
+    stance = stance_mask(run)
+    if tr is None or stance is None or not tr.has("t", "step", "u_leg") or u_max is None \
+            or not stance.any():
+        return _current_use_steps(run)
+    step_col = tr["step"]
+    t_td = {}
+    if st.has("step", "t_td"):
+        t_td = {int(s): float(t) for s, t in zip(st["step"], st["t_td"]) if np.isfinite(t)}
+    fig, axes = _new_figure(2, size=(6.4, 5.0), sharex=False)
+    ax, ax_dur = axes[0, 0], axes[1, 0]
+    hop_ids = sorted({int(s) for s in step_col[stance][np.isfinite(step_col[stance])]})
+    sat_ms = []
+    dt = float(np.median(np.diff(tr["t"]))) if tr.n_rows > 1 else 0.001
+    chosen = set(hops or [])
+    bundle_t, bundle_u, sat_t, sat_u = [], [], [], []
+    where_sat = []
+    for hop in hop_ids:
+        rows = np.flatnonzero(stance & (step_col == hop))
+        t = tr["t"][rows] - t_td.get(hop, tr["t"][rows[0]])
+        u = np.abs(tr["u_leg"][rows])
+        sat = u >= u_max * (1.0 - SAT_REL_TOL)
+        sat_ms.append(1e3 * dt * int(sat.sum()))
+        bundle_t += [t, [np.nan]]
+        bundle_u += [u, [np.nan]]
+        sat_t.append(t[sat])
+        sat_u.append(u[sat])
+        if sat.any():
+            where_sat.append(t[sat])
+    ax.plot(np.concatenate(bundle_t), np.concatenate(bundle_u), color="0.7", lw=0.6,
+            label="every stance")
+    for k, hop in enumerate(h for h in hop_ids if h in chosen):
+        rows = np.flatnonzero(stance & (step_col == hop))
+        t = tr["t"][rows] - t_td.get(hop, tr["t"][rows[0]])
+        ax.plot(t, np.abs(tr["u_leg"][rows]), color=COLORS[k % len(COLORS)], lw=1.1,
+                label=f"hop {hop}")
+    if any(s.size for s in sat_t):
+        ax.plot(np.concatenate(sat_t), np.concatenate(sat_u), "|", color="r", ms=8,
+                label="at the limit")
+    ax.axhline(u_max, color="r", lw=1.0, ls="--", label=f"$u_{{max}}$ = {u_max:g} A")
+    ax.set_xlabel("time since touch-down [s]")
+    ax.set_ylabel(r"$|u_{leg}|$ in stance [A]")
+    ax.set_ylim(0, u_max * 1.12)
+    ax.legend(**{**_ABOVE, "ncol": 3})
+    sat_ms = np.array(sat_ms)
+    ax_dur.bar(hop_ids, sat_ms, color=COLORS[3], width=0.7)
+    ax_dur.set_xlabel("step")
+    ax_dur.set_ylabel("time at the limit\nper stance [ms]")
+    ax_dur.set_ylim(bottom=0, top=max(1.0, float(sat_ms.max()) * 1.15) if sat_ms.size else 1.0)
+    n_sat = int((sat_ms > 0).sum())
+    if where_sat:
+        w = np.concatenate(where_sat)
+        summary = (f"{n_sat} of {len(hop_ids)} stances reach the limit, for "
+                   f"{np.median(sat_ms[sat_ms > 0]):.0f} ms (median), at "
+                   f"{w.min():.3f}–{w.max():.3f} s after touch-down")
+    else:
+        summary = f"no stance of {len(hop_ids)} reaches the limit (peak {np.nanmax(np.concatenate(bundle_u)):.2f} A)"
+    ax_dur.set_title(summary, fontsize="small", loc="left")
+    fig.suptitle(f"Leg current in stance: {run.label}")
+    return fig
+
+
+def _current_use_steps(run: RunDir) -> Figure:
+    st = run.steps
     has_peak, has_sat = "u_peak" in st, "sat_share" in st
     if not (has_peak or has_sat):
-        raise Skip("steps.csv lacks u_peak and sat_share")
+        raise Skip("steps.csv lacks u_peak and sat_share, trace.csv lacks u_leg")
     fig, axes = _new_figure(has_peak + has_sat, size=(6.4, 2.2 * (has_peak + has_sat) + 0.6))
     i = 0
     if has_peak:
         ax = axes[i, 0]
         i += 1
-        ax.bar(st["step"], st["u_peak"], color=COLORS[0], width=0.7)
+        ax.plot(st["step"], st["u_peak"], "o", color=COLORS[0], ms=4, label="peak per stance")
         if run.u_max is not None:
             ax.axhline(run.u_max, color="r", lw=1.0, ls="--", label=f"$u_{{max}}$ = {run.u_max:g} A")
-            ax.legend(loc="lower right")
+        ax.legend(**_ABOVE)
         ax.set_ylabel(r"peak $|u_{leg}|$ in stance [A]")
     if has_sat:
         ax = axes[i, 0]
@@ -485,8 +786,135 @@ def current_use(run: RunDir) -> Figure:
         ax.set_ylabel("saturated stance ticks [%]")
         ax.set_ylim(bottom=0)
     axes[-1, 0].set_xlabel("step")
-    fig.suptitle(f"Leg current per step: {run.label}")
+    fig.suptitle(f"Leg current per step (no trace currents): {run.label}")
     return fig
+
+
+# --- runs overlaid ---------------------------------------------------------------------------
+
+
+def _overlay_hop(runs: Sequence[RunDir], hops: Sequence[int] | None) -> int | None:
+    common = None
+    for run in runs:
+        have = set(stance_hops(run))
+        common = have if common is None else common & have
+    if not common:
+        return None
+    if hops:
+        asked = [h for h in hops if h in common]
+        if asked:
+            return asked[0]
+    ordered = sorted(common)
+    return ordered[len(ordered) // 2]
+
+
+def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) -> Figure:
+    """One hop of every run on shared axes: L, L_a and |u_leg| against time since touch-down."""
+    usable = [r for r in runs if r.trace is not None and r.trace.has("t", "step", "phase", "L")]
+    if len(usable) < 2:
+        raise Skip("needs two or more runs with a stance trace")
+    hop = _overlay_hop(usable, hops)
+    if hop is None:
+        raise Skip("the runs share no hop with stance ticks")
+    chans = [("L", r"$L$ [m]", 1.0)]
+    if all("La" in r.trace for r in usable):
+        chans.append(("La", r"$L_a$ [m]", 1.0))
+    if all("u_leg" in r.trace for r in usable):
+        chans.append(("u_leg", r"$u_{leg}$ [A]", 1.0))
+    fig, axes = _new_figure(len(chans), size=(6.4, 1.8 * len(chans) + 0.4 + 0.2 * len(usable)))
+    for k, run in enumerate(usable):
+        rows = _stance_rows(run, hop)
+        t = _time_since_td(run, hop, rows)
+        for ax, (col, _, scale) in zip(axes[:, 0], chans):
+            ax.plot(t, scale * run.trace[col][rows], color=COLORS[k % len(COLORS)], lw=1.3,
+                    label=run.label if ax is axes[0, 0] else None)
+            if col == "L" and _any_finite(run.trace, "L_ref", rows):
+                ax.plot(t, run.trace["L_ref"][rows], color=COLORS[k % len(COLORS)], lw=0.9,
+                        ls="--")
+    for ax, (col, label, _) in zip(axes[:, 0], chans):
+        ax.set_ylabel(label)
+    u_max = {r.u_max for r in usable} - {None}
+    if "u_leg" in [c[0] for c in chans]:
+        for u in u_max:
+            axes[-1, 0].axhline(u, color="r", lw=0.8, ls="--")
+            axes[-1, 0].axhline(-u, color="r", lw=0.8, ls="--")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    handles.append(Line2D([], [], color="0.3", ls="--", lw=0.9))
+    labels.append("$L_{ref}$ (dashed)")
+    if u_max:
+        handles.append(Line2D([], [], color="r", ls="--", lw=0.8))
+        labels.append(r"$\pm u_{max}$")
+    fig.legend(handles, labels, loc="outside lower center", ncol=2)
+    axes[-1, 0].set_xlabel("time since touch-down [s]")
+    fig.suptitle(f"Stance of hop {hop}, runs overlaid (plant truth)")
+    return fig
+
+
+def overlay_caption(runs: Sequence[RunDir], hops: Sequence[int] | None) -> str:
+    hop = _overlay_hop([r for r in runs if r.trace is not None], hops)
+    return (f"Hop {hop} of every run on shared axes: leg length L (dashed: L_ref where the "
+            f"controller has one), SEA position L_a and leg current against time since "
+            f"touch-down. --hops picks the hop.")
+
+
+# --- public API: one call per figure ------------------------------------------------------
+
+
+def _as_run(run: RunDir | Path | str) -> RunDir:
+    return run if isinstance(run, RunDir) else load_run(Path(run))
+
+
+def _hops_for(run: RunDir, hops: Sequence[int] | None) -> list[int]:
+    return select_hops(run, hops, [])
+
+
+def fig2_comparison(runs: Sequence[RunDir | Path | str]) -> Figure:
+    """Fig. 2: apex height and error per step of several runs (vertical / forward columns)."""
+    return apex_comparison([_as_run(r) for r in runs])
+
+
+def fig4_stance(run: RunDir | Path | str, hops: Sequence[int] | None = None) -> Figure:
+    """Fig. 4: L, L̇, L̈ against their references in stance of ``hops`` (default: three)."""
+    run = _as_run(run)
+    return stance_tracking(run, _hops_for(run, hops))
+
+
+def fig5_apex(run: RunDir | Path | str) -> Figure:
+    """Fig. 5: commanded and achieved apex height, apex error [% of clearance], apex speed."""
+    return apex_tracking(_as_run(run))
+
+
+def fig6_actuator(run: RunDir | Path | str, hops: Sequence[int] | None = None) -> Figure:
+    """Fig. 6: planned L_lin(t) with its L_a0 and t_s against the actual L_a."""
+    run = _as_run(run)
+    return actuator_profile(run, _hops_for(run, hops))
+
+
+def fig7_steps(run: RunDir | Path | str) -> Figure:
+    """Fig. 7: commanded, planned and achieved step lengths, and their errors [µm]."""
+    return step_lengths(_as_run(run))
+
+
+def current_figure(run: RunDir | Path | str, hops: Sequence[int] | None = None) -> Figure:
+    """Where in stance the leg current saturates, and for how long per hop."""
+    run = _as_run(run)
+    return current_use(run, _hops_for(run, hops))
+
+
+def phase_figure(run: RunDir | Path | str, hops: Sequence[int] | None = None) -> Figure:
+    """Leg (L, L̇) in stance and hip (y, ẏ) phase portraits."""
+    run = _as_run(run)
+    return phase_portrait(run, _hops_for(run, hops))
+
+
+def adaptation_figure(run: RunDir | Path | str) -> Figure:
+    """The planner's targets minus the commands per hop (what the adaptation learnt)."""
+    return adaptation(_as_run(run))
+
+
+def overlay_figure(runs: Sequence[RunDir | Path | str], hops: Sequence[int] | None = None) -> Figure:
+    """One hop of several runs on shared axes (L, L_a, u_leg)."""
+    return stance_overlay([_as_run(r) for r in runs], hops)
 
 
 # --- animation ------------------------------------------------------------------------------
@@ -632,8 +1060,13 @@ def make_figures(
     out_dir: Path,
     hops: Sequence[int] | None = None,
     animate: bool = True,
+    style_name: str = "screen",
+    fmt: str = "pdf",
 ) -> FigureSet:
-    """Draw every figure the runs' data supports into ``out_dir``."""
+    """Draw every figure the runs' data supports into ``out_dir``.
+
+    ``style_name`` is a key of PRESETS, ``fmt`` the file written next to each PNG (FORMATS).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     result = FigureSet()
     several = len(runs) > 1
@@ -641,32 +1074,33 @@ def make_figures(
     def stem(base: str, run: RunDir | None) -> str:
         return f"{base}_{safe_stem(run.name)}" if (run is not None and several) else base
 
-    def attempt(key: str, title: str, caption: str, run: RunDir | None,
+    def attempt(key: str, title: str, caption: str | Callable[[], str], run: RunDir | None,
                 build: Callable[[], Figure]) -> None:
         who = f"{run.name}: " if run is not None and several else ""
         try:
-            with matplotlib.rc_context(STYLE):
+            with style(style_name):
                 fig = build()
-                files = _save(fig, out_dir, stem(key, run))
+                files = save_figure(fig, out_dir, stem(key, run), fmt)
+            text = caption() if callable(caption) else caption
         except Skip as why:
             result.skipped.append(f"{who}{title} not drawn: {why}")
             return
         except Exception as exc:  # one broken figure must not cost the whole report
             result.warnings.append(f"{who}{title} failed: {type(exc).__name__}: {exc}")
             return
-        result.figures.append(FigureFile(stem(key, run), title, caption,
-                                         run.name if run else None, files))
+        result.figures.append(FigureFile(stem(key, run), title, text,
+                                         run.name if run else None, files, base=key))
 
     if several:
-        attempt("fig2_apex_error_comparison", "Controllers compared (Fig. 2)",
-                "Achieved apex height and apex error per step for every run; the legend gives "
-                "each run's mean ± std apex error.", None, lambda: apex_comparison(runs))
+        attempt("fig2_apex_error_comparison", f"Apex tracking, {comparison_title(runs)} (Fig. 2)",
+                lambda: apex_comparison_caption(runs), None, lambda: apex_comparison(runs))
+        attempt("overlay_stance", "Stance of one hop, runs overlaid",
+                lambda: overlay_caption(runs, hops), None, lambda: stance_overlay(runs, hops))
 
     for run in runs:
         chosen = select_hops(run, hops, result.warnings)
         attempt("fig4_stance_tracking", "Stance tracking (Fig. 4)",
-                f"L, L̇, L̈ (solid) against L_ref, Ld_ref, Ldd_ref (dashed), the tracking error "
-                f"L − L_ref, and the SEA position L_a, in stance of hops {_list(chosen)}.", run,
+                lambda: stance_tracking_caption(run, chosen), run,
                 lambda: stance_tracking(run, chosen))
         attempt("fig5_apex_tracking", "Apex tracking (Fig. 5)",
                 "Commanded against achieved apex height and apex forward speed per step; the error "
@@ -677,19 +1111,22 @@ def make_figures(
                 "(docs/robustness.md). Zero is the paper's planner, which aims at the command.",
                 run, lambda: adaptation(run))
         attempt("fig6_actuator_profile", "Actuator profile (Fig. 6)",
-                f"Planned piecewise-linear actuator profile L_lin(t) (La_ref, dotted) against the "
-                f"actual SEA position L_a, hops {_list(chosen)}.", run,
+                lambda: actuator_profile_caption(run, chosen), run,
                 lambda: actuator_profile(run, chosen))
         attempt("fig7_step_lengths", "Step lengths (Fig. 7)",
-                "Commanded step length, the optimizer's prediction and the achieved step length; "
-                "grey steps were infeasible commands.", run, lambda: step_lengths(run))
+                "Commanded step length, the optimizer's prediction and the achieved step length, "
+                "and below the errors against the command in micrometres; grey steps were "
+                "infeasible commands; step 0 has no previous foothold, so no step length.", run,
+                lambda: step_lengths(run))
         attempt("phase_portrait", "Phase portraits",
                 f"Leg length against its rate in stance (grey: all hops; colour: hops "
                 f"{_list(chosen)}, dashed their references) and hip height against vertical "
                 f"speed over the whole run.", run, lambda: phase_portrait(run, chosen))
-        attempt("current_use", "Leg current per step",
-                "Peak |u_leg| in each stance against the current limit, and the share of stance "
-                "ticks spent at the limit.", run, lambda: current_use(run))
+        attempt("current_use", "Leg current in stance",
+                f"|u_leg| against time since touch-down in every stance (grey; colour: hops "
+                f"{_list(chosen)}), ticks at the current limit u_max marked red: where in stance "
+                f"the current saturates; below, how long each stance spends at the limit.", run,
+                lambda: current_use(run, chosen))
         if animate:
             anim_hops = (select_hops(run, hops, [], n=2) if hops is not None
                          else _middle_pair(stance_hops(run)))
@@ -702,7 +1139,7 @@ def _animate(result: FigureSet, run: RunDir, hops: list[int], path: Path, key: s
              several: bool) -> None:
     who = f"{run.name}: " if several else ""
     try:
-        with matplotlib.rc_context(STYLE):
+        with style("screen"):
             speed = animate_hops(run, hops, path)
     except Skip as why:
         result.skipped.append(f"{who}Animation not made: {why}")
@@ -713,7 +1150,7 @@ def _animate(result: FigureSet, run: RunDir, hops: list[int], path: Path, key: s
     result.figures.append(FigureFile(
         key, "Animation", f"Hops {_list(hops)} to scale, played at {speed:.2g}× "
         f"real time: leg from foot to hip, body box at the hip, ground under each foothold.",
-        run.name, [path]))
+        run.name, [path], base="animation"))
 
 
 def _middle_pair(available: list[int]) -> list[int]:

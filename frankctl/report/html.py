@@ -36,6 +36,11 @@ figure { margin: 1em 0 2em 0; } figure img { max-width: 100%; border: 1px solid 
 figcaption { font-size: 0.85em; color: #444; margin-top: 0.3em; }
 pre { background: #f7f7f7; padding: 0.5em; overflow-x: auto; font-size: 0.8em; }
 code { font-size: 0.9em; }
+table.figs { table-layout: fixed; width: 100%; border: none; }
+table.figs td { border: none; padding: 0 0.3em; min-width: 380px; }
+table.figs th { background: none; border: none; }
+table.figs th.kind { text-align: left; border-top: 1px solid #ccc; padding-top: 0.8em; }
+table.figs figure { margin: 0.3em 0 1em 0; }
 """
 
 
@@ -94,6 +99,24 @@ def _figure(fig: FigureFile, out_dir: Path) -> str:
         f'<figure id="{_e(fig.key)}"><img src="{data_uri(image)}" alt="{_e(fig.title)}">'
         f"<figcaption><b>{_e(fig.title)}.</b> {_e(fig.caption)} {links}</figcaption></figure>"
     )
+
+
+def _side_by_side(runs: Sequence[RunDir], figs: Sequence[FigureFile], out_dir: Path) -> str:
+    """One row per figure kind, one column per run: compared runs meet at the same height."""
+    kinds = list(dict.fromkeys(f.base or f.key for f in figs))
+    head = "".join(f"<th>{_e(r.label)}</th>" for r in runs)
+    body = []
+    for kind in kinds:
+        cells = []
+        title = next(f.title for f in figs if (f.base or f.key) == kind)
+        for run in runs:
+            mine = [f for f in figs if (f.base or f.key) == kind and f.run == run.name]
+            cells.append(f"<td>{_figure(mine[0], out_dir)}</td>" if mine
+                         else '<td class="note">not drawn for this run</td>')
+        body.append(f'<tr><th colspan="{len(runs)}" class="kind">{_e(title)}</th></tr>'
+                    f"<tr>{''.join(cells)}</tr>")
+    return (f'<div class="scroll"><table id="side-by-side" class="figs"><tr>{head}</tr>'
+            f'{"".join(body)}</table></div>')
 
 
 def _rel(path: Path, base: Path) -> str:
@@ -175,13 +198,10 @@ def render_html(
     out.append("<h2>Figures</h2>")
     shared = [f for f in figures.figures if f.run is None]
     out.extend(_figure(f, out_dir) for f in shared)
-    for run in runs:
-        mine = [f for f in figures.figures if f.run == run.name]
-        if not mine:
-            continue
-        if len(runs) > 1:
-            out.append(f"<h3>{_e(run.label)}</h3>")
-        out.extend(_figure(f, out_dir) for f in mine)
+    if len(runs) > 1:
+        out.append(_side_by_side(runs, [f for f in figures.figures if f.run is not None], out_dir))
+    else:
+        out.extend(_figure(f, out_dir) for f in figures.figures if f.run is not None)
     if figures.skipped:
         items = "".join(f"<li>{_e(s)}</li>" for s in figures.skipped)
         out.append(f'<details class="note"><summary>Figures not drawn ({len(figures.skipped)})'

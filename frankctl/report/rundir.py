@@ -97,7 +97,14 @@ class RunDir:
 
     @property
     def label(self) -> str:
-        return f"{self.name} ({self.controller_kind})" if self.controller_kind else self.name
+        # "baseline (baseline)" says nothing twice: the controller only when the name lacks it
+        ck = self.controller_kind
+        return f"{self.name} ({ck})" if ck and ck.lower() not in self.name.lower() else self.name
+
+    @property
+    def source(self) -> str:
+        """"hardware" for `run-hardware` runs (metadata.json has a "hardware" block), else "sim"."""
+        return "hardware" if isinstance(self.metadata, dict) and "hardware" in self.metadata else "sim"
 
     @property
     def u_max(self) -> float | None:
