@@ -126,12 +126,30 @@ def report_command(
     no_animation: Annotated[
         bool, typer.Option("--no-animation", help="Skip the GIF (the slowest part).")
     ] = False,
+    style: Annotated[
+        str, typer.Option("--style", help="Figure preset: screen (6.4 in, 110 dpi), ieee-column "
+                          "(3.5 in, 300 dpi, 7 pt) or ieee-double (7.16 in, 300 dpi, 8 pt).")
+    ] = "screen",
+    fmt: Annotated[
+        str, typer.Option("--format", help="File written next to each figure's PNG: pdf "
+                          "(fonts embedded), svg, or png (PNG only).")
+    ] = "pdf",
 ) -> None:
     """Turn run directories into the paper's figures, a summary table and report.html.
 
     A sweep directory (from `frankctl sweep`) gets its own figures: each metric against each
     axis, and heat maps for two-axis grids.
     """
+    from frankctl.report.figures import FORMATS, PRESETS
+
+    if style not in PRESETS:
+        typer.echo(f"frankctl report: --style {style!r}: must be one of {', '.join(PRESETS)}",
+                   err=True)
+        raise typer.Exit(2)
+    if fmt not in FORMATS:
+        typer.echo(f"frankctl report: --format {fmt!r}: must be one of {', '.join(FORMATS)}",
+                   err=True)
+        raise typer.Exit(2)
     sweeps = [d for d in run_dirs if (d / "sweep.json").is_file()]
     if len(run_dirs) == 1 and sweeps:
         _sweep(run_dirs[0], out)
@@ -142,7 +160,10 @@ def report_command(
     try:
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)
-        result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation)
+        typer.echo(f"report: drawing figures for {len(run_dirs)} run(s) into {out_dir} …",
+                   err=True)
+        result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation,
+                             style=style, fmt=fmt)
     except (ReportError, ValueError, ConfigError, FileExistsError) as exc:
         typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None
@@ -163,8 +184,8 @@ def report_command(
         ("apex error [%]", lambda r: _pm(r["apex_error_pct_mean"], r["apex_error_pct_std"], ".2f")),
     ]
     if any(r["step_length_error_mean"] == r["step_length_error_mean"] for r in result.rows):
-        lines.append(("step-length error [m]", lambda r: _pm(
-            r["step_length_error_mean"], r["step_length_error_std"], ".4f")))
+        lines.append(("step-length error [mm]", lambda r: _pm(
+            1e3 * r["step_length_error_mean"], 1e3 * r["step_length_error_std"], ".3f")))
     lines += [
         ("peak current [A]", lambda r: _cell("u_peak_max", r)),
         ("saturated share [%]", lambda r: _cell("sat_share", r)),

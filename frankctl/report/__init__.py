@@ -15,7 +15,7 @@ from typing import Any, Sequence
 from .figures import FigureFile, make_figures
 from .html import render_html
 from .rundir import MixedKindsError, NotARunError, ReportError, RunDir, load_runs
-from .tables import ROW_KEYS, config_diff, format_config_value, summary_mismatches, summary_row
+from .tables import COLUMNS, ROW_KEYS, config_diff, format_config_value, summary_mismatches, summary_row
 
 __all__ = [
     "make_report",
@@ -49,6 +49,8 @@ def make_report(
     out_dir: Path,
     hops: list[int] | None = None,
     animate: bool = True,
+    style: str = "screen",
+    fmt: str = "pdf",
 ) -> ReportResult:
     """Write figures, report.csv and report.html for ``run_dirs`` into ``out_dir``.
 
@@ -71,7 +73,7 @@ def make_report(
         warnings.extend(summary_mismatches(run, row))
     diff = config_diff([r.config for r in runs]) if len(runs) > 1 else {}
 
-    figs = make_figures(runs, out_dir, hops=hops, animate=animate)
+    figs = make_figures(runs, out_dir, hops=hops, animate=animate, style_name=style, fmt=fmt)
     warnings.extend(figs.warnings)
 
     files: list[Path] = [p for f in figs.figures for p in f.files]
@@ -99,6 +101,10 @@ def make_report(
     )
 
 
+# report.csv: SI values, the unit in each column's name (tables.COLUMNS)
+CSV_HEADER = tuple(c.csv_name for c in COLUMNS) + ROW_KEYS[len(COLUMNS):]
+
+
 def _cell(value: Any) -> Any:
     if isinstance(value, float) and math.isnan(value):
         return "nan"
@@ -107,10 +113,10 @@ def _cell(value: Any) -> Any:
 
 def _write_rows(rows: list[dict[str, Any]], path: Path) -> None:
     with path.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(ROW_KEYS), lineterminator="\n")
-        writer.writeheader()
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(CSV_HEADER)
         for row in rows:
-            writer.writerow({k: _cell(row.get(k)) for k in ROW_KEYS})
+            writer.writerow([_cell(row.get(k)) for k in ROW_KEYS])
 
 
 def _write_diff(runs: list[RunDir], diff: dict[str, list[Any]], path: Path) -> None:

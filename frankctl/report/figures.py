@@ -314,6 +314,12 @@ def stance_tracking_caption(run: RunDir, hops: Sequence[int]) -> str:
 _ABOVE = dict(loc="lower left", bbox_to_anchor=(0.0, 1.0), ncol=3, frameon=False, borderaxespad=0.2)
 
 
+def _above(ncol: int = 3) -> dict:
+    """Legend keywords for a row above the panel; a one-column paper figure stacks them."""
+    narrow = _preset.get().width_in < 5.0
+    return {**_ABOVE, "ncol": 1 if narrow else ncol}
+
+
 def apex_tracking(run: RunDir) -> Figure:
     _require(run.steps, ("step", "h_cmd", "h_apex"), "steps.csv")
     st = run.steps
@@ -329,7 +335,7 @@ def apex_tracking(run: RunDir) -> Figure:
     ax.plot(step, st["h_apex"], "o", color=COLORS[0], ms=4, label=r"achieved $h_{apex}$")
     ax.set_ylabel("apex height [m]")
     _mark_clamped(axes[:, 0], st)
-    ax.legend(**_ABOVE)
+    ax.legend(**_above())
     i = 1
     if has_err:
         err = st["apex_error_pct"]
@@ -342,14 +348,14 @@ def apex_tracking(run: RunDir) -> Figure:
                        label=f"mean ± std = {mean:.2g} ± {std:.2g} %")
             ax.axhline(mean, color=COLORS[1], lw=1.0, zorder=3)
         ax.set_ylabel("apex error [% of\n$h_{cmd} - L_0 -$ ground]")
-        ax.legend(**_ABOVE)
+        ax.legend(**_above())
     if has_xd:
         ax = axes[i, 0]
         if "xdot_cmd" in st and np.any(np.isfinite(st["xdot_cmd"])):
             ax.step(step, st["xdot_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $\dot x$")
         ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=3, lw=1.0, label=r"achieved $\dot x$")
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
-        ax.legend(**_ABOVE)
+        ax.legend(**_above())
     axes[-1, 0].set_xlabel("step")
     fig.suptitle(f"Apex tracking (Fig. 5): {run.label}")
     return fig
@@ -513,7 +519,7 @@ def step_lengths(run: RunDir) -> Figure:
         if infeasible.any():
             ax.plot([], [], "s", color="0.5", alpha=0.4, label="infeasible command")
     ax.set_ylabel("step length $S$ [m]")
-    ax.legend(**{**_ABOVE, "ncol": 4})
+    ax.legend(**_above(4))
     if has_err:
         ax = axes[1, 0]
         err_um = 1e6 * st["step_length_error"]
@@ -528,12 +534,8 @@ def step_lengths(run: RunDir) -> Figure:
             ax.axhspan(mean - std, mean + std, color=COLORS[0], alpha=0.15, lw=0,
                        label=f"mean ± std (feasible) = {mean:.0f} ± {std:.0f} µm")
         ax.set_ylabel("step-length error [µm]")
-        ax.legend(**{**_ABOVE, "ncol": 3})
+        ax.legend(**_above(3))
     axes[-1, 0].set_xlabel("step")
-    first = int(step[0]) if step.size else 0
-    if step.size and not defined[0]:
-        axes[0, 0].annotate(f"step {first}: no previous foothold", (step[0], np.nanmin(cmd)),
-                            fontsize="x-small", color="0.4", va="top")
     fig.suptitle(f"Step lengths (Fig. 7): {run.label}")
     return fig
 
@@ -746,7 +748,7 @@ def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
     ax.set_xlabel("time since touch-down [s]")
     ax.set_ylabel(r"$|u_{leg}|$ in stance [A]")
     ax.set_ylim(0, u_max * 1.12)
-    ax.legend(**{**_ABOVE, "ncol": 3})
+    ax.legend(**_above(3))
     sat_ms = np.array(sat_ms)
     ax_dur.bar(hop_ids, sat_ms, color=COLORS[3], width=0.7)
     ax_dur.set_xlabel("step")
@@ -778,7 +780,7 @@ def _current_use_steps(run: RunDir) -> Figure:
         ax.plot(st["step"], st["u_peak"], "o", color=COLORS[0], ms=4, label="peak per stance")
         if run.u_max is not None:
             ax.axhline(run.u_max, color="r", lw=1.0, ls="--", label=f"$u_{{max}}$ = {run.u_max:g} A")
-        ax.legend(**_ABOVE)
+        ax.legend(**_above())
         ax.set_ylabel(r"peak $|u_{leg}|$ in stance [A]")
     if has_sat:
         ax = axes[i, 0]

@@ -93,7 +93,7 @@ def _figure(fig: FigureFile, out_dir: Path) -> str:
     image = fig.image
     links = " ".join(
         f'<a href="{_e(_rel(p, out_dir))}">{_e(p.suffix[1:].upper())}</a>'
-        for p in fig.files if p.suffix == ".pdf"
+        for p in fig.files if p.suffix in (".pdf", ".svg")
     )
     return (
         f'<figure id="{_e(fig.key)}"><img src="{data_uri(image)}" alt="{_e(fig.title)}">'

@@ -19,11 +19,19 @@ from .rundir import RunDir
 
 @dataclass(frozen=True)
 class Column:
-    key: str
-    header: str  # with unit, for people
-    fmt: str  # format spec for floats
+    key: str  # the row's key: summary.json's name, SI as there
+    header: str  # with the unit people read, for the page and the terminal
+    fmt: str  # format spec for floats, applied after ``scale``
+    scale: float = 1.0  # SI value times this is the value in ``header``'s unit
+    csv_unit: str = ""  # report.csv writes ``key`` + this suffix where the name lacks its unit
+
+    @property
+    def csv_name(self) -> str:
+        return self.key + self.csv_unit
 
 
+# One unit per quantity in every human output (page, terminal): step-length errors in mm, the
+# saturated share in %; report.csv keeps SI (m, a 0..1 fraction) and says so in the name.
 COLUMNS: tuple[Column, ...] = (
     Column("run", "run", ""),
     Column("controller", "controller", ""),
@@ -32,11 +40,11 @@ COLUMNS: tuple[Column, ...] = (
     Column("hops", "hops", "d"),
     Column("apex_error_pct_mean", "apex error mean [%]", ".2f"),
     Column("apex_error_pct_std", "apex error std [%]", ".2f"),
-    Column("step_length_error_mean", "step-length error mean [m]", ".4f"),
-    Column("step_length_error_std", "step-length error std [m]", ".4f"),
-    Column("u_peak_max", "peak current [A]", ".2f"),
-    Column("sat_share", "saturated share [%]", ".1f"),  # shown as percent, stored as 0..1
-    Column("L_rms_mm_mean", "L RMS error mean [mm]", ".2f"),
+    Column("step_length_error_mean", "step-length error mean [mm]", ".3f", 1e3, "_m"),
+    Column("step_length_error_std", "step-length error std [mm]", ".3f", 1e3, "_m"),
+    Column("u_peak_max", "peak current [A]", ".2f", 1.0, "_A"),
+    Column("sat_share", "saturated share [%]", ".2f", 100.0, "_frac"),
+    Column("L_rms_mm_mean", "L RMS error mean [mm]", ".3f"),
     Column("plan_ms_p50", "plan p50 [ms]", ".2f"),
     Column("plan_ms_p99", "plan p99 [ms]", ".2f"),
 )
@@ -194,9 +202,7 @@ def format_cell(column: Column, value: Any) -> str:
     if isinstance(value, float):
         if math.isnan(value):
             return "–"
-        if column.key == "sat_share":
-            value = 100.0 * value
-        return format(value, column.fmt or "g")
+        return format(value * column.scale, column.fmt or "g")
     return str(value)
 
 
