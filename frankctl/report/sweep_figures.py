@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from frankctl.userfiles import MAX_CSV_BYTES, read_json_object, read_text
+from frankctl.report.labels import axis_label, quantity
 from frankctl.report.rundir import ReportError
 from frankctl.runs import COMPLETED_STATUSES
 
@@ -30,6 +31,12 @@ STATUS_COLORS = {"completed": "tab:blue", "fell": "tab:orange"}
 DISCRETE_KINDS = ("grid", "ground", "seed")
 MAX_DISCRETE = 16  # distinct values up to which an axis is drawn per value rather than as a cloud
 MAX_HEATMAPS = 6  # axis pairs, per metric
+# Trend through a cloud: a binned median only where each bin has enough points to have a median
+# (BIN_MIN_POINTS in each of up to 8 bins); with fewer points a least-squares line, whose label
+# says so; under FIT_MIN_POINTS no trend at all. A median of 1-2 points per bin draws zig-zags.
+BIN_MIN_POINTS = 5
+BINNED_MIN_POINTS = 40
+FIT_MIN_POINTS = 10
 
 
 class NotASweepError(ReportError):
@@ -92,12 +99,36 @@ def _axes(meta: dict, rows: list[dict[str, str]]) -> list[_Axis]:
 
 
 def _metric(rows: list[dict[str, str]], m: str) -> np.ndarray:
-    return np.array([_num(r.get(m, "")) for r in rows])
+    """The metric's values in its display unit (labels.quantity): sat_share in %, for one."""
+    return np.array([_num(r.get(m, "")) for r in rows]) * quantity(m).scale
+
+
+def trend(x: np.ndarray, y: np.ndarray) -> tuple[str, np.ndarray, np.ndarray] | None:
+    """(kind, x, y) of the trend line drawn through a cloud, or None with too few points.
+
+    kind is "binned median" (quantile bins of >= BIN_MIN_POINTS points) or "least-squares line".
+    """
+    ok = np.isfinite(x) & np.isfinite(y)
+    x, y = x[ok], y[ok]
+    if x.size >= BINNED_MIN_POINTS:
+        n_bins = min(8, x.size // BIN_MIN_POINTS)
+        order = np.argsort(x, kind="stable")
+        centers, med = [], []
+        for chunk in np.array_split(order, n_bins):  # equal counts, so every bin has enough
+            centers.append(float(np.median(x[chunk])))
+            med.append(float(np.median(y[chunk])))
+        return "binned median", np.array(centers), np.array(med)
+    if x.size >= FIT_MIN_POINTS and np.ptp(x) > 0:
+        slope, icpt = np.polyfit(x, y, 1)
+        xs = np.array([x.min(), x.max()])
+        return "least-squares line", xs, slope * xs + icpt
+    return None
 
 
 def _vs_axis(ax, axis: _Axis, rows: list[dict[str, str]], metric: str) -> None:
     y = _metric(rows, metric)
     status = [r["status"] for r in rows]
+    q = quantity(axis.column)
     if axis.discrete:
         pos = {lvl: i for i, lvl in enumerate(axis.levels)}
         x = np.array([pos[r[axis.column]] for r in rows], dtype=float)
@@ -106,49 +137,52 @@ def _vs_axis(ax, axis: _Axis, rows: list[dict[str, str]], metric: str) -> None:
             m = np.array([s == st for s in status]) & np.isfinite(y)
             if m.any():
                 ax.scatter((x + jitter)[m], y[m], s=8, color=color, alpha=0.6, label=st, lw=0)
-        means = [np.nanmean(y[(x == i) & np.isfinite(y)]) if np.any((x == i) & np.isfinite(y)) else np.nan
-                 for i in range(len(axis.levels))]
-        ax.plot(range(len(axis.levels)), means, "k-o", ms=3, lw=1, label="mean")
+        # per level: a median of the points at that setting (no line between categories)
+        med = [np.nanmedian(y[(x == i) & np.isfinite(y)]) if np.any((x == i) & np.isfinite(y)) else np.nan
+               for i in range(len(axis.levels))]
+        ax.plot(range(len(axis.levels)), med, "k_", ms=14, mew=1.5, ls="none", label="median per setting")
         ax.set_xticks(range(len(axis.levels)))
-        ax.set_xticklabels(axis.levels, rotation=30 if len(axis.levels) > 4 else 0, ha="right" if len(axis.levels) > 4 else "center")
+        shown = [_level_text(v, q) for v in axis.levels]
+        ax.set_xticklabels(shown, rotation=30 if len(axis.levels) > 4 else 0, ha="right" if len(axis.levels) > 4 else "center")
     else:
-        x = np.array([_num(r[axis.column]) for r in rows])
+        x = np.array([_num(r[axis.column]) for r in rows]) * q.scale
         for st, color in STATUS_COLORS.items():
             m = np.array([s == st for s in status]) & np.isfinite(y)
             if m.any():
-                ax.scatter(x[m], y[m], s=6, color=color, alpha=0.5, label=st, lw=0)
-        ok = np.isfinite(y) & np.isfinite(x)
-        if ok.sum() >= 10:
-            edges = np.quantile(x[ok], np.linspace(0, 1, 9))
-            centers, med = [], []
-            for lo, hi in zip(edges[:-1], edges[1:]):
-                m = ok & (x >= lo) & (x <= hi)
-                if m.any():
-                    centers.append(np.median(x[m]))
-                    med.append(np.median(y[m]))
-            ax.plot(centers, med, "k-", lw=1, label="binned median")
+                ax.scatter(x[m], y[m], s=8, color=color, alpha=0.6, label=st, lw=0)
+        t = trend(x, y)
+        if t is not None:
+            ax.plot(t[1], t[2], "k-", lw=1, label=t[0])
         ax.xaxis.set_major_locator(MaxNLocator(5))
-        ax.ticklabel_format(axis="x", style="sci", scilimits=(-2, 3))
-    ax.set_xlabel(axis.column)
+    ax.set_xlabel(q.axis_label)
+
+
+def _level_text(value: str, q) -> str:
+    v = _num(value)
+    return f"{v * q.scale:g}" if v == v and q.scale != 1.0 else value
 
 
 def vs_axes_figure(meta: dict, rows: list[dict[str, str]], metric: str, axes: list[_Axis]) -> Figure:
     n = len(axes)
     ncols = min(n, 4)
     nrows = math.ceil(n / ncols)
-    fig, grid = _new(nrows, ncols, (3.0 * ncols, 2.4 * nrows + 0.4))
+    fig, grid = _new(nrows, ncols, (3.0 * ncols, 2.4 * nrows + 0.8))
+    handles: dict[str, object] = {}
     for i, axis in enumerate(axes):
         ax = grid[i // ncols][i % ncols]
         _vs_axis(ax, axis, rows, metric)
         if i % ncols == 0:
-            ax.set_ylabel(metric)
-        if i == 0:
-            ax.legend(loc="best")
+            ax.set_ylabel(axis_label(metric))
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            handles.setdefault(lab, h)
     for j in range(n, nrows * ncols):
         grid[j // ncols][j % ncols].set_visible(False)
+    # one legend for all panels, outside them: inside it would sit on the points
+    fig.legend(list(handles.values()), list(handles.keys()), loc="outside lower center",
+               ncol=len(handles))
     counts = {s: sum(r["status"] == s for r in rows) for s in ("fell", "error")}
     counts["completed"] = sum(r["status"] in COMPLETED_STATUSES for r in rows)
-    fig.suptitle(f"{meta.get('name', 'sweep')}: {metric} against each axis  "
+    fig.suptitle(f"{meta.get('name', 'sweep')}: {quantity(metric).label} against each axis  "
                  f"({counts['completed']} completed, {counts['fell']} fell, {counts['error']} errors "
                  f"of {meta.get('n_points', len(rows))} points)")
     return fig
@@ -163,7 +197,7 @@ def heatmap_figure(meta: dict, rows: list[dict[str, str]], metric: str, a: _Axis
     fell = np.zeros_like(total)
     for r in rows:
         i, j = ib[r[b.column]], ia[r[a.column]]
-        v = _num(r.get(metric, ""))
+        v = _num(r.get(metric, "")) * quantity(metric).scale
         if r["status"] not in COMPLETED_STATUSES:
             fell[i, j] += 1
         if r["status"] in COMPLETED_STATUSES and v == v:
@@ -175,7 +209,7 @@ def heatmap_figure(meta: dict, rows: list[dict[str, str]], metric: str, a: _Axis
     ax = grid[0][0]
     ax.grid(False)
     im = ax.imshow(np.ma.masked_invalid(mean), origin="lower", aspect="auto", cmap="viridis")
-    fig.colorbar(im, ax=ax, label=metric)
+    fig.colorbar(im, ax=ax, label=axis_label(metric))
     finite = mean[np.isfinite(mean)]
     mid = (finite.min() + finite.max()) / 2 if finite.size else 0.0
     for i in range(len(b.levels)):
@@ -186,19 +220,19 @@ def heatmap_figure(meta: dict, rows: list[dict[str, str]], metric: str, a: _Axis
             color = "white" if not np.isfinite(mean[i, j]) or mean[i, j] < mid else "black"
             ax.text(j, i, text, ha="center", va="center", fontsize=7, color=color)
     ax.set_xticks(range(len(a.levels)))
-    ax.set_xticklabels(a.levels)
+    ax.set_xticklabels([_level_text(v, quantity(a.column)) for v in a.levels])
     ax.set_yticks(range(len(b.levels)))
-    ax.set_yticklabels(b.levels)
-    ax.set_xlabel(a.column)
-    ax.set_ylabel(b.column)
+    ax.set_yticklabels([_level_text(v, quantity(b.column)) for v in b.levels])
+    ax.set_xlabel(axis_label(a.column))
+    ax.set_ylabel(axis_label(b.column))
     pooled = "" if len(rows) == len(a.levels) * len(b.levels) else " (mean over the other axes)"
-    ax.set_title(f"{metric}{pooled}")
+    ax.set_title(f"{quantity(metric).label}{pooled}")
     return fig
 
 
 def histogram_figure(meta: dict, rows: list[dict[str, str]], metrics: Sequence[str], split: _Axis | None) -> Figure:
     n = len(metrics)
-    fig, grid = _new(1, n, (3.2 * n, 2.6))
+    fig, grid = _new(1, n, (3.2 * n, 3.2))
     ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
     groups = [(lvl, [r for r in ok if r[split.column] == lvl]) for lvl in split.levels] if split else [("all", ok)]
     for k, m in enumerate(metrics):
@@ -209,15 +243,17 @@ def histogram_figure(meta: dict, rows: list[dict[str, str]], metrics: Sequence[s
             ax.set_title(f"{m}: no completed points")
             continue
         bins = np.histogram_bin_edges(allv, bins=min(30, max(5, int(math.sqrt(allv.size)))))
+        unit = quantity(m).unit
         for name, grp in groups:
             v = _metric(grp, m)
             v = v[np.isfinite(v)]
             if v.size:
                 ax.hist(v, bins=bins, histtype="step", lw=1.2,
-                        label=f"{name}: p50 {np.median(v):.3g}, p95 {np.percentile(v, 95):.3g}")
-        ax.set_xlabel(m)
+                        label=f"{name}: p50 {np.median(v):.3g}, p95 {np.percentile(v, 95):.3g} {unit}")
+        ax.set_xlabel(axis_label(m))
         ax.set_ylabel("points")
-        ax.legend(loc="best")
+        # below the panel: inside, the legend covers the bars
+        ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.22), frameon=False, fontsize=6.5)
     fig.suptitle(f"{meta.get('name', 'sweep')}: distribution over {len(ok)} completed points")
     return fig
 
@@ -246,22 +282,49 @@ def sweep_report(sweep_dir: Path, out_dir: Path) -> list[Path]:
         split = next((a for a in axes if a.kind == "ground" and len(a.levels) > 1), None)
         if metrics:
             paths.append(_save(histogram_figure(meta, rows, metrics, split), out_dir / "sweep_histograms.png"))
-    return paths
+    html_path = out_dir / "report.html"
+    html_path.write_text(_sweep_html(meta, rows, metrics, axes, paths, out_dir), encoding="utf-8")
+    return paths + [html_path]
+
+
+def _sweep_html(meta: dict, rows: list[dict[str, str]], metrics: list[str], axes: list[_Axis],
+                paths: list[Path], out_dir: Path) -> str:
+    ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
+    stats = []
+    for m in metrics:
+        v = _metric(ok, m)
+        v = v[np.isfinite(v)]
+        q = quantity(m)
+        stats.append({"metric": q.label, "unit": q.unit, "completed": int(v.size),
+                      **{n: float(np.percentile(v, pct)) if v.size else math.nan
+                         for n, pct in COMPARE_QUANTILES}})
+    axis_rows = [{"column": a.column, "what": quantity(a.column).axis_label, "kind": a.kind,
+                  "values": len(a.levels)} for a in axes]
+    counts = {s: sum(r["status"] == s for r in rows) for s in ("fell", "error")}
+    summary = (f"<p>{len(rows)} of {meta.get('n_points', len(rows))} points done: {len(ok)} "
+               f"completed, {counts['fell']} fell, {counts['error']} errors. Trend lines: a "
+               f"binned median with {BINNED_MIN_POINTS} or more points (bins of equal count, at "
+               f"least {BIN_MIN_POINTS} each), a least-squares line with {FIT_MIN_POINTS}–"
+               f"{BINNED_MIN_POINTS - 1}, none below; categories show the median per setting. "
+               f"Values in the units shown; points.csv keeps SI.</p>")
+    sections = [("Summary", summary),
+                ("Metrics over completed points",
+                 _html_table(["metric", "unit", "completed", "p50", "p95", "max"], stats)),
+                ("Axes", _html_table(["column", "what", "kind", "values"], axis_rows))]
+    captions = []
+    for p in paths:
+        stem = p.stem
+        if stem == "sweep_histograms":
+            captions.append((p, "Distribution of each metric over completed points"))
+        elif stem.endswith("_vs_axes"):
+            m = next((m for m in metrics if stem == f"sweep_{_safe(m)}_vs_axes"), stem)
+            captions.append((p, f"{quantity(m).axis_label} against each swept axis"))
+        else:
+            captions.append((p, "Mean of the metric per grid cell, other axes pooled"))
+    return sweep_page(f"frankctl sweep: {meta.get('name', 'sweep')}", sections, captions, out_dir)
 
 
 COMPARE_QUANTILES = (("p50", 50), ("p95", 95), ("max", 100))
-# What each points.csv metric is, with its unit (summary.json keys, docs/run-format.md)
-METRIC_LABELS = {
-    "apex_error_pct_mean": "mean apex error, all hops [% of clearance]",
-    "apex_error_pct_mean_hop3on": "mean apex error, hops 3+ [% of clearance]",
-    "apex_error_pct_max": "largest apex error [% of clearance]",
-    "apex_error_pct_std": "apex error std [% of clearance]",
-    "xdot_error_pct_abs_mean_hop5on": "mean |apex speed error|, hops 5+ [% of command]",
-    "xdot_error_pct_abs_max_hop5on": "largest |apex speed error|, hops 5+ [% of command]",
-    "L_rms_mm_mean": "stance |L - L_ref| RMS [mm]",
-    "sat_share": "share of stance ticks at the current limit [-]",
-    "u_peak_max": "peak |u_leg| [A]",
-}
 
 
 def _label(meta: dict) -> str:
@@ -276,7 +339,8 @@ def comparison_table(sweeps: Sequence[tuple[dict, list[dict[str, str]]]]) -> lis
     for m in common:
         for meta, rows in sweeps:
             ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
-            v = _metric(ok, m)
+            # comparison.csv keeps points.csv's SI values; comparison.md shows the display unit
+            v = _metric(ok, m) / quantity(m).scale
             v = v[np.isfinite(v)]
             row = {"metric": m, "sweep": _label(meta), "points": len(rows), "completed": len(ok)}
             for name, q in COMPARE_QUANTILES:
@@ -298,15 +362,15 @@ def comparison_figure(sweeps: Sequence[tuple[dict, list[dict[str, str]]]], metri
         positive &= bool(np.all(v > 0))
         frac = np.arange(1, v.size + 1) / v.size
         ax.step(v, frac, where="post", lw=1.4,
-                label=f"{_label(meta)}: p50 {np.median(v):.3g}, p95 {np.percentile(v, 95):.3g}")
+                label=f"{_label(meta)}: p50 {np.median(v):.3g}, p95 {np.percentile(v, 95):.3g} {quantity(metric).unit}")
     if positive:
         ax.set_xscale("log")  # errors before and after differ by an order of magnitude
     ax.axhline(0.95, color="0.5", lw=0.8, ls=":")
-    ax.set_xlabel(METRIC_LABELS.get(metric, metric))
+    ax.set_xlabel(axis_label(metric))
     ax.set_ylabel("share of completed points")
     ax.set_ylim(0, 1.02)
     ax.legend(loc="lower right")
-    ax.set_title(f"{metric}: cumulative distribution per sweep (dotted: p95)")
+    ax.set_title(f"{quantity(metric).label}: cumulative distribution per sweep (dotted: p95)")
     return fig
 
 
@@ -329,8 +393,50 @@ def sweep_comparison(sweep_dirs: Sequence[Path], out_dir: Path) -> list[Path]:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         w.writerows(table)
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for r in table:
-        lines.append("| " + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
+    md_cols = ["metric", "unit", "sweep", "points", "completed"] + [n for n, _ in COMPARE_QUANTILES]
+    shown = [{**r, "metric": quantity(r["metric"]).label, "unit": quantity(r["metric"]).unit,
+              **{n: r[n] * quantity(r["metric"]).scale for n, _ in COMPARE_QUANTILES}} for r in table]
+    lines = ["| " + " | ".join(md_cols) + " |", "|" + "---|" * len(md_cols)]
+    for r in shown:
+        lines.append("| " + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in md_cols) + " |")
     (out_dir / "comparison.md").write_text("\n".join(lines) + "\n")
-    return paths + [out_dir / "comparison.csv", out_dir / "comparison.md"]
+    html_path = out_dir / "report.html"
+    html_path.write_text(sweep_page(
+        f"frankctl sweep comparison: {', '.join(_label(m) for m, _ in sweeps)}",
+        [("Percentiles over completed points", _html_table(md_cols, shown))],
+        [(p, f"{quantity(p.stem[len('compare_'):]).label}: cumulative distribution per sweep") for p in paths],
+        out_dir), encoding="utf-8")
+    return paths + [out_dir / "comparison.csv", out_dir / "comparison.md", html_path]
+
+
+def _html_table(cols: Sequence[str], rows: Sequence[dict]) -> str:
+    from html import escape
+
+    head = "".join(f"<th>{escape(c)}</th>" for c in cols)
+    body = "".join(
+        "<tr>" + "".join(
+            f'<td class="num">{r[c]:.4g}</td>' if isinstance(r[c], float)
+            else f"<td>{escape(str(r[c]))}</td>" for c in cols) + "</tr>"
+        for r in rows)
+    return f'<div class="scroll"><table><tr>{head}</tr>{body}</table></div>'
+
+
+def sweep_page(title: str, sections: Sequence[tuple[str, str]], figures: Sequence[tuple[Path, str]],
+               out_dir: Path) -> str:
+    """One self-contained page (images inline), styled as the run report's report.html."""
+    from html import escape
+
+    from frankctl.report.html import CSS, data_uri
+
+    parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
+             f"<title>{escape(title)}</title><style>{CSS}</style></head><body>",
+             f"<h1>{escape(title)}</h1>"]
+    for heading, body in sections:
+        parts.append(f"<h2>{escape(heading)}</h2>{body}")
+    parts.append("<h2>Figures</h2>")
+    for path, caption in figures:
+        parts.append(f'<figure id="{escape(path.stem)}"><img src="{data_uri(path)}" '
+                     f'alt="{escape(caption)}"><figcaption>{escape(caption)} '
+                     f"(<code>{escape(path.name)}</code>)</figcaption></figure>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
