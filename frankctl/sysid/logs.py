@@ -309,7 +309,8 @@ def _csv(path: Path, columns: list[str], rows: list[dict]) -> None:
 
 def write_fit_report(report_dir: Path, tables: dict[str, tuple[list[str], list[dict]]], markdown: str,
                      summary: dict, figures: dict[str, Any], force: bool) -> None:
-    """tables -> <name>.csv, markdown -> report.md, summary -> fit.json, figures -> <name>.png."""
+    """tables -> <name>.csv, markdown -> report.md and report.html, summary -> fit.json,
+    figures -> <name>.png."""
     if report_dir.exists() and any(report_dir.iterdir()) and not force:
         raise FileExistsError(f"{report_dir} exists and is not empty; pass --force to overwrite it")
     report_dir.mkdir(parents=True, exist_ok=True)
@@ -319,6 +320,12 @@ def write_fit_report(report_dir: Path, tables: dict[str, tuple[list[str], list[d
     (report_dir / "fit.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
     for name, fig in figures.items():
         fig.savefig(report_dir / f"{name}.png", dpi=110)
+    # report.html: the same Markdown and figures as one page, like `frankctl report`'s
+    from frankctl.report.mdpage import markdown_page
+
+    (report_dir / "report.html").write_text(
+        markdown_page(markdown, [report_dir / f"{n}.png" for n in figures], "frankctl sysid fit"),
+        encoding="utf-8")
 
 
 def _jsonable(o: Any) -> Any:

@@ -50,6 +50,11 @@ def test_fit_writes_params_and_report(small_case, cli_fit):
     assert [row["name"] for row in rows] == ["k", "gamma", "b1", "f1", "b2", "f2", "b3"]
     assert all(float(row["ci95_low"]) < float(row["estimate"]) < float(row["ci95_high"]) for row in rows)
     assert "## Correlation of the estimates" in (rep / "report.md").read_text()
+    # report.html is report.md's content as a page: every Markdown heading, both figures inline
+    page = (rep / "report.html").read_text()
+    for h in [ln.lstrip("# ") for ln in (rep / "report.md").read_text().splitlines() if ln.startswith("## ")]:
+        assert f"<h2>{h}</h2>" in page, h
+    assert page.count("data:image/png;base64,") == 2
     assert out.read_text().startswith("# fitted by `frankctl sysid fit")
     # a second fit does not overwrite without --force
     r = invoke("fit", run, "--params", FRANK, "--out", out, "--fit", "k,gamma")
