@@ -74,6 +74,10 @@ PLANNERS = "frankctl/experiments/planners.py"
 ROBUST = "tests/experiments/test_robustness.py"
 
 E2E = "tests/experiments/test_bounds.py"
+FIGS = "frankctl/report/figures.py"
+TABLES = "frankctl/report/tables.py"
+SWEEPFIG = "frankctl/report/sweep_figures.py"
+FIGS_TEST = "tests/report/test_figures.py"
 
 MUTANTS: list[Mutant] = [
     # --- the issue's table -----------------------------------------------------------------
@@ -174,6 +178,16 @@ MUTANTS: list[Mutant] = [
     M("adapt_wrong_hop", "adaptation pairs an apex with the next hop's command",
       [(PLANNERS, 'self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"])',
         'self.adapt.record("h", self.cfg.h_cmd(hop), est[lay.E_APEX_Y], prev["h_plan"])')], [ROBUST]),
+    # --- report figures (issue 13): what a reader of the figures would be misled by -----------
+    M("fig6_first_hold", "Fig. 6 marks t_s at the first hold of L_lin instead of the one before the thrust",
+      [(FIGS, "    end = last_hold[-1]\n", "    end = last_hold[0]\n")], [FIGS_TEST]),
+    M("fig4_error_panel_on_baseline", "Fig. 4 draws the L - L_ref panel for a run with no reference",
+      [(FIGS, "    if has_ref:\n        # PFL tracks", "    if True:\n        # PFL tracks")], [FIGS_TEST]),
+    M("sat_share_fraction_in_table", "the page and terminal show sat_share as a fraction under a % header",
+      [(TABLES, '"saturated share [%]", ".2f", 100.0, "_frac"', '"saturated share [%]", ".2f", 1.0, "_frac"')],
+      [FIGS_TEST]),
+    M("sweep_binned_median_few_points", "sweep figures draw a binned median through a dozen points",
+      [(SWEEPFIG, "BINNED_MIN_POINTS = 40\n", "BINNED_MIN_POINTS = 10\n")], [FIGS_TEST]),
 ]
 
 

@@ -430,7 +430,7 @@ def policy_marks(t: np.ndarray, la_ref: np.ndarray) -> tuple[float, float] | Non
     if last_hold.size == 0:
         return None
     end = last_hold[-1]
-    return float(la[end]), float(t[end])
+    return float(la[end + 1]), float(t[end + 1])  # diff i spans samples i..i+1
 
 
 def actuator_profile(run: RunDir, hops: list[int]) -> Figure:
@@ -613,7 +613,8 @@ def apex_comparison(runs: Sequence[RunDir]) -> Figure:
                                 "o-", color=color, ms=3, lw=0.8)
             handles.append(line)
             labels.append(label)
-        v = np.nanmedian([xdot[r.name] for r in group])
+        speeds = np.array([xdot[r.name] for r in group])
+        v = float(np.median(speeds[np.isfinite(speeds)])) if np.isfinite(speeds).any() else math.nan
         ax.set_title(f"{title}" + (f", $\\dot x_{{cmd}}$ = {v:.2g} m/s" if math.isfinite(v) else ""),
                      fontsize="small")
         if c == 0:

@@ -137,8 +137,12 @@ def test_table_matches_steps_csv(which, request, session_runs):
     # report.csv carries the same numbers.
     with (report.out_dir / "report.csv").open(newline="") as fh:
         (written,) = list(csv.DictReader(fh))
+    # SI there, the unit in the column name where the key lacks it
+    csv_name = {"u_peak_max": "u_peak_max_A", "sat_share": "sat_share_frac",
+                "step_length_error_mean": "step_length_error_mean_m",
+                "step_length_error_std": "step_length_error_std_m"}
     for key, value in expected.items():
-        assert float(written[key]) == pytest.approx(value, rel=1e-12), key
+        assert float(written[csv_name.get(key, key)]) == pytest.approx(value, rel=1e-12), key
 
 
 def test_saturated_share_falls_back_to_steps_weighted_by_stance(make_run):
