@@ -38,12 +38,17 @@ browser:
 mutants: $(STAMP)
 	$(PY) tools/mutants.py --jobs 2
 
-# PFL against the Fig. 2 baseline on the same experiment, one report for both
+# PFL against the Fig. 2 baseline on the same experiment, one report for both; the _vertical
+# runs (no forward speed) fill Fig. 2's vertical-hopping column, as in the paper's top panel
+VERTICAL := --set touchdown.xdot_r=0 --set initial.xdot=0
 compare: $(STAMP)
 	rm -rf results/compare
 	$(VENV)/bin/frankctl simulate configs/apex_height.yaml -q --out results/compare/pfl
 	$(VENV)/bin/frankctl simulate configs/apex_height_baseline.yaml -q --out results/compare/baseline
-	$(VENV)/bin/frankctl report results/compare/baseline results/compare/pfl --out results/compare/report
+	$(VENV)/bin/frankctl simulate configs/apex_height.yaml -q $(VERTICAL) --out results/compare/pfl_vertical
+	$(VENV)/bin/frankctl simulate configs/apex_height_baseline.yaml -q $(VERTICAL) --out results/compare/baseline_vertical
+	$(VENV)/bin/frankctl report results/compare/baseline results/compare/pfl \
+		results/compare/baseline_vertical results/compare/pfl_vertical --out results/compare/report
 
 # docs/robustness.md: the robustness sweep before and after, the ablations between, one report
 RB := results/robustness

@@ -642,7 +642,8 @@ def apex_comparison_caption(runs: Sequence[RunDir]) -> str:
     vertical = any(abs(_xdot_command(r)) < VERTICAL_XDOT_M_S for r in usable)
     note = "" if vertical else (
         " The paper's top panel, vertical hopping, needs a run with no forward speed "
-        "(`--set touchdown.xdot_r=0 --set initial.xdot=0`); none is among these runs.")
+        "(--set touchdown.xdot_r=0 --set initial.xdot=0, as make compare does); none is "
+        "among these runs.")
     return (f"Achieved apex height and apex error per step, {comparison_title(usable)}; errors on "
             f"a log axis (floor {LOG_FLOOR_PCT:g} %), the legend gives each run's mean ± std."
             + note)
