@@ -716,8 +716,6 @@ def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
     t_td = {}
     if st.has("step", "t_td"):
         t_td = {int(s): float(t) for s, t in zip(st["step"], st["t_td"]) if np.isfinite(t)}
-    fig, axes = _new_figure(2, size=(6.4, 5.0), sharex=False)
-    ax, ax_dur = axes[0, 0], axes[1, 0]
     hop_ids = sorted({int(s) for s in step_col[stance][np.isfinite(step_col[stance])]})
     sat_ms = []
     dt = float(np.median(np.diff(tr["t"]))) if tr.n_rows > 1 else 0.001
@@ -736,6 +734,11 @@ def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
         sat_u.append(u[sat])
         if sat.any():
             where_sat.append(t[sat])
+    sat_ms = np.array(sat_ms)
+    # the duration panel only when some stance saturates: a row of zero bars says nothing
+    fig, axes = _new_figure(2 if where_sat else 1, size=(6.4, 5.0 if where_sat else 3.0),
+                            sharex=False)
+    ax = axes[0, 0]
     ax.plot(np.concatenate(bundle_t), np.concatenate(bundle_u), color="0.7", lw=0.6,
             label="every stance")
     for k, hop in enumerate(h for h in hop_ids if h in chosen):
@@ -751,20 +754,21 @@ def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
     ax.set_ylabel(r"$|u_{leg}|$ in stance [A]")
     ax.set_ylim(0, u_max * 1.12)
     ax.legend(**_above(3))
-    sat_ms = np.array(sat_ms)
-    ax_dur.bar(hop_ids, sat_ms, color=COLORS[3], width=0.7)
-    ax_dur.set_xlabel("step")
-    ax_dur.set_ylabel("time at the limit\nper stance [ms]")
-    ax_dur.set_ylim(bottom=0, top=max(1.0, float(sat_ms.max()) * 1.15) if sat_ms.size else 1.0)
     n_sat = int((sat_ms > 0).sum())
     if where_sat:
+        ax_dur = axes[1, 0]
+        ax_dur.bar(hop_ids, sat_ms, color=COLORS[3], width=0.7)
+        ax_dur.set_xlabel("step")
+        ax_dur.set_ylabel("time at the limit\nper stance [ms]")
+        ax_dur.set_ylim(bottom=0, top=float(sat_ms.max()) * 1.15)
         w = np.concatenate(where_sat)
-        summary = (f"{n_sat} of {len(hop_ids)} stances reach the limit, for "
-                   f"{np.median(sat_ms[sat_ms > 0]):.0f} ms (median), at "
-                   f"{w.min():.3f}–{w.max():.3f} s after touch-down")
+        ax_dur.set_title(f"{n_sat} of {len(hop_ids)} stances reach the limit, for "
+                         f"{np.median(sat_ms[sat_ms > 0]):.0f} ms (median), at "
+                         f"{w.min():.3f}–{w.max():.3f} s after touch-down",
+                         fontsize="small", loc="left")
     else:
-        summary = f"no stance of {len(hop_ids)} reaches the limit (peak {np.nanmax(np.concatenate(bundle_u)):.2f} A)"
-    ax_dur.set_title(summary, fontsize="small", loc="left")
+        ax.set_title(f"no stance of {len(hop_ids)} reaches the limit (peak "
+                     f"{np.nanmax(np.concatenate(bundle_u)):.2f} A)", fontsize="small", loc="left")
     fig.suptitle(f"Leg current in stance: {run.label}")
     return fig
 

@@ -412,3 +412,11 @@ def test_markdown_page_renders_tables_headings_and_lists():
     assert "<li>a <code>b</code></li>" in out
     assert "<th>x</th><th>y</th></tr><tr><td>1</td><td>2</td>" in out
     assert "<p>text more</p>" in out
+
+
+def test_current_use_without_saturation_is_one_panel(make_run):
+    run = make_run("calm", hops=3)
+    rewrite_csv(run / "trace.csv", lambda row: row.update(u_leg=repr(0.5 * float(row["u_leg"]))))
+    fig = F.current_figure(run)
+    assert len(fig.axes) == 1 and "no stance of 3 reaches the limit" in fig.axes[0].get_title(loc="left")
+    assert_no_empty_panel(fig)
