@@ -767,8 +767,10 @@ def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
                          f"{w.min():.3f}–{w.max():.3f} s after touch-down",
                          fontsize="small", loc="left")
     else:
-        ax.set_title(f"no stance of {len(hop_ids)} reaches the limit (peak "
-                     f"{np.nanmax(np.concatenate(bundle_u)):.2f} A)", fontsize="small", loc="left")
+        # lower right, under the limit line: the legend row above leaves no room for a title
+        ax.text(0.99, 0.86, f"no stance of {len(hop_ids)} reaches the limit (peak "
+                f"{np.nanmax(np.concatenate(bundle_u)):.2f} A)", transform=ax.transAxes,
+                ha="right", va="top", fontsize="small")
     fig.suptitle(f"Leg current in stance: {run.label}")
     return fig
 

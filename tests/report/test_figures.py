@@ -418,5 +418,6 @@ def test_current_use_without_saturation_is_one_panel(make_run):
     run = make_run("calm", hops=3)
     rewrite_csv(run / "trace.csv", lambda row: row.update(u_leg=repr(0.5 * float(row["u_leg"]))))
     fig = F.current_figure(run)
-    assert len(fig.axes) == 1 and "no stance of 3 reaches the limit" in fig.axes[0].get_title(loc="left")
+    assert len(fig.axes) == 1
+    assert any("no stance of 3 reaches the limit" in t.get_text() for t in fig.axes[0].texts)
     assert_no_empty_panel(fig)
