@@ -160,10 +160,10 @@ def report_command(
     try:
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)
-        typer.echo(f"report: drawing figures for {len(run_dirs)} run(s) into {out_dir} …",
-                   err=True)
+        typer.echo(f"report: {len(run_dirs)} run(s) into {out_dir}", err=True)
         result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation,
-                             style=style, fmt=fmt)
+                             style=style, fmt=fmt,
+                             progress=lambda name: typer.echo(f"  drawing {name}", err=True))
     except (ReportError, ValueError, ConfigError, FileExistsError) as exc:
         typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from .figures import FigureFile, make_figures
 from .html import render_html
@@ -51,6 +51,7 @@ def make_report(
     animate: bool = True,
     style: str = "screen",
     fmt: str = "pdf",
+    progress: Callable[[str], None] | None = None,
 ) -> ReportResult:
     """Write figures, report.csv and report.html for ``run_dirs`` into ``out_dir``.
 
@@ -73,7 +74,8 @@ def make_report(
         warnings.extend(summary_mismatches(run, row))
     diff = config_diff([r.config for r in runs]) if len(runs) > 1 else {}
 
-    figs = make_figures(runs, out_dir, hops=hops, animate=animate, style_name=style, fmt=fmt)
+    figs = make_figures(runs, out_dir, hops=hops, animate=animate, style_name=style, fmt=fmt,
+                        progress=progress)
     warnings.extend(figs.warnings)
 
     files: list[Path] = [p for f in figs.figures for p in f.files]

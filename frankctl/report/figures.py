@@ -1072,11 +1072,14 @@ def make_figures(
     animate: bool = True,
     style_name: str = "screen",
     fmt: str = "pdf",
+    progress: Callable[[str], None] | None = None,
 ) -> FigureSet:
     """Draw every figure the runs' data supports into ``out_dir``.
 
-    ``style_name`` is a key of PRESETS, ``fmt`` the file written next to each PNG (FORMATS).
+    ``style_name`` is a key of PRESETS, ``fmt`` the file written next to each PNG (FORMATS);
+    ``progress`` is called with each figure's file stem before it is drawn.
     """
+    say = progress or (lambda _msg: None)
     out_dir.mkdir(parents=True, exist_ok=True)
     result = FigureSet()
     several = len(runs) > 1
@@ -1087,6 +1090,7 @@ def make_figures(
     def attempt(key: str, title: str, caption: str | Callable[[], str], run: RunDir | None,
                 build: Callable[[], Figure]) -> None:
         who = f"{run.name}: " if run is not None and several else ""
+        say(stem(key, run))
         try:
             with style(style_name):
                 fig = build()
@@ -1140,6 +1144,7 @@ def make_figures(
         if animate:
             anim_hops = (select_hops(run, hops, [], n=2) if hops is not None
                          else _middle_pair(stance_hops(run)))
+            say(f"{stem('animation', run)} (GIF, the slowest part; --no-animation skips it)")
             _animate(result, run, anim_hops, out_dir / f"{stem('animation', run)}.gif",
                      stem("animation", run), several)
     return result

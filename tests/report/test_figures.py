@@ -296,6 +296,7 @@ def test_step_length_error_mm_and_saturated_share_percent_everywhere(make_run, t
     out = tmp_path / "rep"
     res = CliRunner().invoke(app, ["report", str(run), "--out", str(out), "--no-animation"])
     assert res.exit_code == 0, res.output
+    assert "drawing fig7_step_lengths" in res.output  # progress, figure by figure
     assert "step-length error [mm]" in res.output and f"{1e3 * mean_m:.3f} ±" in res.output
     page = (out / "report.html").read_text()
     assert "step-length error mean [mm]" in page and f">{1e3 * mean_m:.3f}<" in page
