@@ -677,7 +677,7 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
                 ax.plot(tr["L_ref"][rows], tr["Ld_ref"][rows], color=color, lw=1.0, ls="--")
         ax.set_xlabel(r"$L$ [m]")
         ax.set_ylabel(r"$\dot L$ [m/s]")
-        ax.set_title("leg in stance", fontsize=9)
+        ax.set_title("leg in stance", fontsize="medium")
         _style_legend(ax, [_REF_STYLE] if tr.has("L_ref", "Ld_ref") and hops else None,
                       loc="best")
     if hip:
@@ -688,7 +688,7 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
         ax.plot(_thin(ys), _thin(yds), color=COLORS[3], lw=1.0, label="stance")
         ax.set_xlabel(r"hip height $y$ [m]")
         ax.set_ylabel(r"$\dot y$ [m/s]")
-        ax.set_title("hip, whole run", fontsize=9)
+        ax.set_title("hip, whole run", fontsize="medium")
         ax.legend(loc="best")
     fig.suptitle(f"Phase portraits: {run.label}")
     return fig
