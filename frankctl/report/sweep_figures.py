@@ -182,7 +182,7 @@ def vs_axes_figure(meta: dict, rows: list[dict[str, str]], metric: str, axes: li
                ncol=len(handles))
     counts = {s: sum(r["status"] == s for r in rows) for s in ("fell", "error")}
     counts["completed"] = sum(r["status"] in COMPLETED_STATUSES for r in rows)
-    fig.suptitle(f"{meta.get('name', 'sweep')}: {quantity(metric).label} against each axis  "
+    fig.suptitle(f"{meta.get('name', 'sweep')}: {quantity(metric).label} against each axis\n"
                  f"({counts['completed']} completed, {counts['fell']} fell, {counts['error']} errors "
                  f"of {meta.get('n_points', len(rows))} points)")
     return fig
