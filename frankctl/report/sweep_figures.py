@@ -398,7 +398,9 @@ def sweep_comparison(sweep_dirs: Sequence[Path], out_dir: Path) -> list[Path]:
               **{n: r[n] * quantity(r["metric"]).scale for n, _ in COMPARE_QUANTILES}} for r in table]
     lines = ["| " + " | ".join(md_cols) + " |", "|" + "---|" * len(md_cols)]
     for r in shown:
-        lines.append("| " + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float) else str(r[c]) for c in md_cols) + " |")
+        # a label like "|L − L_ref| RMS" must not split its cell
+        lines.append("| " + " | ".join(f"{r[c]:.4g}" if isinstance(r[c], float)
+                                       else str(r[c]).replace("|", "\\|") for c in md_cols) + " |")
     (out_dir / "comparison.md").write_text("\n".join(lines) + "\n")
     html_path = out_dir / "report.html"
     html_path.write_text(sweep_page(

@@ -404,6 +404,11 @@ def test_sweep_figures_human_labels_percent_and_legends_outside(tmp_path):
     sat_csv = next(r for r in rows_csv if r["metric"] == "sat_share")
     assert float(sat_csv["p50"]) < 0.01  # SI fraction in the CSV
     assert f"{100 * float(sat_csv['p50']):.4g}" in md and "| % |" in md
+    # every row has as many cells as the header, bars in labels escaped
+    from frankctl.report.mdpage import _cells
+
+    table = [ln for ln in md.splitlines() if ln.startswith("|")]
+    assert len({len(_cells(ln)) for ln in table}) == 1
     assert (tmp_path / "cmp" / "report.html") in cmp_paths
 
 
@@ -413,6 +418,7 @@ def test_markdown_page_renders_tables_headings_and_lists():
     assert "<li>a <code>b</code></li>" in out
     assert "<th>x</th><th>y</th></tr><tr><td>1</td><td>2</td>" in out
     assert "<p>text more</p>" in out
+    assert "<td>|L| RMS</td><td>3</td>" in markdown_to_html("| a | b |\n|---|---|\n| \\|L\\| RMS | 3 |")
 
 
 def test_current_use_without_saturation_is_one_panel(make_run):
