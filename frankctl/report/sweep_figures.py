@@ -354,16 +354,18 @@ def comparison_figure(sweeps: Sequence[tuple[dict, list[dict[str, str]]]], metri
     fig, grid = _new(1, 1, (6.4, 3.4))
     ax = grid[0][0]
     positive = True
+    lo, hi = math.inf, 0.0
     for k, (meta, rows) in enumerate(sweeps):
         v = _metric([r for r in rows if r["status"] in COMPLETED_STATUSES], metric)
         v = np.sort(v[np.isfinite(v)])
         if not v.size:
             continue
         positive &= bool(np.all(v > 0))
+        lo, hi = min(lo, float(v[0])), max(hi, float(v[-1]))
         frac = np.arange(1, v.size + 1) / v.size
         ax.step(v, frac, where="post", lw=1.4,
                 label=f"{_label(meta)}: p50 {np.median(v):.3g}, p95 {np.percentile(v, 95):.3g} {quantity(metric).unit}")
-    if positive:
+    if positive and hi > 10 * lo:
         ax.set_xscale("log")  # errors before and after differ by an order of magnitude
     ax.axhline(0.95, color="0.5", lw=0.8, ls=":")
     ax.set_xlabel(axis_label(metric))
