@@ -242,6 +242,12 @@ def _any_finite(table, name: str, rows: np.ndarray | None = None) -> bool:
     return bool(np.any(np.isfinite(v)))
 
 
+def truth(run: RunDir) -> str:
+    """What trace.csv's L, L̇, L_a are: the simulated plant's state, or on hardware the
+    controller's estimate after the tick's sample (docs/hardware.md)."""
+    return "the estimate" if run.source == "hardware" else "plant truth"
+
+
 def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
     _require(run.trace, ("t", "step", "phase", "L"), "trace.csv")
     if not hops:
@@ -279,14 +285,15 @@ def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
                 ax.plot(t, tr[ref][rows], color=color, lw=1.0, ls="--")
     for ax, (_, ref, ylabel) in zip(axes[:, 0], panels):
         ax.set_ylabel(ylabel)
-    actual = Line2D([], [], color="0.3", ls="-", label="actual: plant truth")
+    actual = Line2D([], [], color="0.3", ls="-", label=f"actual: {truth(run)}")
     extra = [actual, _REF_STYLE] if has_ref else [actual]
     _style_legend(axes[0, 0], extra, loc="best", ncol=2)
     axes[-1, 0].set_xlabel("time since touch-down [s]")
     names = [p[0] for p in panels]
     if "Ldd" in names:
         axes[names.index("Ldd"), 0].set_title(
-            r"$\ddot L$: the controller's model on its estimated state (not plant truth)",
+            r"$\ddot L$: the controller's model on its estimated state"
+            + (" (not plant truth)" if run.source == "sim" else ""),
             fontsize="small", loc="left")
     if not has_ref:
         axes[0, 0].set_title(f"{run.controller_kind or 'this'} controller: no stance reference "
@@ -298,11 +305,11 @@ def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
 def stance_tracking_caption(run: RunDir, hops: Sequence[int]) -> str:
     tr = run.trace
     if tr is not None and _any_finite(tr, "L_ref"):
-        return (f"Leg length L, its rate L̇ (solid: plant truth from trace.csv) against the "
+        return (f"Leg length L, its rate L̇ (solid: {truth(run)} from trace.csv) against the "
                 f"references L_ref, L̇_ref, L̈_ref (dashed), the tracking error L − L_ref, the "
                 f"controller's model L̈ on its estimated state, and the SEA position L_a, in "
                 f"stance of hops {_list(hops)}.")
-    return (f"Leg length L, its rate L̇ and the SEA position L_a (plant truth from trace.csv) in "
+    return (f"Leg length L, its rate L̇ and the SEA position L_a ({truth(run)} from trace.csv) in "
             f"stance of hops {_list(hops)}. This controller plans no stance trajectory, so there "
             f"is no reference to draw.")
 
@@ -457,7 +464,7 @@ def actuator_profile(run: RunDir, hops: list[int]) -> Figure:
                 ax.plot([t[0], ts], [la0, la0], color=color, lw=0.8, ls="-.", alpha=0.8)
                 ax.axvline(ts, color=color, lw=0.8, ls="-.", alpha=0.8)
                 marks.append(f"hop {hop}: $L_{{a0}}$ = {la0:.3f} m, $t_s$ = {ts:.3f} s")
-    extra = [Line2D([], [], color="0.3", label=r"actual $L_a$ (plant truth)")]
+    extra = [Line2D([], [], color="0.3", label=r"actual $L_a$ (" + truth(run) + ")")]
     if has_plan:
         extra.append(Line2D([], [], color="0.3", ls=":", label=r"planned $L_{lin}(t)$"))
         if marks:
@@ -856,7 +863,7 @@ def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) ->
         labels.append(r"$\pm u_{max}$")
     fig.legend(handles, labels, loc="outside lower center", ncol=2)
     axes[-1, 0].set_xlabel("time since touch-down [s]")
-    fig.suptitle(f"Stance of hop {hop}, runs overlaid (plant truth)")
+    fig.suptitle(f"Stance of hop {hop}, runs overlaid ({', '.join(sorted({truth(r) for r in usable}))})")
     return fig
 
 

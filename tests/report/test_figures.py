@@ -98,6 +98,9 @@ def test_fig4_pfl_draws_references_and_says_actual_is_plant_truth(make_run):
     assert r"$L - L_{ref}$ [mm]" in labels
     texts = legend_texts(fig)
     assert "actual: plant truth" in texts and "reference" in texts
+    hw = F._as_run(make_run("hw", hops=4))
+    hw.metadata["hardware"] = {"transport": "serial"}  # run-hardware's trace is the estimate
+    assert "actual: the estimate" in legend_texts(F.fig4_stance(hw, hops=[1]))
     dashed = [l for l in fig.axes[0].get_lines() if l.get_linestyle() == "--"]
     assert len(dashed) == 2  # one L_ref per hop
 
