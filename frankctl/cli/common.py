@@ -13,6 +13,42 @@ from frankctl.userfiles import UserFileError
 err_console = Console(stderr=True)
 
 
+def _patch_help() -> None:
+    """Help that reads like click's: no ``<bool>`` after a flag (it takes no value) and
+    ``CONFIG`` rather than ``{config}`` (which reads as an unfilled template) in usage lines.
+    Typer renders both from these two methods; every frankctl app imports this module."""
+    from typer.core import TyperArgument, TyperOption
+
+    if getattr(TyperOption, "_frankctl_patched", False):
+        return
+    shown = TyperOption.display_type_rich
+
+    def display_type_rich(self, ctx):
+        return None if self.is_flag and not self.count else shown(self, ctx)
+
+    def usage_name(self):
+        name = self.metavar if self.metavar is not None else (self.name or "").upper()
+        return (name if self.required else f"[{name}]") + ("..." if self.nargs != 1 else "")
+
+    TyperOption.display_type_rich = display_type_rich
+    if hasattr(TyperArgument, "_usage_display_name"):
+        TyperArgument._usage_display_name = usage_name
+    TyperOption._frankctl_patched = True
+
+
+_patch_help()
+
+ROBOT_HELP = ("robot parameter file (e.g. a `sysid fit` result) replacing the config's robot; "
+              "same as --set robot=FILE; --set robot.KEY=... still applies on top")
+
+
+def with_robot(set_: list[str], robot) -> list[str]:
+    """`--robot FILE` as the override it stands for, ahead of the --set values."""
+    from frankctl.config import robot_override
+
+    return ([robot_override(robot)] if robot is not None else []) + list(set_)
+
+
 def error_line(text: str, prefix: str = "error") -> None:
     """One message line on stderr, never wrapped, markup in ``text`` shown as is."""
     err_console.print(f"[bold red]{prefix}:[/] {escape(text)}", highlight=False, soft_wrap=True)

@@ -14,7 +14,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import user_errors
+from frankctl.cli.common import ROBOT_HELP, user_errors, with_robot
 from frankctl.config import load_experiment
 from frankctl.runs import FINAL_STATUSES
 
@@ -60,7 +60,9 @@ def run_hardware(
     baud: int = typer.Option(921_600, "--baud", help="UART baud rate (ignored by USB CDC, ptys and sockets)"),
     dry_run: bool = typer.Option(False, "--dry-run", help="run the whole loop with every current forced to zero"),
     yes: bool = typer.Option(False, "--yes", "-y", help="arm without asking"),
-    set_: List[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
+    set_: List[str] = typer.Option([], "--set", metavar="KEY=VALUE",
+                                   help="override a config value: dotted.key=value (repeatable)"),
+    robot: Optional[Path] = typer.Option(None, "--robot", metavar="FILE", help=ROBOT_HELP),
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (recorded; the robot has its own noise)"),
     out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv"),
@@ -73,7 +75,8 @@ def run_hardware(
     from frankctl.hardware.link import SafetyLimits
 
     with user_errors():
-        cfg, _ = load_experiment(config, set_, seed)
+        overrides = with_robot(set_, robot)
+        cfg, _ = load_experiment(config, overrides, seed)
         if max_missed < 1:
             err.print("[bold red]error:[/] --max-missed must be at least 1", highlight=False)
             raise typer.Exit(2)
@@ -91,13 +94,14 @@ def run_hardware(
 
         # the command line as an equivalent argv, so a run records how to reproduce it
         argv = ["frankctl", "run-hardware", str(config), "--port", port, "--baud", str(baud)]
+        argv += ["--robot", str(robot)] if robot else []
         for s in set_:
             argv += ["--set", s]
         argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
         argv += (["--dry-run"] if dry_run else []) + (["--yes"] if yes else []) + (["--no-trace"] if no_trace else [])
         argv += ["--max-missed", str(max_missed)] + (["--rt-priority", str(rt_priority)] if rt_priority else [])
         res = _run(cfg, port, baud=baud, dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
-                   overrides=set_, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
+                   overrides=overrides, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
                    on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
                    rt_priority=rt_priority)
     console.print(hardware_table(res.summary, res.run_dir))

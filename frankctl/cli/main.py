@@ -1,6 +1,9 @@
 """The frankctl command line: one typer app, one sub-app per command group."""
+from typing import Optional
+
 import typer
 
+from frankctl.cli.config_cmd import config_app
 from frankctl.cli.hardware_cmd import emulate, run_hardware
 from frankctl.cli.replicate_cmd import replicate_command
 from frankctl.cli.report_cmd import report_command
@@ -17,10 +20,26 @@ app.command("report")(report_command)
 app.command("sweep")(sweep_command)
 app.command("replicate")(replicate_command)
 app.add_typer(sysid_app, name="sysid", help="Identify the robot's parameters from logged data.")
+app.add_typer(config_app, name="config", help="Show a config as resolved (config show), list valid keys (config keys).")
+
+
+def _version(value: bool) -> None:
+    if value:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            v = version("frankctl")
+        except PackageNotFoundError:  # a source tree run without installing
+            v = "unknown (not installed)"
+        print(f"frankctl {v}")
+        raise typer.Exit()
 
 
 @app.callback()
-def _main() -> None:
+def _main(
+    version: Optional[bool] = typer.Option(None, "--version", callback=_version, is_eager=True,
+                                           help="print the version and exit"),
+) -> None:
     """frankctl: FRANK hopper control tools."""
 
 if __name__ == "__main__":  # pragma: no cover

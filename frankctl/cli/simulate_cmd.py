@@ -10,7 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import user_errors
+from frankctl.cli.common import ROBOT_HELP, user_errors, with_robot
 from frankctl.config import load_experiment
 from frankctl.runs import FINAL_STATUSES
 
@@ -51,7 +51,9 @@ def summary_table(summary: dict, run_dir: Path | None) -> Table:
 
 def simulate(
     config: Path = typer.Argument(..., help="experiment config YAML, e.g. configs/apex_height.yaml", exists=False),
-    set_: list[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
+    set_: list[str] = typer.Option([], "--set", metavar="KEY=VALUE",
+                                   help="override a config value: dotted.key=value (repeatable)"),
+    robot: Optional[Path] = typer.Option(None, "--robot", metavar="FILE", help=ROBOT_HELP),
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (sensor noise, rough ground)"),
     out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv (controller-rate log)"),
@@ -63,7 +65,8 @@ def simulate(
     from frankctl.experiments.simulate import run_simulation
 
     with user_errors():
-        cfg, _ = load_experiment(config, set_, seed)
+        overrides = with_robot(set_, robot)
+        cfg, _ = load_experiment(config, overrides, seed)
         with Progress(TextColumn("[bold]hops"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       TextColumn("{task.fields[last]}"), console=console, disable=quiet, transient=True) as bar:
             task = bar.add_task("hops", total=cfg.n_hops, last="")
@@ -74,12 +77,12 @@ def simulate(
                     console.print(f"[yellow]{escape(clamp_warning(cfg, i, row))}[/]")
 
             # the command line as an equivalent argv, so a run records how to reproduce it
-            argv = ["frankctl", "simulate", str(config)]
+            argv = ["frankctl", "simulate", str(config)] + (["--robot", str(robot)] if robot else [])
             for s in set_:
                 argv += ["--set", s]
             argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
             argv += (["--no-trace"] if no_trace else []) + (["--report"] if report else [])
-            res = run_simulation(cfg, out=out, overrides=set_, stem=config.stem, trace=not no_trace,
+            res = run_simulation(cfg, out=out, overrides=overrides, stem=config.stem, trace=not no_trace,
                                  argv=argv, on_hop=on_hop)
     console.print(summary_table(res.summary, res.run_dir))
     if report:

@@ -12,7 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 from rich.text import Text
 
-from frankctl.cli.common import err_console, user_errors
+from frankctl.cli.common import ROBOT_HELP, err_console, user_errors, with_robot
 from frankctl.runs import COMPLETED_STATUSES
 
 console = Console()
@@ -93,7 +93,9 @@ def sweep_command(
     quiet: Annotated[bool, typer.Option("--quiet", "-q", help="no progress bar")] = False,
     set_: Annotated[list[str], typer.Option(
         "--set", help="override a config value at every point: dotted.key=value (repeatable; recorded in "
-        "sweep.json)")] = [],
+        "sweep.json)", metavar="KEY=VALUE")] = [],
+    robot: Annotated[Optional[Path], typer.Option("--robot", metavar="FILE", help=ROBOT_HELP + " (every point)",
+                                                  show_default=False)] = None,
 ) -> None:
     """Run a sweep (grid, Monte Carlo, seeds, ground profiles) of simulate points on Dask."""
     from frankctl.runs import stop_signals
@@ -108,7 +110,7 @@ def sweep_command(
         if retry_failed and not resume:
             err_console.print("[bold red]error:[/] --retry-failed needs --resume", highlight=False)
             raise typer.Exit(2)
-        plan = load_sweep(sweep, set_)
+        plan = load_sweep(sweep, with_robot(set_, robot))
         sweep_dir = out if out is not None else default_out(plan)
         axes = ", ".join(f"{a.column} ({a.kind})" for a in plan.axes) or "none"
         console.print(f"sweep [bold]{escape(plan.name)}[/]: {len(plan.points)} points validated; "

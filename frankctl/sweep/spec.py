@@ -409,9 +409,9 @@ def validate_points(base_data: dict, points: list[Point]) -> list[ExperimentConf
         except ConfigError as exc:
             for line in exc.problems:
                 # A misspelt axis key fails every point with each of its values: say it once.
-                m = re.match(r"^(\S+) = .*: unknown key$", line)
+                m = re.match(r"^(\S+) = .*: unknown key(; did you mean '[^']*'\?)?$", line)
                 if m:
-                    line = f"{m.group(1)}: unknown key (not in the experiment schema)"
+                    line = f"{m.group(1)}: unknown key (not in the experiment schema){m.group(2) or ''}"
                 seen.setdefault(line, []).append(point)
     if seen:
         problems = []
