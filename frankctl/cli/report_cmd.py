@@ -1,6 +1,8 @@
 """`frankctl report RUN_DIR [RUN_DIR ...]`: figures, table and one page from run directories."""
 from __future__ import annotations
 
+import sys
+from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Annotated, Optional
@@ -107,6 +109,21 @@ def _sweeps(dirs: list[Path], sweeps: list[Path], out: Path | None) -> None:
     _write_sweep_report(lambda d: sweep_comparison(sweeps, d), out_dir, f"sweep comparison of {len(sweeps)} sweeps")
 
 
+@contextmanager
+def report_progress():
+    """A stage callback for make_report: a spinner with the elapsed time on a terminal, plain
+    timestamped lines on stderr otherwise (logs, CI), so a 7-20 s report never looks stuck."""
+    import time
+
+    err = Console(stderr=True)
+    t0 = time.monotonic()
+    if err.is_terminal:
+        with err.status("report: starting", spinner="dots") as status:
+            yield lambda stage: status.update(f"report: {stage} ({time.monotonic() - t0:.0f} s so far)")
+    else:
+        yield lambda stage: print(f"report: {stage} ({time.monotonic() - t0:.1f} s)", file=sys.stderr, flush=True)
+
+
 def report_command(
     run_dirs: Annotated[
         list[Path],
@@ -142,7 +159,8 @@ def report_command(
     try:
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)
-        result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation)
+        with report_progress() as progress:
+            result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation, progress=progress)
     except (ReportError, ValueError, ConfigError, FileExistsError) as exc:
         typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None

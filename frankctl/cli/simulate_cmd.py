@@ -10,7 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import ROBOT_HELP, user_errors, with_robot
+from frankctl.cli.common import ROBOT_HELP, err_console, user_errors, with_robot
 from frankctl.config import load_experiment
 from frankctl.runs import FINAL_STATUSES
 
@@ -62,7 +62,7 @@ def simulate(
 ) -> None:
     """Run an apex-height or step-length experiment in simulation."""
     from frankctl.experiments.loop import clamp_warning
-    from frankctl.experiments.simulate import run_simulation
+    from frankctl.experiments.simulate import COMPILE_NOTE, run_simulation
 
     with user_errors():
         overrides = with_robot(set_, robot)
@@ -83,7 +83,8 @@ def simulate(
             argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
             argv += (["--no-trace"] if no_trace else []) + (["--report"] if report else [])
             res = run_simulation(cfg, out=out, overrides=overrides, stem=config.stem, trace=not no_trace,
-                                 argv=argv, on_hop=on_hop)
+                                 argv=argv, on_hop=on_hop, on_compile=lambda: err_console.print(
+                                     f"{COMPILE_NOTE} ...", highlight=False))
     console.print(summary_table(res.summary, res.run_dir))
     if report:
         from frankctl.report import make_report

@@ -122,13 +122,18 @@ def sweep_command(
         with Progress(TextColumn("[bold]points"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       TimeRemainingColumn(), TextColumn("{task.fields[note]}"), console=console,
                       disable=quiet, transient=False) as bar:
-            task = bar.add_task("points", total=len(plan.points), note="starting workers", start=False)
+            from frankctl.experiments.simulate import COMPILE_NOTE, compile_cache_cold
+
+            # each worker compiles on a cold cache: say why the bar sits at 0 for a while
+            starting = "starting workers" + (f"; {COMPILE_NOTE}" if compile_cache_cold() else "")
+            task = bar.add_task("points", total=len(plan.points), note=starting, start=False)
             failed = 0
 
             def on_start(total: int, done: int, n_workers: int) -> None:
                 where = scheduler or "local cluster"
                 note = "all already done" if done == total else (
-                    f"{n_workers} workers on {where}" + (f", {done} already done" if done else ""))
+                    f"{n_workers} workers on {where}" + (f", {done} already done" if done else "")
+                    + (f"; {COMPILE_NOTE}" if done < total and compile_cache_cold() else ""))
                 bar.update(task, completed=done, note=escape(note))
                 bar.start_task(task)
 

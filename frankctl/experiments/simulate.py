@@ -5,6 +5,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+import os
+
 import numpy as np
 
 from frankctl.config import ExperimentConfig, dump_config, load_experiment
@@ -48,12 +50,28 @@ def make_sim_robot(cfg: ExperimentConfig) -> SimRobot:
 
 _WARM = False
 
+COMPILE_NOTE = "compiling the simulator (once per install, ~40 s)"
 
-def warm_up(cfg: ExperimentConfig) -> None:
-    """Compile (or load from numba's cache) the whole loop once per process, outside any timing."""
+
+def compile_cache_cold() -> bool:
+    """True when numba has no cached machine code for the simulated loop yet (a fresh install,
+    or a change to compiled source: frankctl keys NUMBA_CACHE_DIR on that source), so the first
+    run will spend tens of seconds compiling it (README: about 37 s on two busy cores)."""
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    if not cache:
+        return True
+    # plant.run_ticks is the loop's innermost kernel; its index appears when it is cached
+    return not any(Path(cache).glob("sim_*/plant.run_ticks-*.nbi"))
+
+
+def warm_up(cfg: ExperimentConfig, on_compile: Callable[[], None] | None = None) -> None:
+    """Compile (or load from numba's cache) the whole loop once per process, outside any timing.
+    ``on_compile`` is called first when the cache is cold (to tell the user why nothing moves)."""
     global _WARM
     if _WARM:
         return
+    if on_compile is not None and compile_cache_cold():
+        on_compile()
     short = cfg.model_copy(update={"commands": cfg.commands.model_copy(update={"hops": 1})})
     run_hops(short, make_sim_robot(short), NullSink())
     _WARM = True
@@ -62,9 +80,10 @@ def warm_up(cfg: ExperimentConfig) -> None:
 def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path = Path("results"),
                    write: bool = True, trace: bool = True, overrides: list[str] | None = None,
                    stem: str = "run", argv: list[str] | None = None,
-                   on_hop: Callable[[int, dict], None] | None = None) -> RunResult:
+                   on_hop: Callable[[int, dict], None] | None = None,
+                   on_compile: Callable[[], None] | None = None) -> RunResult:
     """Run one simulated experiment; with ``write`` a run directory is created and filled."""
-    warm_up(cfg)
+    warm_up(cfg, on_compile)
     robot = make_sim_robot(cfg)
     run = None
     sink = NullSink()

@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from .figures import FigureFile, make_figures
 from .html import render_html
@@ -49,13 +49,17 @@ def make_report(
     out_dir: Path,
     hops: list[int] | None = None,
     animate: bool = True,
+    progress: Callable[[str], None] | None = None,
 ) -> ReportResult:
     """Write figures, report.csv and report.html for ``run_dirs`` into ``out_dir``.
 
     Raises :class:`NotARunError` for a path that is not a run directory and
     :class:`MixedKindsError` for runs of different experiment kinds. An interrupted or truncated
     run is reported with what it has and listed in ``warnings`` and ``incomplete``.
+    ``progress`` is told each stage as it starts (the CLI shows it; figures take seconds).
     """
+    say = progress or (lambda stage: None)
+    say(f"reading {len(run_dirs)} run director{'y' if len(run_dirs) == 1 else 'ies'}")
     runs = load_runs([Path(p) for p in run_dirs])
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -71,7 +75,9 @@ def make_report(
         warnings.extend(summary_mismatches(run, row))
     diff = config_diff([r.config for r in runs]) if len(runs) > 1 else {}
 
+    say("drawing figures" + (" and the animation" if animate else ""))
     figs = make_figures(runs, out_dir, hops=hops, animate=animate)
+    say("writing report.csv and report.html")
     warnings.extend(figs.warnings)
 
     files: list[Path] = [p for f in figs.figures for p in f.files]

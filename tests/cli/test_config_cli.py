@@ -134,3 +134,21 @@ def test_version_and_help_text():
         assert not re.search(r"\{\w+\}", text), (cmd, text)  # no template-like {config} in usage
     assert "--robot" in invoke("simulate", "--help").output
     assert "--set" in invoke("sweep", "--help").output
+
+
+def test_a_cold_compile_cache_is_announced_once(monkeypatch, tmp_path):
+    import frankctl.experiments.simulate as sim
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "empty"))
+    assert sim.compile_cache_cold()
+    monkeypatch.setattr(sim, "_WARM", False)
+    r = invoke("simulate", APEX, "--set", "commands.hops=1", "--out", tmp_path / "run", "-q", "--no-trace")
+    assert r.exit_code == 0, r.output
+    assert r.output.count("compiling the simulator (once per install, ~40 s)") == 1
+    # a warm cache (the one this process uses) says nothing
+    monkeypatch.undo()
+    import os
+
+    assert not sim.compile_cache_cold(), os.environ.get("NUMBA_CACHE_DIR")
+    r = invoke("simulate", APEX, "--set", "commands.hops=1", "--out", tmp_path / "run2", "-q", "--no-trace")
+    assert "compiling" not in r.output
