@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 from pathlib import Path
 from typing import Annotated, Any, Callable, Literal
 
@@ -283,6 +284,48 @@ class SimCfg(StrictModel):
     flight_max_s: float = Field(3.0, le=3600, **_pos)
 
 
+class LinkCfg(StrictModel):
+    """The serial link of `run-hardware` (a lab's port profile; simulation ignores it).
+    Command-line options override each value; the run records what it used."""
+
+    port: str | None = Field(None, description="pyserial URL: /dev/ttyACM0, a pty path, socket://127.0.0.1:PORT")
+    baud: int = Field(921_600, description="UART baud rate (ignored by USB CDC, ptys and sockets)", gt=0, le=20_000_000)
+    timeout_s: float = Field(2.0, description="how long to wait for the device's IDENT at connect [s]",
+                             gt=0, le=600, allow_inf_nan=False)
+    device_id: str | None = Field(None, description="expected device id, e.g. 0x4B4E5246; another device is refused")
+    min_firmware: str | None = Field(None, description="oldest accepted firmware, MAJOR.MINOR.PATCH")
+
+    @field_validator("device_id", mode="before")
+    @classmethod
+    def _hex_id(cls, v: Any) -> str | None:
+        # YAML reads 0x4B4E5246 as an integer; keep one spelling (hex) whatever was written
+        if v is None:
+            return None
+        try:
+            n = v if isinstance(v, int) and not isinstance(v, bool) else int(str(v), 0)
+        except ValueError:
+            raise ValueError("must be an integer such as 0x4B4E5246") from None
+        if not 0 <= n < 2 ** 32:
+            raise ValueError("must fit in 32 bits (0 .. 0xFFFFFFFF)")
+        return f"0x{n:08X}"
+
+    @field_validator("min_firmware", mode="before")
+    @classmethod
+    def _version(cls, v: Any) -> str | None:
+        v = None if v is None else str(v)  # YAML reads 1.2 as a number
+        if v is not None and not re.fullmatch(r"\d{1,3}\.\d{1,3}\.\d{1,3}", str(v)):
+            raise ValueError("must be MAJOR.MINOR.PATCH, e.g. 1.2.0")
+        return v
+
+    @property
+    def device_id_int(self) -> int | None:
+        return None if self.device_id is None else int(str(self.device_id), 0)
+
+    @property
+    def min_firmware_tuple(self) -> tuple[int, int, int] | None:
+        return None if self.min_firmware is None else tuple(int(x) for x in self.min_firmware.split("."))
+
+
 class ExperimentConfig(StrictModel):
     kind: Literal["apex_height", "step_length"] = "apex_height"
     seed: int = Field(0, ge=0)
@@ -298,6 +341,7 @@ class ExperimentConfig(StrictModel):
     estimator: EstimatorCfg = EstimatorCfg()
     ground: GroundCfg = GroundCfg()
     sim: SimCfg = SimCfg()
+    link: LinkCfg = LinkCfg()
 
     @model_validator(mode="after")
     def _physical(self) -> "ExperimentConfig":

@@ -14,9 +14,10 @@ err_console = Console(stderr=True)
 
 
 def _patch_help() -> None:
-    """Help that reads like click's: no ``<bool>`` after a flag (it takes no value) and
-    ``CONFIG`` rather than ``{config}`` (which reads as an unfilled template) in usage lines.
-    Typer renders both from these two methods; every frankctl app imports this module."""
+    """Help that reads like click's: no ``<bool>`` after a flag (it takes no value),
+    ``CONFIG`` rather than ``{config}`` (which reads as an unfilled template) in usage lines,
+    and brackets kept. Typer renders these in the methods patched here; every frankctl app
+    imports this module, and tests/cli/test_config_cli.py checks the help of each command."""
     from typer.core import TyperArgument, TyperOption
 
     if getattr(TyperOption, "_frankctl_patched", False):
@@ -30,6 +31,17 @@ def _patch_help() -> None:
         name = self.metavar if self.metavar is not None else (self.name or "").upper()
         return (name if self.required else f"[{name}]") + ("..." if self.nargs != 1 else "")
 
+    # Help strings carry units in brackets ("[ms]", "[A]", "[default: ...]"); read as rich
+    # markup they would vanish, so help text is shown literally (frankctl uses no markup there).
+    from rich.markup import escape as _escape
+    from typer import rich_utils
+
+    make_text = rich_utils._make_rich_text
+
+    def literal_text(*, text: str, style: str = "", markup_mode):
+        return make_text(text=_escape(text) if markup_mode == "rich" else text, style=style, markup_mode=markup_mode)
+
+    rich_utils._make_rich_text = literal_text
     TyperOption.display_type_rich = display_type_rich
     if hasattr(TyperArgument, "_usage_display_name"):
         TyperArgument._usage_display_name = usage_name

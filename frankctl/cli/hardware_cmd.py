@@ -5,6 +5,7 @@ which the tests and the benchmark use to get separate processes.
 """
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 from typing import List, Optional
@@ -14,7 +15,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import ROBOT_HELP, user_errors, with_robot
+from frankctl.cli.common import ROBOT_HELP, error_line, user_errors, with_robot
 from frankctl.config import load_experiment
 from frankctl.runs import FINAL_STATUSES
 
@@ -41,23 +42,50 @@ def hardware_table(summary: dict, run_dir: Path | None) -> Table:
          f"{summary.get('crc_errors', 0)} / {summary.get('malformed_frames', 0)} / {summary.get('lost_frames', 0)}"),
         ("disarm acknowledged", str(summary.get("disarm_acked"))),
     ]
+    if not summary.get("armed", True):
+        # Nothing ran: link counters of the connect (or of a wait at the prompt) are not the
+        # run's, and a "684 lost frames" line would read as a fault.
+        rows = rows[:2] + [("armed", "no: nothing was sent to the motors")]
     for k, v in rows:
         t.add_row(escape(k), escape(v))
     return t
 
 
+DRY_RUN_NOTE = ("note: --dry-run sends zero current, so nothing holds the robot up and the run stops at the "
+                "first safety limit; against `frankctl emulate` (a free robot) a dry run checks the port, "
+                "arming and loop timing, not hopping. On FRANK, hold the robot in its fixture.")
+
+
 def _confirm(prompt: str) -> bool:
+    """y/N on the terminal. Read by hand, not with typer.confirm: click turns Ctrl-D and Ctrl-C
+    alike into Abort, and they mean different things here (EOF: the operator closed the input,
+    a clean "not armed"; Ctrl-C: an interruption)."""
+    from frankctl.hardware.robot import RunAborted
+
     if not sys.stdin.isatty():
         err.print("[bold red]not armed:[/] arming needs a confirmation on a terminal; pass --yes to skip it",
                   highlight=False)
         return False
-    return typer.confirm(prompt, default=False)
+    err.print(escape(f"{prompt} [y/N]: "), end="", highlight=False, soft_wrap=True)
+    line = sys.stdin.readline()
+    if not line:
+        err.print("")
+        raise RunAborted("eof_at_prompt", "not armed: EOF at prompt")
+    return line.strip().lower() in ("y", "yes")
 
 
 def run_hardware(
     config: Path = typer.Argument(..., help="experiment config YAML, e.g. configs/apex_height.yaml"),
-    port: str = typer.Option(..., "--port", help="pyserial URL: /dev/ttyACM0, a pty path, socket://127.0.0.1:PORT"),
-    baud: int = typer.Option(921_600, "--baud", help="UART baud rate (ignored by USB CDC, ptys and sockets)"),
+    port: Optional[str] = typer.Option(None, "--port", help="pyserial URL: /dev/ttyACM0, a pty path, "
+                                       "socket://127.0.0.1:PORT (default: link.port of the config)", show_default=False),
+    baud: Optional[int] = typer.Option(None, "--baud", help="UART baud rate, ignored by USB CDC, ptys and sockets "
+                                       "(default: link.baud, 921600)", show_default=False),
+    timeout: Optional[float] = typer.Option(None, "--timeout", help="seconds to wait for the device's IDENT "
+                                            "(default: link.timeout_s, 2)", show_default=False),
+    device_id: Optional[str] = typer.Option(None, "--device-id", metavar="ID", help="refuse any other device, "
+                                            "e.g. 0x4B4E5246 (default: link.device_id)", show_default=False),
+    min_firmware: Optional[str] = typer.Option(None, "--min-firmware", metavar="X.Y.Z", help="refuse older firmware "
+                                               "(default: link.min_firmware)", show_default=False),
     dry_run: bool = typer.Option(False, "--dry-run", help="run the whole loop with every current forced to zero"),
     yes: bool = typer.Option(False, "--yes", "-y", help="arm without asking"),
     set_: List[str] = typer.Option([], "--set", metavar="KEY=VALUE",
@@ -76,7 +104,16 @@ def run_hardware(
 
     with user_errors():
         overrides = with_robot(set_, robot)
+        # The link options are the config's link: section overridden, so they are validated and
+        # recorded (config.yaml, overrides.yaml) like any other key.
+        cli_link = {"port": port, "baud": baud, "timeout_s": timeout, "device_id": device_id,
+                    "min_firmware": min_firmware}
+        overrides += [f"link.{k}={json.dumps(v)}" for k, v in cli_link.items() if v is not None]
         cfg, _ = load_experiment(config, overrides, seed)
+        if cfg.link.port is None:
+            error_line(f"{config}: no port: pass --port URL or set link.port in the config")
+            raise typer.Exit(2)
+        port = cfg.link.port
         if max_missed < 1:
             err.print("[bold red]error:[/] --max-missed must be at least 1", highlight=False)
             raise typer.Exit(2)
@@ -93,18 +130,25 @@ def run_hardware(
                 err.print(f"[yellow]{escape(clamp_warning(cfg, i, row))}[/]", highlight=False)
 
         # the command line as an equivalent argv, so a run records how to reproduce it
-        argv = ["frankctl", "run-hardware", str(config), "--port", port, "--baud", str(baud)]
+        argv = ["frankctl", "run-hardware", str(config), "--port", port, "--baud", str(cfg.link.baud)]
         argv += ["--robot", str(robot)] if robot else []
+        argv += ["--timeout", f"{cfg.link.timeout_s:g}"]
+        argv += ["--device-id", cfg.link.device_id] if cfg.link.device_id else []
+        argv += ["--min-firmware", cfg.link.min_firmware] if cfg.link.min_firmware else []
         for s in set_:
             argv += ["--set", s]
         argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
         argv += (["--dry-run"] if dry_run else []) + (["--yes"] if yes else []) + (["--no-trace"] if no_trace else [])
         argv += ["--max-missed", str(max_missed)] + (["--rt-priority", str(rt_priority)] if rt_priority else [])
-        res = _run(cfg, port, baud=baud, dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
+        res = _run(cfg, port, baud=cfg.link.baud, connect_timeout_s=cfg.link.timeout_s,
+                   expect_device_id=cfg.link.device_id_int, min_firmware=cfg.link.min_firmware_tuple,
+                   dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
                    overrides=overrides, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
                    on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
                    rt_priority=rt_priority)
     console.print(hardware_table(res.summary, res.run_dir))
+    if dry_run and res.summary.get("armed") and res.status != "completed":
+        err.print(DRY_RUN_NOTE, highlight=False)
     if res.status not in FINAL_STATUSES:
         raise typer.Exit(1)
 

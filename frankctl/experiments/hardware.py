@@ -41,6 +41,7 @@ from frankctl.hardware.protocol import AckStatus, Command, CommandFlags, fault_n
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.runs import RunDir, clean_json, stop_signals
+from frankctl.userfiles import UserFileError
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
 
 TELEMETRY_COLUMNS = ("rx_ms", "seq", "t_us", "L", "La", "theta", "x", "y", "i_leg_mA", "i_hip_mA", "flags",
@@ -179,6 +180,19 @@ class HardwareRecorder:
         self._last_flush = time.perf_counter()
 
 
+class PortError(UserFileError):
+    """The port cannot be opened: nothing was created, nothing was sent."""
+
+    def __init__(self, port: str, exc: Exception):
+        why, e = str(exc), exc
+        while e is not None:  # the OS's words ("No such file or directory"), not pyserial's wrapping
+            if isinstance(e, OSError) and isinstance(e.strerror, str) and not e.strerror.startswith("could not"):
+                why = e.strerror
+            e = e.__cause__ or e.__context__
+        super().__init__(f"--port {port}", f"cannot open it ({why}); expected a serial device, a pty "
+                                           "printed by `frankctl emulate`, or socket://HOST:PORT")
+
+
 @dataclass
 class HardwareRunResult:
     config: ExperimentConfig
@@ -256,17 +270,31 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     run stops before anything is armed. ``u_max_A`` lowers the host's current clamp below the
     robot's ``u_max`` (never raises it above the device's own limit).
     """
-    warm_host(cfg)
-    run = None
-    if write:
-        run = RunDir.create(out, root, stem, cfg.seed)
-        run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
-                        cfg.plant_params().params_hash(), argv)
-    rec = HardwareRecorder(run, cfg, trace)
     host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
+    # The port is opened before the run directory exists (and before a possibly long compile):
+    # a mistyped port is a user error (one line, exit 2), not an aborted run with a directory
+    # and a metrics table. The device says nothing until HELLO, so an open port costs nothing.
+    try:
+        link: HostLink | None = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run,
+                                         expect_device_id=expect_device_id, min_firmware=min_firmware)
+    except LinkError as e:
+        raise PortError(port, e) from None
+    run = None
+    try:
+        warm_host(cfg)
+        if write:
+            run = RunDir.create(out, root, stem, cfg.seed)
+            run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
+                            cfg.plant_params().params_hash(), argv)
+    except BaseException:
+        link.close()  # no session yet: closes the port
+        raise
+    rec = HardwareRecorder(run, cfg, trace)
     sched, restore_sched = realtime_scheduling(rt_priority)
-    hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max, "scheduling": sched}
-    link: HostLink | None = None
+    hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max, "scheduling": sched,
+               "connect_timeout_s": connect_timeout_s,
+               "expect_device_id": None if expect_device_id is None else f"0x{expect_device_id:08X}",
+               "min_firmware": None if min_firmware is None else ".".join(map(str, min_firmware))}
     robot: HardwareRobot | None = None
     res: LoopResult | None = None
     status, reason, end = "error", "", "exception"
@@ -275,8 +303,6 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     gc_was_enabled = gc.isenabled()
     try:
         with stop_signals():
-            link = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run, expect_device_id=expect_device_id,
-                            min_firmware=min_firmware)
             ident = link.connect(timeout_s=connect_timeout_s)
             hw_meta["device"] = ident_dict(ident)
             hw_meta["u_max_A"] = link.u_max_A
@@ -293,6 +319,9 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                     raise RunAborted("not_confirmed", "arming was not confirmed (use --yes to skip the question); "
                                                       "nothing was armed")
                 link.connect(timeout_s=connect_timeout_s)  # a new session: the wait let buffers overflow
+                # ... and the frames the OS dropped while the operator read the question are not
+                # the run's: the link counters of summary.json start with this session
+                link.stats = type(link.stats)()
             ack = link.clear_fault()
             if ack.status != AckStatus.OK:
                 raise RunAborted("device_fault", f"device faults {'|'.join(fault_names(ack.faults))} persist after "
@@ -328,6 +357,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                                  sim_time_s=robot.t if robot is not None else 0.0, wall_s=wall)
             summary = summarize(cfg, res)
             summary.update(status=status, reason=reason, end=end, dry_run=dry_run, port=port,
+                           armed=robot is not None and robot.armed_at_s is not None,
                            disarm_acked=disarm_acked, device=hw_meta.get("device", {}))
             summary.update(_timing(robot))
             summary.update(link_stats(link))
