@@ -72,6 +72,9 @@ ADAPT = "frankctl/control/adaptation.py"
 HOP = "frankctl/planning/hop.py"
 PLANNERS = "frankctl/experiments/planners.py"
 ROBUST = "tests/experiments/test_robustness.py"
+CONFIG = "frankctl/config.py"
+HW_CLI = "frankctl/cli/hardware_cmd.py"
+HW_RUN = "frankctl/experiments/hardware.py"
 
 E2E = "tests/experiments/test_bounds.py"
 
@@ -174,6 +177,14 @@ MUTANTS: list[Mutant] = [
     M("adapt_wrong_hop", "adaptation pairs an apex with the next hop's command",
       [(PLANNERS, 'self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"])',
         'self.adapt.record("h", self.cfg.h_cmd(hop), est[lay.E_APEX_Y], prev["h_plan"])')], [ROBUST]),
+    # --- user-facing rules (issue 13) ------------------------------------------------------------
+    M("robot_file_after_overrides", "--robot/--set robot=FILE applied in command-line order, after robot.KEY",
+      [(CONFIG, "        if parts == [\"robot\"] and isinstance(value, str) and value:",
+        "        if False:")], ["tests/cli/test_config_cli.py"]),
+    M("arm_prompt_eof_is_no", "EOF at the arm prompt read as a plain 'no' (status: not confirmed)",
+      [(HW_CLI, "    if not line:\n", "    if False:\n")], ["tests/cli/test_hardware_cli.py"]),
+    M("port_opened_after_run_dir", "a bad port still creates a run directory",
+      [(HW_RUN, "        raise PortError(port, e) from None", "        link = None")], ["tests/cli/test_hardware_cli.py"]),
 ]
 
 
