@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_link.py                 # default scheduling, then SCHED_FIFO
     .venv/bin/python benchmarks/bench_link.py --mode fifo --seconds 60
+    .venv/bin/python benchmarks/bench_link.py --mode default --transport pty --live both   # --live's cost
 
 The emulator runs in its own process (as FRANK's firmware runs on its own board), ticking on wall
 time behind a pseudo-terminal; this process is the host. For each mode it prints the
@@ -63,7 +64,8 @@ def stop(p: subprocess.Popen) -> None:
             p.kill()
 
 
-def bench(mode: str, seconds: float, pin: bool, watchdog_ms: int, max_missed: int, tcp: bool = False) -> dict:
+def bench(mode: str, seconds: float, pin: bool, watchdog_ms: int, max_missed: int, tcp: bool = False,
+          live: bool = False) -> dict:
     hops = max(1, math.ceil(seconds / HOP_S))
     cfg, _ = load_experiment(CONFIG, [f"commands.hops={hops}"])
     warm_host(cfg)
@@ -74,10 +76,26 @@ def bench(mode: str, seconds: float, pin: bool, watchdog_ms: int, max_missed: in
     if pin:
         os.sched_setaffinity(0, {0})
     load0 = os.getloadavg()
+    hooks, view = {}, None
+    if live:
+        # run-hardware --live's dashboard, drawn as on a 100-column terminal into /dev/null: the
+        # sampling and rendering work is the same, the screen is not part of the measurement
+        from frankctl.cli.live import LiveView, hardware_snapshot
+
+        holder: dict = {}
+        view = LiveView("bench", hardware_snapshot(holder), to_devnull=True)
+
+        def on_start(robot) -> None:
+            holder["robot"] = robot
+            view.__enter__()
+
+        hooks = {"on_start": on_start, "on_hop": view.on_hop}
     try:
         res = run_hardware(cfg, url, assume_yes=True, out=tmp / "run", rt_priority=prio + 10 if prio else 0,
-                           limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed))
+                           limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed), **hooks)
     finally:
+        if view is not None:
+            view.__exit__(None, None, None)
         load1 = os.getloadavg()
         os.sched_setaffinity(0, old_aff)
         stop(em)
@@ -90,7 +108,8 @@ def bench(mode: str, seconds: float, pin: bool, watchdog_ms: int, max_missed: in
     # so rx - stamp is delivery delay plus a constant: take the fastest frame as zero.
     d = tel["rx_ms"] * 1e3 - tel["t_us"]
     s = res.summary
-    return {"mode": mode + (" tcp" if tcp else " pty"), "status": s["status"], "reason": s["reason"],
+    return {"mode": mode + (" tcp" if tcp else " pty") + (f" --live ({view.frames} snapshots drawn)" if live else ""),
+            "status": s["status"], "reason": s["reason"],
             "hops": s["hops"], "sim_s": s["sim_time_s"], "wall_s": s["wall_s"], "latency_ms": lat, "summary": s,
             "load": (load0, load1), "emulator": em_stats, "delivery_us": d - d.min(),
             "late_runs_5": _runs_at_least(tel["late"].astype(int), 5), "run_dir": tmp / "run"}
@@ -150,14 +169,19 @@ def main() -> None:
                     help="pseudo-terminal (as a serial port), TCP on loopback, or both in turn")
     ap.add_argument("--max-missed", type=int, default=1000,
                     help="consecutive misses that abort (high: measure the tail instead of stopping at it)")
+    ap.add_argument("--live", choices=("off", "on", "both"), default="off",
+                    help="with run-hardware --live's dashboard drawn 4 times a second, or both in turn")
     args = ap.parse_args()
     modes = ("default", "fifo") if args.mode == "both" else (args.mode,)
     transports = ("pty", "tcp") if args.transport == "both" else (args.transport,)
     print(f"bench_link: run-hardware vs emulate --clock realtime, {args.seconds:g} s at 1 kHz, "
           f"{os.cpu_count()} CPUs, pinned={not args.no_pin}")
+    lives = {"off": (False,), "on": (True,), "both": (False, True)}[args.live]
     for transport in transports:
         for mode in modes:
-            report(bench(mode, args.seconds, not args.no_pin, args.watchdog_ms, args.max_missed, transport == "tcp"))
+            for live in lives:
+                report(bench(mode, args.seconds, not args.no_pin, args.watchdog_ms, args.max_missed,
+                             transport == "tcp", live))
     print("\ntarget: p99 < 1 ms and < 0.1 % missed deadlines. A missed deadline is a device tick that ran on an "
           "older command; with the host's own latency near 0.1 ms they come from frames delivered late "
           "(see docs/hardware.md).")

@@ -96,6 +96,8 @@ def run_hardware(
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv"),
     max_missed: int = typer.Option(10, "--max-missed", help="consecutive missed deadlines that abort the run"),
     rt_priority: int = typer.Option(0, "--rt-priority", min=0, max=99, help="run the loop at SCHED_FIFO priority N (1-99; 0: off)"),
+    live: bool = typer.Option(False, "--live", help="terminal dashboard while the loop runs: hops, apex error, "
+                              "current, link latency, missed deadlines (refreshed 4 times a second)"),
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
     from frankctl.experiments.hardware import run_hardware as _run
@@ -123,7 +125,22 @@ def run_hardware(
             err.print(f"connected to FRANK {d.get('device_id')} firmware {d.get('firmware')} protocol "
                       f"{d.get('protocol')} at {port}", highlight=False)
 
+        holder: dict = {}
+        view = None
+        if live:
+            from frankctl.cli.live import LiveView, hardware_snapshot
+
+            view = LiveView(f"run-hardware {config.name} at {port}", hardware_snapshot(holder))
+
+        def on_start(robot) -> None:
+            holder["robot"] = robot
+            if view is not None:
+                view.__enter__()  # after the arm prompt: the dashboard would hide it
+
         def on_hop(i: int, row: dict) -> None:
+            if view is not None:
+                view.on_hop(i, row)
+                return
             err.print(f"hop {i}: apex {row['h_apex']:.4f} m (cmd {row['h_cmd']:.3f}), error "
                       f"{row['apex_error_pct']:.2f} %", highlight=False)
             if row.get("clamped") == 1:
@@ -140,12 +157,17 @@ def run_hardware(
         argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
         argv += (["--dry-run"] if dry_run else []) + (["--yes"] if yes else []) + (["--no-trace"] if no_trace else [])
         argv += ["--max-missed", str(max_missed)] + (["--rt-priority", str(rt_priority)] if rt_priority else [])
-        res = _run(cfg, port, baud=cfg.link.baud, connect_timeout_s=cfg.link.timeout_s,
-                   expect_device_id=cfg.link.device_id_int, min_firmware=cfg.link.min_firmware_tuple,
-                   dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
-                   overrides=overrides, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
-                   on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
-                   rt_priority=rt_priority)
+        argv += ["--live"] if live else []
+        try:
+            res = _run(cfg, port, baud=cfg.link.baud, connect_timeout_s=cfg.link.timeout_s,
+                       expect_device_id=cfg.link.device_id_int, min_firmware=cfg.link.min_firmware_tuple,
+                       dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
+                       overrides=overrides, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
+                       on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
+                       rt_priority=rt_priority, on_start=on_start)
+        finally:
+            if view is not None:
+                view.__exit__(None, None, None) if "robot" in holder else view.close()
     console.print(hardware_table(res.summary, res.run_dir))
     if dry_run and res.summary.get("armed") and res.status != "completed":
         err.print(DRY_RUN_NOTE, highlight=False)
@@ -172,6 +194,8 @@ def emulate(
     stats: Optional[Path] = typer.Option(None, "--stats", help="write the device's counters and events as JSON at exit"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no event log on stderr"),
     rt_priority: int = typer.Option(0, "--rt-priority", min=0, max=99, help="tick at SCHED_FIFO priority N (1-99; 0: off)"),
+    live: bool = typer.Option(False, "--live", help="terminal dashboard: armed state, run time, hops, current, "
+                              "commands, watchdog trips, events (instead of the event log)"),
 ) -> None:
     """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
     from frankctl.hardware.device import DeviceConfig
@@ -209,18 +233,34 @@ def emulate(
             err.print(f"FRANK emulator ({clock} clock, {config.name}, seed {cfg.seed}) on {url}; Ctrl-C to stop",
                       highlight=False)
 
-        log = None if quiet else (lambda msg: err.print(msg, highlight=False))
+        log = None if quiet or live else (lambda msg: err.print(msg, highlight=False))
+        holder: dict = {}
+        view = None
+        if live:
+            from frankctl.cli.live import LiveView, emulator_snapshot
+
+            view = LiveView(f"FRANK emulator ({clock} clock, {config.name})", emulator_snapshot(holder),
+                            hop_rows=0)  # its hops are in the snapshot; apex errors are the host's
+
+        def on_serving(em) -> None:
+            holder["emulator"] = em
+            if view is not None:
+                view.__enter__()
+
         try:
             result = run_emulator(cfg, clock=clock, faults=fault, tcp_port=tcp, device=device,
                                   scaling=FINE_SCALING if scaling == "fine" else EncoderScaling(),
                                   stats_path=stats, announce=announce, log=log, rt_priority=rt_priority,
-                                  wall_watchdog_ms=lockstep_watchdog_ms)
+                                  wall_watchdog_ms=lockstep_watchdog_ms, on_serving=on_serving)
         except FaultSpecError as e:
             err.print(f"[bold red]error:[/] {e}", highlight=False)
             raise typer.Exit(2)
         except OSError as e:
             err.print(f"[bold red]error:[/] {e}", highlight=False)
             raise typer.Exit(2)
+        finally:
+            if view is not None:
+                view.__exit__(None, None, None) if "emulator" in holder else view.close()
     d = result["device"]
     err.print(f"emulator stopped: {d['ticks']} ticks, {d['commands_received']} commands, "
               f"{d['watchdog_trips']} watchdog trips, faults {result['faults'] or 'none'}", highlight=False)

@@ -263,11 +263,13 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                  expect_device_id: int | None = None, min_firmware: tuple[int, int, int] | None = None,
                  limits: SafetyLimits | None = None, connect_timeout_s: float = 2.0,
                  robot_options: dict | None = None, rt_priority: int = 0,
-                 on_connect: Callable[[dict], None] | None = None) -> HardwareRunResult:
+                 on_connect: Callable[[dict], None] | None = None,
+                 on_start: Callable[[HardwareRobot], None] | None = None) -> HardwareRunResult:
     """Run one experiment on FRANK (or the emulator) at ``port``, any pyserial URL.
 
     ``confirm(prompt) -> bool`` is asked before arming unless ``assume_yes``; without either the
-    run stops before anything is armed. ``u_max_A`` lowers the host's current clamp below the
+    run stops before anything is armed. ``on_start(robot)`` is called once the robot exists,
+    just before the loop (after the confirmation). ``u_max_A`` lowers the host's current clamp below the
     robot's ``u_max`` (never raises it above the device's own limit).
     """
     host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
@@ -327,6 +329,8 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                 raise RunAborted("device_fault", f"device faults {'|'.join(fault_names(ack.faults))} persist after "
                                                  "CLEAR_FAULT; nothing was armed")
             robot = HardwareRobot(link, cfg, limits=limits, recorder=rec, **(robot_options or {}))
+            if on_start is not None:  # e.g. the live view, which reads the robot's counters
+                on_start(robot)
             gc.freeze()  # what exists now is not garbage; and a collection is a pause in the middle of a tick
             gc.disable()
             res = run_hops(cfg, robot, rec, on_hop)

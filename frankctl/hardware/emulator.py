@@ -624,8 +624,10 @@ def run_emulator(cfg: ExperimentConfig, *, clock: str = "realtime", faults: list
                  tcp_port: int | None = None, device: DeviceConfig | None = None,
                  scaling: EncoderScaling = FINE_SCALING, stats_path: Path | None = None,
                  announce: Callable[[str], None] | None = None, log: Callable[[str], None] | None = None,
-                 rt_priority: int = 0, wall_watchdog_ms: int = 0) -> dict:
-    """Serve in the foreground until Ctrl-C or SIGTERM; returns (and optionally writes) the stats."""
+                 rt_priority: int = 0, wall_watchdog_ms: int = 0,
+                 on_serving: Callable[["Emulator"], None] | None = None) -> dict:
+    """Serve in the foreground until Ctrl-C or SIGTERM; returns (and optionally writes) the stats.
+    ``on_serving(emulator)`` is called once the port is announced (the live view hooks in here)."""
     import signal
 
     from .robot import realtime_scheduling
@@ -644,6 +646,8 @@ def run_emulator(cfg: ExperimentConfig, *, clock: str = "realtime", faults: list
         log(f"emulator scheduling: {sched}")
     try:
         (announce or (lambda u: print(u, flush=True)))(em.url)
+        if on_serving is not None:
+            on_serving(em)
         em.serve()
     except KeyboardInterrupt:
         pass

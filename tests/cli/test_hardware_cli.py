@@ -2,12 +2,6 @@
 from __future__ import annotations
 
 import json
-import os
-import pty
-import select
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -15,6 +9,7 @@ import yaml
 from typer.testing import CliRunner
 
 from frankctl.cli.main import app
+from tests.cli.conftest import run_on_a_terminal
 from tests.conftest import CONFIGS
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -33,21 +28,6 @@ def one_error_line(r, *needles):
     assert len(lines) == 1, r.output
     for n in needles:
         assert n in lines[0], r.output
-
-
-@pytest.fixture()
-def emulator():
-    """A lockstep emulator in this process, on a pty another process can open."""
-    from frankctl.config import load_experiment
-    from frankctl.experiments.hardware import warm_host
-    from frankctl.hardware.emulator import Emulator, warm_plant
-
-    cfg, _ = load_experiment(APEX, ["commands.hops=1"])
-    warm_host(cfg)
-    warm_plant(cfg)
-    em = Emulator(cfg, clock="lockstep").__enter__()
-    yield em
-    em.stop()
 
 
 def test_a_bad_port_fails_before_any_run_directory(tmp_path):
@@ -88,40 +68,9 @@ def test_the_link_settings_reach_the_run(emulator, tmp_path):
     assert "armed" in r.output and "lost frames" not in r.output  # never armed: no link-counter noise
 
 
-def _run_on_a_terminal(args: list[str], answer: bytes, timeout_s: float = 90.0) -> tuple[int, str]:
-    """run-hardware with its stdin on a pseudo-terminal; ``answer`` is typed at the prompt."""
-    master, slave = pty.openpty()
-    p = subprocess.Popen([sys.executable, "-m", "frankctl.cli.hardware_cmd", "run-hardware", *args], cwd=ROOT,
-                         stdin=slave, stdout=subprocess.PIPE, stderr=subprocess.STDOUT)
-    os.close(slave)
-    fd, buf, end = p.stdout.fileno(), b"", time.monotonic() + timeout_s
-
-    def read_some() -> bytes:
-        ready, _, _ = select.select([fd], [], [], 0.2)
-        return os.read(fd, 65536) if ready else b""
-
-    try:
-        while b"[y/N]" not in buf and time.monotonic() < end and p.poll() is None:
-            buf += read_some()
-        assert b"[y/N]" in buf, buf.decode(errors="replace")
-        os.write(master, answer)
-        while time.monotonic() < end:
-            chunk = read_some()
-            buf += chunk
-            if p.poll() is not None and not chunk:
-                break
-    finally:
-        if p.poll() is None:
-            p.kill()
-        p.wait()
-        os.close(master)
-    out = buf.decode(errors="replace")
-    return p.returncode, out
-
-
 def test_eof_at_the_arm_prompt_is_a_clean_abort(emulator, tmp_path):
     out = tmp_path / "run"
-    code, text = _run_on_a_terminal([APEX, "--port", emulator.url, "--set", "commands.hops=1", "--out", str(out)],
+    code, text = run_on_a_terminal([APEX, "--port", emulator.url, "--set", "commands.hops=1", "--out", str(out)],
                                     b"\x04")  # Ctrl-D on an empty line: EOF
     assert code == 1, text
     assert "Traceback" not in text and "Abort" not in text
@@ -143,7 +92,7 @@ def test_dry_run_against_the_emulator_explains_itself(emulator, tmp_path):
 
 def test_yes_at_the_arm_prompt_arms(emulator, tmp_path):
     out = tmp_path / "run"
-    code, text = _run_on_a_terminal([APEX, "--port", emulator.url, "--set", "commands.hops=1", "--out", str(out),
+    code, text = run_on_a_terminal([APEX, "--port", emulator.url, "--set", "commands.hops=1", "--out", str(out),
                                      "--no-trace"], b"y\n")
     assert "Traceback" not in text
     assert json.loads((out / "summary.json").read_text())["armed"] is True, text

@@ -1,0 +1,223 @@
+"""`--live`: a terminal dashboard for `run-hardware` and `emulate`, drawn beside a 1 kHz loop.
+
+The loop never waits for the screen, and the screen never takes the loop's CPU or its GIL:
+
+- the loop only appends each finished hop's row to a deque (at hop rate, a few per second);
+- a sampler thread in the loop's process wakes :data:`REFRESH_PER_S` times a second, reads the
+  counters the loop already keeps (the robot's latency list, missed-deadline counter, last
+  command; the emulator's plant and device counters: plain attributes, no locks, so a snapshot
+  may be one tick stale but never waits), and sends that small dict down a pipe (tens of
+  microseconds of Python a wake-up);
+- a separate process, unpinned, builds and draws the rich table from the snapshots.
+
+A first version drew in a thread of the loop's process: on a loaded 2-core machine the loop's
+median latency rose from 0.14 to 0.20 ms and missed deadlines from 14 % to 22 %, because the
+render thread held the GIL and shared the loop's CPU. ``benchmarks/bench_link.py --live both``
+measures this version against no dashboard (docs/hardware.md, Latency).
+"""
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+from collections import deque
+from typing import Any, Callable
+
+REFRESH_PER_S = 4.0
+HOP_ROWS = 8                # hops shown
+
+
+def _f(v: Any, fmt: str) -> str:
+    try:
+        return "–" if v is None or (isinstance(v, float) and math.isnan(v)) else fmt.format(v)
+    except (TypeError, ValueError):
+        return "–"
+
+
+def render_dashboard(title: str, snap: dict, hops: list[tuple[int, dict]], n_hops: int, show_hops: bool):
+    """The dashboard as a rich renderable (in the render process)."""
+    from rich.console import Group
+    from rich.table import Table
+    from rich.text import Text
+
+    head = Table.grid(padding=(0, 2))
+    head.add_column(style="bold")
+    head.add_column()
+    for k, v in snap.items():
+        head.add_row(Text(k), Text(str(v)))
+    if not show_hops:
+        return Group(Text(f"{title} (live)", style="bold"), head)
+    if hops:
+        i, row = hops[-1]
+        head.add_row("latest apex error", f"{_f(row.get('apex_error_pct'), '{:.2f}')} % (hop {i})")
+    table = Table(title="last hops", show_header=True, header_style="bold", expand=False)
+    for c in ("hop", "apex [m]", "cmd [m]", "apex error [%]", "peak |u_leg| [A]"):
+        table.add_column(Text(c), justify="right")
+    for i, row in hops:
+        table.add_row(str(i), _f(row.get("h_apex"), "{:.4f}"), _f(row.get("h_cmd"), "{:.3f}"),
+                      _f(row.get("apex_error_pct"), "{:.2f}"), _f(row.get("u_peak"), "{:.1f}"))
+    return Group(Text(f"{title} (live, {n_hops} hops)", style="bold"), head, table)
+
+
+def _render_main(conn, title: str, refresh_per_s: float, show_hops: bool, to_devnull: bool) -> None:
+    """The render process: draw the latest snapshot until the pipe says stop (None) or closes."""
+    from rich.console import Console
+    from rich.live import Live
+
+    try:  # the loop's process may be pinned to one CPU (bench_link.py): drawing goes elsewhere
+        os.sched_setaffinity(0, range(os.cpu_count() or 1))
+    except (AttributeError, OSError):
+        pass
+    console = (Console(file=open(os.devnull, "w"), force_terminal=True, width=100) if to_devnull
+               else Console(stderr=True))
+    state: dict = {"snap": {"state": "starting"}, "hops": [], "n": 0}
+    try:
+        first = conn.recv()  # the start signal: nothing is drawn before the loop starts
+    except (EOFError, OSError):
+        return
+    if first is None:
+        return
+    state.update(first)
+    view = lambda: render_dashboard(title, state["snap"], state["hops"], state["n"], show_hops)  # noqa: E731
+    with Live(get_renderable=view, console=console, refresh_per_second=refresh_per_s, transient=False,
+              redirect_stdout=False, redirect_stderr=False) as live:
+        while True:
+            try:
+                msg = conn.recv()
+            except (EOFError, OSError):
+                break
+            if msg is None:
+                break
+            state.update(msg)
+        live.refresh()  # the final state stays on screen
+
+
+class LiveView:
+    """The dashboard of a loop: ``on_hop`` rows and ``snapshot()`` counters, drawn elsewhere.
+
+    ``snapshot`` runs on the sampler thread: it must only read attributes, never lock or wait.
+    The render process is started at construction (its interpreter start-up overlaps the
+    connect and the arm question) and draws from :meth:`__enter__` to :meth:`__exit__`."""
+
+    def __init__(self, title: str, snapshot: Callable[[], dict], refresh_per_s: float = REFRESH_PER_S,
+                 hop_rows: int = HOP_ROWS, to_devnull: bool = False):
+        import multiprocessing as mp
+
+        self.snapshot = snapshot
+        self.refresh_s = 1.0 / refresh_per_s
+        self.hops: deque[tuple[int, dict]] = deque(maxlen=max(hop_rows, 1))
+        self.n_hops = 0
+        self.frames = 0  # snapshots sent
+        self.t0 = time.monotonic()
+        # spawn, not fork: the loop's process has threads (and numba state) a fork would copy
+        ctx = mp.get_context("spawn")
+        recv, self._send = ctx.Pipe(duplex=False)
+        self._proc = ctx.Process(target=_render_main, args=(recv, title, refresh_per_s, hop_rows > 0, to_devnull),
+                                 daemon=True, name="frankctl-live")
+        self._proc.start()
+        recv.close()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # -- fed by the loop (cheap) -------------------------------------------------------------
+
+    def on_hop(self, i: int, row: dict) -> None:
+        self.hops.append((i, row))
+        self.n_hops = i + 1
+
+    # -- the sampler thread ------------------------------------------------------------------
+
+    def _message(self) -> dict:
+        try:
+            snap = {"elapsed": f"{time.monotonic() - self.t0:.1f} s", **self.snapshot()}
+        except Exception as exc:  # noqa: BLE001 - a torn read must not end the run, only this frame
+            snap = {"snapshot": f"unavailable ({type(exc).__name__})"}
+        return {"snap": snap, "hops": list(self.hops), "n": self.n_hops}
+
+    def _post(self, msg) -> None:
+        try:
+            self._send.send(msg)
+            self.frames += msg is not None
+        except (BrokenPipeError, OSError):  # the render process is gone: the run goes on without it
+            self._stop.set()
+
+    def _sample(self) -> None:
+        while not self._stop.wait(self.refresh_s):
+            self._post(self._message())
+
+    def __enter__(self) -> "LiveView":
+        self.t0 = time.monotonic()
+        self._post(self._message())
+        self._thread = threading.Thread(target=self._sample, name="frankctl-live-sampler", daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(2.0)
+            self._post(self._message())  # the final state
+        self._post(None)
+        self._proc.join(5.0)
+        if self._proc.is_alive():
+            self._proc.terminate()
+        self._send.close()
+
+    def close(self) -> None:
+        """End the render process when the view was never entered (the run stopped before)."""
+        if self._thread is None:
+            self._post(None)
+            self._proc.join(5.0)
+            if self._proc.is_alive():
+                self._proc.terminate()
+            self._send.close()
+
+
+def hardware_snapshot(holder: dict) -> Callable[[], dict]:
+    """What the dashboard shows of a run-hardware loop; ``holder['robot']`` is set once it exists."""
+
+    def snap() -> dict:
+        robot = holder.get("robot")
+        if robot is None:
+            return {"state": holder.get("state", "connecting")}
+        lat = robot.latencies_s
+        n = len(lat)
+        last = lat[n - 1] * 1e3 if n else math.nan
+        worst = max(lat[max(0, n - 500):n]) * 1e3 if n else math.nan  # last ~0.5 s; a slice copies 500 floats
+        cmd = getattr(robot, "_last_cmd", None)
+        ticks = robot.device_ticks
+        return {
+            "state": "armed" if robot.armed_at_s is not None else "arming",
+            "run time": f"{robot.t:.2f} s",
+            "current leg / hip": f"{_f(cmd[0] if cmd else None, '{:+.2f}')} / {_f(cmd[1] if cmd else None, '{:+.2f}')} A",
+            "link latency last / worst 0.5 s": f"{_f(last, '{:.3f}')} / {_f(worst, '{:.3f}')} ms",
+            "commands": str(n),
+            "missed deadlines": f"{robot.missed} of {ticks} ticks" + (f" ({robot.missed / ticks:.3%})" if ticks else ""),
+        }
+
+    return snap
+
+
+def emulator_snapshot(holder: dict) -> Callable[[], dict]:
+    """What the dashboard shows of `frankctl emulate`; reads counters, never the device lock."""
+
+    def snap() -> dict:
+        em = holder.get("emulator")
+        if em is None:
+            return {"state": "starting"}
+        dev, plant = em.dev, em.plant
+        st = dev.stats
+        return {
+            "port": em.url,
+            "state": ("ARMED" if dev.armed else "disarmed") + (f", fell ({plant.fallen})" if plant.fallen else ""),
+            "run time": f"{plant.t:.2f} s",
+            "hops": str(plant.hop),
+            "current leg / hip": f"{plant.u[0]:+.2f} / {plant.u[1]:+.2f} A",
+            "commands received": str(st.commands_received),
+            "watchdog trips": str(st.watchdog_trips),
+            "ticks overslept": str(em.overruns),
+            "events": str(len(em.events)) + (f", last: {em.events[-1]['message']}" if em.events else ""),
+        }
+
+    return snap
