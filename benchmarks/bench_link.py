@@ -108,7 +108,8 @@ def bench(mode: str, seconds: float, pin: bool, watchdog_ms: int, max_missed: in
     # so rx - stamp is delivery delay plus a constant: take the fastest frame as zero.
     d = tel["rx_ms"] * 1e3 - tel["t_us"]
     s = res.summary
-    return {"mode": mode + (" tcp" if tcp else " pty") + (f" --live ({view.frames} snapshots drawn)" if live else ""),
+    return {"mode": mode + (" tcp" if tcp else " pty") + (f" --live ({view.frames} snapshots, {1e6 * view.sample_s / max(view.frames, 1):.0f} us "
+                                               "CPU each in the loop's process)" if live else ""),
             "status": s["status"], "reason": s["reason"],
             "hops": s["hops"], "sim_s": s["sim_time_s"], "wall_s": s["wall_s"], "latency_ms": lat, "summary": s,
             "load": (load0, load1), "emulator": em_stats, "delivery_us": d - d.min(),

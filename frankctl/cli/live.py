@@ -8,7 +8,8 @@ The loop never waits for the screen, and the screen never takes the loop's CPU o
   command; the emulator's plant and device counters: plain attributes, no locks, so a snapshot
   may be one tick stale but never waits), and sends that small dict down a pipe (tens of
   microseconds of Python a wake-up);
-- a separate process, unpinned, builds and draws the rich table from the snapshots.
+- a separate process (a plain interpreter, niced, unpinned) builds and draws the rich table
+  from the snapshots.
 
 A first version drew in a thread of the loop's process: on a loaded 2-core machine the loop's
 median latency rose from 0.14 to 0.20 ms and missed deadlines from 14 % to 22 %, because the
@@ -26,6 +27,7 @@ from typing import Any, Callable
 
 REFRESH_PER_S = 4.0
 HOP_ROWS = 8                # hops shown
+SHOWN_STEP_KEYS = ("h_apex", "h_cmd", "apex_error_pct", "u_peak")
 
 
 def _f(v: Any, fmt: str) -> str:
@@ -60,35 +62,45 @@ def render_dashboard(title: str, snap: dict, hops: list[tuple[int, dict]], n_hop
     return Group(Text(f"{title} (live, {n_hops} hops)", style="bold"), head, table)
 
 
-def _render_main(conn, title: str, refresh_per_s: float, show_hops: bool, to_devnull: bool) -> None:
-    """The render process: draw the latest snapshot until the pipe says stop (None) or closes."""
+def _read_messages(stream):
+    """Length-prefixed pickles from the parent (the pipe is private to this pair of processes)."""
+    import pickle
+    import struct
+
+    while True:
+        head = stream.read(4)
+        if len(head) < 4:
+            return
+        body = stream.read(struct.unpack("<I", head)[0])
+        msg = pickle.loads(body)  # noqa: S301 - written by our own parent over an inherited pipe
+        if msg is None:
+            return
+        yield msg
+
+
+def render_main(title: str, refresh_per_s: float, show_hops: bool, to_devnull: bool) -> None:
+    """The render process (``python -c``): draw the latest snapshot read from stdin until it ends."""
+    import sys
+
     from rich.console import Console
     from rich.live import Live
 
-    try:  # the loop's process may be pinned to one CPU (bench_link.py): drawing goes elsewhere
-        os.sched_setaffinity(0, range(os.cpu_count() or 1))
+    try:
+        os.nice(10)  # drawing yields to the loop and to anything else that is timed
+        os.sched_setaffinity(0, range(os.cpu_count() or 1))  # the loop may be pinned (bench_link.py)
     except (AttributeError, OSError):
         pass
     console = (Console(file=open(os.devnull, "w"), force_terminal=True, width=100) if to_devnull
                else Console(stderr=True))
-    state: dict = {"snap": {"state": "starting"}, "hops": [], "n": 0}
-    try:
-        first = conn.recv()  # the start signal: nothing is drawn before the loop starts
-    except (EOFError, OSError):
-        return
+    messages = _read_messages(sys.stdin.buffer)
+    first = next(messages, None)  # the start signal: nothing is drawn before the loop starts
     if first is None:
         return
-    state.update(first)
+    state = dict(first)
     view = lambda: render_dashboard(title, state["snap"], state["hops"], state["n"], show_hops)  # noqa: E731
     with Live(get_renderable=view, console=console, refresh_per_second=refresh_per_s, transient=False,
               redirect_stdout=False, redirect_stderr=False) as live:
-        while True:
-            try:
-                msg = conn.recv()
-            except (EOFError, OSError):
-                break
-            if msg is None:
-                break
+        for msg in messages:
             state.update(msg)
         live.refresh()  # the final state stays on screen
 
@@ -102,28 +114,29 @@ class LiveView:
 
     def __init__(self, title: str, snapshot: Callable[[], dict], refresh_per_s: float = REFRESH_PER_S,
                  hop_rows: int = HOP_ROWS, to_devnull: bool = False):
-        import multiprocessing as mp
+        import subprocess
+        import sys
 
         self.snapshot = snapshot
         self.refresh_s = 1.0 / refresh_per_s
         self.hops: deque[tuple[int, dict]] = deque(maxlen=max(hop_rows, 1))
         self.n_hops = 0
         self.frames = 0  # snapshots sent
+        self.sample_s = 0.0  # CPU time spent sampling and sending, in the loop's process [s]
         self.t0 = time.monotonic()
-        # spawn, not fork: the loop's process has threads (and numba state) a fork would copy
-        ctx = mp.get_context("spawn")
-        recv, self._send = ctx.Pipe(duplex=False)
-        self._proc = ctx.Process(target=_render_main, args=(recv, title, refresh_per_s, hop_rows > 0, to_devnull),
-                                 daemon=True, name="frankctl-live")
-        self._proc.start()
-        recv.close()
+        # A plain interpreter that imports this module only (not multiprocessing's re-import of
+        # the caller's __main__, which would load the compiled core beside the running loop).
+        code = (f"from frankctl.cli.live import render_main; "
+                f"render_main({title!r}, {refresh_per_s!r}, {hop_rows > 0!r}, {to_devnull!r})")
+        self._proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.DEVNULL)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
     # -- fed by the loop (cheap) -------------------------------------------------------------
 
     def on_hop(self, i: int, row: dict) -> None:
-        self.hops.append((i, row))
+        # only what the table shows: a snapshot then pickles 8 small dicts, not 8 full step rows
+        self.hops.append((i, {k: row.get(k) for k in SHOWN_STEP_KEYS}))
         self.n_hops = i + 1
 
     # -- the sampler thread ------------------------------------------------------------------
@@ -136,15 +149,22 @@ class LiveView:
         return {"snap": snap, "hops": list(self.hops), "n": self.n_hops}
 
     def _post(self, msg) -> None:
+        import pickle
+        import struct
+
+        body = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
         try:
-            self._send.send(msg)
+            self._proc.stdin.write(struct.pack("<I", len(body)) + body)
+            self._proc.stdin.flush()
             self.frames += msg is not None
-        except (BrokenPipeError, OSError):  # the render process is gone: the run goes on without it
+        except (BrokenPipeError, OSError, ValueError):  # the render process is gone: the run goes on
             self._stop.set()
 
     def _sample(self) -> None:
         while not self._stop.wait(self.refresh_s):
+            t = time.thread_time()  # this thread's CPU only: waits for the GIL are not its cost
             self._post(self._message())
+            self.sample_s += time.thread_time() - t  # the loop process's whole share of the view
 
     def __enter__(self) -> "LiveView":
         self.t0 = time.monotonic()
@@ -158,20 +178,23 @@ class LiveView:
         if self._thread is not None:
             self._thread.join(2.0)
             self._post(self._message())  # the final state
-        self._post(None)
-        self._proc.join(5.0)
-        if self._proc.is_alive():
-            self._proc.terminate()
-        self._send.close()
+        self.close()
 
     def close(self) -> None:
-        """End the render process when the view was never entered (the run stopped before)."""
-        if self._thread is None:
-            self._post(None)
-            self._proc.join(5.0)
-            if self._proc.is_alive():
-                self._proc.terminate()
-            self._send.close()
+        """Stop the render process (also when the view was never entered: the run ended first)."""
+        import subprocess
+
+        self._stop.set()
+        self._post(None)
+        try:
+            self._proc.stdin.close()
+        except OSError:
+            pass
+        try:
+            self._proc.wait(5.0)
+        except subprocess.TimeoutExpired:
+            self._proc.kill()
+            self._proc.wait()
 
 
 def hardware_snapshot(holder: dict) -> Callable[[], dict]:

@@ -11,7 +11,7 @@ import numpy as np
 
 from frankctl.config import ExperimentConfig, dump_config, load_experiment
 from frankctl.experiments.arrays import ground_heights, sensor_array, sim_array
-from frankctl.experiments.loop import LoopResult, NullSink, run_hops, step_columns
+from frankctl.experiments.loop import LoopResult, MemorySink, NullSink, run_hops, step_columns
 from frankctl.experiments.summary import summarize
 from frankctl.runs import RunDir, clean_json, stop_signals
 from frankctl.sim.plant import TRACE_COLUMNS
@@ -20,10 +20,66 @@ from frankctl.sim.robot import SimRobot
 
 @dataclass
 class RunResult:
+    """One simulated run. ``trace`` is the controller-rate log (trace.csv's columns, one row a
+    tick) as a numpy structured array, kept in memory when asked (``keep_trace``; the default
+    when nothing is written), else None; :meth:`trace_frame` gives it as a pandas DataFrame."""
+
     config: ExperimentConfig
     steps: list[dict]
     summary: dict
     run_dir: Path | None
+    trace: np.ndarray | None = None
+
+    def trace_frame(self):
+        """The trace as a pandas DataFrame (pandas is not a frankctl dependency: install it)."""
+        try:
+            import pandas as pd
+        except ImportError:
+            raise ImportError("trace_frame() needs pandas (pip install pandas); RunResult.trace is the "
+                              "same data as a numpy structured array") from None
+        if self.trace is None:
+            raise ValueError("no trace kept: run with keep_trace=True (the default with write=False)")
+        return pd.DataFrame(self.trace)
+
+    def steps_array(self) -> np.ndarray:
+        """steps.csv's rows as a numpy structured array (float columns, NaN where empty)."""
+        return steps_array(self.steps)
+
+
+def as_structured(rows: np.ndarray, columns: tuple[str, ...]) -> np.ndarray:
+    """A float matrix with one column per name as a structured array (``a["L"]``)."""
+    out = np.empty(len(rows), dtype=[(c, np.float64) for c in columns])
+    for i, c in enumerate(columns):
+        out[c] = rows[:, i]
+    return out
+
+
+def steps_array(steps: list[dict]) -> np.ndarray:
+    names = list(dict.fromkeys(k for row in steps for k in row))
+
+    def num(v) -> float:
+        try:
+            return float(v)
+        except (TypeError, ValueError):
+            return float("nan")
+
+    return as_structured(np.array([[num(r.get(n)) for n in names] for r in steps], dtype=float).reshape(
+        len(steps), len(names)), tuple(names))
+
+
+class TeeSink:
+    """Every row to each sink (a run directory and memory)."""
+
+    def __init__(self, *sinks):
+        self.sinks = sinks
+
+    def trace(self, rows: np.ndarray) -> None:
+        for s in self.sinks:
+            s.trace(rows)
+
+    def step(self, row: dict) -> None:
+        for s in self.sinks:
+            s.step(row)
 
 
 class RunDirSink:
@@ -81,8 +137,12 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
                    write: bool = True, trace: bool = True, overrides: list[str] | None = None,
                    stem: str = "run", argv: list[str] | None = None,
                    on_hop: Callable[[int, dict], None] | None = None,
-                   on_compile: Callable[[], None] | None = None) -> RunResult:
-    """Run one simulated experiment; with ``write`` a run directory is created and filled."""
+                   on_compile: Callable[[], None] | None = None,
+                   keep_trace: bool | None = None) -> RunResult:
+    """Run one simulated experiment; with ``write`` a run directory is created and filled.
+
+    ``keep_trace`` (default: when not writing) returns the controller-rate trace in
+    ``RunResult.trace``; it costs about 240 bytes a tick (1 MB per 4 s of simulated time)."""
     warm_up(cfg, on_compile)
     robot = make_sim_robot(cfg)
     run = None
@@ -92,6 +152,9 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
         run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                         cfg.plant_params().params_hash(), argv)
         sink = RunDirSink(run, cfg, trace)
+    memory = MemorySink() if (keep_trace if keep_trace is not None else not write) else None
+    if memory is not None:
+        sink = TeeSink(sink, memory)
     res: LoopResult | None = None
     try:
         with stop_signals():  # SIGTERM like Ctrl-C: run_hops ends the run as interrupted
@@ -105,11 +168,18 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
     if run is not None:
         run.write_json("summary.json", clean_json(summary))
         run.write_status(res.status, res.reason, len(res.steps))
-    return RunResult(cfg, res.steps, summary, run.path if run else None)
+    kept = None
+    if memory is not None:
+        kept = as_structured(memory.trace_array if memory.rows else np.zeros((0, len(TRACE_COLUMNS))), TRACE_COLUMNS)
+    return RunResult(cfg, res.steps, summary, run.path if run else None, kept)
 
 
 def simulate(config_path: str | Path, overrides: list[str] | None = None, seed: int | None = None,
              **kwargs) -> RunResult:
-    """Load a config file (with `--set`-style overrides) and run it: the notebook entry point."""
+    """Load a config file (with `--set`-style overrides) and run it: the notebook entry point.
+
+    ``simulate("configs/apex_height.yaml", ["commands.hops=10"], write=False)`` writes nothing
+    and returns steps, summary and the trace (``RunResult.trace``); keyword arguments are
+    :func:`run_simulation`'s (``out=``, ``keep_trace=``, ``on_hop=``, ...)."""
     cfg, _ = load_experiment(config_path, overrides, seed)
     return run_simulation(cfg, overrides=overrides, stem=Path(config_path).stem, **kwargs)
