@@ -40,7 +40,7 @@ from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolM
 from frankctl.hardware.protocol import AckStatus, Command, CommandFlags, fault_names
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.hybrid import STANCE, stance_grf
-from frankctl.runs import RunDir, clean_json, stop_signals
+from frankctl.runs import RunDir, clean_json, release_claim, stop_signals
 from frankctl.userfiles import UserFileError
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
 
@@ -273,19 +273,28 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     robot's ``u_max`` (never raises it above the device's own limit).
     """
     host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
-    # The port is opened before the run directory exists (and before a possibly long compile):
-    # a mistyped port is a user error (one line, exit 2), not an aborted run with a directory
-    # and a metrics table. The device says nothing until HELLO, so an open port costs nothing.
+    # A mistyped port is a user error (one line, exit 2), not an aborted run with a directory
+    # and a metrics table: the port is opened before anything is written, and the run
+    # directory, claimed first so that a bad --out is reported as for every command, is removed
+    # again if the port cannot be opened. The device says nothing until HELLO, so opening the
+    # port before the (possibly long) compile costs nothing.
+    run = None
+    out_existed = out is not None and Path(out).exists()
+    if write:
+        run = RunDir.create(out, root, stem, cfg.seed)
     try:
         link: HostLink | None = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run,
                                          expect_device_id=expect_device_id, min_firmware=min_firmware)
     except LinkError as e:
+        if run is not None:
+            release_claim(run.path)
+            if not out_existed:
+                with contextlib.suppress(OSError):
+                    run.path.rmdir()
         raise PortError(port, e) from None
-    run = None
     try:
         warm_host(cfg)
-        if write:
-            run = RunDir.create(out, root, stem, cfg.seed)
+        if run is not None:
             run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                             cfg.plant_params().params_hash(), argv)
     except BaseException:

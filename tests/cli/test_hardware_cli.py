@@ -30,13 +30,21 @@ def one_error_line(r, *needles):
         assert n in lines[0], r.output
 
 
-def test_a_bad_port_fails_before_any_run_directory(tmp_path):
+def test_a_bad_port_fails_before_any_run_directory(tmp_path, monkeypatch):
     out = tmp_path / "run"
     one_error_line(invoke("run-hardware", APEX, "--port", tmp_path / "ttyNOPE", "--yes", "--out", out),
                    "--port", "ttyNOPE", "cannot open it", "No such file or directory")
     assert not out.exists()
     one_error_line(invoke("run-hardware", APEX, "--yes", "--out", out), "no port", "link.port")
     assert not out.exists()
+    # nor under results/ when no --out is given, and an existing empty --out stays as it was
+    monkeypatch.chdir(tmp_path)
+    one_error_line(invoke("run-hardware", APEX, "--port", tmp_path / "ttyNOPE", "--yes"), "ttyNOPE")
+    assert not any((tmp_path / "results").glob("*")) if (tmp_path / "results").exists() else True
+    (tmp_path / "empty").mkdir()
+    one_error_line(invoke("run-hardware", APEX, "--port", tmp_path / "ttyNOPE", "--yes", "--out", tmp_path / "empty"),
+                   "ttyNOPE")
+    assert (tmp_path / "empty").is_dir() and not any((tmp_path / "empty").iterdir())
 
 
 def test_link_section_is_the_port_profile_and_options_override_it(tmp_path):
