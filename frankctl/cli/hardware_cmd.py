@@ -158,6 +158,10 @@ def run_hardware(
         argv += (["--dry-run"] if dry_run else []) + (["--yes"] if yes else []) + (["--no-trace"] if no_trace else [])
         argv += ["--max-missed", str(max_missed)] + (["--rt-priority", str(rt_priority)] if rt_priority else [])
         argv += ["--live"] if live else []
+        from frankctl.experiments.simulate import COMPILE_NOTE, compile_cache_cold
+
+        if compile_cache_cold():  # the host loop is the simulator's compiled controller
+            err.print(f"{COMPILE_NOTE} ...", highlight=False)
         try:
             res = _run(cfg, port, baud=cfg.link.baud, connect_timeout_s=cfg.link.timeout_s,
                        expect_device_id=cfg.link.device_id_int, min_firmware=cfg.link.min_firmware_tuple,
@@ -233,6 +237,10 @@ def emulate(
             err.print(f"FRANK emulator ({clock} clock, {config.name}, seed {cfg.seed}) on {url}; Ctrl-C to stop",
                       highlight=False)
 
+        from frankctl.experiments.simulate import COMPILE_NOTE, compile_cache_cold
+
+        if compile_cache_cold():  # the emulated plant is the simulator's compiled one
+            err.print(f"{COMPILE_NOTE} ...", highlight=False)
         log = None if quiet or live else (lambda msg: err.print(msg, highlight=False))
         holder: dict = {}
         view = None
