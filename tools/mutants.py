@@ -79,6 +79,9 @@ ADAPT = "frankctl/control/adaptation.py"
 HOP = "frankctl/planning/hop.py"
 PLANNERS = "frankctl/experiments/planners.py"
 ROBUST = "tests/experiments/test_robustness.py"
+CONFIG = "frankctl/config.py"
+HW_CLI = "frankctl/cli/hardware_cmd.py"
+HW_RUN = "frankctl/experiments/hardware.py"
 
 E2E = "tests/experiments/test_bounds.py"
 FIGS = "frankctl/report/figures.py"
@@ -229,6 +232,14 @@ MUTANTS: list[Mutant] = [
       [FIGS_TEST]),
     M("sweep_binned_median_few_points", "sweep figures draw a binned median through a dozen points",
       [(SWEEPFIG, "BINNED_MIN_POINTS = 40\n", "BINNED_MIN_POINTS = 10\n")], [FIGS_TEST]),
+    # --- user-facing rules (issue 13) ------------------------------------------------------------
+    M("robot_file_after_overrides", "--robot/--set robot=FILE applied in command-line order, after robot.KEY",
+      [(CONFIG, "        if parts == [\"robot\"] and isinstance(value, str) and value:",
+        "        if False:")], ["tests/cli/test_config_cli.py"]),
+    M("arm_prompt_eof_is_no", "EOF at the arm prompt read as a plain 'no' (status: not confirmed)",
+      [(HW_CLI, "    if not line:\n", "    if False:\n")], ["tests/cli/test_hardware_cli.py"]),
+    M("port_opened_after_run_dir", "a bad port still creates a run directory",
+      [(HW_RUN, "        raise PortError(port, e) from None", "        link = None")], ["tests/cli/test_hardware_cli.py"]),
 ]
 
 

@@ -42,7 +42,8 @@ from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, Comm
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event
 from frankctl.model.hybrid import STANCE, stance_grf
-from frankctl.runs import RunDir, clean_json, stop_signals
+from frankctl.runs import RunDir, clean_json, release_claim, stop_signals
+from frankctl.userfiles import UserFileError
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
 
 TELEMETRY_COLUMNS = ("rx_ms", "seq", "t_us", "L", "La", "theta", "x", "y", "i_leg_mA", "i_hip_mA", "flags",
@@ -181,6 +182,19 @@ class HardwareRecorder:
         self._last_flush = time.perf_counter()
 
 
+class PortError(UserFileError):
+    """The port cannot be opened: nothing was created, nothing was sent."""
+
+    def __init__(self, port: str, exc: Exception):
+        why, e = str(exc), exc
+        while e is not None:  # the OS's words ("No such file or directory"), not pyserial's wrapping
+            if isinstance(e, OSError) and isinstance(e.strerror, str) and not e.strerror.startswith("could not"):
+                why = e.strerror
+            e = e.__cause__ or e.__context__
+        super().__init__(f"--port {port}", f"cannot open it ({why}); expected a serial device, a pty "
+                                           "printed by `frankctl emulate`, or socket://HOST:PORT")
+
+
 @dataclass
 class HardwareRunResult:
     config: ExperimentConfig
@@ -261,27 +275,53 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                  limits: SafetyLimits | None = None, connect_timeout_s: float = 2.0,
                  robot_options: dict | None = None, rt_priority: int = 0,
                  on_connect: Callable[[dict], None] | None = None,
-                 horizon: int = DEFAULT_HORIZON) -> HardwareRunResult:
+                 horizon: int = DEFAULT_HORIZON,
+                 on_start: Callable[[HardwareRobot], None] | None = None) -> HardwareRunResult:
     """Run one experiment on FRANK (or the emulator) at ``port``, any pyserial URL.
 
     ``confirm(prompt) -> bool`` is asked before arming unless ``assume_yes``; without either the
-    run stops before anything is armed. ``u_max_A`` lowers the host's current clamp below the
-    robot's ``u_max`` (never raises it above the device's own limit). ``horizon``: predicted
-    ticks per COMMAND (protocol 1.1, docs/protocol.md §5a; 0 = 1.0 behaviour), cut to what the
-    device stores.
+    run stops before anything is armed. ``on_start(robot)`` is called once the robot exists,
+    just before the loop (after the confirmation). ``u_max_A`` lowers the host's current clamp
+    below the robot's ``u_max`` (never raises it above the device's own limit). ``horizon``:
+    predicted ticks per COMMAND (protocol 1.1, docs/protocol.md §5a; 0 = 1.0 behaviour), cut to
+    what the device stores.
     """
-    warm_host(cfg)
+    host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
+    # A mistyped port is a user error (one line, exit 2), not an aborted run with a directory
+    # and a metrics table: the port is opened before anything is written, and the run
+    # directory, claimed first so that a bad --out is reported as for every command, is removed
+    # again if the port cannot be opened. The device says nothing until HELLO, so opening the
+    # port before the (possibly long) compile costs nothing.
     run = None
+    out_existed = out is not None and Path(out).exists()
     if write:
         run = RunDir.create(out, root, stem, cfg.seed)
-        run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
-                        cfg.plant_params().params_hash(), argv)
+    try:
+        link: HostLink | None = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run,
+                                         expect_device_id=expect_device_id, min_firmware=min_firmware,
+                                         horizon=horizon)
+    except LinkError as e:
+        if run is not None:
+            release_claim(run.path)
+            if not out_existed:
+                with contextlib.suppress(OSError):
+                    run.path.rmdir()
+        raise PortError(port, e) from None
+    try:
+        warm_host(cfg)
+        if run is not None:
+            run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
+                            cfg.plant_params().params_hash(), argv)
+    except BaseException:
+        link.close()  # no session yet: closes the port
+        raise
     rec = HardwareRecorder(run, cfg, trace)
-    host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
     sched, restore_sched = realtime_scheduling(rt_priority)
     hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max, "scheduling": sched,
-               "host_horizon": horizon}
-    link: HostLink | None = None
+               "host_horizon": horizon,
+               "connect_timeout_s": connect_timeout_s,
+               "expect_device_id": None if expect_device_id is None else f"0x{expect_device_id:08X}",
+               "min_firmware": None if min_firmware is None else ".".join(map(str, min_firmware))}
     robot: HardwareRobot | None = None
     res: LoopResult | None = None
     status, reason, end = "error", "", "exception"
@@ -290,8 +330,6 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     gc_was_enabled = gc.isenabled()
     try:
         with stop_signals():
-            link = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run, expect_device_id=expect_device_id,
-                            min_firmware=min_firmware, horizon=horizon)
             ident = link.connect(timeout_s=connect_timeout_s)
             hw_meta["device"] = ident_dict(ident)
             hw_meta["u_max_A"] = link.u_max_A
@@ -309,11 +347,16 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                     raise RunAborted("not_confirmed", "arming was not confirmed (use --yes to skip the question); "
                                                       "nothing was armed")
                 link.connect(timeout_s=connect_timeout_s)  # a new session: the wait let buffers overflow
+                # ... and the frames the OS dropped while the operator read the question are not
+                # the run's: the link counters of summary.json start with this session
+                link.stats = type(link.stats)()
             ack = link.clear_fault()
             if ack.status != AckStatus.OK:
                 raise RunAborted("device_fault", f"device faults {'|'.join(fault_names(ack.faults))} persist after "
                                                  "CLEAR_FAULT; nothing was armed")
             robot = HardwareRobot(link, cfg, limits=limits, recorder=rec, **(robot_options or {}))
+            if on_start is not None:  # e.g. the live view, which reads the robot's counters
+                on_start(robot)
             gc.freeze()  # what exists now is not garbage; and a collection is a pause in the middle of a tick
             gc.disable()
             res = run_hops(cfg, robot, rec, on_hop)
@@ -344,6 +387,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                                  sim_time_s=robot.t if robot is not None else 0.0, wall_s=wall)
             summary = summarize(cfg, res)
             summary.update(status=status, reason=reason, end=end, dry_run=dry_run, port=port,
+                           armed=robot is not None and robot.armed_at_s is not None,
                            disarm_acked=disarm_acked, device=hw_meta.get("device", {}))
             summary.update(_timing(robot))
             summary.update(link_stats(link))
