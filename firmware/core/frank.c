@@ -395,8 +395,11 @@ static void on_frame(void *vctx, const uint8_t *body, size_t n, int verdict) {
                 dev->armed = 1;
                 clear_horizon(dev);
                 dev->setpoint[0] = dev->setpoint[1] = 0;
-                dev->last_cmd_us = rc->now; /* the host gets a full watchdog period for its first command */
-                dev->deadline_us = rc->now + watchdog_us(dev);
+                dev->last_cmd_us = rc->now;
+                /* The current is zero until the first COMMAND, so the host may take as long for
+                 * it as for any tick: a watchdog period plus the horizon it could have sent
+                 * (docs/protocol.md section 7). A busy host's first answer is often its slowest. */
+                dev->deadline_us = rc->now + watchdog_us(dev) + (uint32_t)stored_horizon(dev) * tick_us(dev);
             }
             ack(dev, type, seq, FRANK_ACK_OK);
         }
