@@ -61,5 +61,8 @@ def test_emulate_live_renders_and_updates(tmp_path):
     assert "Traceback" not in text
     received = [int(n) for n in re.findall(r"commands received\s+(\d+)", text)]
     assert received and received[0] == 0 and max(received) > 0, received  # it updated with the run
-    assert "ARMED" in text  # seen while the host drove it
+    # the armed state itself may fall between two refreshes of a one-hop lockstep run; the
+    # event log that the dashboard shows after it does not (armed, then disarmed at the end)
+    events = [int(n) for n in re.findall(r"events\s+(\d+)", text)]
+    assert events and max(events) >= 2 and "last: disarmed" in text, text[-2000:]
     assert code == 0, text[-2000:]

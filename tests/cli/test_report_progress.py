@@ -15,5 +15,7 @@ def test_report_prints_its_stages(tmp_path):
     r = runner.invoke(app, ["report", str(run), "--no-animation"])
     assert r.exit_code == 0, r.output
     stages = [ln.split(" (")[0] for ln in r.output.splitlines() if ln.startswith("report: ") and ln.endswith(" s)")]
-    assert stages == ["report: reading 1 run directory", "report: drawing figures",
-                      "report: writing report.csv and report.html"], r.output
+    # the stages, then one line per figure as it is drawn (each takes a fraction of a second)
+    assert stages[:2] == ["report: reading 1 run directory", "report: drawing figures"], r.output
+    assert stages[-1] == "report: writing report.csv and report.html", r.output
+    assert {"report: drawing fig4_stance_tracking", "report: drawing fig5_apex_tracking"} <= set(stages), r.output
