@@ -11,8 +11,8 @@ v.   The policy's profile written into ``ref`` for the 4th-order PFL.
 
 A command outside the reachable set is not an error: the plan takes the nearest reachable step
 length (Nelder-Mead from the grid point nearest to it) and says so (``feasible=False`` and the
-distance). Python level, since step iv is ``scipy.optimize.minimize``; everything it evaluates
-is compiled.
+distance). Steps ii-v run in two compiled calls (``_grid_core``, ``_refine_core``: the Nelder-Mead
+is scipy's, written out); the Python path with ``scipy.optimize.minimize`` stays as their reference.
 """
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+from numba import njit
 from scipy.optimize import minimize
 
 from frankctl.control.layout import (CG_K_RAIBERT, CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_MAX, CG_LA_MIN,
@@ -154,6 +155,7 @@ def _crossing_start(out, n_La, n_sig, S_ref, xd_r):
     return u_axis[k], s_axis[k], u_axis[k], s_axis[k], False
 
 
+@njit(cache=True)
 def _fill_ref(ref, Xs_td, row, Ldd_td, Lddd_td, cg, p):
     """Step v: the evaluated policy's profile in ``ref`` for PFL, with the apex planner's start blend."""
     tau_to = row[RG_TAU_TO]
@@ -169,7 +171,7 @@ def _fill_ref(ref, Xs_td, row, Ldd_td, Lddd_td, cg, p):
 
 def plan_step_length(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, *, Ldd_td=math.nan, Lddd_td=math.nan,
                      warm: StepPlan | None = None, grid=GRID_SHAPE, order=SLIP_ORDER,
-                     t_sub=SLIP_T_SUB, n_nodes=SLIP_NODES) -> StepPlan:
+                     t_sub=SLIP_T_SUB, n_nodes=SLIP_NODES, compiled: bool = True) -> StepPlan:
     """Plan the stance from touch-down state Xs_td on the foot (foot_x, foot_y) for step S_ref [m].
 
     Fills ``ref`` (reference.py layout) with the chosen L_lin and returns the plan. Ldd_td and
@@ -178,14 +180,17 @@ def plan_step_length(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, *, Ldd_td=math.na
     ``warm`` re-plans from a previous plan's policy without the grid (for the re-plan at the
     measured touch-down); the full plan runs instead if the old policy no longer takes off, or
     if it was feasible and no longer reaches S_ref. The next foothold is assumed at foot_y.
+    ``compiled=False`` runs the Python path (scipy's Nelder-Mead): the reference the compiled
+    one is tested and benchmarked against.
     """
     _validate(Xs_td, foot_x, foot_y, S_ref, cg, p, ref)
     t0 = time.perf_counter()
     args = (Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, grid, order, t_sub, n_nodes)
-    plan = _plan(*args, warm) if warm is not None else None
+    plan_fn = _plan_compiled if compiled else _plan
+    plan = plan_fn(*args, warm) if warm is not None else None
     if plan is None:
         spent = 1e3 * (time.perf_counter() - t0)
-        plan = _plan(*args, None)
+        plan = plan_fn(*args, None)
         if warm is not None:  # the failed warm attempt counts as refinement time
             plan = replace(plan, refine_ms=plan.refine_ms + spent)
     return plan
@@ -269,3 +274,311 @@ def _plan(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, grid, order
         y_apex=float(row[RG_Y_APEX]), xd_apex=float(row[RG_XD_APEX]),
         S_min=S_min, S_max=S_max, grid_ms=1e3 * (t1 - t0), refine_ms=1e3 * (t2 - t1),
         n_eval=n_eval, warm=warm is not None)
+
+
+# --------------------------------------------------------------------------- compiled path
+# Steps ii-v without leaving compiled code: the grid's level-set start (``_crossing_start``)
+# and the Nelder-Mead refinement (scipy's bounded, non-adaptive algorithm, operation for
+# operation, so the compiled plan chooses the same policy; tests/planning/test_step_length_compiled.py
+# holds it to the Python path). The Python path above stays as the reference.
+
+@njit(cache=True)
+def _crossing_start_nb(out, n_La, n_sig, S_ref, xd_r, u_lin, s_lin):
+    """``_crossing_start`` compiled: (u, sigma, u_grid, sigma_grid, reached).
+
+    u_lin, s_lin are np.linspace's axes (passed in so the values are numpy's own).
+    """
+    best_cost = np.inf
+    bu = bs = bug = bsg = 0.0
+    found = False
+    for axis in range(2):
+        na = n_La - 1 if axis == 0 else n_La
+        ns = n_sig if axis == 0 else n_sig - 1
+        c_best = np.inf
+        kb_a = kb_b = -1
+        f_best = 0.0
+        # argmin over the C-ordered sliced array: the first strict minimum wins
+        for i in range(na):
+            for j in range(ns):
+                ia = i * n_sig + j
+                ib = (i + 1) * n_sig + j if axis == 0 else i * n_sig + j + 1
+                if not (out[ia, RG_OK] > 0 and out[ib, RG_OK] > 0):
+                    continue
+                da = out[ia, RG_S] - S_ref
+                db = out[ib, RG_S] - S_ref
+                if not (da * db <= 0.0 and da != db):
+                    continue
+                f = da / (da - db)
+                xa, xb = out[ia, RG_XD_APEX], out[ib, RG_XD_APEX]
+                c = abs(xa + f * (xb - xa) - xd_r)
+                if c < c_best:
+                    c_best, kb_a, kb_b, f_best = c, ia, ib, f
+        if kb_a < 0:
+            continue
+        if c_best < best_cost:
+            ia, ib, f = kb_a, kb_b, f_best
+            ua, ub = u_lin[ia // n_sig], u_lin[ib // n_sig]
+            sa, sb = s_lin[ia % n_sig], s_lin[ib % n_sig]
+            da = out[ia, RG_S] - S_ref
+            db = out[ib, RG_S] - S_ref
+            near_a = abs(da) <= abs(db)
+            best_cost = c_best
+            bu, bs = ua + f * (ub - ua), sa + f * (sb - sa)
+            bug, bsg = (ua, sa) if near_a else (ub, sb)
+            found = True
+    if found:
+        return bu, bs, bug, bsg, True
+    # ties keep the first index, as np.argmin does
+    k = 0
+    m_best = np.inf
+    for i in range(n_La * n_sig):
+        if out[i, RG_OK] > 0:
+            e = out[i, RG_XD_APEX] - xd_r
+            e = 0.0 if e != e else e
+            v = abs(out[i, RG_S] - S_ref) + 1e-9 * abs(e)
+            if v < m_best:
+                m_best, k = v, i
+    return u_lin[k // n_sig], s_lin[k % n_sig], u_lin[k // n_sig], s_lin[k % n_sig], False
+
+
+@njit(cache=True)
+def _policy_cost(x, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub, n_nodes, scratch, wk, row):
+    ok = evaluate_policy(Xs_td, foot_x, foot_y, lo + x[0] * span, x[1], cg, p, order, t_sub, n_nodes,
+                         scratch, wk, row)
+    return abs(row[RG_S] - S_ref) if ok else INVALID_COST
+
+
+@njit(cache=True)
+def _clip2(x, lb0, ub0, lb1, ub1):
+    x[0] = min(max(x[0], lb0), ub0)
+    x[1] = min(max(x[1], lb1), ub1)
+
+
+@njit(cache=True)
+def _sort3(sim, fsim):
+    """Stable sort of the simplex by value (numpy's argsort of 3 items is an insertion sort)."""
+    for i in range(1, 3):
+        j = i
+        while j > 0 and fsim[j] < fsim[j - 1]:
+            fsim[j], fsim[j - 1] = fsim[j - 1], fsim[j]
+            for c in range(2):
+                sim[j, c], sim[j - 1, c] = sim[j - 1, c], sim[j, c]
+            j -= 1
+
+
+@njit(cache=True)
+def _nelder_mead(sim0, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub, n_nodes,
+                 scratch, wk, row, counter):
+    """scipy.optimize.minimize(method="Nelder-Mead", bounds=[(0, 1), (SIGMA_MIN, SIGMA_MAX)]) with
+    the callback that stops below NM_TARGET, on the policy cost; returns (x, fun).
+
+    ``counter[0]`` counts cost evaluations (the Python path's n_eval).
+    """
+    lb0, ub0, lb1, ub1 = 0.0, 1.0, SIGMA_MIN, SIGMA_MAX
+    sim = sim0.copy()
+    for k in range(3):
+        if sim[k, 0] > ub0:
+            sim[k, 0] = 2.0 * ub0 - sim[k, 0]
+        if sim[k, 1] > ub1:
+            sim[k, 1] = 2.0 * ub1 - sim[k, 1]
+        _clip2(sim[k], lb0, ub0, lb1, ub1)
+    fsim = np.full(3, np.inf)
+    fcalls = 0
+    for k in range(3):
+        if fcalls >= NM_MAXFEV:
+            break
+        fcalls += 1
+        fsim[k] = _policy_cost(sim[k], Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub,
+                               n_nodes, scratch, wk, row)
+    _sort3(sim, fsim)
+    xr = np.empty(2)
+    xe = np.empty(2)
+    xc = np.empty(2)
+    xbar = np.empty(2)
+    while fcalls < NM_MAXFEV:
+        dx = 0.0
+        df = 0.0
+        for k in range(1, 3):
+            for c in range(2):
+                dx = max(dx, abs(sim[k, c] - sim[0, c]))
+            df = max(df, abs(fsim[0] - fsim[k]))
+        if dx <= NM_XATOL and df <= NM_FATOL:
+            break
+        for c in range(2):
+            xbar[c] = (sim[0, c] + sim[1, c]) / 2.0
+            xr[c] = 2.0 * xbar[c] - 1.0 * sim[2, c]
+        _clip2(xr, lb0, ub0, lb1, ub1)
+        # every evaluation first checks the budget, as scipy's wrapper does (then skips the rest)
+        while True:
+            if fcalls >= NM_MAXFEV:
+                break
+            fcalls += 1
+            fxr = _policy_cost(xr, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub, n_nodes,
+                               scratch, wk, row)
+            if fxr < fsim[0]:
+                for c in range(2):
+                    xe[c] = 3.0 * xbar[c] - 2.0 * sim[2, c]
+                _clip2(xe, lb0, ub0, lb1, ub1)
+                if fcalls >= NM_MAXFEV:
+                    break
+                fcalls += 1
+                fxe = _policy_cost(xe, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub,
+                                   n_nodes, scratch, wk, row)
+                if fxe < fxr:
+                    sim[2, 0], sim[2, 1], fsim[2] = xe[0], xe[1], fxe
+                else:
+                    sim[2, 0], sim[2, 1], fsim[2] = xr[0], xr[1], fxr
+            elif fxr < fsim[1]:
+                sim[2, 0], sim[2, 1], fsim[2] = xr[0], xr[1], fxr
+            else:
+                doshrink = False
+                if fxr < fsim[2]:
+                    for c in range(2):
+                        xc[c] = 1.5 * xbar[c] - 0.5 * sim[2, c]
+                    _clip2(xc, lb0, ub0, lb1, ub1)
+                    if fcalls >= NM_MAXFEV:
+                        break
+                    fcalls += 1
+                    fxc = _policy_cost(xc, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub,
+                                       n_nodes, scratch, wk, row)
+                    if fxc <= fxr:
+                        sim[2, 0], sim[2, 1], fsim[2] = xc[0], xc[1], fxc
+                    else:
+                        doshrink = True
+                else:
+                    for c in range(2):
+                        xc[c] = 0.5 * xbar[c] + 0.5 * sim[2, c]
+                    _clip2(xc, lb0, ub0, lb1, ub1)
+                    if fcalls >= NM_MAXFEV:
+                        break
+                    fcalls += 1
+                    fxcc = _policy_cost(xc, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub,
+                                        n_nodes, scratch, wk, row)
+                    if fxcc < fsim[2]:
+                        sim[2, 0], sim[2, 1], fsim[2] = xc[0], xc[1], fxcc
+                    else:
+                        doshrink = True
+                if doshrink:
+                    for j in range(1, 3):
+                        for c in range(2):
+                            sim[j, c] = sim[0, c] + 0.5 * (sim[j, c] - sim[0, c])
+                        _clip2(sim[j], lb0, ub0, lb1, ub1)
+                        if fcalls >= NM_MAXFEV:
+                            break
+                        fcalls += 1
+                        fsim[j] = _policy_cost(sim[j], Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order,
+                                               t_sub, n_nodes, scratch, wk, row)
+            break
+        _sort3(sim, fsim)
+        if fsim[0] < NM_TARGET:  # the callback's stop
+            break
+    counter[0] += fcalls
+    return sim[0].copy(), fsim[0]
+
+
+@njit(cache=True)
+def _grid_core(Xs_td, foot_x, foot_y, S_ref, cg, p, lo, hi, n_La, n_sig, order, t_sub, n_nodes, out,
+               u_lin, s_lin, scratch, wk, row, counter, x0):
+    """Steps ii-iii compiled: the grid into ``out`` and the refinement's start into x0.
+
+    Returns (n_valid, S_min, S_max, f0); f0 is the cost at x0 (the level-set start, or its grid
+    point when the interpolated policy does not take off)."""
+    n_ok = reachable_grid(Xs_td, foot_x, foot_y, lo, hi, n_La, n_sig, cg, p, order, t_sub, n_nodes, out)
+    if n_ok == 0:
+        return 0, np.nan, np.nan, np.nan
+    S_min, S_max = np.inf, -np.inf
+    for i in range(n_La * n_sig):
+        if out[i, RG_OK] > 0:
+            S_min = min(S_min, out[i, RG_S])
+            S_max = max(S_max, out[i, RG_S])
+    u0, s0, u_g, s_g, _ = _crossing_start_nb(out, n_La, n_sig, S_ref, cg[CG_XDOT_R], u_lin, s_lin)
+    span = hi - lo
+    x0[0], x0[1] = u0, s0
+    counter[0] += 1
+    f0 = _policy_cost(x0, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub, n_nodes, scratch, wk, row)
+    if f0 >= INVALID_COST:  # the interpolated start falls where the profile does not fit
+        x0[0], x0[1] = u_g, s_g
+        counter[0] += 1
+        f0 = _policy_cost(x0, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub, n_nodes,
+                          scratch, wk, row)
+    return n_ok, S_min, S_max, f0
+
+
+@njit(cache=True)
+def _refine_core(x0, f0, du, ds, Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, lo, span,
+                 order, t_sub, n_nodes, scratch, wk, row, counter, warm_feasible):
+    """Steps iv-v compiled: Nelder-Mead from x0 (cost f0), the final policy into ``row`` and ``ref``.
+
+    Returns False (ref untouched) when a warm start that was feasible no longer reaches S_ref."""
+    x = x0
+    if f0 >= NM_TARGET:
+        # the first simplex spans about half a grid cell (a tenth when warm), stepping inwards
+        # at the bounds
+        sim = np.empty((3, 2))
+        sim[0, 0], sim[0, 1] = x0[0], x0[1]
+        sim[1, 0], sim[1, 1] = x0[0] + (du if x0[0] + du <= 1.0 else -du), x0[1] + 0.0
+        sim[2, 0], sim[2, 1] = x0[0] + 0.0, x0[1] + (ds if x0[1] + ds <= SIGMA_MAX else -ds)
+        if span <= 0.0:
+            sim[1, 0], sim[1, 1] = x0[0], min(max(x0[1] + 0.5 * ds, SIGMA_MIN), SIGMA_MAX)
+        xm, fm = _nelder_mead(sim, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub, n_nodes,
+                              scratch, wk, row, counter)
+        if fm <= f0:
+            x = xm
+    evaluate_policy(Xs_td, foot_x, foot_y, lo + x[0] * span, x[1], cg, p, order, t_sub, n_nodes,
+                    scratch, wk, row)
+    miss = abs(row[RG_S] - S_ref)
+    if warm_feasible and miss > S_TOL:
+        return False
+    _fill_ref(ref, Xs_td, row, Ldd_td, Lddd_td, cg, p)
+    return True
+
+
+def _plan_compiled(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, grid, order, t_sub, n_nodes,
+                   warm):
+    """``_plan`` with steps ii-v in two compiled calls (one per timed part); the same plan."""
+    t0 = time.perf_counter()
+    lo, hi = la0_bounds(Xs_td[2], cg, p)
+    span = hi - lo
+    n_La, n_sig = grid
+    scratch = np.zeros(R_LEN)
+    wk = new_workspace()
+    row = np.zeros(RG_LEN)
+    counter = np.zeros(1, dtype=np.int64)
+    x0 = np.zeros(2)
+    S_min = S_max = math.nan
+    if warm is None:
+        out = np.zeros((n_La * n_sig, RG_LEN))
+        n_ok, S_min, S_max, f0 = _grid_core(Xs_td, foot_x, foot_y, S_ref, cg, p, lo, hi, n_La, n_sig, order,
+                                            t_sub, n_nodes, out, np.linspace(0.0, 1.0, n_La),
+                                            np.linspace(SIGMA_MIN, SIGMA_MAX, n_sig), scratch, wk, row,
+                                            counter, x0)
+        if n_ok == 0:
+            raise RuntimeError("no actuator policy of the grid takes off from this touch-down state")
+        S_min, S_max = float(S_min), float(S_max)
+        du, ds = 0.5 / max(n_La - 1, 1), 0.5 * (SIGMA_MAX - SIGMA_MIN) / max(n_sig - 1, 1)
+    else:
+        x0[0] = min(max((warm.L_a0 - lo) / span, 0.0), 1.0) if span > 0 else 0.0
+        x0[1] = warm.sigma
+        counter[0] += 1
+        f0 = _policy_cost(x0, Xs_td, foot_x, foot_y, S_ref, lo, span, cg, p, order, t_sub, n_nodes, scratch,
+                          wk, row)
+        if f0 >= INVALID_COST:
+            return None
+        du, ds = 0.1 / max(n_La - 1, 1), 0.1 * (SIGMA_MAX - SIGMA_MIN) / max(n_sig - 1, 1)
+    t1 = time.perf_counter()
+    if not _refine_core(x0, f0, du, ds, Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, lo, span,
+                        order, t_sub, n_nodes, scratch, wk, row, counter, warm is not None and warm.feasible):
+        return None
+    t2 = time.perf_counter()
+    miss = abs(row[RG_S] - S_ref)
+    feasible = miss <= S_TOL
+    return StepPlan(
+        L_a0=float(row[RG_LA0]), t_s=float(row[RG_TS]), sigma=float(row[RG_SIGMA]),
+        S_ref=float(S_ref), S_pred=float(row[RG_S]), feasible=bool(feasible),
+        infeasible_dist=0.0 if feasible else float(miss),
+        tau_to=float(row[RG_TAU_TO]), theta_to=float(row[RG_TH_TO]), thetad_to=float(row[RG_THD_TO]),
+        Ld_to=float(row[RG_LD_TO]), xd_to=float(row[RG_XD_TO]), theta_td_next=float(row[RG_TH_NEXT]),
+        foot_x_next=float(row[RG_X_FOOT]), t_flight=float(row[RG_T_FLIGHT]),
+        y_apex=float(row[RG_Y_APEX]), xd_apex=float(row[RG_XD_APEX]),
+        S_min=S_min, S_max=S_max, grid_ms=1e3 * (t1 - t0), refine_ms=1e3 * (t2 - t1),
+        n_eval=int(counter[0]), warm=warm is not None)
