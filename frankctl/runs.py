@@ -81,8 +81,14 @@ class CsvStream:
         self._fh.flush()
 
     def write_array(self, rows: np.ndarray, fmt: str = "%.9g") -> None:
+        """Rows as np.savetxt(fmt, delimiter=",") writes them, byte for byte, in one formatting
+        operation per block instead of one per row (tests/runs/test_trace_formats.py)."""
         if len(rows):
-            np.savetxt(self._fh, rows, fmt=fmt, delimiter=",")
+            rows = np.asarray(rows, dtype=float)
+            if rows.ndim == 1:  # savetxt's reading of a 1-D array: one column
+                rows = rows[:, None]
+            line = ",".join([fmt] * rows.shape[1]) + "\n"
+            self._fh.write((line * rows.shape[0]) % tuple(rows.ravel().tolist()))
             self._fh.flush()
 
     def close(self) -> None:
@@ -255,6 +261,14 @@ class RunDir:
 
     def write_status(self, status: str, reason: str, hops: int) -> None:
         self.write_json("status.json", {"status": status, "reason": reason, "hops": hops})
+
+    def stream_arrow(self, name: str, columns: Iterable[str]):
+        """An Arrow IPC stream in the run directory (frankctl/traceio.py), closed with the run."""
+        from frankctl.traceio import ArrowStream
+
+        s = ArrowStream(self.path / name, columns)
+        self.streams[name] = s
+        return s
 
     def stream(self, name: str, columns: Iterable[str]) -> CsvStream:
         s = CsvStream(self.path / name, columns)

@@ -10,7 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import user_errors
+from frankctl.cli.common import error_line, user_errors
 from frankctl.config import load_experiment
 from frankctl.runs import FINAL_STATUSES
 
@@ -55,6 +55,9 @@ def simulate(
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (sensor noise, rough ground)"),
     out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv (controller-rate log)"),
+    trace_format: str = typer.Option("csv", "--trace-format",
+                                     help="trace file: csv (trace.csv) or arrow (trace.arrows, Arrow IPC "
+                                          "stream: columnar binary, far cheaper to write)"),
     report: bool = typer.Option(False, "--report", help="write the report into the run directory at the end"),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
 ) -> None:
@@ -62,6 +65,11 @@ def simulate(
     from frankctl.experiments.loop import clamp_warning
     from frankctl.experiments.simulate import run_simulation
 
+    from frankctl.traceio import TRACE_FORMATS
+
+    if trace_format not in TRACE_FORMATS:
+        error_line(f"--trace-format {trace_format!r}: must be one of {', '.join(TRACE_FORMATS)}")
+        raise typer.Exit(2)
     with user_errors():
         cfg, _ = load_experiment(config, set_, seed)
         with Progress(TextColumn("[bold]hops"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -79,8 +87,9 @@ def simulate(
                 argv += ["--set", s]
             argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
             argv += (["--no-trace"] if no_trace else []) + (["--report"] if report else [])
+            argv += ["--trace-format", trace_format] if trace_format != "csv" else []
             res = run_simulation(cfg, out=out, overrides=set_, stem=config.stem, trace=not no_trace,
-                                 argv=argv, on_hop=on_hop)
+                                 trace_format=trace_format, argv=argv, on_hop=on_hop)
     console.print(summary_table(res.summary, res.run_dir))
     if report:
         from frankctl.report import make_report

@@ -14,6 +14,7 @@ from frankctl.experiments.summary import summarize
 from frankctl.runs import RunDir, clean_json, stop_signals
 from frankctl.sim.plant import TRACE_COLUMNS
 from frankctl.sim.robot import SimRobot
+from frankctl.traceio import TRACE_FORMATS, trace_file
 
 
 @dataclass
@@ -25,11 +26,15 @@ class RunResult:
 
 
 class RunDirSink:
-    """Streams steps.csv and trace.csv into a run directory as the run goes."""
+    """Streams steps.csv and the trace (trace.csv, or trace.arrows for ``trace_format="arrow"``)
+    into a run directory as the run goes."""
 
-    def __init__(self, run: RunDir, cfg: ExperimentConfig, trace: bool = True):
+    def __init__(self, run: RunDir, cfg: ExperimentConfig, trace: bool = True, trace_format: str = "csv"):
         self.steps = run.stream("steps.csv", step_columns(cfg))
-        self.traces = run.stream("trace.csv", TRACE_COLUMNS) if trace else None
+        self.traces = None
+        if trace:
+            self.traces = (run.stream_arrow(trace_file("arrow"), TRACE_COLUMNS) if trace_format == "arrow"
+                           else run.stream("trace.csv", TRACE_COLUMNS))
 
     def trace(self, rows: np.ndarray) -> None:
         if self.traces is not None:
@@ -60,10 +65,12 @@ def warm_up(cfg: ExperimentConfig) -> None:
 
 
 def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path = Path("results"),
-                   write: bool = True, trace: bool = True, overrides: list[str] | None = None,
+                   write: bool = True, trace: bool = True, trace_format: str = "csv", overrides: list[str] | None = None,
                    stem: str = "run", argv: list[str] | None = None,
                    on_hop: Callable[[int, dict], None] | None = None) -> RunResult:
     """Run one simulated experiment; with ``write`` a run directory is created and filled."""
+    if trace_format not in TRACE_FORMATS:
+        raise ValueError(f"trace_format must be one of {', '.join(TRACE_FORMATS)}, got {trace_format!r}")
     warm_up(cfg)
     robot = make_sim_robot(cfg)
     run = None
@@ -72,7 +79,7 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
         run = RunDir.create(out, root, stem, cfg.seed)
         run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                         cfg.plant_params().params_hash(), argv)
-        sink = RunDirSink(run, cfg, trace)
+        sink = RunDirSink(run, cfg, trace, trace_format)
     res: LoopResult | None = None
     try:
         with stop_signals():  # SIGTERM like Ctrl-C: run_hops ends the run as interrupted

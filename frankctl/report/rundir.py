@@ -254,7 +254,7 @@ def load_run(path: Path | str) -> RunDir:
         problems.append("summary.json is missing")
 
     steps = _load_table(path / "steps.csv", problems)
-    trace = _load_table(path / "trace.csv", problems)
+    trace = _load_trace(path, problems)
 
     hops = status.get("hops")
     if state in FINAL_STATUSES and steps is not None and isinstance(hops, int):
@@ -273,6 +273,25 @@ def load_run(path: Path | str) -> RunDir:
         trace=trace,
         problems=problems,
     )
+
+
+def _load_trace(run: Path, problems: list[str]) -> Table | None:
+    """trace.csv, or trace.arrows (``--trace-format arrow``) when the run wrote that instead."""
+    arrow = run / "trace.arrows"
+    if (run / "trace.csv").is_file() or not arrow.is_file():
+        return _load_table(run / "trace.csv", problems)
+    from frankctl.traceio import read_arrow_trace
+
+    try:
+        cols, n, truncated = read_arrow_trace(arrow)
+    except (OSError, ValueError) as exc:
+        problems.append(f"{arrow.name} is unreadable ({exc})")
+        return None
+    if truncated:
+        problems.append(f"{arrow.name} ends mid-batch (truncated); the partial batch was dropped")
+    if not cols:
+        problems.append(f"{arrow.name} is empty")
+    return Table(columns=cols, n_rows=n, truncated=truncated)
 
 
 def _load_table(path: Path, problems: list[str]) -> Table | None:

@@ -53,14 +53,17 @@ def read_log(path: str | Path) -> Log:
     run_dir = None
     if path.is_dir():
         run_dir, csv_path = path, path / "trace.csv"
+        if not csv_path.exists() and (path / "trace.arrows").exists():
+            csv_path = path / "trace.arrows"
         if not csv_path.exists():
             raise LogError(f"{path}: a run directory needs trace.csv (run `frankctl simulate` without "
                            "--no-trace, or `frankctl sysid excite`)")
     else:
         csv_path = path
-        if path.name == "trace.csv" and (path.parent / "metadata.json").exists():
+        if path.name in ("trace.csv", "trace.arrows") and (path.parent / "metadata.json").exists():
             run_dir = path.parent
-    meta, arrays, contact_col, notes = _read_csv(csv_path)
+    reader = _read_arrow if csv_path.suffix == ".arrows" else _read_csv
+    meta, arrays, contact_col, notes = reader(csv_path)
     plant_hash = meta.get("plant_params_hash")
     plant_params = None
     if run_dir is not None:
@@ -122,6 +125,33 @@ def _read_csv(path: Path) -> tuple[dict[str, str], LogArrays, str, list[str]]:
             except ValueError:
                 raise LogError(f"{path}: row {i + 1} (line {h + 2 + i}): {wanted[j]} = {parts[k].strip()!r} "
                                "is not a number") from None
+    return meta, *_checked(path, wanted, out, contact_col, h + 1), notes
+
+
+def _read_arrow(path: Path) -> tuple[dict[str, str], LogArrays, str, list[str]]:
+    """trace.arrows (frankctl/traceio.py): the same columns and checks as trace.csv."""
+    from frankctl.traceio import read_arrow_trace
+
+    try:
+        cols, n, truncated = read_arrow_trace(path)
+    except (OSError, ValueError) as exc:
+        raise LogError(f"{path}: unreadable ({exc})") from None
+    contact_col = next((c for c in CONTACT if c in cols), None)
+    missing = [c for c in REQUIRED if c not in cols] + (["m_contact (or phase)"] if contact_col is None else [])
+    if missing:
+        raise LogError(f"{path}: missing column(s) {', '.join(missing)} (docs/sysid.md lists the columns)")
+    notes = [f"{path}: the last record batch is incomplete (interrupted run?); ignored"] if truncated else []
+    if n == 0:
+        raise LogError(f"{path}: no data rows")
+    wanted = list(REQUIRED) + [contact_col] + [c for c in OPTIONAL if c in cols]
+    out = np.column_stack([cols[c] for c in wanted])
+    # no header line: "line" is the row number + 1, as if it were trace.csv
+    return {}, *_checked(path, wanted, out, contact_col, 1), notes
+
+
+def _checked(path: Path, wanted: list[str], out: np.ndarray, contact_col: str, h: int) -> tuple[LogArrays, str]:
+    """The log's arrays after the checks sysid needs; h is the header's line number (CSV)."""
+    h -= 1
     bad = ~np.isfinite(out)
     if bad.any():
         i, j = np.argwhere(bad)[0]
@@ -143,7 +173,7 @@ def _read_csv(path: Path) -> tuple[dict[str, str], LogArrays, str, list[str]]:
                        held=get.get("held", np.zeros(n)), step=get.get("step", np.zeros(n)),
                        theta=get["m_theta"], L=get["m_L"], La=get["m_La"], u_leg=get["u_leg"],
                        u_hip=get["u_hip"], line=np.arange(1, n + 1) + (h + 1))
-    return meta, arrays, contact_col, notes
+    return arrays, contact_col
 
 
 def _run_identity(run_dir: Path, csv_path: Path) -> tuple[str | None, RobotParams | None]:
