@@ -7,14 +7,14 @@ from frankctl.control.layout import CG_HIP_KD, CG_HIP_KP, CG_SEA_KD, CG_SEA_KP, 
 from frankctl.params import P_c_main, P_c_tension, P_gamma, P_k, P_k_p
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def clip(u, u_max):
     if u != u:  # NaN never reaches a motor
         return 0.0
     return min(max(u, -u_max), u_max)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def flight_currents(th, thd, La, Lad, theta_td, La_flight, cg, p):
     """(u_leg, u_hip) [A] in flight: PD servos, the SEA with a static spring-force feed-forward."""
     u_max = cg[CG_UMAX]

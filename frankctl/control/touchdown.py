@@ -2,7 +2,7 @@
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def theta_td_raibert(theta0, K, xdot_r, xdot_hip, theta_min, theta_max):
     """theta_TD = theta0 + K*(xdot_r - xdot_hip) [rad], clipped to the leg's safe range."""
     th = theta0 + K * (xdot_r - xdot_hip)

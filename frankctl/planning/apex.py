@@ -69,9 +69,10 @@ def theta_along_ref(ref, th0, thd0, tau_end, h, p):
     """Integrate the stance theta equation along the planned L(t) (u_hip = 0); (theta, thetad)."""
     th, thd = th0, thd0
     t = 0.0
+    L2, Ld2, _, _, _ = ref_eval(ref, t)
     while t < tau_end - 1e-12:
         dt = min(h, tau_end - t)
-        L1, Ld1, _, _, _ = ref_eval(ref, t)
+        L1, Ld1 = L2, Ld2  # the last step's end: the same tau, so the same values
         Lm, Ldm, _, _, _ = ref_eval(ref, t + 0.5 * dt)
         L2, Ld2, _, _, _ = ref_eval(ref, t + dt)
         a1 = eq.stance_accel(th, L1, 0.0, thd, Ld1, 0.0, 0.0, 0.0, p)[0]

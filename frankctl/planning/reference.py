@@ -74,7 +74,7 @@ def ref_init(ref, p):
     ref[R_LD_TO] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def _seg_eval(ref, j, s):
     """(L, Ld, Ldd, Lddd, Ldddd) of segment j at local time s, closed form only."""
     w = ref[R_OMEGA]
@@ -169,7 +169,7 @@ def ref_start(ref, L, Ld, La):
     ref[R_TBLEND] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def _segment_index(ref, tau):
     n = int(ref[R_NSEG])
     j = 0
@@ -179,13 +179,13 @@ def _segment_index(ref, tau):
     return j
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def ref_closed_form(ref, tau):
     j = _segment_index(ref, tau)
     return _seg_eval(ref, j, tau - ref[R_SEG0 + SEG_W * j])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def ref_La(ref, tau):
     """The planned piecewise-linear actuator profile L_lin(tau) [m]."""
     j = _segment_index(ref, tau)
@@ -227,7 +227,7 @@ def ref_set_blend(ref, T, d0, d1, d2, d3):
         ref[R_BLEND + 4 + i] = hi[i]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def ref_eval(ref, tau):
     """(L_ref, Ld_ref, Ldd_ref, Lddd_ref, Ldddd_ref) at tau seconds after touch-down."""
     L, Ld, Ldd, Lddd, Ldddd = ref_closed_form(ref, tau)
