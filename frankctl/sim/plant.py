@@ -17,7 +17,7 @@ from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LEN,
                                      C_LREF, C_SAT, C_UHIP, C_ULEG, M_CONTACT, M_L, M_LA, M_LEN,
                                      M_T, M_TH, M_X, M_Y)
-from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_step
+from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_into
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf, stance_hip, takeoff_map, touchdown_map
 from frankctl.params import P_L0
 
@@ -104,6 +104,12 @@ def sample_sensors(ps, sc, ring, noise_row, p, meas):
 @njit(cache=True)
 def integrate_tick(ps, u_leg, u_hip, sg, p, hs):
     """Advance the plant one control period under held currents; returns 1 if an apex was passed."""
+    return integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, np.empty((6, 8)))
+
+
+@njit(cache=True)
+def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
+    """``integrate_tick`` with a caller-owned (6, 8) RK4 workspace: the tick loop's, allocated once."""
     dt = sg[SG_DT]
     n_sub = int(sg[SG_SUBSTEPS])
     apex = 0
@@ -112,7 +118,9 @@ def integrate_tick(ps, u_leg, u_hip, sg, p, hs):
     while remaining > 1e-15:
         h = min(h_nom, remaining)
         phase, X = plant_state(ps)
-        Xn = rk4_step(phase, X, u_leg, u_hip, h, p)
+        n = X.shape[0]
+        Xn = wk[5, :n]
+        rk4_into(phase, X, u_leg, u_hip, h, p, wk[0, :n], wk[1, :n], wk[2, :n], wk[3, :n], wk[4, :n], Xn)
         g0 = guard(phase, X, GUARD_CONTACT, ps[PS_GROUND], p)
         g1 = guard(phase, Xn, GUARD_CONTACT, ps[PS_GROUND], p)
         contact = False
@@ -132,7 +140,7 @@ def integrate_tick(ps, u_leg, u_hip, sg, p, hs):
         else:
             m = m_apex if apex_here else h
         if m < h:
-            Xn = rk4_step(phase, X, u_leg, u_hip, m, p)
+            rk4_into(phase, X, u_leg, u_hip, m, p, wk[0, :n], wk[1, :n], wk[2, :n], wk[3, :n], wk[4, :n], Xn)
         t_ev = ps[PS_T] + (dt - remaining) + m
         if apex_here and m == m_apex:
             apex = 1
@@ -198,6 +206,7 @@ def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace,
     the latest sensor sample across calls.
     """
     cout = np.empty(C_LEN)
+    wk = np.empty((6, 8))
     n_rows = trace.shape[0]
     row = 0
     while row < n_rows:
@@ -232,7 +241,7 @@ def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace,
         tr[24], tr[25], tr[26] = meas[M_TH], meas[M_L], meas[M_LA]
         tr[27], tr[28], tr[29] = meas[M_X], meas[M_Y], meas[M_CONTACT]
         row += 1
-        apex = integrate_tick(ps, u_leg, u_hip, sg, p_plant, hs)
+        apex = integrate_tick_ws(ps, u_leg, u_hip, sg, p_plant, hs, wk)
         fall = fall_check(ps, sg, p_plant)
         if fall != FALL_NONE:
             hs[HS_FALL] = fall
