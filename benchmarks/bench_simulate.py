@@ -1,34 +1,78 @@
-"""Simulation speed: the compiled loop against two slower ways to run the same closed loop.
+"""Simulation speed: this tree's loop beside the previous code path and two slower references.
 
-    python benchmarks/bench_simulate.py [--hops 100] [--ref-hops 10] [--repeat 3]
+    .venv/bin/python benchmarks/bench_simulate.py [--hops 100] [--ref-hops 10] [--repeat 3]
+                                                 [--rounds 2] [--baseline 6be09a3]
 
-Prints wall time and real-time factor (simulated seconds per wall second) of 100 hops of the
-nominal config (configs/apex_height.yaml) without trace output, the planner's share of it, the
-cost of writing trace.csv/steps.csv measured separately, and per simulated second the ratio
-against
-- the *Python tick loop*: frankctl.sim.reference.ReferenceRobot's loop (sensors, controller and
-  hop loop called from Python once per 1 ms tick) with each tick integrated by the same compiled
-  RK4 the fast loop uses: what compiling the loop itself buys;
+100 hops of the nominal config (configs/apex_height.yaml). Printed: wall time and real-time
+factor (simulated seconds per wall second) without output, with trace.csv + steps.csv, and
+with trace.arrows + steps.csv (--trace-format arrow), each warm (numba compiled or loaded
+from its cache first) and best of --repeat, for
+
+- this tree and the *previous code path*: frankctl at --baseline (default: the commit the
+  speed work of issue 15 started from), run from its own ``git archive`` in a fresh
+  interpreter; the two alternate --rounds times, so a busy machine slows both alike;
+- the *Python tick loop* (frankctl.sim.reference.ReferenceRobot's loop with each tick
+  integrated by the same compiled RK4): what compiling the loop buys;
 - the *solve_ivp reference*: the same Python tick loop with each tick integrated by scipy's
   solve_ivp (DOP853): what the fixed-step compiled integrator buys on top.
-Every side is timed warm (one untimed run first, so numba compilation and scipy's first-call
-costs are outside) and best of --repeat. The slow sides run fewer hops (--ref-hops).
+The slow references run fewer hops (--ref-hops).
 """
 from __future__ import annotations
 
 import argparse
-import tempfile
+import sys
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _baseline  # noqa: E402
+
+from frankctl.config import load_experiment  # noqa: E402
+from frankctl.experiments.loop import NullSink, run_hops  # noqa: E402
+from frankctl.experiments.simulate import make_sim_robot  # noqa: E402
+from frankctl.sim import plant as pl  # noqa: E402
+from frankctl.sim.reference import ReferenceRobot  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "configs" / "apex_height.yaml"
+
+# Runs in either tree (only APIs the baseline has, plus trace_format where it exists).
+TIMING = r'''
+import inspect, json, math, shutil, tempfile, time
+from pathlib import Path
 from frankctl.config import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.experiments.simulate import RunDirSink, make_sim_robot, warm_up
 from frankctl.runs import RunDir
-from frankctl.sim import plant as pl
-from frankctl.sim.reference import ReferenceRobot
-
-CONFIG = Path(__file__).resolve().parents[1] / "configs" / "apex_height.yaml"
+cfg, _ = load_experiment("configs/apex_height.yaml", ["commands.hops=%(hops)d"])
+warm_up(cfg)
+arrow = "trace_format" in inspect.signature(RunDirSink).parameters
+out = {}
+for fmt in ("none", "csv", "arrow"):
+    if fmt == "arrow" and not arrow:
+        continue
+    best, size, plan = math.inf, 0.0, 0.0
+    for _ in range(%(repeat)d):
+        tmp = tempfile.mkdtemp()
+        run = None
+        sink = NullSink()
+        if fmt != "none":
+            run = RunDir.create(Path(tmp) / "run", Path(tmp), "bench", cfg.seed)
+            sink = RunDirSink(run, cfg, True, fmt) if fmt == "arrow" else RunDirSink(run, cfg, True)
+        t0 = time.perf_counter()
+        r = run_hops(cfg, make_sim_robot(cfg), sink)
+        w = time.perf_counter() - t0
+        if run is not None:
+            run.close()
+            name = "trace.arrows" if fmt == "arrow" else "trace.csv"
+            size = (run.path / name).stat().st_size / 1e6
+        shutil.rmtree(tmp)
+        if w < best:
+            best = w
+            plan = sum(s["plan_ms"] + s["replan_ms"] for s in r.steps) / 1e3
+    out[fmt] = dict(wall=best, sim=r.sim_time_s, hops=len(r.steps), mb=size, plan=plan)
+print(json.dumps(out))
+'''
 
 
 def _cfg(hops: int):
@@ -57,40 +101,47 @@ def _best(cfg, make, repeat: int):
     return best, res
 
 
+def _merge(best: dict | None, new: dict) -> dict:
+    if best is None:
+        return new
+    return {k: (new[k] if new[k]["wall"] < best[k]["wall"] else best[k]) for k in new}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--hops", type=int, default=100)
     ap.add_argument("--ref-hops", type=int, default=10)
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--ref-rtol", type=float, default=1e-8)
+    ap.add_argument("--baseline", default=_baseline.BEFORE, help="git revision of the previous code path")
     a = ap.parse_args()
 
-    cfg = _cfg(a.hops)
-    warm_up(cfg)
-    best, res = float("inf"), None
-    for _ in range(a.repeat):
-        robot = make_sim_robot(cfg)
-        t0 = time.perf_counter()
-        r = run_hops(cfg, robot, NullSink())
-        w = time.perf_counter() - t0
-        if w < best:
-            best, res = w, r
-    plan_s = sum(s["plan_ms"] + s["replan_ms"] for s in res.steps) / 1e3
-    print(f"fast loop: {len(res.steps)} hops, {res.sim_time_s:.2f} s simulated in {best:.3f} s wall "
-          f"(best of {a.repeat}) -> real-time factor {res.sim_time_s / best:.0f}x")
-    print(f"  of which planning {plan_s:.3f} s ({100 * plan_s / best:.0f} %); "
-          f"without planning {res.sim_time_s / (best - plan_s):.0f}x real time")
-
-    with tempfile.TemporaryDirectory() as tmp:
-        run = RunDir.create(Path(tmp) / "run", Path(tmp), "bench", cfg.seed)
-        sink = RunDirSink(run, cfg, trace=True)
-        t0 = time.perf_counter()
-        r2 = run_hops(cfg, make_sim_robot(cfg), sink)
-        w2 = time.perf_counter() - t0
-        run.close()
-        size = (run.path / "trace.csv").stat().st_size / 1e6
-    print(f"with trace.csv + steps.csv written: {w2:.3f} s wall ({res.sim_time_s / w2:.0f}x real time); "
-          f"writing costs {w2 - best:.3f} s for {size:.1f} MB")
+    code = TIMING % dict(hops=a.hops, repeat=a.repeat)
+    print(f"previous code path: frankctl at {a.baseline} (git archive; first use compiles its numba cache)",
+          flush=True)
+    old_tree = _baseline.export(a.baseline)
+    new, old = None, None
+    for i in range(a.rounds):
+        print(f"  round {i + 1}/{a.rounds}: previous, then this tree ...", flush=True)
+        old = _merge(old, _baseline.run(old_tree, code))
+        new = _merge(new, _baseline.run(ROOT, code))
+    sim = new["none"]["sim"]
+    print(f"{new['none']['hops']} hops, {sim:.2f} s simulated; wall best of {a.repeat} x {a.rounds} rounds:")
+    print("| output | previous code path | this tree | speed-up |")
+    print("|---|---|---|---|")
+    labels = {"none": "none", "csv": "trace.csv + steps.csv", "arrow": "trace.arrows + steps.csv"}
+    for k in ("none", "csv", "arrow"):
+        n = new[k]
+        o = old.get(k)
+        left = f"{o['wall']:.3f} s ({sim / o['wall']:.0f}x real time)" if o else "(no such format)"
+        ratio = f"{o['wall'] / n['wall']:.2f}x" if o else ""
+        size = f", {n['mb']:.1f} MB" if k != "none" else ""
+        print(f"| {labels[k]}{size} | {left} | {n['wall']:.3f} s ({sim / n['wall']:.0f}x real time) | {ratio} |")
+    n = new["none"]
+    print(f"  this tree without output: planning {n['plan']:.3f} s ({100 * n['plan'] / n['wall']:.0f} %); "
+          f"the rest {sim / (n['wall'] - n['plan']):.0f}x real time")
+    fast_per_s = n["wall"] / sim
 
     rcfg = _cfg(a.ref_hops)
 
@@ -100,20 +151,18 @@ def main() -> None:
             return cls(base.p, base.sc, base.sg, base.ground, base.rng, **kw)
         return make
 
-    fast_per_s = best / res.sim_time_s
+    res = run_hops(rcfg, make_sim_robot(rcfg), NullSink())
     wp, rp = _best(rcfg, slow(PythonLoopRobot), a.repeat)
     print(f"Python tick loop, compiled RK4 per tick: {len(rp.steps)} hops, {rp.sim_time_s:.2f} s simulated "
-          f"in {wp:.3f} s wall (best of {a.repeat}) -> {rp.sim_time_s / wp:.1f}x real time; "
-          f"the compiled loop is {wp / rp.sim_time_s / fast_per_s:.1f}x faster")
+          f"in {wp:.3f} s wall -> {rp.sim_time_s / wp:.1f}x real time; this tree's loop is "
+          f"{wp / rp.sim_time_s / fast_per_s:.1f}x faster")
     wr, rr = _best(rcfg, slow(ReferenceRobot, rtol=a.ref_rtol, atol=a.ref_rtol * 1e-2), a.repeat)
     print(f"Python tick loop, solve_ivp per tick (DOP853, rtol {a.ref_rtol:g}): {len(rr.steps)} hops, "
-          f"{rr.sim_time_s:.2f} s simulated in {wr:.2f} s wall (best of {a.repeat}) -> "
-          f"{rr.sim_time_s / wr:.1f}x real time; the compiled loop is {wr / rr.sim_time_s / fast_per_s:.0f}x faster, "
-          f"the Python loop with compiled RK4 {wr / rr.sim_time_s / (wp / rp.sim_time_s):.1f}x")
-    n = min(len(rr.steps), len(res.steps))
-    dh = max(abs(rr.steps[i]["h_apex"] - res.steps[i]["h_apex"]) for i in range(n))
-    dp = max(abs(rp.steps[i]["h_apex"] - res.steps[i]["h_apex"]) for i in range(min(n, len(rp.steps))))
-    print(f"max apex-height difference over the first {n} hops: solve_ivp {dh:.2e} m, Python loop {dp:.2e} m")
+          f"{rr.sim_time_s:.2f} s simulated in {wr:.2f} s wall -> {rr.sim_time_s / wr:.1f}x real time; "
+          f"this tree's loop is {wr / rr.sim_time_s / fast_per_s:.0f}x faster")
+    k = min(len(rr.steps), len(res.steps))
+    dh = max(abs(rr.steps[i]["h_apex"] - res.steps[i]["h_apex"]) for i in range(k))
+    print(f"max apex-height difference over the first {k} hops, solve_ivp against this tree: {dh:.2e} m")
 
 
 if __name__ == "__main__":

@@ -1,13 +1,15 @@
 """trace.arrows: the controller-rate trace as an Arrow IPC stream (``--trace-format arrow``).
 
 An IPC *stream* (not the Arrow file format, not Parquet) because it has no footer: every
-record batch is complete on disk once written and flushed, so a killed run keeps every batch
-up to the kill, like trace.csv keeps its rows; a batch cut mid-write is dropped on reading.
+record batch is complete on disk once written, so a killed run keeps every batch up to the
+kill (batches are written at least every 0.5 s of wall time, see ArrowStream); a batch cut
+mid-write is dropped on reading.
 Columns are float64, named as trace.csv's header; pandas, polars, DuckDB and R's arrow read it
 directly (``pyarrow.ipc.open_stream``). pyarrow is imported only when the format is used.
 """
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Iterable
 
@@ -24,28 +26,47 @@ def trace_file(fmt: str) -> str:
 
 
 class ArrowStream:
-    """Arrow IPC stream written one record batch per call and flushed (a kill keeps the batches)."""
+    """Arrow IPC stream of record batches; a kill keeps every batch written before it.
 
-    def __init__(self, path: Path, columns: Iterable[str]):
+    Rows are gathered into batches of up to ``max_rows`` and written when the batch is full or
+    ``max_wait_s`` of wall time has passed since the last write (and at close): a record batch
+    has a fixed cost of about 0.2 ms, so one per control phase would cost more than the rows,
+    while a kill loses at most the last ``max_wait_s`` seconds of wall time. Each batch goes
+    to the OS as it is written (Arrow's unbuffered OSFile).
+    """
+
+    def __init__(self, path: Path, columns: Iterable[str], max_rows: int = 16384, max_wait_s: float = 0.5):
         import pyarrow as pa
 
         self.path = path
         self.columns = list(columns)
+        self.max_rows, self.max_wait_s = max_rows, max_wait_s
         self._pa = pa
         self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
-        self._fh = open(path, "wb")
+        self._fh = pa.OSFile(str(path), "wb")
         self._writer = pa.ipc.new_stream(self._fh, self._schema)
-        self._fh.flush()
+        self._pending: list[np.ndarray] = []
+        self._n_pending = 0
+        self._last = time.monotonic()
 
     def write_array(self, rows: np.ndarray) -> None:
         if len(rows):
+            self._pending.append(np.array(rows, dtype=float))
+            self._n_pending += len(rows)
+        if self._n_pending >= self.max_rows or time.monotonic() - self._last >= self.max_wait_s:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._n_pending:
             pa = self._pa
-            arrays = [pa.array(np.ascontiguousarray(rows[:, j], dtype=float)) for j in range(len(self.columns))]
-            self._writer.write_batch(pa.RecordBatch.from_arrays(arrays, schema=self._schema))
-            self._fh.flush()
+            cols = np.ascontiguousarray(np.concatenate(self._pending).T)  # one copy; columns zero-copy
+            self._writer.write_batch(pa.RecordBatch.from_arrays([pa.array(c) for c in cols], schema=self._schema))
+            self._pending, self._n_pending = [], 0
+        self._last = time.monotonic()
 
     def close(self) -> None:
         if not self._fh.closed:
+            self.flush()
             self._writer.close()
             self._fh.close()
 
@@ -59,6 +80,8 @@ def read_arrow_trace(path: Path) -> tuple[dict[str, np.ndarray], int, bool]:
 
     batches = []
     truncated = False
+    if Path(path).stat().st_size == 0:
+        return {}, 0, True  # killed before its first batch (the schema goes out with it)
     with open(path, "rb") as fh:
         try:
             reader = pa.ipc.open_stream(fh)

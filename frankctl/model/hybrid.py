@@ -95,7 +95,7 @@ def takeoff_map(Xs, foot_x, foot_y, p, Xf):
     Xf[7] = Xs[5]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def stance_hip(Xs, foot_x, foot_y):
     """Hip position and velocity (x, y, xd, yd) in stance."""
     th, L, thd, Ld = Xs[0], Xs[1], Xs[3], Xs[4]
@@ -114,7 +114,7 @@ def flight_energy(Xf, p):
     return eq.flight_energy(Xf[0], Xf[1], Xf[2], Xf[3], Xf[4], Xf[5], Xf[6], Xf[7], p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def stance_grf(Xs, u_leg, u_hip, p):
     """Ground reaction force on the foot (tangential x, normal y) [N]."""
     thdd, Ldd, _ = eq.stance_accel(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], u_leg, u_hip, p)

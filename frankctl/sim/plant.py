@@ -57,7 +57,7 @@ TRACE_COLUMNS = ("t", "step", "phase", "x", "y", "theta", "L", "La", "xd", "yd",
 N_TRACE = len(TRACE_COLUMNS)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def plant_state(ps):
     """(phase, X) views of the plant state."""
     if int(ps[PS_PHASE]) == STANCE:
@@ -65,7 +65,7 @@ def plant_state(ps):
     return FLIGHT, ps[PS_XF:PS_XF + 8]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def true_outputs(ps, p):
     """(theta, L, La, x, y, xd, yd, thetad, Ld, Lad) of the plant now."""
     if int(ps[PS_PHASE]) == STANCE:
@@ -76,7 +76,7 @@ def true_outputs(ps, p):
     return X[2], p[P_L0], X[3], X[0], X[1], X[4], X[5], X[6], 0.0, X[7]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def sample_sensors(ps, sc, ring, noise_row, p, meas):
     """One sensor sample: truth into the delay ring, then delayed value + noise, quantised."""
     th, L, La, x, y, _, _, _, _, _ = true_outputs(ps, p)
@@ -179,7 +179,7 @@ def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
     return apex
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def fall_check(ps, sg, p):
     th, L, La, x, y, _, _, _, _, _ = true_outputs(ps, p)
     if y < sg[SG_Y_MIN]:

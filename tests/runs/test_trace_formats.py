@@ -40,7 +40,7 @@ def test_csv_block_write_is_byte_equal_to_savetxt(tmp_path):
 
 def test_arrow_batches_are_on_disk_before_close_and_a_cut_batch_is_dropped(tmp_path):
     path = tmp_path / "t.arrows"
-    s = ArrowStream(path, ["a", "b"])
+    s = ArrowStream(path, ["a", "b"], max_wait_s=0.0)  # a batch per call
     first = np.arange(10.0).reshape(5, 2)
     s.write_array(first)
     size1 = path.stat().st_size
@@ -53,6 +53,25 @@ def test_arrow_batches_are_on_disk_before_close_and_a_cut_batch_is_dropped(tmp_p
         cols, n, cut = read_arrow_trace(path)
         assert n == 5 and cut and np.array_equal(cols["a"], first[:, 0])
     s.close()
+
+
+def test_arrow_rows_reach_the_disk_within_max_wait(tmp_path, monkeypatch):
+    import frankctl.traceio as tio
+
+    now = [100.0]
+    monkeypatch.setattr(tio.time, "monotonic", lambda: now[0])
+    path = tmp_path / "t.arrows"
+    s = ArrowStream(path, ["a"], max_rows=10, max_wait_s=0.5)
+    s.write_array(np.ones((3, 1)))
+    assert read_arrow_trace(path) == ({}, 0, True)  # gathered, not yet written
+    now[0] += 0.6
+    s.write_array(np.ones((2, 1)))
+    assert read_arrow_trace(path)[1] == 5  # the wait bound wrote both calls' rows
+    s.write_array(np.ones((10, 1)))
+    assert read_arrow_trace(path)[1] == 15  # a full batch goes at once
+    s.write_array(np.ones((1, 1)))
+    s.close()
+    assert read_arrow_trace(path)[1:] == (16, False)
 
 
 def _run(tmp_path, fmt):
