@@ -1,6 +1,14 @@
-"""Step-length planner (paper Sec. V): speed of the closed form, and its accuracy.
+"""Planner speed (apex plan, paper Sec. IV; step-length plan, Sec. V) and the closed form's accuracy.
 
     python benchmarks/bench_planner.py [--repeat 50] [--ivp-rtol 1e-8] [--accuracy]
+                                       [--baseline 6be09a3 | --no-baseline]
+
+First the targets of issue 15, this tree beside the previous code path (frankctl at
+--baseline, from its own git archive in a fresh interpreter, timed by the same snippet right
+after this tree's): the apex plan (plan_apex from the predicted touch-down, model_exact
+energy, cold and warm-started), one candidate of the model touch-down law (flight prediction +
+apex plan + apex speed), the 500-point grid, and the whole step-length plan; and the
+step-length plan's Python path (scipy's Nelder-Mead) beside its compiled path in this process.
 
 Scenario: Fig. 7 (theta0 = -3 deg, xdot_r = 0.4 m/s, configs/apex_height.yaml otherwise), the
 touch-down after an apex of 0.62 m at 0.4 m/s. Prints, warm (numba compiled or loaded from its
@@ -20,10 +28,14 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _baseline  # noqa: E402
 
 from frankctl.config import load_experiment
 from frankctl.control.layout import CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_SPEED
@@ -126,12 +138,93 @@ def accuracy_tables(n_La, n_sig):
         print(f"  next foothold vs {key}: median {np.median(e):.5f} mm, max {e.max():.5f} mm ({len(e)} points)")
 
 
+# Runs in either tree: only APIs both have.
+TARGETS = r'''
+import json, math, time
+import numpy as np
+from frankctl.config import load_experiment
+from frankctl.control import layout as lay
+from frankctl.control.pfl import pfl_terms
+from frankctl.experiments.arrays import controller_array
+from frankctl.model.hybrid import touchdown_map
+from frankctl.planning.apex import plan_apex
+from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
+from frankctl.planning.hop import plan_for_theta
+from frankctl.planning.reachable import RG_LEN, RG_OK, RG_S, la0_bounds, reachable_grid_default
+from frankctl.planning.reference import new_ref
+from frankctl.planning.step_length import plan_step_length
+R = %(repeat)d
+def timed(fn):
+    fn()
+    ts = []
+    for _ in range(R):
+        t0 = time.perf_counter(); fn(); ts.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(ts))
+out = {}
+# apex plan: the nominal config's predicted touch-down from the start apex
+cfg, _ = load_experiment("configs/apex_height.yaml", [])
+cg, p = controller_array(cfg), cfg.robot.to_array()
+th = -0.07
+Xf = np.array([0.0, 0.62, th, cg[lay.CG_LA_FLIGHT], 0.42, 0.0, 0.0, 0.0])
+Xf_td, _, _ = predict_flight(Xf, th, cg[lay.CG_LA_FLIGHT], 0.0, STOP_TOUCHDOWN, 2.5e-3, 3.0, cg, p)
+Xs = np.empty(6); fx = touchdown_map(Xf_td, p, Xs)
+_, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], cg, p)
+ref = new_ref()
+dLa, _, slope = plan_apex(ref, Xs, fx, 0.0, 0.62, 0.0, 0.0, Ldd, Lddd, cg, p)
+out["apex_cold"] = timed(lambda: plan_apex(ref, Xs, fx, 0.0, 0.62, 0.0, 0.0, Ldd, Lddd, cg, p))
+out["apex_warm"] = timed(lambda: plan_apex(ref, Xs, fx, 0.0, 0.64, dLa, slope, Ldd, Lddd, cg, p))
+est = np.zeros(lay.E_LEN)
+from frankctl.estimation import estimator_init
+estimator_init(est, Xf, 0.0, p)
+out["law_candidate"] = timed(lambda: plan_for_theta(est, ref, cg, p, th, 0.64, dLa, slope, True))
+# step-length plan: Fig. 7's touch-down (benchmarks/bench_planner.py scenario)
+cfg, _ = load_experiment("configs/apex_height.yaml", ["touchdown.theta0_deg=-3", "touchdown.xdot_r=0.4",
+                                                     "initial.xdot=0.4"])
+cg, p = controller_array(cfg), cfg.robot.to_array()
+th = math.radians(-3.0)
+Xf = np.array([0.0, 0.62, th, cg[lay.CG_LA_FLIGHT], 0.4, 0.0, 0.0, 0.0])
+Xf_td, _, _ = predict_flight(Xf, th, cg[lay.CG_LA_FLIGHT], 0.0, STOP_TOUCHDOWN, 2.5e-4, 3.0, cg, p)
+Xs = np.empty(6); fx = touchdown_map(Xf_td, p, Xs)
+lo, hi = la0_bounds(Xs[2], cg, p)
+g = np.zeros((500, RG_LEN))
+out["grid"] = timed(lambda: reachable_grid_default(Xs, fx, 0.0, lo, hi, 20, 25, cg, p, g))
+ok = g[:, RG_OK] > 0
+S_lo, S_hi = g[ok, RG_S].min(), g[ok, RG_S].max()
+cmds = np.linspace(S_lo + 0.1 * (S_hi - S_lo), S_hi - 0.1 * (S_hi - S_lo), 7)
+out["plan"] = float(np.median([timed(lambda: plan_step_length(Xs, fx, 0.0, float(S), cg, p, ref)) for S in cmds]))
+print(json.dumps(out))
+'''
+TARGET_MS = {"apex_cold": 0.2, "apex_warm": 0.2, "grid": 1.0, "plan": 1.5}
+LABELS = {"apex_cold": "apex plan (model_exact), no warm start", "apex_warm": "apex plan, warm-started",
+          "law_candidate": "model law candidate (flight + apex plan + speed)", "grid": "reachable grid, 500 points",
+          "plan": "whole step-length plan (grid + refine + ref)"}
+
+
+def targets_table(repeat: int, baseline: str | None) -> None:
+    code = TARGETS % dict(repeat=repeat)
+    root = Path(__file__).resolve().parents[1]
+    print("issue 15 targets: median [ms] of %d runs, warm" % repeat, flush=True)
+    old = _baseline.run(_baseline.export(baseline), code) if baseline else {}
+    new = _baseline.run(root, code)
+    print(f"| plan | previous code path ({baseline}) | this tree | speed-up | target |")
+    print("|---|---|---|---|---|")
+    for k, label in LABELS.items():
+        o = f"{old[k]:.3f}" if k in old else "-"
+        r = f"{old[k] / new[k]:.2f}x" if k in old else ""
+        t = f"<= {TARGET_MS[k]} ms" if k in TARGET_MS else ""
+        print(f"| {label} | {o} | {new[k]:.3f} | {r} | {t} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=50)
+    ap.add_argument("--baseline", default=_baseline.BEFORE, help="git revision of the previous code path")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the previous code path")
     ap.add_argument("--ivp-rtol", type=float, default=1e-8)
     ap.add_argument("--accuracy", action="store_true", help="also print the accuracy tables (about a minute)")
     a = ap.parse_args()
+    targets_table(a.repeat, None if a.no_baseline else a.baseline)
+    print()
     n_La, n_sig = GRID_SHAPE
 
     cg, p, Xs, foot_x = scenario()
@@ -163,6 +256,15 @@ def main() -> None:
     times = 1e3 * np.array(times)
     print(f"whole plan (grid + Nelder-Mead + ref), {len(cmds)} feasible commands: "
           f"median {np.median(times):.2f} ms, max {times.max():.2f} ms  (target < 20 ms)")
+    py = []
+    for S_ref in cmds:
+        plan_step_length(Xs, foot_x, 0.0, float(S_ref), cg, p, ref, compiled=False)
+        for _ in range(max(a.repeat // 5, 1)):
+            t0 = time.perf_counter()
+            plan_step_length(Xs, foot_x, 0.0, float(S_ref), cg, p, ref, compiled=False)
+            py.append(time.perf_counter() - t0)
+    print(f"  the Python path (scipy Nelder-Mead, numpy level set), same plans: median "
+          f"{1e3 * np.median(py):.2f} ms -> compiled is {np.median(py) / np.median(times / 1e3):.1f}x faster")
     print(f"  split: grid {np.median([q.grid_ms for q in plans]):.2f} ms, refine "
           f"{np.median([q.refine_ms for q in plans]):.2f} ms, {np.median([q.n_eval for q in plans]):.0f} "
           f"evaluations; |S_pred - S_ref| max {1e3 * max(abs(q.S_pred - q.S_ref) for q in plans):.4f} mm")
