@@ -93,6 +93,27 @@ def run_point(task: PointTask) -> dict:
         return summary_row(task.point, None, "", _one_line(exc))
 
 
+def run_batch(tasks: list[PointTask], runner: Callable[[PointTask], dict] | None = None) -> list[dict]:
+    """Several points in one task, one after the other: a point of a short sweep costs a few ms
+    to simulate, about what the scheduler spends on a task, so points travel in batches."""
+    rows = []
+    for task in tasks:
+        try:
+            rows.append((runner or run_point)(task))
+        except Exception as exc:  # noqa: BLE001 - an injected runner's failure is that point's alone
+            rows.append(summary_row(task.point, None, "", _one_line(exc)))
+    return rows
+
+
+BATCH_MAX = 16        # points per task at most: a batch's rows reach points.csv together
+BATCHES_PER_WORKER = 4  # at least this many tasks per worker, so the load stays balanced
+
+
+def batch_size(n_points: int, n_workers: int) -> int:
+    """Points per task for n_points on n_workers (1 for small sweeps)."""
+    return max(1, min(BATCH_MAX, n_points // (BATCHES_PER_WORKER * max(n_workers, 1))))
+
+
 def _warm(cfg: ExperimentConfig) -> bool:
     from frankctl.experiments.simulate import warm_up
 
@@ -317,7 +338,7 @@ def run_sweep(plan: SweepPlan, sweep_dir: Path, *, client: Any = None, scheduler
               run_dirs: bool = False, warm: bool = True,
               on_start: Callable[[int, int, int], None] | None = None,
               on_point: Callable[[dict[str, str]], None] | None = None,
-              runner: Callable[[PointTask], dict] | None = None) -> SweepResult:
+              runner: Callable[[PointTask], dict] | None = None, batch: int | None = None) -> SweepResult:
     """Run (or continue) a sweep into ``sweep_dir``; returns when every point has a row.
 
     ``client`` reuses a caller's dask Client (left open); otherwise one is made from
@@ -325,6 +346,8 @@ def run_sweep(plan: SweepPlan, sweep_dir: Path, *, client: Any = None, scheduler
     called once before the first point, ``on_point(row)`` per finished point. ``runner`` replaces
     :func:`run_point` (it must be importable or picklable on the workers). An interruption
     (KeyboardInterrupt) cancels outstanding points and propagates; points.csv keeps every row.
+    ``batch`` points go to a worker per task (default ``batch_size``); each point's row is the
+    same whatever the batch, and a finished points.csv is in point order either way.
     """
     sweep_dir = Path(sweep_dir)
     meta = prepare_sweep_dir(plan, sweep_dir, resume)
@@ -369,23 +392,28 @@ def run_sweep(plan: SweepPlan, sweep_dir: Path, *, client: Any = None, scheduler
         try:
             from dask.distributed import as_completed
 
-            futures = cl.map(runner or run_point, [task(p) for p in todo],
-                             key=[f"frankctl-point-{p.index}-{token}" for p in todo], pure=False)
+            nb = batch or batch_size(len(todo), n_workers)
+            groups = [todo[i:i + nb] for i in range(0, len(todo), nb)]
+            members = {f"frankctl-batch-{g[0].index}-{token}": [p.index for p in g] for g in groups}
+            futures = [cl.submit(run_batch, [task(p) for p in g], runner, key=f"frankctl-batch-{g[0].index}-{token}",
+                                 pure=False) for g in groups]
             # with_results: results are fetched in the background as tasks finish, not one
-            # round trip per point; errors come back as (type, exception, traceback).
+            # round trip per batch; errors come back as (type, exception, traceback).
             for fut, out in as_completed(futures, with_results=True, raise_errors=False):
-                point = int(fut.key.split("-")[2])
+                points = members[fut.key]
                 if fut.status == "finished":
-                    res = out
+                    rows = out
                 else:
                     exc = out[1] if isinstance(out, tuple) else out
-                    res = summary_row(point, None, "", _one_line(exc) if exc else f"task {fut.status}")
+                    rows = [summary_row(pt, None, "", _one_line(exc) if exc else f"task {fut.status}")
+                            for pt in points]
                 fut.release()
-                text = pfile.append({**res, **plan.points[point].values})
-                done[point] = text
-                result.ran.append(point)
-                if on_point:
-                    on_point(text)
+                for point, res in zip(points, rows):
+                    text = pfile.append({**res, **plan.points[point].values})
+                    done[point] = text
+                    result.ran.append(point)
+                    if on_point:
+                        on_point(text)
         except BaseException as exc:
             session["end"] = "interrupted" if isinstance(exc, KeyboardInterrupt) else f"error: {_one_line(exc)}"
             if futures:

@@ -194,3 +194,22 @@ def test_report_compares_sweeps_side_by_side(client, small_sweep, tmp_path):
     # a run directory among sweeps is refused, not mixed in
     res = CliRunner().invoke(main_app, ["report", dirs[0], str(tmp_path), "--out", str(tmp_path / "x")])
     assert res.exit_code == 2 and "not a sweep directory" in res.output
+
+
+def test_batched_points_give_the_same_points_csv(client, small_sweep, tmp_path, reference):
+    from frankctl.sweep.run import batch_size
+
+    plan = load_sweep(small_sweep)
+    for nb in (3, 4):  # a batch split across workers, and all points in one task
+        res = run_sweep(plan, tmp_path / f"b{nb}", client=client, batch=nb)
+        assert res.complete and sorted(res.ran) == [0, 1, 2, 3]
+        assert (tmp_path / f"b{nb}" / "points.csv").read_text() == reference
+    assert batch_size(4, 2) == 1 and batch_size(240, 2) == 16 and batch_size(40, 2) == 5
+
+
+def test_a_failing_point_in_a_batch_fails_alone(client, small_sweep, tmp_path):
+    plan = load_sweep(small_sweep)
+    res = run_sweep(plan, tmp_path / "sw", client=client, runner=fail_point_2, batch=4)
+    by_point = {r["point"]: r for r in res.rows}
+    assert by_point["2"]["status"] == "error" and "injected failure" in by_point["2"]["error"]
+    assert all(by_point[p]["status"] in ("completed", "fell") for p in ("0", "1", "3"))
