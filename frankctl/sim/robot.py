@@ -29,6 +29,8 @@ class SimRobot:
         self._resume = 0
         self.meas = np.zeros(M_LEN)
         self._noisy = bool(np.any(sc[pl.SC_NOISE:pl.SC_NOISE + 5] > 0))
+        # filled in place each call (the same draws as standard_normal((chunk, N_CH)), no allocation)
+        self._noise = np.zeros((chunk, pl.N_CH))
         self._zero_noise = np.zeros((chunk, pl.N_CH))
 
     def reset(self, Xf0: np.ndarray, t0: float = 0.0) -> None:
@@ -50,7 +52,10 @@ class SimRobot:
         return float(self.ps[pl.PS_T])
 
     def advance(self, ctrl, step: int) -> tuple[int, np.ndarray]:
-        noise = self.rng.standard_normal((self.trace.shape[0], pl.N_CH)) if self._noisy else self._zero_noise
+        noise = self._zero_noise
+        if self._noisy:
+            noise = self._noise
+            self.rng.standard_normal(out=noise)
         code, rows, self._resume = pl.run_ticks(
             self.ps, self.p, self.sc, self.ring, noise, self.sg, ctrl.est, ctrl.ref, ctrl.cg, ctrl.p,
             self.hs, self.trace, step, self._resume, self.meas)
