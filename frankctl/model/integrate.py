@@ -10,7 +10,7 @@ from frankctl.params import P_L0
 GUARD_CONTACT, GUARD_APEX = 0, 1
 
 
-@njit(cache=True, inline="always")  # hot and small: no call overhead
+@njit(cache=True)
 def rk4_into(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
     """One classical RK4 step of the phase's vector field under held currents, into ``out``
     (which may be X itself), using caller-owned work arrays: no allocation."""
@@ -29,7 +29,7 @@ def rk4_into(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
         out[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True, inline="always")  # hot and small: no call overhead
+@njit(cache=True)
 def rk4_step(phase, X, u_leg, u_hip, h, p):
     """One classical RK4 step (new array)."""
     n = X.shape[0]
