@@ -71,6 +71,8 @@ DEVICE = "frankctl/hardware/device.py"
 ADAPT = "frankctl/control/adaptation.py"
 HOP = "frankctl/planning/hop.py"
 PLANNERS = "frankctl/experiments/planners.py"
+STEPLEN = "frankctl/planning/step_length.py"
+SWEEPRUN = "frankctl/sweep/run.py"
 ROBUST = "tests/experiments/test_robustness.py"
 
 E2E = "tests/experiments/test_bounds.py"
@@ -171,6 +173,12 @@ MUTANTS: list[Mutant] = [
     M("adapt_learns_clamped", "adaptation learns from a hop whose command was out of reach",
       [(PLANNERS, "if prev is not None and new_apex and not _clamped(prev):", "if prev is not None and new_apex:")],
       [ROBUST]),
+    M("nelder_mead_expansion", "compiled Nelder-Mead expands by 1.5 instead of scipy's 2",
+      [(STEPLEN, "xe[c] = 3.0 * xbar[c] - 2.0 * sim[2, c]", "xe[c] = 2.5 * xbar[c] - 1.5 * sim[2, c]")],
+      ["tests/planning/test_step_length_compiled.py"]),
+    M("sweep_batch_rows_shuffled", "a batch's rows are matched to the wrong points",
+      [(SWEEPRUN, "for point, res in zip(points, rows):", "for point, res in zip(points, rows[::-1]):")],
+      ["tests/sweep/test_run.py"]),
     M("adapt_wrong_hop", "adaptation pairs an apex with the next hop's command",
       [(PLANNERS, 'self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"])',
         'self.adapt.record("h", self.cfg.h_cmd(hop), est[lay.E_APEX_Y], prev["h_plan"])')], [ROBUST]),
