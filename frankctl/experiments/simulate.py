@@ -16,6 +16,7 @@ from frankctl.experiments.summary import summarize
 from frankctl.runs import RunDir, clean_json, stop_signals
 from frankctl.sim.plant import TRACE_COLUMNS
 from frankctl.sim.robot import SimRobot
+from frankctl.traceio import TRACE_FORMATS, trace_file
 
 
 @dataclass
@@ -83,11 +84,15 @@ class TeeSink:
 
 
 class RunDirSink:
-    """Streams steps.csv and trace.csv into a run directory as the run goes."""
+    """Streams steps.csv and the trace (trace.csv, or trace.arrows for ``trace_format="arrow"``)
+    into a run directory as the run goes."""
 
-    def __init__(self, run: RunDir, cfg: ExperimentConfig, trace: bool = True):
+    def __init__(self, run: RunDir, cfg: ExperimentConfig, trace: bool = True, trace_format: str = "csv"):
         self.steps = run.stream("steps.csv", step_columns(cfg))
-        self.traces = run.stream("trace.csv", TRACE_COLUMNS) if trace else None
+        self.traces = None
+        if trace:
+            self.traces = (run.stream_arrow(trace_file("arrow"), TRACE_COLUMNS) if trace_format == "arrow"
+                           else run.stream("trace.csv", TRACE_COLUMNS))
 
     def trace(self, rows: np.ndarray) -> None:
         if self.traces is not None:
@@ -134,7 +139,7 @@ def warm_up(cfg: ExperimentConfig, on_compile: Callable[[], None] | None = None)
 
 
 def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path = Path("results"),
-                   write: bool = True, trace: bool = True, overrides: list[str] | None = None,
+                   write: bool = True, trace: bool = True, trace_format: str = "csv", overrides: list[str] | None = None,
                    stem: str = "run", argv: list[str] | None = None,
                    on_hop: Callable[[int, dict], None] | None = None,
                    on_compile: Callable[[], None] | None = None,
@@ -142,7 +147,10 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
     """Run one simulated experiment; with ``write`` a run directory is created and filled.
 
     ``keep_trace`` (default: when not writing) returns the controller-rate trace in
-    ``RunResult.trace``; it costs about 240 bytes a tick (1 MB per 4 s of simulated time)."""
+    ``RunResult.trace``; it costs about 240 bytes a tick (1 MB per 4 s of simulated time).
+    ``trace_format``: ``csv`` (trace.csv) or ``arrow`` (trace.arrows, docs/run-format.md)."""
+    if trace_format not in TRACE_FORMATS:
+        raise ValueError(f"trace_format must be one of {', '.join(TRACE_FORMATS)}, got {trace_format!r}")
     warm_up(cfg, on_compile)
     robot = make_sim_robot(cfg)
     run = None
@@ -151,7 +159,7 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
         run = RunDir.create(out, root, stem, cfg.seed)
         run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                         cfg.plant_params().params_hash(), argv)
-        sink = RunDirSink(run, cfg, trace)
+        sink = RunDirSink(run, cfg, trace, trace_format)
     memory = MemorySink() if (keep_trace if keep_trace is not None else not write) else None
     if memory is not None:
         sink = TeeSink(sink, memory)

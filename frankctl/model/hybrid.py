@@ -19,7 +19,7 @@ from frankctl.params import P_L0, P_M_h, P_W_h, P_J_l, P_d_l, P_g, P_m_l
 STANCE, FLIGHT = 1, 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined into rk4_into: a call cost more than the field itself
 def stance_rhs(X, u_leg, u_hip, p, out):
     thdd, Ldd, Ladd = eq.stance_accel(X[0], X[1], X[2], X[3], X[4], X[5], u_leg, u_hip, p)
     out[0] = X[3]
@@ -30,7 +30,7 @@ def stance_rhs(X, u_leg, u_hip, p, out):
     out[5] = Ladd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined into rk4_into: a call cost more than the field itself
 def flight_rhs(X, u_leg, u_hip, p, out):
     xdd, ydd, thdd, Ladd = eq.flight_accel(X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7], u_leg, u_hip, p)
     out[0] = X[4]
@@ -43,7 +43,7 @@ def flight_rhs(X, u_leg, u_hip, p, out):
     out[7] = Ladd
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # inlined into rk4_into: a call cost more than the field itself
 def rhs(phase, X, u_leg, u_hip, p, out):
     if phase == STANCE:
         stance_rhs(X, u_leg, u_hip, p, out)
@@ -95,7 +95,7 @@ def takeoff_map(Xs, foot_x, foot_y, p, Xf):
     Xf[7] = Xs[5]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def stance_hip(Xs, foot_x, foot_y):
     """Hip position and velocity (x, y, xd, yd) in stance."""
     th, L, thd, Ld = Xs[0], Xs[1], Xs[3], Xs[4]
@@ -114,7 +114,7 @@ def flight_energy(Xf, p):
     return eq.flight_energy(Xf[0], Xf[1], Xf[2], Xf[3], Xf[4], Xf[5], Xf[6], Xf[7], p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def stance_grf(Xs, u_leg, u_hip, p):
     """Ground reaction force on the foot (tangential x, normal y) [N]."""
     thdd, Ldd, _ = eq.stance_accel(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], u_leg, u_hip, p)

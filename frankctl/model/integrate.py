@@ -39,7 +39,7 @@ def rk4_step(phase, X, u_leg, u_hip, h, p):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # hot and small: no call overhead
 def guard(phase, X, which, ground_y, p):
     """Guard value: contact change (stance: L - L0; flight: foot height above ground) or apex (ydot)."""
     if which == GUARD_APEX:
