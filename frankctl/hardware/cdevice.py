@@ -21,25 +21,14 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import os
-import random
 import shutil
 import subprocess
 import sys
 import threading
 from pathlib import Path
 
-from cobs import cobs
-
-from .device import DeviceConfig, DeviceStats, FaultConfig
-from .protocol import (
-    CRC,
-    DELIMITER,
-    HEADER,
-    DecoderStats,
-    amps_to_mA,
-    crc16,
-    mA_to_amps,
-)
+from .device import DeviceConfig, DeviceStats, FaultConfig, WireRig
+from .protocol import DecoderStats, amps_to_mA, mA_to_amps
 
 FIRMWARE_DIR = Path(__file__).resolve().parents[2] / "firmware"
 SOURCES = ("core/frank.h", "core/frank.c", "posix/frank_posix.c")
@@ -159,7 +148,7 @@ class _DecoderView:
                             unknown_type=g("unknown_type"))
 
 
-class CDevice:
+class CDevice(WireRig):
     """The C firmware behind the ``DeviceProtocol`` interface (see the module docstring)."""
 
     def __init__(self, plant, config: DeviceConfig | None = None, faults: FaultConfig | None = None,
@@ -167,16 +156,8 @@ class CDevice:
         self._lib = lib = load_library()
         self.plant = plant
         self.config = config or DeviceConfig()
-        self.fault_config = faults or FaultConfig()
-        self._rng = random.Random(self.fault_config.seed)
-        self._events = {"stall": self.fault_config.stall_at_us, "disconnect": self.fault_config.disconnect_at_us,
-                        "reset": self.fault_config.reset_at_us}
-        self._tx_queue: list[tuple[int, bytes]] = []
-        self._one_shot = {"drop_tx": 0, "corrupt_tx": 0, "drop_rx": 0}
-        self._stall_until_us: int | None = None
-        self._rx_pending = bytearray()
-        self.disconnected = False
-        self._py = DeviceStats()  # the rig's counters: resets, tx, injections
+        self._py = self._rig_counts = DeviceStats()  # the rig's counters: resets, tx, injections
+        self._init_rig(faults)
         self._now = now_us
         self._all = (ctypes.c_int64 * len(KEYS))()
         self.decoder = _DecoderView(self)
@@ -300,32 +281,6 @@ class CDevice:
             injected_tx_corruptions=p.injected_tx_corruptions, injected_rx_drops=p.injected_rx_drops,
             injected_rx_corruptions=p.injected_rx_corruptions, injected_tx_forgeries=p.injected_tx_forgeries)
 
-    def stalled(self, now_us: int) -> bool:
-        return self._stall_until_us is not None and now_us < self._stall_until_us
-
-    @property
-    def next_output_us(self) -> int | None:
-        return self._tx_queue[0][0] if self._tx_queue else None
-
-    # -- fault injection at run time (as DeviceProtocol) ---------------------------------------
-
-    def inject_drop_tx(self, n: int = 1) -> None:
-        self._one_shot["drop_tx"] += n
-
-    def inject_corrupt_tx(self, n: int = 1) -> None:
-        self._one_shot["corrupt_tx"] += n
-
-    def inject_drop_rx(self, n: int = 1) -> None:
-        self._one_shot["drop_rx"] += n
-
-    def inject_stall(self, now_us: int, duration_us: int) -> None:
-        self._stall_until_us = now_us + duration_us
-
-    def disconnect(self) -> None:
-        self.disconnected = True
-        self._tx_queue.clear()
-        self._rx_pending.clear()
-
     def reset(self, now_us: int) -> bytes:
         """Reboot: the firmware's boot path (disarmed, zero current, RESET latched, seq 0)."""
         self._now = now_us
@@ -343,15 +298,7 @@ class CDevice:
 
     def on_bytes(self, data: bytes, now_us: int) -> bytes:
         self._now = now_us
-        self._scheduled(now_us)
-        if self.disconnected:
-            data = b""
-        if data and self._chance("corrupt_rx", self.fault_config.corrupt_rx):
-            b = bytearray(data)
-            b[self._rng.randrange(len(b))] ^= self._rng.randrange(1, 256)
-            data = bytes(b)
-            self._py.injected_rx_corruptions += 1
-        self._rx_pending += data
+        self._receive(data, now_us)
         return self.service(now_us)
 
     def service(self, now_us: int) -> bytes:
@@ -373,65 +320,6 @@ class CDevice:
         link_up = send and not (self.stalled(now_us) or self.disconnected)
         self._lib.fp_tick(self._p, now_us % U32, 1 if link_up else 0)
         return out + self._flush(now_us)
-
-    # -- the rig: wire faults, as DeviceProtocol draws them -------------------------------------
-
-    def _scheduled(self, now_us: int) -> None:
-        ev = self._events
-        if ev["reset"] is not None and now_us >= ev["reset"]:
-            ev["reset"] = None
-            self.reset(now_us)
-        if ev["stall"] is not None and now_us >= ev["stall"]:
-            self.inject_stall(ev["stall"], self.fault_config.stall_for_us)
-            ev["stall"] = None
-        if ev["disconnect"] is not None and now_us >= ev["disconnect"]:
-            ev["disconnect"] = None
-            self.disconnect()
-
-    def _chance(self, kind: str, rate: float) -> bool:
-        if self._one_shot.get(kind, 0) > 0:
-            self._one_shot[kind] -= 1
-            return True
-        return rate > 0 and self._rng.random() < rate
-
-    def _send_wire(self, wire: bytes, now_us: int) -> None:
-        fc = self.fault_config
-        if self._chance("drop_tx", fc.drop_tx):
-            self._py.injected_tx_drops += 1
-            return
-        if fc.forge_tx and self._rng.random() < fc.forge_tx:
-            wire = self._forge(wire)
-            self._py.injected_tx_forgeries += 1
-        if self._chance("corrupt_tx", fc.corrupt_tx):
-            b = bytearray(wire)
-            b[self._rng.randrange(1, len(b) - 1)] ^= self._rng.randrange(1, 256)
-            wire = bytes(b)
-            self._py.injected_tx_corruptions += 1
-        if fc.garbage_tx and self._rng.random() < fc.garbage_tx:
-            wire = bytes(self._rng.randrange(1, 256) for _ in range(self._rng.randint(1, 16))) + wire
-        due = now_us + fc.delay_tx_us
-        if self._tx_queue:
-            due = max(due, self._tx_queue[-1][0])
-        self._tx_queue.append((due, wire))
-
-    def _forge(self, wire: bytes) -> bytes:
-        body = bytearray(cobs.decode(wire.strip(DELIMITER))[:-CRC.size])
-        if len(body) > HEADER.size:
-            body[self._rng.randrange(HEADER.size, len(body))] ^= self._rng.randrange(1, 256)
-        body += CRC.pack(crc16(bytes(body)))
-        return DELIMITER + cobs.encode(bytes(body)) + DELIMITER
-
-    def _flush(self, now_us: int) -> bytes:
-        n = 0
-        while n < len(self._tx_queue) and self._tx_queue[n][0] <= now_us:
-            n += 1
-        if not n:
-            return b""
-        out = b"".join(w for _, w in self._tx_queue[:n])
-        del self._tx_queue[:n]
-        self._py.tx_frames += n
-        self._py.tx_bytes += len(out)
-        return out
 
 
 class _NullPlant:

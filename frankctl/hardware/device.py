@@ -65,7 +65,6 @@ from .protocol import (
     amps_to_mA,
     crc16,
     encode_frame,
-    frame_body,
     mA_to_amps,
     si_to_counts,
 )
@@ -202,7 +201,129 @@ class DeviceStats:
     injected_tx_forgeries: int = 0
 
 
-class DeviceProtocol:
+class WireRig:
+    """The test rig on a device's wire: FaultConfig's injected faults (frames dropped, corrupted,
+    forged under a valid CRC, prefixed with garbage or delayed; bytes corrupted on the way in;
+    a stall, a disconnect and a reset at scheduled times). The Python device and the C
+    firmware's POSIX port (cdevice.CDevice) share it so that both draw the same seeded faults in
+    the same order and their byte streams can be compared. The owner provides ``_rig_counts``
+    (the DeviceStats that counts injections and traffic) and ``reset(now_us)``."""
+
+    _rig_counts: DeviceStats
+
+    def _init_rig(self, faults: FaultConfig | None) -> None:
+        self.fault_config = faults or FaultConfig()
+        self._rng = random.Random(self.fault_config.seed)
+        self._events = {
+            "stall": self.fault_config.stall_at_us,
+            "disconnect": self.fault_config.disconnect_at_us,
+            "reset": self.fault_config.reset_at_us,
+        }
+        self._tx_queue: list[tuple[int, bytes]] = []
+        self._one_shot = {"drop_tx": 0, "corrupt_tx": 0, "drop_rx": 0}
+        self._stall_until_us: int | None = None
+        self._rx_pending = bytearray()
+        self.disconnected = False
+
+    def stalled(self, now_us: int) -> bool:
+        return self._stall_until_us is not None and now_us < self._stall_until_us
+
+    @property
+    def next_output_us(self) -> int | None:
+        return self._tx_queue[0][0] if self._tx_queue else None
+
+    def inject_drop_tx(self, n: int = 1) -> None:
+        self._one_shot["drop_tx"] += n
+
+    def inject_corrupt_tx(self, n: int = 1) -> None:
+        self._one_shot["corrupt_tx"] += n
+
+    def inject_drop_rx(self, n: int = 1) -> None:
+        self._one_shot["drop_rx"] += n
+
+    def inject_stall(self, now_us: int, duration_us: int) -> None:
+        self._stall_until_us = now_us + duration_us
+
+    def disconnect(self) -> None:
+        """The link is gone for good: no bytes in or out from now on. Only communication
+        stops; the tick (sensors, fault latching, the watchdog) keeps running."""
+        self.disconnected = True
+        self._tx_queue.clear()
+        self._rx_pending.clear()
+
+    def _receive(self, data: bytes, now_us: int) -> None:
+        """Bytes from the host onto the device's input buffer, through the rig's faults."""
+        self._scheduled(now_us)
+        if self.disconnected:
+            data = b""  # nothing arrives over a pulled cable
+        if data and self._chance("corrupt_rx", self.fault_config.corrupt_rx):
+            b = bytearray(data)
+            b[self._rng.randrange(len(b))] ^= self._rng.randrange(1, 256)
+            data = bytes(b)
+            self._rig_counts.injected_rx_corruptions += 1
+        self._rx_pending += data
+
+    def _scheduled(self, now_us: int) -> None:
+        ev = self._events
+        if ev["reset"] is not None and now_us >= ev["reset"]:
+            ev["reset"] = None
+            self.reset(now_us)
+        if ev["stall"] is not None and now_us >= ev["stall"]:
+            self.inject_stall(ev["stall"], self.fault_config.stall_for_us)
+            ev["stall"] = None
+        if ev["disconnect"] is not None and now_us >= ev["disconnect"]:
+            ev["disconnect"] = None
+            self.disconnect()
+
+    def _chance(self, kind: str, rate: float) -> bool:
+        if self._one_shot.get(kind, 0) > 0:
+            self._one_shot[kind] -= 1
+            return True
+        return rate > 0 and self._rng.random() < rate
+
+    def _send_wire(self, wire: bytes, now_us: int) -> None:
+        """Queue one encoded frame for the wire, through the rig's faults."""
+        fc, counts = self.fault_config, self._rig_counts
+        if self._chance("drop_tx", fc.drop_tx):
+            counts.injected_tx_drops += 1
+            return
+        if fc.forge_tx and self._rng.random() < fc.forge_tx:
+            wire = self._forge(wire)
+            counts.injected_tx_forgeries += 1
+        if self._chance("corrupt_tx", fc.corrupt_tx):
+            b = bytearray(wire)
+            b[self._rng.randrange(1, len(b) - 1)] ^= self._rng.randrange(1, 256)  # inside the delimiters
+            wire = bytes(b)
+            counts.injected_tx_corruptions += 1
+        if fc.garbage_tx and self._rng.random() < fc.garbage_tx:
+            wire = bytes(self._rng.randrange(1, 256) for _ in range(self._rng.randint(1, 16))) + wire
+        due = now_us + fc.delay_tx_us
+        if self._tx_queue:
+            due = max(due, self._tx_queue[-1][0])
+        self._tx_queue.append((due, wire))
+
+    def _forge(self, wire: bytes) -> bytes:
+        """The frame with one payload byte changed under a valid CRC (its seq unchanged)."""
+        body = bytearray(cobs.decode(wire.strip(DELIMITER))[:-CRC.size])
+        if len(body) > HEADER.size:
+            body[self._rng.randrange(HEADER.size, len(body))] ^= self._rng.randrange(1, 256)
+        body += CRC.pack(crc16(bytes(body)))
+        return DELIMITER + cobs.encode(bytes(body)) + DELIMITER
+
+    def _flush(self, now_us: int) -> bytes:
+        n = 0
+        while n < len(self._tx_queue) and self._tx_queue[n][0] <= now_us:
+            n += 1
+        if not n:
+            return b""
+        out = b"".join(w for _, w in self._tx_queue[:n])
+        del self._tx_queue[:n]
+        self._rig_counts.tx_frames += n
+        self._rig_counts.tx_bytes += len(out)
+        return out
+
+
+class DeviceProtocol(WireRig):
     """FRANK's firmware protocol logic. Drive it with :meth:`on_bytes` and :meth:`tick`.
 
     Every public method returns the bytes due for transmission at ``now_us`` (possibly
@@ -217,18 +338,8 @@ class DeviceProtocol:
                  faults: FaultConfig | None = None, now_us: int = 0):
         self.plant = plant
         self.config = config or DeviceConfig()
-        self.fault_config = faults or FaultConfig()
-        self.stats = DeviceStats()
-        self._rng = random.Random(self.fault_config.seed)
-        self._events = {
-            "stall": self.fault_config.stall_at_us,
-            "disconnect": self.fault_config.disconnect_at_us,
-            "reset": self.fault_config.reset_at_us,
-        }
-        self._tx_queue: list[tuple[int, bytes]] = []
-        self._one_shot = {"drop_tx": 0, "corrupt_tx": 0, "drop_rx": 0}
-        self._stall_until_us: int | None = None
-        self.disconnected = False
+        self.stats = self._rig_counts = DeviceStats()
+        self._init_rig(faults)
         self.decoder = FrameDecoder()
         self.rx_seq = SeqTracker()
         self._u_max_mA = amps_to_mA(self.config.u_max_A)
@@ -271,38 +382,10 @@ class DeviceProtocol:
     def setpoint_A(self) -> tuple[float, float]:
         return mA_to_amps(self.setpoint_mA[0]), mA_to_amps(self.setpoint_mA[1])
 
-    def stalled(self, now_us: int) -> bool:
-        return self._stall_until_us is not None and now_us < self._stall_until_us
-
-    @property
-    def next_output_us(self) -> int | None:
-        return self._tx_queue[0][0] if self._tx_queue else None
-
     def ident(self, nonce: int = 0) -> Ident:
         c = self.config
         return Ident(c.protocol_major, c.protocol_minor, tuple(c.firmware), c.device_id, nonce,
                      c.tick_rate_hz, c.watchdog_ms, self._u_max_mA, c.scaling, c.stored_horizon)
-
-    # -- fault injection at run time ----------------------------------------------------------
-
-    def inject_drop_tx(self, n: int = 1) -> None:
-        self._one_shot["drop_tx"] += n
-
-    def inject_corrupt_tx(self, n: int = 1) -> None:
-        self._one_shot["corrupt_tx"] += n
-
-    def inject_drop_rx(self, n: int = 1) -> None:
-        self._one_shot["drop_rx"] += n
-
-    def inject_stall(self, now_us: int, duration_us: int) -> None:
-        self._stall_until_us = now_us + duration_us
-
-    def disconnect(self) -> None:
-        """The link is gone for good: no bytes in or out from now on. Only communication
-        stops; the tick (sensors, fault latching, the watchdog) keeps running."""
-        self.disconnected = True
-        self._tx_queue.clear()
-        self._rx_pending.clear()
 
     def reset(self, now_us: int) -> bytes:
         """Reboot: disarmed, zero current, RESET latched, sequence numbers from 0."""
@@ -313,15 +396,7 @@ class DeviceProtocol:
 
     def on_bytes(self, data: bytes, now_us: int) -> bytes:
         """Bytes received from the host. Commands take effect immediately."""
-        self._scheduled(now_us)
-        if self.disconnected:
-            data = b""  # nothing arrives over a pulled cable
-        if data and self._chance("corrupt_rx", self.fault_config.corrupt_rx):
-            b = bytearray(data)
-            b[self._rng.randrange(len(b))] ^= self._rng.randrange(1, 256)
-            data = bytes(b)
-            self.stats.injected_rx_corruptions += 1
-        self._rx_pending += data
+        self._receive(data, now_us)
         return self.service(now_us)
 
     def service(self, now_us: int) -> bytes:
@@ -374,24 +449,6 @@ class DeviceProtocol:
         return out + self._flush(now_us)
 
     # -- internals ----------------------------------------------------------------------------
-
-    def _scheduled(self, now_us: int) -> None:
-        ev = self._events
-        if ev["reset"] is not None and now_us >= ev["reset"]:
-            ev["reset"] = None
-            self._boot(now_us)
-        if ev["stall"] is not None and now_us >= ev["stall"]:
-            self.inject_stall(ev["stall"], self.fault_config.stall_for_us)
-            ev["stall"] = None
-        if ev["disconnect"] is not None and now_us >= ev["disconnect"]:
-            ev["disconnect"] = None
-            self.disconnect()
-
-    def _chance(self, kind: str, rate: float) -> bool:
-        if self._one_shot.get(kind, 0) > 0:
-            self._one_shot[kind] -= 1
-            return True
-        return rate > 0 and self._rng.random() < rate
 
     def _disarm(self) -> None:
         self.armed = False
@@ -447,43 +504,7 @@ class DeviceProtocol:
     def _send(self, msg, now_us: int) -> None:
         wire = encode_frame(msg, self.tx_seq)
         self.tx_seq = (self.tx_seq + 1) & 0xFFFF
-        if self._chance("drop_tx", self.fault_config.drop_tx):
-            self.stats.injected_tx_drops += 1
-            return
-        if self.fault_config.forge_tx and self._rng.random() < self.fault_config.forge_tx:
-            wire = self._forge(msg)
-            self.stats.injected_tx_forgeries += 1
-        if self._chance("corrupt_tx", self.fault_config.corrupt_tx):
-            b = bytearray(wire)
-            b[self._rng.randrange(1, len(b) - 1)] ^= self._rng.randrange(1, 256)  # inside the delimiters
-            wire = bytes(b)
-            self.stats.injected_tx_corruptions += 1
-        if self.fault_config.garbage_tx and self._rng.random() < self.fault_config.garbage_tx:
-            wire = bytes(self._rng.randrange(1, 256) for _ in range(self._rng.randint(1, 16))) + wire
-        due = now_us + self.fault_config.delay_tx_us
-        if self._tx_queue:
-            due = max(due, self._tx_queue[-1][0])
-        self._tx_queue.append((due, wire))
-
-    def _forge(self, msg) -> bytes:
-        """``msg`` with one payload byte changed under a valid CRC (seq as already sent)."""
-        body = bytearray(frame_body(msg, (self.tx_seq - 1) & 0xFFFF)[:-CRC.size])
-        if len(body) > HEADER.size:
-            body[self._rng.randrange(HEADER.size, len(body))] ^= self._rng.randrange(1, 256)
-        body += CRC.pack(crc16(bytes(body)))
-        return DELIMITER + cobs.encode(bytes(body)) + DELIMITER
-
-    def _flush(self, now_us: int) -> bytes:
-        n = 0
-        while n < len(self._tx_queue) and self._tx_queue[n][0] <= now_us:
-            n += 1
-        if not n:
-            return b""
-        out = b"".join(w for _, w in self._tx_queue[:n])
-        del self._tx_queue[:n]
-        self.stats.tx_frames += n
-        self.stats.tx_bytes += len(out)
-        return out
+        self._send_wire(wire, now_us)
 
     def _ack(self, req_type: int, req_seq: int, status: AckStatus, now_us: int) -> None:
         self._send(Ack(req_type, req_seq, int(status), self.faults, self.armed), now_us)
