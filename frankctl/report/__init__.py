@@ -15,7 +15,7 @@ from typing import Any, Callable, Sequence
 from .figures import FigureFile, make_figures
 from .html import render_html
 from .rundir import MixedKindsError, NotARunError, ReportError, RunDir, load_runs
-from .tables import COLUMNS, ROW_KEYS, config_diff, format_config_value, summary_mismatches, summary_row
+from .tables import COLUMNS, ROW_KEYS, format_config_value, run_config_diff, summary_mismatches, summary_row
 
 __all__ = [
     "make_report",
@@ -75,7 +75,7 @@ def make_report(
     rows = [summary_row(r) for r in runs]
     for run, row in zip(runs, rows):
         warnings.extend(summary_mismatches(run, row))
-    diff = config_diff([r.config for r in runs]) if len(runs) > 1 else {}
+    diff = run_config_diff(runs) if len(runs) > 1 else {}
 
     say("drawing figures" + (" and the animation" if animate else ""))
     figs = make_figures(runs, out_dir, hops=hops, animate=animate, style_name=style, fmt=fmt,

@@ -844,7 +844,7 @@ def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) ->
         t = _time_since_td(run, hop, rows)
         for ax, (col, _, scale) in zip(axes[:, 0], chans):
             ax.plot(t, scale * run.trace[col][rows], color=COLORS[k % len(COLORS)], lw=1.3,
-                    label=run.label if ax is axes[0, 0] else None)
+                    label=overlay_label(run) if ax is axes[0, 0] else None)
             if col == "L" and _any_finite(run.trace, "L_ref", rows):
                 ax.plot(t, run.trace["L_ref"][rows], color=COLORS[k % len(COLORS)], lw=0.9,
                         ls="--")
@@ -863,15 +863,24 @@ def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) ->
         labels.append(r"$\pm u_{max}$")
     fig.legend(handles, labels, loc="outside lower center", ncol=2)
     axes[-1, 0].set_xlabel("time since touch-down [s]")
-    fig.suptitle(f"Stance of hop {hop}, runs overlaid ({', '.join(sorted({truth(r) for r in usable}))})")
+    fig.suptitle(f"Stance of hop {hop}, runs overlaid")
     return fig
+
+
+def overlay_label(run: RunDir) -> str:
+    """Which run a line is, whether it was simulated or on hardware, and what its L is: a sim
+    and a hardware run of one config overlaid compare plant truth with an estimate."""
+    return f"{run.label}: {'hardware' if run.source == 'hardware' else 'simulated'}, actual: {truth(run)}"
 
 
 def overlay_caption(runs: Sequence[RunDir], hops: Sequence[int] | None) -> str:
     hop = _overlay_hop([r for r in runs if r.trace is not None], hops)
     return (f"Hop {hop} of every run on shared axes: leg length L (dashed: L_ref where the "
             f"controller has one), SEA position L_a and leg current against time since "
-            f"touch-down. --hops picks the hop.")
+            f"touch-down. --hops picks the hop."
+            + (" Simulated runs log the plant's truth; hardware runs log the controller's "
+               "estimate after each tick's sample (docs/hardware.md), and their current is what "
+               "the host sent." if len({r.source for r in runs}) > 1 else ""))
 
 
 # --- public API: one call per figure ------------------------------------------------------
@@ -1148,6 +1157,8 @@ def make_figures(
                 f"{_list(chosen)}), ticks at the current limit u_max marked red: where in stance "
                 f"the current saturates; below, how long each stance spends at the limit.", run,
                 lambda: current_use(run, chosen))
+        if run.source == "hardware":  # a simulated run has no link: nothing to show, no skip note
+            attempt(LINK_KEY, "Link", lambda: link_caption(run), run, lambda: link_figure(run))
         if animate:
             anim_hops = (select_hops(run, hops, [], n=2) if hops is not None
                          else _middle_pair(stance_hops(run)))
@@ -1184,3 +1195,152 @@ def _middle_pair(available: list[int]) -> list[int]:
 
 def _list(hops: Sequence[int]) -> str:
     return ", ".join(map(str, hops)) if hops else "–"
+
+
+# --- hardware runs: the link ----------------------------------------------------------------
+
+LINK_KEY = "link"  # the page gives figures of this kind their own "Link" section
+DEADLINE_MS = 1.0  # one tick at FRANK's 1 kHz: an answer later than this misses the next tick
+U32 = 1 << 32  # TELEMETRY t_us wraps (docs/protocol.md §5)
+
+
+def horizon_coverage(run: RunDir) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per TELEMETRY row: run time [s], missed deadline (0/1), and covered by the horizon (0/1).
+
+    The host's own accounting (hardware/robot.py ``_count_horizon``) redone from the raw logs:
+    on a miss the device ran entry j of the command it reports (``cmd_seq``), j = ticks from the
+    TELEMETRY that command answered to this one, less one; covered if 1 <= j <= horizon_n
+    (docs/protocol.md §5a). commands.csv does not log horizon_n, so the horizon the run asked
+    for (``summary.json`` ``horizon``, capped at the device's ``horizon_max``) stands in; a
+    command whose horizon was cut shorter makes this count high, which the figure shows against
+    summary.json's ``horizon_ticks_played``.
+    """
+    tel, cmd = run.telemetry, run.commands
+    _require(tel, ("rx_ms", "seq", "t_us", "cmd_seq", "late"), "telemetry.csv")
+    _require(cmd, ("tx_ms", "seq", "answers_seq"), "commands.csv")
+    summary = run.summary or {}
+    device = (run.metadata.get("hardware") or {}).get("device") or {}
+    h = int(summary.get("horizon") or 0)
+    if device.get("horizon_max") is not None:
+        h = min(h, int(device["horizon_max"]))
+    tick_us = 1e6 / float(device.get("tick_rate_hz") or 1000)
+    t_s = tel["rx_ms"] / 1e3
+    late = np.nan_to_num(tel["late"]) > 0.5
+    covered = np.zeros(tel.n_rows, dtype=bool)
+    # Walk both logs in time order: command seqs are 16-bit and telemetry seqs 32-bit, so a
+    # seq means the latest frame of that number sent or received so far, as on the host.
+    order = np.argsort(cmd["tx_ms"], kind="stable")
+    c_tx, c_seq, c_ans = cmd["tx_ms"][order], cmd["seq"][order], cmd["answers_seq"][order]
+    answered: dict[int, int] = {}  # command seq -> telemetry seq it answered
+    t_us_of: dict[int, float] = {}  # telemetry seq -> its device time [us]
+    k = 0
+    for i in range(tel.n_rows):
+        while k < c_tx.size and c_tx[k] <= tel["rx_ms"][i]:
+            answered[int(c_seq[k])] = int(c_ans[k])
+            k += 1
+        if late[i] and h > 0:
+            ans = answered.get(int(tel["cmd_seq"][i]))
+            if ans is not None and ans in t_us_of:
+                j = round(((tel["t_us"][i] - t_us_of[ans]) % U32) / tick_us) - 1
+                covered[i] = 1 <= j <= h
+        t_us_of[int(tel["seq"][i])] = tel["t_us"][i]
+    return t_s, late, covered
+
+
+def _legend_headroom(ax, top: int, entries: int) -> None:
+    """A legend of ``entries`` lines above a cumulative count that ends at ``top``."""
+    ax.set_ylim(-0.03 * max(top, 1), max(top, 1) * (1.25 + 0.22 * entries))
+    ax.legend(loc="upper left")
+
+
+def link_figure(run: RunDir) -> Figure:
+    """Latency histogram, missed deadlines and horizon ticks over time, current sent vs measured."""
+    if run.source != "hardware":
+        raise Skip("a simulated run has no link")
+    cmd, tel = run.commands, run.telemetry
+    _require(cmd, ("tx_ms", "latency_ms", "u_leg_mA"), "commands.csv")
+    _require(tel, ("rx_ms", "i_leg_mA"), "telemetry.csv")
+    summary = run.summary or {}
+    t_s, late, covered = horizon_coverage(run)
+    control = (np.round(cmd["kind"]) == 0) if "kind" in cmd else np.ones(cmd.n_rows, bool)
+    lat = cmd["latency_ms"][control]
+    lat = lat[np.isfinite(lat)]
+    if not lat.size:
+        raise Skip("commands.csv has no control commands")
+
+    fig, axes = _new_figure(4, size=(6.4, 8.2), sharex=False)
+    ax = axes[0, 0]
+    hi = max(1.25 * DEADLINE_MS, float(lat.max()) * 1.05)
+    ax.hist(lat, bins=np.linspace(0.0, hi, 80), color=COLORS[0], log=True,
+            label=f"{lat.size} commands: p50 {np.percentile(lat, 50):.3g}, "
+                  f"p99 {np.percentile(lat, 99):.3g}, max {lat.max():.3g} ms")
+    ax.axvline(DEADLINE_MS, color="r", ls="--", lw=1.0, gid="deadline",
+               label=f"deadline {DEADLINE_MS:g} ms (one tick)")
+    ax.set_xlabel("telemetry received → command written [ms]")
+    ax.set_ylabel("commands (log)")
+    ax.set_title("latency", fontsize="medium")
+    # Headroom above the tallest bar (a decade and a half on the log axis) keeps the legend
+    # off the data: the bars pile up at the left, where a legend would otherwise sit.
+    ax.set_ylim(0.5, ax.get_ylim()[1] * 40)
+    ax.legend(loc="upper right")
+
+    time_axes = axes[1:, 0]
+    for other in time_axes[1:]:
+        other.sharex(time_axes[0])
+    ax = time_axes[0]
+    ax.step(t_s, np.cumsum(late), where="post", color=COLORS[3], lw=1.2,
+            label=f"missed deadlines ({int(late.sum())}, {100 * late.mean():.2g} % of ticks)")
+    ax.step(t_s, np.cumsum(late & ~covered), where="post", color="0.3", lw=1.0,
+            label="of which past the horizon (stale setpoint)")
+    if summary.get("missed_deadlines") is not None:
+        ax.axhline(float(summary["missed_deadlines"]), color="0.5", ls=":", lw=0.9, gid="summary",
+                   label="summary.json missed_deadlines")
+    ax.set_ylabel("missed [ticks]")
+    ax.set_title("missed deadlines, cumulative", fontsize="medium")
+    _legend_headroom(ax, max(int(late.sum()), int(summary.get("missed_deadlines") or 0)), 3)
+
+    ax = time_axes[1]
+    ax.step(t_s, np.cumsum(covered), where="post", color=COLORS[2], lw=1.2,
+            label=f"horizon entries played ({int(covered.sum())}; horizon "
+                  f"{summary.get('horizon', '–')} ticks)")
+    if summary.get("horizon_ticks_played") is not None:
+        ax.axhline(float(summary["horizon_ticks_played"]), color="0.5", ls=":", lw=0.9,
+                   gid="summary", label="summary.json horizon_ticks_played")
+    ax.set_ylabel("played [ticks]")
+    ax.set_title("command horizon (protocol 1.1), cumulative", fontsize="medium")
+    _legend_headroom(ax, max(int(covered.sum()), int(summary.get("horizon_ticks_played") or 0)), 2)
+
+    ax = time_axes[2]
+    ax.step(_thin(cmd["tx_ms"] / 1e3), _thin(cmd["u_leg_mA"] / 1e3), where="post", color=COLORS[0],
+            lw=1.0, label=r"commanded $u_{leg}$")
+    ax.plot(_thin(tel["rx_ms"] / 1e3), _thin(tel["i_leg_mA"] / 1e3), color=COLORS[1], lw=0.8,
+            alpha=0.85, label="measured (telemetry)")
+    if run.u_max is not None:
+        for u in (run.u_max, -run.u_max):
+            ax.axhline(u, color="r", ls="--", lw=0.8, gid="u_max")
+    ax.set_ylabel("leg current [A]")
+    ax.set_xlabel("host time since the run started [s]")
+    ax.set_title(r"telemetry against commands (dashed: $\pm u_{max}$)", fontsize="medium")
+    lo, top = ax.get_ylim()
+    ax.set_ylim(lo, top + 0.45 * (top - lo))
+    ax.legend(loc="upper center", ncol=2)
+    fig.suptitle(f"Link: {run.label}")
+    return fig
+
+
+def link_caption(run: RunDir) -> str:
+    s = run.summary or {}
+    dev = (run.metadata.get("hardware") or {}).get("device") or {}
+    return (f"Hardware link of {run.label} (device {dev.get('device_id', '?')}, firmware "
+            f"{dev.get('firmware', '?')}, protocol {dev.get('protocol', '?')}): latency from a "
+            f"TELEMETRY decoded to its COMMAND written, against the {DEADLINE_MS:g} ms deadline; "
+            f"missed deadlines (a tick the device ran on an older command) and the ticks the "
+            f"command horizon covered, counted from telemetry.csv and commands.csv against "
+            f"summary.json's totals (dotted; the horizon count assumes every command carried the "
+            f"full horizon of {s.get('horizon', '–')}); commanded leg current against the "
+            f"current the device measured.")
+
+
+def link_figure_for(run: RunDir | Path | str) -> Figure:
+    """The hardware link of a run-hardware run (Skip for simulated runs)."""
+    return link_figure(_as_run(run))

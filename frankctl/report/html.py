@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 import yaml
 
-from .figures import FigureFile, FigureSet
+from .figures import LINK_KEY, FigureFile, FigureSet
 from .rundir import RunDir
 from .tables import COLUMNS, format_cell, format_config_value
 
@@ -198,10 +198,17 @@ def render_html(
     out.append("<h2>Figures</h2>")
     shared = [f for f in figures.figures if f.run is None]
     out.extend(_figure(f, out_dir) for f in shared)
+    # Only hardware runs have a link; a side-by-side row of mostly "not drawn" cells says less
+    # than a section of its own.
+    per_run = [f for f in figures.figures if f.run is not None and f.base != LINK_KEY]
+    link = [f for f in figures.figures if f.base == LINK_KEY]
     if len(runs) > 1:
-        out.append(_side_by_side(runs, [f for f in figures.figures if f.run is not None], out_dir))
+        out.append(_side_by_side(runs, per_run, out_dir))
     else:
-        out.extend(_figure(f, out_dir) for f in figures.figures if f.run is not None)
+        out.extend(_figure(f, out_dir) for f in per_run)
+    if link:
+        out.append('<h2 id="link">Link</h2>')
+        out.extend(_figure(f, out_dir) for f in link)
     if figures.skipped:
         items = "".join(f"<li>{_e(s)}</li>" for s in figures.skipped)
         out.append(f'<details class="note"><summary>Figures not drawn ({len(figures.skipped)})'

@@ -28,6 +28,9 @@ START_FILES = ("metadata.json", "config.yaml")
 
 Columns = dict[str, np.ndarray]
 
+# commands.csv `kind` (docs/hardware.md) as numbers: the report only needs "control" apart.
+COMMAND_KINDS = {"control": 0.0, "resend": 1.0, "close": 2.0, "close_unsent": 3.0}
+
 
 class ReportError(Exception):
     """Input the report cannot be made from; the message is meant for the user."""
@@ -75,6 +78,9 @@ class RunDir:
     steps: Table | None
     trace: Table | None
     problems: list[str] = field(default_factory=list)
+    # Hardware runs only (docs/hardware.md): every TELEMETRY received, every COMMAND sent.
+    telemetry: Table | None = None
+    commands: Table | None = None
 
     @property
     def incomplete(self) -> bool:
@@ -151,8 +157,12 @@ def _parse_float(text: str) -> float:
     return float(text)
 
 
-def parse_csv_text(text: str) -> Table:
-    """Parse run CSV text; a final line without its newline is a cut row and is dropped."""
+def parse_csv_text(text: str, codes: dict[str, dict[str, float]] | None = None) -> Table:
+    """Parse run CSV text; a final line without its newline is a cut row and is dropped.
+
+    ``codes`` maps a text column (commands.csv's ``kind``) to numbers per value, so the table
+    stays all-float; an unknown value reads as NaN rather than dropping the row.
+    """
     truncated = bool(text) and not text.endswith("\n")
     lines = text.splitlines()
     if truncated:
@@ -165,7 +175,10 @@ def parse_csv_text(text: str) -> Table:
     if not body:
         return Table({h: np.empty(0) for h in header}, 0, truncated)
 
+    coded = {header.index(c): m for c, m in (codes or {}).items() if c in header}
     try:
+        if coded:
+            raise ValueError("text columns")  # loadtxt cannot map them: the row-wise path
         # Fast path for clean numeric files; trace.csv is tens of thousands of rows.
         data = np.loadtxt(io.StringIO("\n".join(body)), delimiter=",", ndmin=2, dtype=float)
         if data.shape[1] != n_cols:
@@ -178,7 +191,8 @@ def parse_csv_text(text: str) -> Table:
                 bad += 1
                 continue
             try:
-                rows.append([_parse_float(f) for f in fields])
+                rows.append([coded[j].get(f.strip(), math.nan) if j in coded else _parse_float(f)
+                             for j, f in enumerate(fields)])
             except ValueError:
                 bad += 1
         data = np.asarray(rows, dtype=float).reshape(len(rows), n_cols)
@@ -262,6 +276,10 @@ def load_run(path: Path | str) -> RunDir:
 
     steps = _load_table(path / "steps.csv", problems)
     trace = _load_trace(path, problems)
+    telemetry = commands = None
+    if isinstance(metadata.get("hardware"), dict):
+        telemetry = _load_table(path / "telemetry.csv", problems)
+        commands = _load_table(path / "commands.csv", problems, codes={"kind": COMMAND_KINDS})
 
     hops = status.get("hops")
     if state in FINAL_STATUSES and steps is not None and isinstance(hops, int):
@@ -279,6 +297,8 @@ def load_run(path: Path | str) -> RunDir:
         steps=steps,
         trace=trace,
         problems=problems,
+        telemetry=telemetry,
+        commands=commands,
     )
 
 
@@ -301,12 +321,13 @@ def _load_trace(run: Path, problems: list[str]) -> Table | None:
     return Table(columns=cols, n_rows=n, truncated=truncated)
 
 
-def _load_table(path: Path, problems: list[str]) -> Table | None:
+def _load_table(path: Path, problems: list[str],
+                codes: dict[str, dict[str, float]] | None = None) -> Table | None:
     if not path.is_file():
         problems.append(f"{path.name} is missing")
         return None
     try:
-        table = read_csv(path)
+        table = parse_csv_text(path.read_text(encoding="utf-8", errors="replace"), codes)
     except OSError as exc:
         problems.append(f"{path.name} is unreadable ({exc})")
         return None

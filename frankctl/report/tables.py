@@ -244,6 +244,52 @@ def _same(a: Any, b: Any) -> bool:
     return a == b
 
 
+def transport(port: Any) -> str:
+    """How a run-hardware port reached the device: the emulator's TCP, a pty, or a serial port."""
+    port = str(port or "")
+    if port.startswith("socket://"):
+        return "tcp"
+    if port.startswith("/dev/pts/") or port.startswith("/dev/ptmx"):
+        return "pty"
+    return "serial" if port else "unknown"
+
+
+# run_identity's keys in the order the page lists them: what ran, over what, with which device.
+IDENTITY_KEYS = ("source", "transport", "port", "baud", "dry_run", "device_id", "firmware",
+                 "protocol", "horizon", "device_horizon_max", "tick_rate_hz", "watchdog_ms",
+                 "device_u_max_A", "scheduling")
+
+
+def run_identity(run: RunDir) -> dict[str, Any]:
+    """Where a run ran, from metadata.json: config.yaml alone does not say a run was on hardware
+    (its ``link:`` section is there, with defaults, in simulated runs too), nor which device
+    answered. Keyed under ``run.`` in the config differences."""
+    hw = run.metadata.get("hardware") if isinstance(run.metadata, dict) else None
+    if not isinstance(hw, dict):
+        return {"source": "simulated", "transport": "none (simulated plant)"}
+    dev = hw.get("device") if isinstance(hw.get("device"), dict) else {}
+    out = {"source": "hardware", "transport": transport(hw.get("port")), "port": hw.get("port"),
+           "baud": hw.get("baud"), "dry_run": hw.get("dry_run"),
+           "device_id": dev.get("device_id"), "firmware": dev.get("firmware"),
+           "protocol": dev.get("protocol"), "horizon": hw.get("horizon"),
+           "device_horizon_max": dev.get("horizon_max"), "tick_rate_hz": dev.get("tick_rate_hz"),
+           "watchdog_ms": dev.get("watchdog_ms"), "device_u_max_A": dev.get("u_max_A"),
+           "scheduling": hw.get("scheduling")}
+    return {k: v for k, v in out.items() if v is not None}
+
+
+def run_config_diff(runs: Sequence[RunDir]) -> dict[str, list[Any]]:
+    """config_diff over each run's config plus its :func:`run_identity` under ``run.``, listed
+    first: that a run was on hardware, over what and with which device is the difference that
+    explains the rest."""
+    # "run" is no config section (configs/*.yaml, frankctl/config.py), so it cannot clash.
+    trees = [{**(r.config or {}), "run": run_identity(r)} for r in runs]
+    diff = config_diff(trees)
+    order = {k: i for i, k in enumerate(IDENTITY_KEYS)}
+    first = sorted((k for k in diff if k.startswith("run.")), key=lambda k: order.get(k[4:], 99))
+    return {k: diff[k] for k in first + [k for k in diff if not k.startswith("run.")]}
+
+
 def config_diff(configs: Sequence[dict[str, Any]]) -> dict[str, list[Any]]:
     """Dotted keys whose values differ between configs, with each config's value (or MISSING)."""
     flat = [flatten(c or {}) for c in configs]
