@@ -843,7 +843,10 @@ def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) ->
         rows = _stance_rows(run, hop)
         t = _time_since_td(run, hop, rows)
         for ax, (col, _, scale) in zip(axes[:, 0], chans):
-            ax.plot(t, scale * run.trace[col][rows], color=COLORS[k % len(COLORS)], lw=1.3,
+            # Each later run thinner: a hardware run on the emulator can match its simulation
+            # to the pixel, and equal widths would hide the first line under the second.
+            ax.plot(t, scale * run.trace[col][rows], color=COLORS[k % len(COLORS)],
+                    lw=max(0.8, 2.6 - 0.9 * k),
                     label=overlay_label(run) if ax is axes[0, 0] else None)
             if col == "L" and _any_finite(run.trace, "L_ref", rows):
                 ax.plot(t, run.trace["L_ref"][rows], color=COLORS[k % len(COLORS)], lw=0.9,
