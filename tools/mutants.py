@@ -240,6 +240,10 @@ MUTANTS: list[Mutant] = [
       [FIGS_TEST]),
     M("sweep_binned_median_few_points", "sweep figures draw a binned median through a dozen points",
       [(SWEEPFIG, "BINNED_MIN_POINTS = 40\n", "BINNED_MIN_POINTS = 10\n")], [FIGS_TEST]),
+    M("link_horizon_entry_off_by_one", "the Link figure counts a missed tick as played from horizon entry j+1 "
+      "(the tick since the answered TELEMETRY, not the entry after the main setpoint)",
+      [(FIGS, "tick_us) - 1\n                covered[i] = 1 <= j <= h",
+        "tick_us)\n                covered[i] = 1 <= j <= h")], ["tests/report/test_hardware_report.py"]),
     # --- user-facing rules (issue 13) ------------------------------------------------------------
     M("robot_file_after_overrides", "--robot/--set robot=FILE applied in command-line order, after robot.KEY",
       [(CONFIG, "        if parts == [\"robot\"] and isinstance(value, str) and value:",
