@@ -49,14 +49,17 @@ class Preset:
     dpi: int  # of the PNG
     font_size: float  # [pt]
     height_scale: float  # heights are the screen layout's times this
+    marker_scale: float = 1.0  # marker sizes are the screen layout's times this
 
 
 # IEEE: one column is 3.5 in (88.9 mm), two columns 7.16 in (181.9 mm); 8 pt is the smallest
 # size the template asks for in figures, 300 dpi its raster minimum.
 PRESETS = {
     "screen": Preset("screen", 6.4, PNG_DPI, 9.0, 1.0),
-    "ieee-column": Preset("ieee-column", 3.5, 300, 7.0, 0.75),
-    "ieee-double": Preset("ieee-double", 7.16, 300, 8.0, 0.85),
+    # Markers shrink with the font: at screen sizes on a 3.5 in column, a 40-hop series of
+    # 4 pt dots touches its neighbours and hides the line through them.
+    "ieee-column": Preset("ieee-column", 3.5, 300, 7.0, 0.75, 0.55),
+    "ieee-double": Preset("ieee-double", 7.16, 300, 8.0, 0.85, 0.75),
 }
 FORMATS = ("png", "pdf", "svg")  # PNG is always written: the page shows it
 _preset: contextvars.ContextVar[Preset] = contextvars.ContextVar("preset", default=PRESETS["screen"])
@@ -87,6 +90,11 @@ ANIM_FPS = 25
 ANIM_MAX_FRAMES = 150
 ANIM_DPI = 80
 BODY_W_M, BODY_H_M = 0.22, 0.12  # drawn body box centred on the hip, roughly FRANK's frame
+
+
+def _ms(size: float) -> float:
+    """A marker size [pt] of the screen layout, scaled for the current preset."""
+    return size * _preset.get().marker_scale
 
 
 class Skip(Exception):
@@ -339,7 +347,7 @@ def apex_tracking(run: RunDir) -> Figure:
     step = st["step"]
     ax = axes[0, 0]
     ax.step(step, st["h_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $h_{cmd}$")
-    ax.plot(step, st["h_apex"], "o", color=COLORS[0], ms=4, label=r"achieved $h_{apex}$")
+    ax.plot(step, st["h_apex"], "o", color=COLORS[0], ms=_ms(4), label=r"achieved $h_{apex}$")
     ax.set_ylabel("apex height [m]")
     _mark_clamped(axes[:, 0], st)
     ax.legend(**_above())
@@ -360,7 +368,7 @@ def apex_tracking(run: RunDir) -> Figure:
         ax = axes[i, 0]
         if "xdot_cmd" in st and np.any(np.isfinite(st["xdot_cmd"])):
             ax.step(step, st["xdot_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $\dot x$")
-        ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=3, lw=1.0, label=r"achieved $\dot x$")
+        ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=_ms(3), lw=1.0, label=r"achieved $\dot x$")
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
         ax.legend(**_above())
     axes[-1, 0].set_xlabel("step")
@@ -403,7 +411,7 @@ def adaptation(run: RunDir) -> Figure:
     fig, axes = _new_figure(len(panels), size=(6.4, 1.9 * len(panels) + 0.6))
     for ax, (d, label, unit) in zip(axes[:, 0], panels):
         ax.axhline(0.0, color="k", lw=0.8, label="no correction (the paper)")
-        ax.plot(st["step"], d, "o-", color=COLORS[1], ms=3, lw=1.0, label="learnt correction")
+        ax.plot(st["step"], d, "o-", color=COLORS[1], ms=_ms(3), lw=1.0, label="learnt correction")
         ax.set_ylabel(f"{label}\n[{unit}]")
         ax.legend(loc="best")
     _mark_clamped(axes[:, 0], st)
@@ -513,9 +521,9 @@ def step_lengths(run: RunDir) -> Figure:
     cmd = np.where(defined, st["step_length_cmd"], np.nan)
     ax.step(step, cmd, where="mid", color="k", lw=1.2, label="commanded $S_{ref}$")
     if "step_length_pred" in st:
-        ax.plot(step, st["step_length_pred"], "x", color=COLORS[1], ms=6,
+        ax.plot(step, st["step_length_pred"], "x", color=COLORS[1], ms=_ms(6),
                 label="optimizer solution")
-    ax.plot(step, st["step_length"], "o", color=COLORS[0], ms=4, mfc="none", label="achieved $S$")
+    ax.plot(step, st["step_length"], "o", color=COLORS[0], ms=_ms(4), mfc="none", label="achieved $S$")
     infeasible = np.zeros(step.size, dtype=bool)
     if "feasible" in st:
         # only commands the planner judged infeasible (feasible == 0); NaN is "no plan"
@@ -531,10 +539,10 @@ def step_lengths(run: RunDir) -> Figure:
         ax = axes[1, 0]
         err_um = 1e6 * st["step_length_error"]
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.plot(step, err_um, "o-", color=COLORS[0], ms=3, lw=0.8, label="achieved − commanded")
+        ax.plot(step, err_um, "o-", color=COLORS[0], ms=_ms(3), lw=0.8, label="achieved − commanded")
         if "step_length_pred" in st:
             ax.plot(step, 1e6 * (st["step_length_pred"] - st["step_length_cmd"]), "x",
-                    color=COLORS[1], ms=5, label="optimizer − commanded")
+                    color=COLORS[1], ms=_ms(5), label="optimizer − commanded")
         ok = defined & ~infeasible
         mean, std = mean_std(err_um[ok])
         if math.isfinite(mean):
@@ -610,14 +618,14 @@ def apex_comparison(runs: Sequence[RunDir]) -> Figure:
                     handles.append(line)
                     labels.append(lab)
                 drawn_cmd.append(st["h_cmd"])
-            (line,) = ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=3, lw=0.8)
+            (line,) = ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=_ms(3), lw=0.8)
             label = run.label
             if "apex_error_pct" in st:
                 mean, std = mean_std(st["apex_error_pct"])
                 if math.isfinite(mean):
                     label += f": apex error {mean:.2g} ± {std:.2g} %"
                 axes[1, c].plot(st["step"], np.maximum(st["apex_error_pct"], LOG_FLOOR_PCT),
-                                "o-", color=color, ms=3, lw=0.8)
+                                "o-", color=color, ms=_ms(3), lw=0.8)
             handles.append(line)
             labels.append(label)
         speeds = np.array([xdot[r.name] for r in group])
@@ -669,6 +677,7 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
     fig, axes = _new_figure(1, leg + hip, size=(4.0 * (leg + hip) + 0.8, 3.6), sharex=False)
     col = 0
     stance = stance_mask(run)
+    extra: list[Line2D] = []
     if leg:
         ax = axes[0, col]
         col += 1
@@ -685,18 +694,22 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
         ax.set_xlabel(r"$L$ [m]")
         ax.set_ylabel(r"$\dot L$ [m/s]")
         ax.set_title("leg in stance", fontsize="medium")
-        _style_legend(ax, [_REF_STYLE] if tr.has("L_ref", "Ld_ref") and hops else None,
-                      loc="best")
+        if tr.has("L_ref", "Ld_ref") and hops:
+            extra.append(Line2D([], [], color="0.3", ls="--", label="reference (dashed)"))
     if hip:
         ax = axes[0, col]
         y, yd = tr["y"], tr["yd"]
-        ax.plot(_thin(y), _thin(yd), color="0.6", lw=0.6, label="flight")
+        ax.plot(_thin(y), _thin(yd), color="0.6", lw=0.6, label="hip in flight")
         ys, yds = np.where(stance, y, np.nan), np.where(stance, yd, np.nan)
-        ax.plot(_thin(ys), _thin(yds), color=COLORS[3], lw=1.0, label="stance")
+        ax.plot(_thin(ys), _thin(yds), color=COLORS[3], lw=1.0, label="hip in stance")
         ax.set_xlabel(r"hip height $y$ [m]")
         ax.set_ylabel(r"$\dot y$ [m/s]")
         ax.set_title("hip, whole run", fontsize="medium")
-        ax.legend(loc="best")
+    # One legend under both panels: loc="best" inside a closed orbit still lands on the data.
+    handles = [h for a in axes[0, :col + hip] for h in a.get_legend_handles_labels()[0]] + extra
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center",
+                   ncol=2 if _preset.get().width_in < 5.0 else min(len(handles), 5))
     fig.suptitle(f"Phase portraits: {run.label}")
     return fig
 
@@ -754,7 +767,7 @@ def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
         ax.plot(t, np.abs(tr["u_leg"][rows]), color=COLORS[k % len(COLORS)], lw=1.1,
                 label=f"hop {hop}")
     if any(s.size for s in sat_t):
-        ax.plot(np.concatenate(sat_t), np.concatenate(sat_u), "|", color="r", ms=8,
+        ax.plot(np.concatenate(sat_t), np.concatenate(sat_u), "|", color="r", ms=_ms(8),
                 label="at the limit")
     ax.axhline(u_max, color="r", lw=1.0, ls="--", label=f"$u_{{max}}$ = {u_max:g} A")
     ax.set_xlabel("time since touch-down [s]")
@@ -792,7 +805,7 @@ def _current_use_steps(run: RunDir) -> Figure:
     if has_peak:
         ax = axes[i, 0]
         i += 1
-        ax.plot(st["step"], st["u_peak"], "o", color=COLORS[0], ms=4, label="peak per stance")
+        ax.plot(st["step"], st["u_peak"], "o", color=COLORS[0], ms=_ms(4), label="peak per stance")
         if run.u_max is not None:
             ax.axhline(run.u_max, color="r", lw=1.0, ls="--", label=f"$u_{{max}}$ = {run.u_max:g} A")
         ax.legend(**_above())

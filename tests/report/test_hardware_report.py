@@ -176,3 +176,29 @@ def test_transport_from_port():
     assert transport("socket://127.0.0.1:1") == "tcp"
     assert transport("/dev/pts/3") == "pty"
     assert transport("/dev/ttyACM0") == "serial"
+
+
+def test_phase_portrait_legend_sits_outside_both_panels(make_run):
+    fig = F.phase_figure(make_run("pfl", hops=5), hops=[1, 3])
+    assert not any(ax.get_legend() for ax in fig.axes)
+    assert len(fig.legends) == 1
+    fig.canvas.draw()
+    box = fig.legends[0].get_window_extent()
+    for ax in fig.axes:
+        assert not box.overlaps(ax.get_window_extent())
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert {"hop 1", "hop 3", "hip in flight", "hip in stance", "reference (dashed)"} <= set(labels)
+
+
+def _marker_sizes(fig) -> list[float]:
+    return [l.get_markersize() for ax in fig.axes for l in ax.get_lines() if l.get_marker() not in ("None", "", None)]
+
+
+def test_paper_presets_scale_marker_sizes_down(make_run):
+    run = make_run("pfl", hops=5)
+    screen = _marker_sizes(F.fig5_apex(run))
+    assert screen
+    for name, scale in (("ieee-column", 0.55), ("ieee-double", 0.75)):
+        with F.style(name):
+            sized = _marker_sizes(F.fig5_apex(run))
+        assert np.allclose(sized, [scale * s for s in screen])
