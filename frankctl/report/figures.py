@@ -1263,12 +1263,6 @@ def horizon_coverage(run: RunDir) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t_s, late, covered
 
 
-def _legend_headroom(ax, top: int, entries: int) -> None:
-    """A legend of ``entries`` lines above a cumulative count that ends at ``top``."""
-    ax.set_ylim(-0.03 * max(top, 1), max(top, 1) * (1.25 + 0.22 * entries))
-    ax.legend(loc="upper left")
-
-
 def link_figure(run: RunDir) -> Figure:
     """Latency histogram, missed deadlines and horizon ticks over time, current sent vs measured."""
     if run.source != "hardware":
@@ -1284,7 +1278,9 @@ def link_figure(run: RunDir) -> Figure:
     if not lat.size:
         raise Skip("commands.csv has no control commands")
 
-    fig, axes = _new_figure(4, size=(6.4, 8.2), sharex=False)
+    # Legends sit above each panel (as in Fig. 5): inside, they cover the bars piled up at low
+    # latency or the late end of a cumulative count, worst at one IEEE column.
+    fig, axes = _new_figure(4, size=(6.4, 9.0), sharex=False)
     ax = axes[0, 0]
     hi = max(1.25 * DEADLINE_MS, float(lat.max()) * 1.05)
     ax.hist(lat, bins=np.linspace(0.0, hi, 80), color=COLORS[0], log=True,
@@ -1292,54 +1288,46 @@ def link_figure(run: RunDir) -> Figure:
                   f"p99 {np.percentile(lat, 99):.3g}, max {lat.max():.3g} ms")
     ax.axvline(DEADLINE_MS, color="r", ls="--", lw=1.0, gid="deadline",
                label=f"deadline {DEADLINE_MS:g} ms (one tick)")
-    ax.set_xlabel("telemetry received → command written [ms]")
+    ax.set_xlabel("latency: telemetry received → command written [ms]")
     ax.set_ylabel("commands (log)")
-    ax.set_title("latency", fontsize="medium")
-    # Headroom above the tallest bar (a decade and a half on the log axis) keeps the legend
-    # off the data: the bars pile up at the left, where a legend would otherwise sit.
-    ax.set_ylim(0.5, ax.get_ylim()[1] * 40)
-    ax.legend(loc="upper right")
+    ax.legend(**_above(1))
 
     time_axes = axes[1:, 0]
     for other in time_axes[1:]:
         other.sharex(time_axes[0])
     ax = time_axes[0]
     ax.step(t_s, np.cumsum(late), where="post", color=COLORS[3], lw=1.2,
-            label=f"missed deadlines ({int(late.sum())}, {100 * late.mean():.2g} % of ticks)")
+            label=f"missed deadlines, cumulative: {int(late.sum())} ({100 * late.mean():.2g} % of ticks)")
     ax.step(t_s, np.cumsum(late & ~covered), where="post", color="0.3", lw=1.0,
             label="of which past the horizon (stale setpoint)")
     if summary.get("missed_deadlines") is not None:
         ax.axhline(float(summary["missed_deadlines"]), color="0.5", ls=":", lw=0.9, gid="summary",
                    label="summary.json missed_deadlines")
     ax.set_ylabel("missed [ticks]")
-    ax.set_title("missed deadlines, cumulative", fontsize="medium")
-    _legend_headroom(ax, max(int(late.sum()), int(summary.get("missed_deadlines") or 0)), 3)
+    ax.legend(**_above(1))
 
     ax = time_axes[1]
     ax.step(t_s, np.cumsum(covered), where="post", color=COLORS[2], lw=1.2,
-            label=f"horizon entries played ({int(covered.sum())}; horizon "
-                  f"{summary.get('horizon', '–')} ticks)")
+            label=f"played from the horizon, cumulative: {int(covered.sum())} "
+                  f"(horizon {summary.get('horizon', '–')})")
     if summary.get("horizon_ticks_played") is not None:
         ax.axhline(float(summary["horizon_ticks_played"]), color="0.5", ls=":", lw=0.9,
                    gid="summary", label="summary.json horizon_ticks_played")
-    ax.set_ylabel("played [ticks]")
-    ax.set_title("command horizon (protocol 1.1), cumulative", fontsize="medium")
-    _legend_headroom(ax, max(int(covered.sum()), int(summary.get("horizon_ticks_played") or 0)), 2)
+    ax.set_ylabel("horizon (1.1) [ticks]")
+    ax.legend(**_above(1))
 
     ax = time_axes[2]
     ax.step(_thin(cmd["tx_ms"] / 1e3), _thin(cmd["u_leg_mA"] / 1e3), where="post", color=COLORS[0],
             lw=1.0, label=r"commanded $u_{leg}$")
     ax.plot(_thin(tel["rx_ms"] / 1e3), _thin(tel["i_leg_mA"] / 1e3), color=COLORS[1], lw=0.8,
-            alpha=0.85, label="measured (telemetry)")
+            alpha=0.85, label="measured")
     if run.u_max is not None:
-        for u in (run.u_max, -run.u_max):
-            ax.axhline(u, color="r", ls="--", lw=0.8, gid="u_max")
+        for k, u in enumerate((run.u_max, -run.u_max)):
+            ax.axhline(u, color="r", ls="--", lw=0.8, gid="u_max",
+                       label=r"$\pm u_{max}$" if k == 0 else None)
     ax.set_ylabel("leg current [A]")
     ax.set_xlabel("host time since the run started [s]")
-    ax.set_title(r"telemetry against commands (dashed: $\pm u_{max}$)", fontsize="medium")
-    lo, top = ax.get_ylim()
-    ax.set_ylim(lo, top + 0.45 * (top - lo))
-    ax.legend(loc="upper center", ncol=2)
+    ax.legend(**_above(3))
     fig.suptitle(f"Link: {run.label}")
     return fig
 

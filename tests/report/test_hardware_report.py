@@ -99,7 +99,7 @@ def test_link_figure_reads_latency_deadline_misses_horizon_and_currents(make_run
     t_first = step.get_xdata()[np.flatnonzero(np.asarray(step.get_ydata()) > 0)[0]]
     assert abs(t_first - (LATE_ROWS[0] + 0.05) / 1e3) < 1e-9  # host time [s] of the first miss
     # horizon ticks played, against summary.json's count drawn as the reference
-    assert _cumulative_end(horizon, "horizon entries played") == built["covered"] == 2
+    assert _cumulative_end(horizon, "played from the horizon") == built["covered"] == 2
     ref = [l for l in horizon.get_lines() if l.get_gid() == "summary"]
     assert len(ref) == 1 and ref[0].get_ydata()[0] == 2
     # telemetry against commands: commanded u_leg [A] from commands.csv, measured from telemetry
@@ -202,3 +202,16 @@ def test_paper_presets_scale_marker_sizes_down(make_run):
         with F.style(name):
             sized = _marker_sizes(F.fig5_apex(run))
         assert np.allclose(sized, [scale * s for s in screen])
+
+
+def test_link_legends_stay_off_the_data_at_one_ieee_column(make_run):
+    run = make_run("hw", hops=4)
+    make_hardware(run, horizon=2)
+    for name in ("screen", "ieee-column"):
+        with F.style(name):
+            fig = F.link_figure_for(run)
+        fig.canvas.draw()
+        for ax in fig.axes:
+            legend = ax.get_legend()
+            assert legend is not None
+            assert not legend.get_window_extent().overlaps(ax.get_window_extent()), (name, ax.get_ylabel())
