@@ -13,6 +13,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from frankctl.report import figures as F
 from frankctl.report import make_report
@@ -215,3 +216,49 @@ def test_link_legends_stay_off_the_data_at_one_ieee_column(make_run):
             legend = ax.get_legend()
             assert legend is not None
             assert not legend.get_window_extent().overlaps(ax.get_window_extent()), (name, ax.get_ylabel())
+
+
+@pytest.mark.slow
+def test_report_of_a_real_run_hardware_directory(tmp_path):
+    """End to end through the CLI, so a change to what run-hardware writes cannot leave the
+    report reading columns that are no longer there: `frankctl emulate` (lockstep, so no tick is
+    missed on a busy machine), `run-hardware`, `simulate`, then `report` of both."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    cli = [sys.executable, "-m", "frankctl.cli.main"]
+    emu = subprocess.Popen(cli + ["emulate", "configs/apex_height.yaml", "--clock", "lockstep", "--quiet"],
+                           cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        port = emu.stdout.readline().strip()
+        assert port, emu.stderr.read()
+        hw, sim = tmp_path / "hw", tmp_path / "sim"
+        subprocess.run(cli + ["run-hardware", "configs/apex_height.yaml", "--port", port, "--yes",
+                              "--set", "commands.hops=2", "--out", str(hw)],
+                       cwd=root, check=True, capture_output=True, timeout=300)
+    finally:
+        emu.terminate()
+        emu.wait(20)
+    subprocess.run(cli + ["simulate", "configs/apex_height.yaml", "--set", "commands.hops=2",
+                          "--out", str(sim)], cwd=root, check=True, capture_output=True, timeout=300)
+    res = make_report([sim, hw], tmp_path / "rep", animate=False)
+    assert not [w for w in res.warnings if "Link" in w], res.warnings
+    link = [f for f in res.figures if f.base == F.LINK_KEY]
+    assert [f.run for f in link] == ["hw"]
+    with (hw / "commands.csv").open() as fh:
+        control = sum(1 for r in csv.DictReader(fh) if r["kind"] == "control")
+    with (hw / "telemetry.csv").open() as fh:
+        late = sum(int(r["late"]) for r in csv.DictReader(fh))
+    summary = json.loads((hw / "summary.json").read_text())
+    fig = F.link_figure_for(hw)
+    hist, missed, horizon, _ = fig.axes[:4]
+    assert sum(p.get_height() for p in hist.patches) == control
+    assert _cumulative_end(missed, "missed deadlines") == late == summary["missed_deadlines"]
+    assert _cumulative_end(horizon, "played from the horizon") == summary["horizon_ticks_played"]
+    diff = res.config_diff
+    assert diff["run.transport"] == ["none (simulated plant)", "pty"]
+    assert diff["run.port"][1] == port
+    assert diff["run.device_id"][1] == summary["device"]["device_id"]
+    assert diff["run.protocol"][1] == summary["device"]["protocol"]
+    assert diff["run.firmware"][1] == summary["device"]["firmware"]
