@@ -49,14 +49,17 @@ class Preset:
     dpi: int  # of the PNG
     font_size: float  # [pt]
     height_scale: float  # heights are the screen layout's times this
+    marker_scale: float = 1.0  # marker sizes are the screen layout's times this
 
 
 # IEEE: one column is 3.5 in (88.9 mm), two columns 7.16 in (181.9 mm); 8 pt is the smallest
 # size the template asks for in figures, 300 dpi its raster minimum.
 PRESETS = {
     "screen": Preset("screen", 6.4, PNG_DPI, 9.0, 1.0),
-    "ieee-column": Preset("ieee-column", 3.5, 300, 7.0, 0.75),
-    "ieee-double": Preset("ieee-double", 7.16, 300, 8.0, 0.85),
+    # Markers shrink with the font: at screen sizes on a 3.5 in column, a 40-hop series of
+    # 4 pt dots touches its neighbours and hides the line through them.
+    "ieee-column": Preset("ieee-column", 3.5, 300, 7.0, 0.75, 0.55),
+    "ieee-double": Preset("ieee-double", 7.16, 300, 8.0, 0.85, 0.75),
 }
 FORMATS = ("png", "pdf", "svg")  # PNG is always written: the page shows it
 _preset: contextvars.ContextVar[Preset] = contextvars.ContextVar("preset", default=PRESETS["screen"])
@@ -87,6 +90,11 @@ ANIM_FPS = 25
 ANIM_MAX_FRAMES = 150
 ANIM_DPI = 80
 BODY_W_M, BODY_H_M = 0.22, 0.12  # drawn body box centred on the hip, roughly FRANK's frame
+
+
+def _ms(size: float) -> float:
+    """A marker size [pt] of the screen layout, scaled for the current preset."""
+    return size * _preset.get().marker_scale
 
 
 class Skip(Exception):
@@ -339,7 +347,7 @@ def apex_tracking(run: RunDir) -> Figure:
     step = st["step"]
     ax = axes[0, 0]
     ax.step(step, st["h_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $h_{cmd}$")
-    ax.plot(step, st["h_apex"], "o", color=COLORS[0], ms=4, label=r"achieved $h_{apex}$")
+    ax.plot(step, st["h_apex"], "o", color=COLORS[0], ms=_ms(4), label=r"achieved $h_{apex}$")
     ax.set_ylabel("apex height [m]")
     _mark_clamped(axes[:, 0], st)
     ax.legend(**_above())
@@ -360,7 +368,7 @@ def apex_tracking(run: RunDir) -> Figure:
         ax = axes[i, 0]
         if "xdot_cmd" in st and np.any(np.isfinite(st["xdot_cmd"])):
             ax.step(step, st["xdot_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $\dot x$")
-        ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=3, lw=1.0, label=r"achieved $\dot x$")
+        ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=_ms(3), lw=1.0, label=r"achieved $\dot x$")
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
         ax.legend(**_above())
     axes[-1, 0].set_xlabel("step")
@@ -403,7 +411,7 @@ def adaptation(run: RunDir) -> Figure:
     fig, axes = _new_figure(len(panels), size=(6.4, 1.9 * len(panels) + 0.6))
     for ax, (d, label, unit) in zip(axes[:, 0], panels):
         ax.axhline(0.0, color="k", lw=0.8, label="no correction (the paper)")
-        ax.plot(st["step"], d, "o-", color=COLORS[1], ms=3, lw=1.0, label="learnt correction")
+        ax.plot(st["step"], d, "o-", color=COLORS[1], ms=_ms(3), lw=1.0, label="learnt correction")
         ax.set_ylabel(f"{label}\n[{unit}]")
         ax.legend(loc="best")
     _mark_clamped(axes[:, 0], st)
@@ -513,9 +521,9 @@ def step_lengths(run: RunDir) -> Figure:
     cmd = np.where(defined, st["step_length_cmd"], np.nan)
     ax.step(step, cmd, where="mid", color="k", lw=1.2, label="commanded $S_{ref}$")
     if "step_length_pred" in st:
-        ax.plot(step, st["step_length_pred"], "x", color=COLORS[1], ms=6,
+        ax.plot(step, st["step_length_pred"], "x", color=COLORS[1], ms=_ms(6),
                 label="optimizer solution")
-    ax.plot(step, st["step_length"], "o", color=COLORS[0], ms=4, mfc="none", label="achieved $S$")
+    ax.plot(step, st["step_length"], "o", color=COLORS[0], ms=_ms(4), mfc="none", label="achieved $S$")
     infeasible = np.zeros(step.size, dtype=bool)
     if "feasible" in st:
         # only commands the planner judged infeasible (feasible == 0); NaN is "no plan"
@@ -531,10 +539,10 @@ def step_lengths(run: RunDir) -> Figure:
         ax = axes[1, 0]
         err_um = 1e6 * st["step_length_error"]
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.plot(step, err_um, "o-", color=COLORS[0], ms=3, lw=0.8, label="achieved − commanded")
+        ax.plot(step, err_um, "o-", color=COLORS[0], ms=_ms(3), lw=0.8, label="achieved − commanded")
         if "step_length_pred" in st:
             ax.plot(step, 1e6 * (st["step_length_pred"] - st["step_length_cmd"]), "x",
-                    color=COLORS[1], ms=5, label="optimizer − commanded")
+                    color=COLORS[1], ms=_ms(5), label="optimizer − commanded")
         ok = defined & ~infeasible
         mean, std = mean_std(err_um[ok])
         if math.isfinite(mean):
@@ -610,14 +618,14 @@ def apex_comparison(runs: Sequence[RunDir]) -> Figure:
                     handles.append(line)
                     labels.append(lab)
                 drawn_cmd.append(st["h_cmd"])
-            (line,) = ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=3, lw=0.8)
+            (line,) = ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=_ms(3), lw=0.8)
             label = run.label
             if "apex_error_pct" in st:
                 mean, std = mean_std(st["apex_error_pct"])
                 if math.isfinite(mean):
                     label += f": apex error {mean:.2g} ± {std:.2g} %"
                 axes[1, c].plot(st["step"], np.maximum(st["apex_error_pct"], LOG_FLOOR_PCT),
-                                "o-", color=color, ms=3, lw=0.8)
+                                "o-", color=color, ms=_ms(3), lw=0.8)
             handles.append(line)
             labels.append(label)
         speeds = np.array([xdot[r.name] for r in group])
@@ -669,6 +677,7 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
     fig, axes = _new_figure(1, leg + hip, size=(4.0 * (leg + hip) + 0.8, 3.6), sharex=False)
     col = 0
     stance = stance_mask(run)
+    extra: list[Line2D] = []
     if leg:
         ax = axes[0, col]
         col += 1
@@ -685,18 +694,22 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
         ax.set_xlabel(r"$L$ [m]")
         ax.set_ylabel(r"$\dot L$ [m/s]")
         ax.set_title("leg in stance", fontsize="medium")
-        _style_legend(ax, [_REF_STYLE] if tr.has("L_ref", "Ld_ref") and hops else None,
-                      loc="best")
+        if tr.has("L_ref", "Ld_ref") and hops:
+            extra.append(Line2D([], [], color="0.3", ls="--", label="reference (dashed)"))
     if hip:
         ax = axes[0, col]
         y, yd = tr["y"], tr["yd"]
-        ax.plot(_thin(y), _thin(yd), color="0.6", lw=0.6, label="flight")
+        ax.plot(_thin(y), _thin(yd), color="0.6", lw=0.6, label="hip in flight")
         ys, yds = np.where(stance, y, np.nan), np.where(stance, yd, np.nan)
-        ax.plot(_thin(ys), _thin(yds), color=COLORS[3], lw=1.0, label="stance")
+        ax.plot(_thin(ys), _thin(yds), color=COLORS[3], lw=1.0, label="hip in stance")
         ax.set_xlabel(r"hip height $y$ [m]")
         ax.set_ylabel(r"$\dot y$ [m/s]")
         ax.set_title("hip, whole run", fontsize="medium")
-        ax.legend(loc="best")
+    # One legend under both panels: loc="best" inside a closed orbit still lands on the data.
+    handles = [h for a in axes[0, :col + hip] for h in a.get_legend_handles_labels()[0]] + extra
+    if handles:
+        fig.legend(handles=handles, loc="outside lower center",
+                   ncol=2 if _preset.get().width_in < 5.0 else min(len(handles), 5))
     fig.suptitle(f"Phase portraits: {run.label}")
     return fig
 
@@ -754,7 +767,7 @@ def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
         ax.plot(t, np.abs(tr["u_leg"][rows]), color=COLORS[k % len(COLORS)], lw=1.1,
                 label=f"hop {hop}")
     if any(s.size for s in sat_t):
-        ax.plot(np.concatenate(sat_t), np.concatenate(sat_u), "|", color="r", ms=8,
+        ax.plot(np.concatenate(sat_t), np.concatenate(sat_u), "|", color="r", ms=_ms(8),
                 label="at the limit")
     ax.axhline(u_max, color="r", lw=1.0, ls="--", label=f"$u_{{max}}$ = {u_max:g} A")
     ax.set_xlabel("time since touch-down [s]")
@@ -792,7 +805,7 @@ def _current_use_steps(run: RunDir) -> Figure:
     if has_peak:
         ax = axes[i, 0]
         i += 1
-        ax.plot(st["step"], st["u_peak"], "o", color=COLORS[0], ms=4, label="peak per stance")
+        ax.plot(st["step"], st["u_peak"], "o", color=COLORS[0], ms=_ms(4), label="peak per stance")
         if run.u_max is not None:
             ax.axhline(run.u_max, color="r", lw=1.0, ls="--", label=f"$u_{{max}}$ = {run.u_max:g} A")
         ax.legend(**_above())
@@ -843,8 +856,11 @@ def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) ->
         rows = _stance_rows(run, hop)
         t = _time_since_td(run, hop, rows)
         for ax, (col, _, scale) in zip(axes[:, 0], chans):
-            ax.plot(t, scale * run.trace[col][rows], color=COLORS[k % len(COLORS)], lw=1.3,
-                    label=run.label if ax is axes[0, 0] else None)
+            # Each later run thinner: a hardware run on the emulator can match its simulation
+            # to the pixel, and equal widths would hide the first line under the second.
+            ax.plot(t, scale * run.trace[col][rows], color=COLORS[k % len(COLORS)],
+                    lw=max(0.8, 2.6 - 0.9 * k),
+                    label=overlay_label(run) if ax is axes[0, 0] else None)
             if col == "L" and _any_finite(run.trace, "L_ref", rows):
                 ax.plot(t, run.trace["L_ref"][rows], color=COLORS[k % len(COLORS)], lw=0.9,
                         ls="--")
@@ -863,15 +879,24 @@ def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) ->
         labels.append(r"$\pm u_{max}$")
     fig.legend(handles, labels, loc="outside lower center", ncol=2)
     axes[-1, 0].set_xlabel("time since touch-down [s]")
-    fig.suptitle(f"Stance of hop {hop}, runs overlaid ({', '.join(sorted({truth(r) for r in usable}))})")
+    fig.suptitle(f"Stance of hop {hop}, runs overlaid")
     return fig
+
+
+def overlay_label(run: RunDir) -> str:
+    """Which run a line is, whether it was simulated or on hardware, and what its L is: a sim
+    and a hardware run of one config overlaid compare plant truth with an estimate."""
+    return f"{run.label}: {'hardware' if run.source == 'hardware' else 'simulated'}, actual: {truth(run)}"
 
 
 def overlay_caption(runs: Sequence[RunDir], hops: Sequence[int] | None) -> str:
     hop = _overlay_hop([r for r in runs if r.trace is not None], hops)
     return (f"Hop {hop} of every run on shared axes: leg length L (dashed: L_ref where the "
             f"controller has one), SEA position L_a and leg current against time since "
-            f"touch-down. --hops picks the hop.")
+            f"touch-down. --hops picks the hop."
+            + (" Simulated runs log the plant's truth; hardware runs log the controller's "
+               "estimate after each tick's sample (docs/hardware.md), and their current is what "
+               "the host sent." if len({r.source for r in runs}) > 1 else ""))
 
 
 # --- public API: one call per figure ------------------------------------------------------
@@ -1148,6 +1173,8 @@ def make_figures(
                 f"{_list(chosen)}), ticks at the current limit u_max marked red: where in stance "
                 f"the current saturates; below, how long each stance spends at the limit.", run,
                 lambda: current_use(run, chosen))
+        if run.source == "hardware":  # a simulated run has no link: nothing to show, no skip note
+            attempt(LINK_KEY, "Link", lambda: link_caption(run), run, lambda: link_figure(run))
         if animate:
             anim_hops = (select_hops(run, hops, [], n=2) if hops is not None
                          else _middle_pair(stance_hops(run)))
@@ -1184,3 +1211,140 @@ def _middle_pair(available: list[int]) -> list[int]:
 
 def _list(hops: Sequence[int]) -> str:
     return ", ".join(map(str, hops)) if hops else "–"
+
+
+# --- hardware runs: the link ----------------------------------------------------------------
+
+LINK_KEY = "link"  # the page gives figures of this kind their own "Link" section
+DEADLINE_MS = 1.0  # one tick at FRANK's 1 kHz: an answer later than this misses the next tick
+U32 = 1 << 32  # TELEMETRY t_us wraps (docs/protocol.md §5)
+
+
+def horizon_coverage(run: RunDir) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per TELEMETRY row: run time [s], missed deadline (0/1), and covered by the horizon (0/1).
+
+    The host's own accounting (hardware/robot.py ``_count_horizon``) redone from the raw logs:
+    on a miss the device ran entry j of the command it reports (``cmd_seq``), j = ticks from the
+    TELEMETRY that command answered to this one, less one; covered if 1 <= j <= horizon_n
+    (docs/protocol.md §5a). commands.csv does not log horizon_n, so the horizon the run asked
+    for (``summary.json`` ``horizon``, capped at the device's ``horizon_max``) stands in; a
+    command whose horizon was cut shorter makes this count high, which the figure shows against
+    summary.json's ``horizon_ticks_played``.
+    """
+    tel, cmd = run.telemetry, run.commands
+    _require(tel, ("rx_ms", "seq", "t_us", "cmd_seq", "late"), "telemetry.csv")
+    _require(cmd, ("tx_ms", "seq", "answers_seq"), "commands.csv")
+    summary = run.summary or {}
+    device = (run.metadata.get("hardware") or {}).get("device") or {}
+    h = int(summary.get("horizon") or 0)
+    if device.get("horizon_max") is not None:
+        h = min(h, int(device["horizon_max"]))
+    tick_us = 1e6 / float(device.get("tick_rate_hz") or 1000)
+    t_s = tel["rx_ms"] / 1e3
+    late = np.nan_to_num(tel["late"]) > 0.5
+    covered = np.zeros(tel.n_rows, dtype=bool)
+    # Walk both logs in time order: command seqs are 16-bit and telemetry seqs 32-bit, so a
+    # seq means the latest frame of that number sent or received so far, as on the host.
+    order = np.argsort(cmd["tx_ms"], kind="stable")
+    c_tx, c_seq, c_ans = cmd["tx_ms"][order], cmd["seq"][order], cmd["answers_seq"][order]
+    answered: dict[int, int] = {}  # command seq -> telemetry seq it answered
+    t_us_of: dict[int, float] = {}  # telemetry seq -> its device time [us]
+    k = 0
+    for i in range(tel.n_rows):
+        while k < c_tx.size and c_tx[k] <= tel["rx_ms"][i]:
+            answered[int(c_seq[k])] = int(c_ans[k])
+            k += 1
+        if late[i] and h > 0:
+            ans = answered.get(int(tel["cmd_seq"][i]))
+            if ans is not None and ans in t_us_of:
+                j = round(((tel["t_us"][i] - t_us_of[ans]) % U32) / tick_us) - 1
+                covered[i] = 1 <= j <= h
+        t_us_of[int(tel["seq"][i])] = tel["t_us"][i]
+    return t_s, late, covered
+
+
+def link_figure(run: RunDir) -> Figure:
+    """Latency histogram, missed deadlines and horizon ticks over time, current sent vs measured."""
+    if run.source != "hardware":
+        raise Skip("a simulated run has no link")
+    cmd, tel = run.commands, run.telemetry
+    _require(cmd, ("tx_ms", "latency_ms", "u_leg_mA"), "commands.csv")
+    _require(tel, ("rx_ms", "i_leg_mA"), "telemetry.csv")
+    summary = run.summary or {}
+    t_s, late, covered = horizon_coverage(run)
+    control = (np.round(cmd["kind"]) == 0) if "kind" in cmd else np.ones(cmd.n_rows, bool)
+    lat = cmd["latency_ms"][control]
+    lat = lat[np.isfinite(lat)]
+    if not lat.size:
+        raise Skip("commands.csv has no control commands")
+
+    # Legends sit above each panel (as in Fig. 5): inside, they cover the bars piled up at low
+    # latency or the late end of a cumulative count, worst at one IEEE column.
+    fig, axes = _new_figure(4, size=(6.4, 9.0), sharex=False)
+    ax = axes[0, 0]
+    hi = max(1.25 * DEADLINE_MS, float(lat.max()) * 1.05)
+    ax.hist(lat, bins=np.linspace(0.0, hi, 80), color=COLORS[0], log=True,
+            label=f"{lat.size} commands: p50 {np.percentile(lat, 50):.3g}, "
+                  f"p99 {np.percentile(lat, 99):.3g}, max {lat.max():.3g} ms")
+    ax.axvline(DEADLINE_MS, color="r", ls="--", lw=1.0, gid="deadline",
+               label=f"deadline {DEADLINE_MS:g} ms (one tick)")
+    ax.set_xlabel("latency: telemetry received → command written [ms]")
+    ax.set_ylabel("commands (log)")
+    ax.legend(**_above(1))
+
+    time_axes = axes[1:, 0]
+    for other in time_axes[1:]:
+        other.sharex(time_axes[0])
+    ax = time_axes[0]
+    ax.step(t_s, np.cumsum(late), where="post", color=COLORS[3], lw=1.2,
+            label=f"missed deadlines, cumulative: {int(late.sum())} ({100 * late.mean():.2g} % of ticks)")
+    ax.step(t_s, np.cumsum(late & ~covered), where="post", color="0.3", lw=1.0,
+            label="of which past the horizon (stale setpoint)")
+    if summary.get("missed_deadlines") is not None:
+        ax.axhline(float(summary["missed_deadlines"]), color="0.5", ls=":", lw=0.9, gid="summary",
+                   label="summary.json missed_deadlines")
+    ax.set_ylabel("missed [ticks]")
+    ax.legend(**_above(1))
+
+    ax = time_axes[1]
+    ax.step(t_s, np.cumsum(covered), where="post", color=COLORS[2], lw=1.2,
+            label=f"played from the horizon, cumulative: {int(covered.sum())} "
+                  f"(horizon {summary.get('horizon', '–')})")
+    if summary.get("horizon_ticks_played") is not None:
+        ax.axhline(float(summary["horizon_ticks_played"]), color="0.5", ls=":", lw=0.9,
+                   gid="summary", label="summary.json horizon_ticks_played")
+    ax.set_ylabel("horizon (1.1) [ticks]")
+    ax.legend(**_above(1))
+
+    ax = time_axes[2]
+    ax.step(_thin(cmd["tx_ms"] / 1e3), _thin(cmd["u_leg_mA"] / 1e3), where="post", color=COLORS[0],
+            lw=1.0, label=r"commanded $u_{leg}$")
+    ax.plot(_thin(tel["rx_ms"] / 1e3), _thin(tel["i_leg_mA"] / 1e3), color=COLORS[1], lw=0.8,
+            alpha=0.85, label="measured")
+    if run.u_max is not None:
+        for k, u in enumerate((run.u_max, -run.u_max)):
+            ax.axhline(u, color="r", ls="--", lw=0.8, gid="u_max",
+                       label=r"$\pm u_{max}$" if k == 0 else None)
+    ax.set_ylabel("leg current [A]")
+    ax.set_xlabel("host time since the run started [s]")
+    ax.legend(**_above(3))
+    fig.suptitle(f"Link: {run.label}")
+    return fig
+
+
+def link_caption(run: RunDir) -> str:
+    s = run.summary or {}
+    dev = (run.metadata.get("hardware") or {}).get("device") or {}
+    return (f"Hardware link of {run.label} (device {dev.get('device_id', '?')}, firmware "
+            f"{dev.get('firmware', '?')}, protocol {dev.get('protocol', '?')}): latency from a "
+            f"TELEMETRY decoded to its COMMAND written, against the {DEADLINE_MS:g} ms deadline; "
+            f"missed deadlines (a tick the device ran on an older command) and the ticks the "
+            f"command horizon covered, counted from telemetry.csv and commands.csv against "
+            f"summary.json's totals (dotted; the horizon count assumes every command carried the "
+            f"full horizon of {s.get('horizon', '–')}); commanded leg current against the "
+            f"current the device measured.")
+
+
+def link_figure_for(run: RunDir | Path | str) -> Figure:
+    """The hardware link of a run-hardware run (Skip for simulated runs)."""
+    return link_figure(_as_run(run))
