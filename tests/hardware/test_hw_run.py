@@ -159,7 +159,9 @@ def test_realtime_run_completes_and_reports_latency(emulator, tmp_path):
     res = hw(cfg, em.url, tmp_path / "rt", limits=relaxed(cfg, n=10**9))
     s = res.summary
     assert_completed_or_stopped_by_limits(res)
-    assert s["device_ticks"] > 0 and 0 < s["commands"] <= s["device_ticks"]
+    # one command per telemetry frame at most; device_ticks counts the frames after the first
+    # answer (deadline accounting starts there), so a host that answered every frame has one more
+    assert s["device_ticks"] > 0 and 0 < s["commands"] <= s["device_ticks"] + 1
     assert 0 < s["latency_ms_p50"] <= s["latency_ms_p99"] <= s["latency_ms_max"]
     assert s["wall_s"] > 0.9 * s["sim_time_s"]  # real time: it cannot run ahead of the device
     assert_rows_kept(tmp_path / "rt")
