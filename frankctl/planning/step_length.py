@@ -263,17 +263,7 @@ def _plan(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, grid, order
         return None
     _fill_ref(ref, Xs_td, row, Ldd_td, Lddd_td, cg, p)
     t2 = time.perf_counter()
-    feasible = miss <= S_TOL
-    return StepPlan(
-        L_a0=float(row[RG_LA0]), t_s=float(row[RG_TS]), sigma=float(row[RG_SIGMA]),
-        S_ref=float(S_ref), S_pred=float(row[RG_S]), feasible=bool(feasible),
-        infeasible_dist=0.0 if feasible else float(miss),
-        tau_to=float(row[RG_TAU_TO]), theta_to=float(row[RG_TH_TO]), thetad_to=float(row[RG_THD_TO]),
-        Ld_to=float(row[RG_LD_TO]), xd_to=float(row[RG_XD_TO]), theta_td_next=float(row[RG_TH_NEXT]),
-        foot_x_next=float(row[RG_X_FOOT]), t_flight=float(row[RG_T_FLIGHT]),
-        y_apex=float(row[RG_Y_APEX]), xd_apex=float(row[RG_XD_APEX]),
-        S_min=S_min, S_max=S_max, grid_ms=1e3 * (t1 - t0), refine_ms=1e3 * (t2 - t1),
-        n_eval=n_eval, warm=warm is not None)
+    return _step_plan(row, S_ref, S_min, S_max, miss, 1e3 * (t1 - t0), 1e3 * (t2 - t1), n_eval, warm is not None)
 
 
 # --------------------------------------------------------------------------- compiled path
@@ -570,7 +560,12 @@ def _plan_compiled(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, gr
                         order, t_sub, n_nodes, scratch, wk, row, counter, warm is not None and warm.feasible):
         return None
     t2 = time.perf_counter()
-    miss = abs(row[RG_S] - S_ref)
+    return _step_plan(row, S_ref, S_min, S_max, abs(row[RG_S] - S_ref), 1e3 * (t1 - t0), 1e3 * (t2 - t1),
+                      int(counter[0]), warm is not None)
+
+
+def _step_plan(row, S_ref, S_min, S_max, miss, grid_ms, refine_ms, n_eval, warm) -> StepPlan:
+    """The StepPlan of a refined grid row (both paths, Python and compiled, end here)."""
     feasible = miss <= S_TOL
     return StepPlan(
         L_a0=float(row[RG_LA0]), t_s=float(row[RG_TS]), sigma=float(row[RG_SIGMA]),
@@ -580,5 +575,4 @@ def _plan_compiled(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, gr
         Ld_to=float(row[RG_LD_TO]), xd_to=float(row[RG_XD_TO]), theta_td_next=float(row[RG_TH_NEXT]),
         foot_x_next=float(row[RG_X_FOOT]), t_flight=float(row[RG_T_FLIGHT]),
         y_apex=float(row[RG_Y_APEX]), xd_apex=float(row[RG_XD_APEX]),
-        S_min=S_min, S_max=S_max, grid_ms=1e3 * (t1 - t0), refine_ms=1e3 * (t2 - t1),
-        n_eval=int(counter[0]), warm=warm is not None)
+        S_min=S_min, S_max=S_max, grid_ms=grid_ms, refine_ms=refine_ms, n_eval=n_eval, warm=warm)
