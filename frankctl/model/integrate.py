@@ -4,16 +4,79 @@ import math
 import numpy as np
 from numba import njit
 
+from frankctl.model import _equations as eq
 from frankctl.model.hybrid import STANCE, rhs
 from frankctl.params import P_L0
 
 GUARD_CONTACT, GUARD_APEX = 0, 1
 
 
+@njit(cache=True, inline="always")  # the RK4 of every hot loop: scalars, no arrays
+def rk4_stance(x0, x1, x2, x3, x4, x5, u_leg, u_hip, h, p):
+    """One classical RK4 step of the stance field, on scalars (a tuple of the 6 new states).
+
+    Written on scalars because numba keeps them in registers: the same step on work arrays
+    took 2.7 times as long (benchmarks/bench_integrator.py), and this sits in every hot loop.
+    The arithmetic is rk4_into's term for term.
+    """
+    hh = 0.5 * h
+    a1, b1, c1 = eq.stance_accel(x0, x1, x2, x3, x4, x5, u_leg, u_hip, p)
+    y0, y1, y2, y3, y4, y5 = x0 + hh * x3, x1 + hh * x4, x2 + hh * x5, x3 + hh * a1, x4 + hh * b1, x5 + hh * c1
+    a2, b2, c2 = eq.stance_accel(y0, y1, y2, y3, y4, y5, u_leg, u_hip, p)
+    z0, z1, z2, z3, z4, z5 = x0 + hh * y3, x1 + hh * y4, x2 + hh * y5, x3 + hh * a2, x4 + hh * b2, x5 + hh * c2
+    a3, b3, c3 = eq.stance_accel(z0, z1, z2, z3, z4, z5, u_leg, u_hip, p)
+    w0, w1, w2, w3, w4, w5 = x0 + h * z3, x1 + h * z4, x2 + h * z5, x3 + h * a3, x4 + h * b3, x5 + h * c3
+    a4, b4, c4 = eq.stance_accel(w0, w1, w2, w3, w4, w5, u_leg, u_hip, p)
+    s = h / 6.0
+    return (x0 + s * (x3 + 2.0 * y3 + 2.0 * z3 + w3), x1 + s * (x4 + 2.0 * y4 + 2.0 * z4 + w4),
+            x2 + s * (x5 + 2.0 * y5 + 2.0 * z5 + w5), x3 + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4),
+            x4 + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4), x5 + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4))
+
+
+@njit(cache=True, inline="always")  # the RK4 of every hot loop: scalars, no arrays
+def rk4_flight(x0, x1, x2, x3, x4, x5, x6, x7, u_leg, u_hip, h, p):
+    """One classical RK4 step of the flight field on scalars (a tuple of the 8 new states)."""
+    hh = 0.5 * h
+    a1, b1, c1, d1 = eq.flight_accel(x0, x1, x2, x3, x4, x5, x6, x7, u_leg, u_hip, p)
+    y0, y1, y2, y3 = x0 + hh * x4, x1 + hh * x5, x2 + hh * x6, x3 + hh * x7
+    y4, y5, y6, y7 = x4 + hh * a1, x5 + hh * b1, x6 + hh * c1, x7 + hh * d1
+    a2, b2, c2, d2 = eq.flight_accel(y0, y1, y2, y3, y4, y5, y6, y7, u_leg, u_hip, p)
+    z0, z1, z2, z3 = x0 + hh * y4, x1 + hh * y5, x2 + hh * y6, x3 + hh * y7
+    z4, z5, z6, z7 = x4 + hh * a2, x5 + hh * b2, x6 + hh * c2, x7 + hh * d2
+    a3, b3, c3, d3 = eq.flight_accel(z0, z1, z2, z3, z4, z5, z6, z7, u_leg, u_hip, p)
+    w0, w1, w2, w3 = x0 + h * z4, x1 + h * z5, x2 + h * z6, x3 + h * z7
+    w4, w5, w6, w7 = x4 + h * a3, x5 + h * b3, x6 + h * c3, x7 + h * d3
+    a4, b4, c4, d4 = eq.flight_accel(w0, w1, w2, w3, w4, w5, w6, w7, u_leg, u_hip, p)
+    s = h / 6.0
+    return (x0 + s * (x4 + 2.0 * y4 + 2.0 * z4 + w4), x1 + s * (x5 + 2.0 * y5 + 2.0 * z5 + w5),
+            x2 + s * (x6 + 2.0 * y6 + 2.0 * z6 + w6), x3 + s * (x7 + 2.0 * y7 + 2.0 * z7 + w7),
+            x4 + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4), x5 + s * (b1 + 2.0 * b2 + 2.0 * b3 + b4),
+            x6 + s * (c1 + 2.0 * c2 + 2.0 * c3 + c4), x7 + s * (d1 + 2.0 * d2 + 2.0 * d3 + d4))
+
+
+@njit(cache=True, inline="always")  # hot and small: no call overhead
+def rk4_to(phase, X, u_leg, u_hip, h, p, out):
+    """One RK4 step of the phase's field from X into ``out`` (which may be X itself)."""
+    if phase == STANCE:
+        r = rk4_stance(X[0], X[1], X[2], X[3], X[4], X[5], u_leg, u_hip, h, p)
+        out[0], out[1], out[2], out[3], out[4], out[5] = r
+    else:
+        r8 = rk4_flight(X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7], u_leg, u_hip, h, p)
+        out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7] = r8
+
+
 @njit(cache=True)
 def rk4_into(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
     """One classical RK4 step of the phase's vector field under held currents, into ``out``
-    (which may be X itself), using caller-owned work arrays: no allocation."""
+    (which may be X itself). The work arrays are kept for the callers' signatures; the step
+    itself runs on scalars (rk4_stance / rk4_flight)."""
+    rk4_to(phase, X, u_leg, u_hip, h, p, out)
+
+
+@njit(cache=True)
+def rk4_into_arrays(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
+    """The same step on work arrays, the form rk4_stance/rk4_flight replaced: kept as the
+    reference they are tested and benchmarked against."""
     n = X.shape[0]
     rhs(phase, X, u_leg, u_hip, p, k1)
     for i in range(n):
@@ -32,10 +95,8 @@ def rk4_into(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
 @njit(cache=True)
 def rk4_step(phase, X, u_leg, u_hip, h, p):
     """One classical RK4 step (new array)."""
-    n = X.shape[0]
-    w = np.empty((5, n))  # one allocation: this sits in every hot loop
-    out = np.empty(n)
-    rk4_into(phase, X, u_leg, u_hip, h, p, w[0], w[1], w[2], w[3], w[4], out)
+    out = np.empty(X.shape[0])
+    rk4_to(phase, X, u_leg, u_hip, h, p, out)
     return out
 
 
