@@ -16,7 +16,7 @@ from frankctl.control.layout import (CG_EST_A, CG_EST_B, E_APEX_T, E_APEX_XD, E_
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
                                      E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
 from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map
-from frankctl.model.integrate import GUARD_CONTACT, guard, locate_event, rk4_step
+from frankctl.model.integrate import GUARD_CONTACT, guard, locate_event, rk4_flight, rk4_stance, rk4_step
 from frankctl.params import P_L0, P_M_h, P_W_h, P_g, P_m_l
 
 _S = (E_TH, E_L, E_LA, E_THD, E_LD, E_LAD)
@@ -55,15 +55,22 @@ def pack(est, phase):
     return X
 
 
+@njit(cache=True, inline="always")
+def _stance_hip(est):
+    """The hip's position and velocity from est's stance joints and foothold."""
+    th, L, thd, Ld = est[E_TH], est[E_L], est[E_THD], est[E_LD]
+    s, c = math.sin(th), math.cos(th)
+    est[E_X] = est[E_FOOTX] + L * s
+    est[E_Y] = est[E_FOOTY] + L * c
+    est[E_XD] = Ld * s + L * thd * c
+    est[E_YD] = Ld * c - L * thd * s
+
+
 @njit(cache=True)
 def unpack(est, phase, X):
     if phase == STANCE:
         est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD], est[E_LAD] = X[0], X[1], X[2], X[3], X[4], X[5]
-        s, c = math.sin(X[0]), math.cos(X[0])
-        est[E_X] = est[E_FOOTX] + X[1] * s
-        est[E_Y] = est[E_FOOTY] + X[1] * c
-        est[E_XD] = X[4] * s + X[1] * X[3] * c
-        est[E_YD] = X[4] * c - X[1] * X[3] * s
+        _stance_hip(est)
     else:
         est[E_X], est[E_Y], est[E_TH], est[E_LA] = X[0], X[1], X[2], X[3]
         est[E_XD], est[E_YD], est[E_THD], est[E_LAD] = X[4], X[5], X[6], X[7]
@@ -94,45 +101,62 @@ def estimator_update(est, meas, cg, p):
     """
     phase = int(est[E_PHASE])
     dt = meas[M_T] - est[E_T]
-    X0 = pack(est, phase)
     u_leg, u_hip = est[E_ULEG], est[E_UHIP]
+    contact = STANCE if meas[M_CONTACT] > 0.5 else FLIGHT
+    if contact == phase:
+        return _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p)
+    X0 = pack(est, phase)
     X = rk4_step(phase, X0, u_leg, u_hip, dt, p) if dt > 0.0 else X0
     unpack(est, phase, X)
     est[E_T] = meas[M_T]
-    contact = STANCE if meas[M_CONTACT] > 0.5 else FLIGHT
-    if contact != phase:
-        if contact == STANCE:
-            foot_y = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
-            g0 = guard(FLIGHT, X0, GUARD_CONTACT, foot_y, p)
-            g1 = guard(FLIGHT, X, GUARD_CONTACT, foot_y, p)
-            Xs = np.empty(6)
-            if dt > 0.0 and g0 > 0.0 and g1 <= 0.0:
-                m = locate_event(FLIGHT, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, foot_y, p)
-                touchdown_map(rk4_step(FLIGHT, X0, u_leg, u_hip, m, p), p, Xs)
-                Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)
-            else:
-                touchdown_map(X, p, Xs)
-            est[E_FOOTX] = meas[M_X] - meas[M_L] * math.sin(meas[M_TH])
-            est[E_FOOTY] = foot_y
-            Xs[0], Xs[1], Xs[2] = meas[M_TH], meas[M_L], meas[M_LA]
-            est[E_PHASE] = STANCE
-            unpack(est, STANCE, Xs)
+    if contact == STANCE:
+        foot_y = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
+        g0 = guard(FLIGHT, X0, GUARD_CONTACT, foot_y, p)
+        g1 = guard(FLIGHT, X, GUARD_CONTACT, foot_y, p)
+        Xs = np.empty(6)
+        if dt > 0.0 and g0 > 0.0 and g1 <= 0.0:
+            m = locate_event(FLIGHT, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, foot_y, p)
+            touchdown_map(rk4_step(FLIGHT, X0, u_leg, u_hip, m, p), p, Xs)
+            Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)
         else:
-            g0 = guard(STANCE, X0, GUARD_CONTACT, 0.0, p)
-            g1 = guard(STANCE, X, GUARD_CONTACT, 0.0, p)
-            Xf = np.empty(8)
-            if dt > 0.0 and g0 < 0.0 and g1 >= 0.0:
-                m = locate_event(STANCE, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, 0.0, p)
-                takeoff_map(rk4_step(STANCE, X0, u_leg, u_hip, m, p), est[E_FOOTX], est[E_FOOTY], p, Xf)
-                Xf = rk4_step(FLIGHT, Xf, u_leg, u_hip, dt - m, p)
-            else:
-                takeoff_map(X, est[E_FOOTX], est[E_FOOTY], p, Xf)
-            Xf[0], Xf[1], Xf[2], Xf[3] = meas[M_X], meas[M_Y], meas[M_TH], meas[M_LA]
-            est[E_PHASE] = FLIGHT
-            est[E_L] = p[P_L0]
-            est[E_LD] = 0.0
-            unpack(est, FLIGHT, Xf)
-        return 1
+            touchdown_map(X, p, Xs)
+        est[E_FOOTX] = meas[M_X] - meas[M_L] * math.sin(meas[M_TH])
+        est[E_FOOTY] = foot_y
+        Xs[0], Xs[1], Xs[2] = meas[M_TH], meas[M_L], meas[M_LA]
+        est[E_PHASE] = STANCE
+        unpack(est, STANCE, Xs)
+    else:
+        g0 = guard(STANCE, X0, GUARD_CONTACT, 0.0, p)
+        g1 = guard(STANCE, X, GUARD_CONTACT, 0.0, p)
+        Xf = np.empty(8)
+        if dt > 0.0 and g0 < 0.0 and g1 >= 0.0:
+            m = locate_event(STANCE, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, 0.0, p)
+            takeoff_map(rk4_step(STANCE, X0, u_leg, u_hip, m, p), est[E_FOOTX], est[E_FOOTY], p, Xf)
+            Xf = rk4_step(FLIGHT, Xf, u_leg, u_hip, dt - m, p)
+        else:
+            takeoff_map(X, est[E_FOOTX], est[E_FOOTY], p, Xf)
+        Xf[0], Xf[1], Xf[2], Xf[3] = meas[M_X], meas[M_Y], meas[M_TH], meas[M_LA]
+        est[E_PHASE] = FLIGHT
+        est[E_L] = p[P_L0]
+        est[E_LD] = 0.0
+        unpack(est, FLIGHT, Xf)
+    return 1
+
+
+@njit(cache=True, inline="always")  # every tick: scalars, no allocation
+def _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p):
+    """estimator_update without a contact change: predict one period, correct per channel."""
+    yd0 = est[E_YD]
+    if phase == STANCE:
+        if dt > 0.0:
+            (est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD], est[E_LAD]) = rk4_stance(
+                est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD], est[E_LAD], u_leg, u_hip, dt, p)
+        _stance_hip(est)
+    elif dt > 0.0:
+        (est[E_X], est[E_Y], est[E_TH], est[E_LA], est[E_XD], est[E_YD], est[E_THD], est[E_LAD]) = rk4_flight(
+            est[E_X], est[E_Y], est[E_TH], est[E_LA], est[E_XD], est[E_YD], est[E_THD], est[E_LAD],
+            u_leg, u_hip, dt, p)
+    est[E_T] = meas[M_T]
     inv_dt = 1.0 / dt if dt > 0.0 else 0.0
     r = meas[M_TH] - est[E_TH]
     est[E_TH] += cg[CG_EST_A + 0] * r
@@ -144,7 +168,7 @@ def estimator_update(est, meas, cg, p):
         r = meas[M_L] - est[E_L]
         est[E_L] += cg[CG_EST_A + 1] * r
         est[E_LD] += cg[CG_EST_B + 1] * inv_dt * r
-        unpack(est, STANCE, pack(est, STANCE))  # refresh the hip from the corrected joints
+        _stance_hip(est)  # refresh the hip from the corrected joints
     else:
         r = meas[M_X] - est[E_X]
         est[E_X] += cg[CG_EST_A + 3] * r
@@ -152,7 +176,7 @@ def estimator_update(est, meas, cg, p):
         r = meas[M_Y] - est[E_Y]
         est[E_Y] += cg[CG_EST_A + 4] * r
         est[E_YD] += cg[CG_EST_B + 4] * inv_dt * r
-        if X0[5] > 0.0 >= est[E_YD]:
+        if yd0 > 0.0 >= est[E_YD]:
             # the estimate passed its apex in this period: keep the peak of its parabola, so
             # what the controller learns from does not depend on which tick saw it
             g_eff = (p[P_W_h] + p[P_m_l] * p[P_g]) / (p[P_M_h] + p[P_m_l])

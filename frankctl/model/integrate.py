@@ -65,7 +65,7 @@ def rk4_to(phase, X, u_leg, u_hip, h, p, out):
         out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7] = r8
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")  # array arguments cost more to pass than the step
 def rk4_into(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
     """One classical RK4 step of the phase's vector field under held currents, into ``out``
     (which may be X itself). The work arrays are kept for the callers' signatures; the step
@@ -119,11 +119,13 @@ def locate_event(phase, X, u_leg, u_hip, h, g0, g1, which, ground_y, p):
     """
     a, b, ga, gb = 0.0, h, g0, g1
     m = h
+    Xm = np.empty(X.shape[0])
     for _ in range(40):
         m = a - ga * (b - a) / (gb - ga)
         if not (a < m < b):
             m = 0.5 * (a + b)
-        gm = guard(phase, rk4_step(phase, X, u_leg, u_hip, m, p), which, ground_y, p)
+        rk4_to(phase, X, u_leg, u_hip, m, p, Xm)
+        gm = guard(phase, Xm, which, ground_y, p)
         if gm == 0.0 or b - a < 1e-12:
             break
         if (gm > 0.0) == (ga > 0.0):

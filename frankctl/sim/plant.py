@@ -17,7 +17,7 @@ from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LEN,
                                      C_LREF, C_SAT, C_UHIP, C_ULEG, M_CONTACT, M_L, M_LA, M_LEN,
                                      M_T, M_TH, M_X, M_Y)
-from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_into
+from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_to
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf, stance_hip, takeoff_map, touchdown_map
 from frankctl.params import P_L0
 
@@ -32,6 +32,9 @@ N_CH = 6
 SC_NOISE, SC_RES, SC_DELAY = 0, N_CH, 2 * N_CH
 SC_LEN = 3 * N_CH
 RING = 32
+# sensor channel c lands in meas[_M_OF_CH + c]: the channels are in the measurement's order
+_M_OF_CH = M_TH
+assert (M_TH, M_L, M_LA, M_X, M_Y, M_CONTACT) == tuple(range(M_TH, M_TH + N_CH))
 
 # simulation settings sg
 SG_DT, SG_SUBSTEPS, SG_Y_MIN, SG_TH_MAX, SG_STANCE_MAX, SG_FLIGHT_MAX, SG_GROUND_MU = range(7)
@@ -86,7 +89,6 @@ def sample_sensors(ps, sc, ring, noise_row, p, meas):
     ring[slot, 3], ring[slot, 4] = x, y
     ring[slot, 5] = 1.0 if int(ps[PS_PHASE]) == STANCE else 0.0
     ps[PS_RING] = k + 1
-    out = np.empty(N_CH)
     for c in range(N_CH):
         d = min(int(sc[SC_DELAY + c]), k, RING - 1)
         v = ring[(k - d) % RING, c]
@@ -95,10 +97,8 @@ def sample_sensors(ps, sc, ring, noise_row, p, meas):
             res = sc[SC_RES + c]
             if res > 0.0:
                 v = math.floor(v / res + 0.5) * res
-        out[c] = v
+        meas[_M_OF_CH + c] = v
     meas[M_T] = ps[PS_T]
-    meas[M_TH], meas[M_L], meas[M_LA], meas[M_X], meas[M_Y] = out[0], out[1], out[2], out[3], out[4]
-    meas[M_CONTACT] = out[5]
 
 
 @njit(cache=True)
@@ -120,7 +120,7 @@ def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
         phase, X = plant_state(ps)
         n = X.shape[0]
         Xn = wk[5, :n]
-        rk4_into(phase, X, u_leg, u_hip, h, p, wk[0, :n], wk[1, :n], wk[2, :n], wk[3, :n], wk[4, :n], Xn)
+        rk4_to(phase, X, u_leg, u_hip, h, p, Xn)
         g0 = guard(phase, X, GUARD_CONTACT, ps[PS_GROUND], p)
         g1 = guard(phase, Xn, GUARD_CONTACT, ps[PS_GROUND], p)
         contact = False
@@ -140,7 +140,7 @@ def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
         else:
             m = m_apex if apex_here else h
         if m < h:
-            rk4_into(phase, X, u_leg, u_hip, m, p, wk[0, :n], wk[1, :n], wk[2, :n], wk[3, :n], wk[4, :n], Xn)
+            rk4_to(phase, X, u_leg, u_hip, m, p, Xn)
         t_ev = ps[PS_T] + (dt - remaining) + m
         if apex_here and m == m_apex:
             apex = 1
