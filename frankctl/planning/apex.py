@@ -140,13 +140,15 @@ def predicted_apex_state(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
 
 @njit(cache=True)
 def _objective(ref, Xs_td, foot_x, foot_y, dLa, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p):
+    """(objective, apex speed [m/s]) of thrust dLa; the speed is what model_exact predicts on the
+    way (NaN in the other modes), kept so the model touch-down law need not predict it again."""
     tau_to = build_ref(ref, Xs_td, dLa, Ldd_td, Lddd_td, cg, p)
     if tau_to != tau_to:
-        return -1e3  # never takes off: far too little energy
+        return -1e3, np.nan  # never takes off: far too little energy
     if int(cg[CG_ENERGY_MODE]) == ENERGY_MODEL_EXACT:
-        y_apex, _, _ = predicted_apex(ref, Xs_td, foot_x, foot_y, tau_to, cg, p)
-        return y_apex - h_cmd
-    return ref[R_LD_TO] - ld_target
+        y_apex, xd_apex, _, _ = predicted_apex_state(ref, Xs_td, foot_x, foot_y, tau_to, cg, p)
+        return y_apex - h_cmd, xd_apex
+    return ref[R_LD_TO] - ld_target, np.nan
 
 
 @njit(cache=True)
@@ -158,6 +160,15 @@ def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, Ldd_td,
     does not (or leaves the SEA's travel and speed limits), the root is bracketed and found by
     the Illinois variant of regula falsi. ``slope`` (objective per metre of dLa) seeds the next plan.
     """
+    dLa, status, slope, _ = plan_apex_speed(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess,
+                                            Ldd_td, Lddd_td, cg, p)
+    return dLa, status, slope
+
+
+@njit(cache=True)
+def plan_apex_speed(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, Ldd_td, Lddd_td, cg, p):
+    """plan_apex, also returning the plan's predicted apex speed [m/s] where model_exact computed
+    it (NaN in the other modes): (dLa, status, slope, xdot_apex)."""
     La_td = Xs_td[2]
     span = cg[CG_LA_SPEED] * THRUST_DURATION_MAX  # a move must fit well inside a stance
     # The main spring only pushes: an actuator below -c_main at take-off would pull the foot
@@ -171,55 +182,55 @@ def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, Ldd_td,
     tol = 1e-8  # 10 nm of apex, or 10 um/s of take-off speed
 
     x0 = min(max(dLa_guess, lo), hi)
-    f0 = _objective(ref, Xs_td, foot_x, foot_y, x0, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    f0, v0 = _objective(ref, Xs_td, foot_x, foot_y, x0, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
     x1 = x0 - f0 / slope_guess if slope_guess > 0.0 else x0 + 2e-3
     x1 = min(max(x1, lo), hi)
     slope = slope_guess
     for _ in range(6):
         if abs(f0) < tol or x1 == x0:
             break
-        f1 = _objective(ref, Xs_td, foot_x, foot_y, x1, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+        f1, v1 = _objective(ref, Xs_td, foot_x, foot_y, x1, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
         if f1 != f1 or f1 == f0:
             break
         slope = (f1 - f0) / (x1 - x0)
-        x0, f0 = x1, f1
+        x0, f0, v0 = x1, f1, v1
         if slope <= 0.0:
             break
         x1 = min(max(x1 - f1 / slope, lo), hi)
     if abs(f0) < tol:
         build_ref(ref, Xs_td, x0, Ldd_td, Lddd_td, cg, p)
-        return x0, PLAN_OK, slope
+        return x0, PLAN_OK, slope, v0
 
     a = min(max(dLa_guess - 2e-3, lo), hi)
     b = min(max(dLa_guess + 2e-3, lo), hi)
-    fa = _objective(ref, Xs_td, foot_x, foot_y, a, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
-    fb = _objective(ref, Xs_td, foot_x, foot_y, b, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    fa, va = _objective(ref, Xs_td, foot_x, foot_y, a, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    fb, vb = _objective(ref, Xs_td, foot_x, foot_y, b, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
     # widen the bracket geometrically towards the side that holds the root
     step = 4e-3
     while fa > 0.0 and a > lo:
         a = max(a - step, lo)
         step *= 2.0
-        fa = _objective(ref, Xs_td, foot_x, foot_y, a, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+        fa, va = _objective(ref, Xs_td, foot_x, foot_y, a, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
     step = 4e-3
     while fb < 0.0 and b < hi:
         b = min(b + step, hi)
         step *= 2.0
-        fb = _objective(ref, Xs_td, foot_x, foot_y, b, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+        fb, vb = _objective(ref, Xs_td, foot_x, foot_y, b, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
     status = PLAN_OK
     if fa > 0.0:
-        x = a
+        x, vx = a, va
         status = PLAN_CLAMPED
     elif fb < 0.0:
-        x = b
+        x, vx = b, vb
         status = PLAN_CLAMPED
     else:
         if b > a:
             slope = (fb - fa) / (b - a)
         side = 0
-        x = b
+        x, vx = b, vb
         for _ in range(60):
             x = b - fb * (b - a) / (fb - fa) if fb != fa else 0.5 * (a + b)
-            fx = _objective(ref, Xs_td, foot_x, foot_y, x, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+            fx, vx = _objective(ref, Xs_td, foot_x, foot_y, x, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
             if abs(fx) < tol or b - a < 1e-10:
                 break
             if fx < 0.0:
@@ -235,4 +246,4 @@ def plan_apex(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, Ldd_td,
     tau_to = build_ref(ref, Xs_td, x, Ldd_td, Lddd_td, cg, p)
     if tau_to != tau_to:
         status = PLAN_NO_TAKEOFF
-    return x, status, slope
+    return x, status, slope, vx

@@ -14,7 +14,7 @@ from frankctl.control.layout import CG_LA_FLIGHT, CG_TH_MAX, CG_TH_MIN, E_FOOTX,
 from frankctl.control.pfl import pfl_terms
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE, touchdown_map
-from frankctl.planning.apex import plan_apex, predicted_apex_state
+from frankctl.planning.apex import plan_apex, plan_apex_speed, predicted_apex_state
 from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
 from frankctl.planning.reference import R_TAU_TO
 
@@ -35,10 +35,13 @@ def plan_for_theta(est, ref, cg, p, th_td, h_cmd, dLa_guess, slope_guess, want_s
     Xs = np.empty(6)
     foot_x = touchdown_map(Xf_td, p, Xs)
     _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], cg, p)
-    dLa, status, slope = plan_apex(ref, Xs, foot_x, ground_guess, h_cmd, dLa_guess, slope_guess, Ldd, Lddd, cg, p)
+    dLa, status, slope, xd_plan = plan_apex_speed(ref, Xs, foot_x, ground_guess, h_cmd, dLa_guess, slope_guess,
+                                                  Ldd, Lddd, cg, p)
     xd_apex = np.nan
     if want_speed and ref[R_TAU_TO] == ref[R_TAU_TO]:
-        xd_apex = predicted_apex_state(ref, Xs, foot_x, ground_guess, ref[R_TAU_TO], cg, p)[1]
+        # model_exact predicted it for the chosen plan already (the same ref, the same call)
+        xd_apex = xd_plan if xd_plan == xd_plan else predicted_apex_state(ref, Xs, foot_x, ground_guess,
+                                                                          ref[R_TAU_TO], cg, p)[1]
     return dLa, status, slope, t_fl, xd_apex
 
 
