@@ -151,7 +151,7 @@ def _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p):
         if dt > 0.0:
             (est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD], est[E_LAD]) = rk4_stance(
                 est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD], est[E_LAD], u_leg, u_hip, dt, p)
-        _stance_hip(est)
+        # (the hip follows from the joints once they are corrected, below)
     elif dt > 0.0:
         (est[E_X], est[E_Y], est[E_TH], est[E_LA], est[E_XD], est[E_YD], est[E_THD], est[E_LAD]) = rk4_flight(
             est[E_X], est[E_Y], est[E_TH], est[E_LA], est[E_XD], est[E_YD], est[E_THD], est[E_LAD],

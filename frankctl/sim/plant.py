@@ -83,6 +83,12 @@ def true_outputs(ps, p):
 def sample_sensors(ps, sc, ring, noise_row, p, meas):
     """One sensor sample: truth into the delay ring, then delayed value + noise, quantised."""
     th, L, La, x, y, _, _, _, _, _ = true_outputs(ps, p)
+    sample_sensors_at(ps, sc, ring, noise_row, meas, th, L, La, x, y)
+
+
+@njit(cache=True, inline="always")  # once per tick: no call overhead
+def sample_sensors_at(ps, sc, ring, noise_row, meas, th, L, La, x, y):
+    """sample_sensors given the plant's true outputs now (the tick loop has them already)."""
     k = int(ps[PS_RING])
     slot = k % RING
     ring[slot, 0], ring[slot, 1], ring[slot, 2] = th, L, La
@@ -182,6 +188,12 @@ def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
 @njit(cache=True, inline="always")  # once or more per tick: no call overhead
 def fall_check(ps, sg, p):
     th, L, La, x, y, _, _, _, _, _ = true_outputs(ps, p)
+    return fall_check_at(ps, sg, th, y)
+
+
+@njit(cache=True, inline="always")  # once per tick: no call overhead
+def fall_check_at(ps, sg, th, y):
+    """fall_check given the plant's true leg angle th [rad] and hip height y [m] now."""
     if y < sg[SG_Y_MIN]:
         return FALL_HIP_LOW
     if abs(th) > sg[SG_TH_MAX]:
@@ -209,15 +221,17 @@ def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace,
     wk = np.empty((6, 8))
     n_rows = trace.shape[0]
     row = 0
+    # the plant's outputs at the tick's start: sampled, traced, and (after the step) fall-checked
+    outs = true_outputs(ps, p_plant)
     while row < n_rows:
+        th, L, La, x, y, xd, yd, thd, Ld, Lad = outs
         if resume == 0:
-            sample_sensors(ps, sc, ring, noise[row], p_plant, meas)
+            sample_sensors_at(ps, sc, ring, noise[row], meas, th, L, La, x, y)
             if controller_estimate(est, meas, cg, p_ctrl) == 1:
                 return EXIT_CONTACT, row, 1
         resume = 0
         controller_command(est, ref, cg, p_ctrl, cout)
         u_leg, u_hip = cout[C_ULEG], cout[C_UHIP]
-        th, L, La, x, y, xd, yd, thd, Ld, Lad = true_outputs(ps, p_plant)
         grf_t, grf_n = 0.0, 0.0
         if int(ps[PS_PHASE]) == STANCE:
             grf_t, grf_n = stance_grf(ps[PS_XS:PS_XS + 6], u_leg, u_hip, p_plant)
@@ -242,7 +256,8 @@ def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace,
         tr[27], tr[28], tr[29] = meas[M_X], meas[M_Y], meas[M_CONTACT]
         row += 1
         apex = integrate_tick_ws(ps, u_leg, u_hip, sg, p_plant, hs, wk)
-        fall = fall_check(ps, sg, p_plant)
+        outs = true_outputs(ps, p_plant)
+        fall = fall_check_at(ps, sg, outs[0], outs[4])
         if fall != FALL_NONE:
             hs[HS_FALL] = fall
             return EXIT_FELL, row, 0

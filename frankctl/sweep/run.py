@@ -85,7 +85,7 @@ def run_point(task: PointTask) -> dict:
             out = Path(task.run_dir)
             # A dir without a points.csv row is left over from an interrupted attempt.
             shutil.rmtree(out, ignore_errors=True)
-        res = run_simulation(task.cfg, out=out, write=out is not None, trace=False,
+        res = run_simulation(task.cfg, out=out, write=out is not None, trace=False, keep_trace=False,
                              overrides=list(task.overrides), stem=f"point{task.point}",
                              argv=["frankctl", "sweep", f"point={task.point}"])
         return summary_row(task.point, res.summary, task.run_dir_rel if out is not None else "")
