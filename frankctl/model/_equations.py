@@ -8,7 +8,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def stance_accel(th, L, La, thd, Ld, Lad, u_leg, u_hip, p):
     """Stance accelerations (thdd, Ldd, Ladd)."""
     L0 = p[0]
@@ -39,7 +39,7 @@ def stance_accel(th, L, La, thd, Ld, Lad, u_leg, u_hip, p):
     return ((K_t*N*u_hip - 2*Ld*t0*thd - b3*thd + (L*W_h + d_l*g*m_l)*math.sin(th))/(J_l + L**2*M_h + d_l**2*m_l), -t1*(2*f2*math.atan(Ld*t2) - math.pi*(-Ld*b2 - W_h*math.cos(th) + t0*thd**2 + t3))/M_h, -t1*(2*f1*math.atan(Lad*t2) + math.pi*(Lad*b1 - gamma*u_leg + k_p*(La + c_tension) + t3))/m_e)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def flight_accel(x, y, th, La, xd, yd, thd, Lad, u_leg, u_hip, p):
     """Flight accelerations (xdd, ydd, thdd, Ladd)."""
     L0 = p[0]

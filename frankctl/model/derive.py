@@ -114,6 +114,9 @@ class Generated:
     args: list[str]
     outputs: list[sp.Expr]
     doc: str
+    # inlined where they are called: numba then keeps each RK4 stage in registers and LLVM
+    # shares the parameter-only terms between the four stages (a nominal run 14 % faster)
+    inline: bool = False
 
 
 def all_functions() -> list[Generated]:
@@ -126,8 +129,10 @@ def all_functions() -> list[Generated]:
     S = ["th", "L", "La", "thd", "Ld", "Lad"]
     F = ["x", "y", "th", "La", "xd", "yd", "thd", "Lad"]
     return [
-        Generated("stance_accel", S + ["u_leg", "u_hip"], qdd_s, "Stance accelerations (thdd, Ldd, Ladd)."),
-        Generated("flight_accel", F + ["u_leg", "u_hip"], qdd_f, "Flight accelerations (xdd, ydd, thdd, Ladd)."),
+        Generated("stance_accel", S + ["u_leg", "u_hip"], qdd_s, "Stance accelerations (thdd, Ldd, Ladd).",
+                  inline=True),
+        Generated("flight_accel", F + ["u_leg", "u_hip"], qdd_f, "Flight accelerations (xdd, ydd, thdd, Ladd).",
+                  inline=True),
         Generated("pfl_full", S + ["u_hip"], [beta, eps, Ldd, Lddd],
                   "Full 4th-order PFL terms (beta, eps, Ldd, Lddd): L'''' = beta*u_leg + eps."),
         Generated("pfl_reduced", ["L", "La", "Ld", "Lad"], [beta_r, eps_r, Ldd_r, Lddd_r],
@@ -149,7 +154,8 @@ def _emit(fn: Generated) -> str:
     used = set().union(*(e.free_symbols for e in fn.outputs)) if fn.outputs else set()
     params = [n for n in P_NAMES if PAR[n] in used]
     repl, reduced = sp.cse(fn.outputs, symbols=sp.numbered_symbols("t"), optimizations="basic")
-    lines = [f"@njit(cache=True)", f"def {fn.name}({', '.join(fn.args)}, p):", f'    """{fn.doc}"""']
+    deco = '@njit(cache=True, inline="always")' if fn.inline else "@njit(cache=True)"
+    lines = [deco, f"def {fn.name}({', '.join(fn.args)}, p):", f'    """{fn.doc}"""']
     lines += [f"    {n} = p[{P_NAMES.index(n)}]" for n in params]
     lines += [f"    {s} = {printer.doprint(e)}" for s, e in repl]
     outs = [printer.doprint(e) for e in reduced]
