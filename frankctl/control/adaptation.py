@@ -39,6 +39,7 @@ class IntegralChannel:
 
 # in units of the noise variance of one hop (about (1 mm)^2): a prior std of 0.1 on a and b
 P_PRIOR = np.diag([1e4, 1e4])
+P_PRIOR_TRACE = float(np.trace(P_PRIOR))
 
 
 @dataclass
@@ -66,18 +67,24 @@ class RLSChannel:
             return
         if not math.isfinite(self.origin):
             self.origin = target
-        phi = np.array([1.0, target - self.origin])
+        # the 2x2 update written out on floats: numpy's small-array calls cost ~25 us a hop
+        x = target - self.origin          # phi = (1, x)
         y = achieved - self.origin
         lam = self.forgetting
-        Pphi = self.P @ phi
-        k = Pphi / (lam + phi @ Pphi)
-        self.theta = self.theta + k * (y - phi @ self.theta)
-        self.P = (self.P - np.outer(k, Pphi)) / lam
+        (p00, p01), (p10, p11) = self.P.tolist()
+        a, b = self.theta.tolist()
+        Pphi0, Pphi1 = p00 + p01 * x, p10 + p11 * x
+        den = lam + (Pphi0 + x * Pphi1)
+        k0, k1 = Pphi0 / den, Pphi1 / den
+        e = y - (a + x * b)
+        self.theta = np.array([a + k0 * e, b + k1 * e])
+        P = [(p00 - k0 * Pphi0) / lam, (p01 - k0 * Pphi1) / lam, (p10 - k1 * Pphi0) / lam, (p11 - k1 * Pphi1) / lam]
         # Forgetting inflates P along directions the commands do not excite (a constant command
         # leaves b unobserved); capped at the prior, a later change of command cannot kick the fit.
-        cap = np.trace(P_PRIOR)
-        if np.trace(self.P) > cap:
-            self.P *= cap / np.trace(self.P)
+        trace = P[0] + P[3]
+        if trace > P_PRIOR_TRACE:
+            P = [v * (P_PRIOR_TRACE / trace) for v in P]
+        self.P = np.array(P).reshape(2, 2)
 
 
 class Adaptation:

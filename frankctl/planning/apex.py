@@ -183,6 +183,7 @@ def plan_apex_speed(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, L
 
     x0 = min(max(dLa_guess, lo), hi)
     f0, v0 = _objective(ref, Xs_td, foot_x, foot_y, x0, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+    built = x0  # the thrust whose reference ref holds (each objective call builds one)
     x1 = x0 - f0 / slope_guess if slope_guess > 0.0 else x0 + 2e-3
     x1 = min(max(x1, lo), hi)
     slope = slope_guess
@@ -190,6 +191,7 @@ def plan_apex_speed(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, L
         if abs(f0) < tol or x1 == x0:
             break
         f1, v1 = _objective(ref, Xs_td, foot_x, foot_y, x1, h_cmd, ld_target, Ldd_td, Lddd_td, cg, p)
+        built = x1
         if f1 != f1 or f1 == f0:
             break
         slope = (f1 - f0) / (x1 - x0)
@@ -198,7 +200,8 @@ def plan_apex_speed(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, L
             break
         x1 = min(max(x1 - f1 / slope, lo), hi)
     if abs(f0) < tol:
-        build_ref(ref, Xs_td, x0, Ldd_td, Lddd_td, cg, p)
+        if built != x0:
+            build_ref(ref, Xs_td, x0, Ldd_td, Lddd_td, cg, p)
         return x0, PLAN_OK, slope, v0
 
     a = min(max(dLa_guess - 2e-3, lo), hi)
