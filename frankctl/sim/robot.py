@@ -29,7 +29,7 @@ class SimRobot:
         self._resume = 0
         self.meas = np.zeros(M_LEN)
         self._noisy = bool(np.any(sc[pl.SC_NOISE:pl.SC_NOISE + 5] > 0))
-        # filled in place each call (the same draws as standard_normal((chunk, N_CH)), no allocation)
+        # filled in place each call: the draws of rng.standard_normal((chunk, N_CH)), no allocation
         self._noise = np.zeros((chunk, pl.N_CH))
         self._zero_noise = np.zeros((chunk, pl.N_CH))
 
@@ -55,7 +55,7 @@ class SimRobot:
         noise = self._zero_noise
         if self._noisy:
             noise = self._noise
-            self.rng.standard_normal(out=noise)
+            pl.fill_standard_normal(self.rng, noise)
         code, rows, self._resume = pl.run_ticks(
             self.ps, self.p, self.sc, self.ring, noise, self.sg, ctrl.est, ctrl.ref, ctrl.cg, ctrl.p,
             self.hs, self.trace, step, self._resume, self.meas)
