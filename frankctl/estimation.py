@@ -88,7 +88,7 @@ def estimator_init(est, Xf, t, p):
     est[E_APEX_T] = est[E_APEX_Y] = est[E_APEX_XD] = np.nan
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def estimator_update(est, meas, cg, p):
     """Fold one sensor sample into est. Returns 1 when the contact state changed, else 0.
 

@@ -19,7 +19,7 @@ from frankctl.model.hybrid import STANCE
 from frankctl.planning.reference import ref_apply_pending, ref_eval, ref_La
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def controller_command(est, ref, cg, p, cout):
     """Currents for the coming tick from the current estimate; diagnostics into cout."""
     if int(est[E_PHASE]) == STANCE and int(cg[CG_KIND]) == KIND_BASELINE:
@@ -50,7 +50,7 @@ def controller_command(est, ref, cg, p, cout):
     cout[C_UHIP] = u_hip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def controller_estimate(est, meas, cg, p):
     """Fold in a sensor sample; 1 if the contact state changed (caller re-plans), else 0."""
     return estimator_update(est, meas, cg, p)

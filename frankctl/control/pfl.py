@@ -7,7 +7,7 @@ from frankctl.control.servos import clip
 from frankctl.model import _equations as eq
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pfl_terms(th, L, La, thd, Ld, Lad, cg, p):
     """(beta, eps, Ldd, Lddd) of the chosen variant on a (estimated) stance state."""
     if int(cg[CG_VARIANT]) == VARIANT_FULL:
@@ -15,7 +15,7 @@ def pfl_terms(th, L, La, thd, Ld, Lad, cg, p):
     return eq.pfl_reduced(L, La, Ld, Lad, p)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pfl_current(th, L, La, thd, Ld, Lad, r0, r1, r2, r3, r4, cg, p):
     """u_leg = (v_L - eps)/beta, saturated at u_max. Returns (u_leg, Ldd, Lddd, saturated).
 

@@ -122,7 +122,7 @@ def integrate_tick(ps, u_leg, u_hip, sg, p, hs):
     return integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, np.empty((6, 8)))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
     """``integrate_tick`` with a caller-owned (6, 8) RK4 workspace: the tick loop's, allocated once."""
     dt = sg[SG_DT]
