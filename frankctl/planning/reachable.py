@@ -35,8 +35,9 @@ from frankctl.params import (P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_ma
 from frankctl.planning.apex import LA_SPRING_MARGIN
 from frankctl.planning.reference import R_LEN
 from frankctl.planning.reference import move_duration
-from frankctl.planning.slip import (SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK,
-                                    WK_USER, new_workspace, slip_profile, slip_stance, slip_takeoff)
+from frankctl.planning.slip import (PF_LEN, SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK,
+                                    WK_USER, new_workspace, slip_prefix, slip_profile, slip_stance,
+                                    slip_stance_prefixed, slip_takeoff)
 
 # Row layout of a grid evaluation (SI units, radians).
 (RG_LA0, RG_SIGMA, RG_TS, RG_LA_LIMIT, RG_TAU_TO, RG_TH_TO, RG_THD_TO, RG_LD_TO, RG_XD_TO,
@@ -164,15 +165,47 @@ def policy_outcome(ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, 
     """
     v, a = cg[CG_LA_SPEED], cg[CG_LA_ACCEL]
     w = math.sqrt(p[P_k] / p[P_M_h])
+    t_s, La_limit = _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row)
+    stance = slip_stance(ref, Xs_td[1], Xs_td[4], Xs_td[2], Xs_td[0], Xs_td[3], L_a0, t_s, v, a, La_limit,
+                         TAKEOFF_PERIODS * 2.0 * math.pi / w, order, t_sub, n_nodes, p, wk)
+    return _policy_flight(stance, wk, foot_x, foot_y, cg, p, row)
+
+
+@njit(cache=True)
+def policy_outcome_prefixed(pre, ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
+                            order, t_sub, n_nodes, row):
+    """``policy_outcome`` with the stance from the prefix ``pre`` of L_a0 (``stance_prefix``):
+    the same row, bit for bit, without repeating the first move.
+    """
+    t_s, La_limit = _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row)
+    stance = slip_stance_prefixed(pre, ref, Xs_td[0], Xs_td[3], L_a0, t_s, cg[CG_LA_SPEED], cg[CG_LA_ACCEL],
+                                  La_limit, order, t_sub, n_nodes, p, wk)
+    return _policy_flight(stance, wk, foot_x, foot_y, cg, p, row)
+
+
+@njit(cache=True)
+def stance_prefix(pre, wk, Xs_td, L_a0, cg, p, order, t_sub, n_nodes):
+    """The stance prefix (slip.py, PF_* layout) shared by every sigma of L_a0 [m] into ``pre``."""
+    w = math.sqrt(p[P_k] / p[P_M_h])
+    slip_prefix(pre, Xs_td[1], Xs_td[4], Xs_td[2], Xs_td[0], Xs_td[3], L_a0, cg[CG_LA_SPEED], cg[CG_LA_ACCEL],
+                TAKEOFF_PERIODS * 2.0 * math.pi / w, order, t_sub, n_nodes, p, wk)
+
+
+@njit(cache=True)
+def _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row):
+    """(t_s [s], La_limit [m]) of the policy, written into a fresh ``row`` marked as no take-off."""
     t_s = t1 + (1.0 - abs(sigma)) * (t_pass - t1)
     La_limit = cg[CG_LA_MAX] if sigma >= 0.0 else la0_bounds(Xs_td[2], cg, p)[0]
     row[:] = np.nan
     row[RG_LA0], row[RG_SIGMA], row[RG_TS], row[RG_LA_LIMIT] = L_a0, sigma, t_s, La_limit
     row[RG_OK] = PT_NO_TAKEOFF
-    tau, th, thd, Ld, La, _, status = slip_stance(ref, Xs_td[1], Xs_td[4], Xs_td[2], Xs_td[0], Xs_td[3],
-                                              L_a0, t_s, v, a, La_limit,
-                                              TAKEOFF_PERIODS * 2.0 * math.pi / w,
-                                              order, t_sub, n_nodes, p, wk)
+    return t_s, La_limit
+
+
+@njit(cache=True)
+def _policy_flight(stance, wk, foot_x, foot_y, cg, p, row):
+    """The rest of a policy's row from its ``slip_stance`` result: take-off, eq. 6 and flight."""
+    tau, th, thd, Ld, La, _, status = stance
     if status != STANCE_OK:
         # a profile that needs more segments than the reference holds is outside the family
         row[RG_OK] = PT_NO_ROOM if status == STANCE_NO_ROOM else PT_NO_TAKEOFF
@@ -206,14 +239,17 @@ def reachable_grid(Xs_td, foot_x, foot_y, La0_lo, La0_hi, n_La, n_sigma, cg, p,
     """
     ref = np.zeros(R_LEN)
     wk = new_workspace()
+    pre = np.zeros(PF_LEN)
     n_ok = 0
     for i in range(n_La):
         L_a0 = La0_lo + (La0_hi - La0_lo) * (i / (n_La - 1) if n_La > 1 else 0.5)
         t1, t_pass = thrust_window(ref, Xs_td, L_a0, cg, p)
+        # the first move is the same for every sigma of this L_a0: its stance once, here
+        stance_prefix(pre, wk, Xs_td, L_a0, cg, p, order, t_sub, n_nodes)
         for j in range(n_sigma):
             sigma = SIGMA_MIN + (SIGMA_MAX - SIGMA_MIN) * (j / (n_sigma - 1) if n_sigma > 1 else 0.5)
-            if policy_outcome(ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
-                              order, t_sub, n_nodes, out[i * n_sigma + j]):
+            if policy_outcome_prefixed(pre, ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
+                                       order, t_sub, n_nodes, out[i * n_sigma + j]):
                 n_ok += 1
     return n_ok
 

@@ -32,7 +32,7 @@ from numba import njit
 
 from frankctl.model import _equations as eq
 from frankctl.params import (P_J_l, P_L0, P_M_h, P_W_h, P_b3, P_c_main, P_d_l, P_g, P_k, P_m_l)
-from frankctl.planning.reference import (MAX_SEG, R_C, R_NSEG, R_OMEGA, R_SEG0, SEG_W, _seg_eval,
+from frankctl.planning.reference import (MAX_SEG, R_C, R_LEN, R_NSEG, R_OMEGA, R_SEG0, SEG_W, _seg_eval,
                                          _set_segment, move_duration, ref_add_move, ref_init, ref_La)
 
 # Chosen by measurement (docs/slip.md, "Choosing the order"): order 2 is where the take-off
@@ -82,10 +82,25 @@ def slip_profile(ref, L_td, Ld_td, La_td, L_a0, t_s, v_max, a_max, La_top, p):
     reference had no room for, inf if none): a stance taking off after that time is not in the
     family this reference can hold.
     """
+    t_end1, full = slip_profile_first(ref, L_td, Ld_td, La_td, L_a0, v_max, a_max, p)
+    return slip_profile_thrust(ref, t_end1, full, L_a0, t_s, v_max, a_max, La_top)
+
+
+@njit(cache=True)
+def slip_profile_first(ref, L_td, Ld_td, La_td, L_a0, v_max, a_max, p):
+    """``slip_profile`` up to the end of the first move (to L_a0, then hold).
+
+    Returns (t_end1 [s], start time [s] of the first segment that did not fit, inf if none).
+    """
     ref_init(ref, p)
     _set_segment(ref, 0, 0.0, L_td, Ld_td, La_td, 0.0, 0.0)
     ref[R_NSEG] = 1
-    t_end1, full = ref_add_move(ref, 0.0, L_a0 - La_td, v_max, a_max)
+    return ref_add_move(ref, 0.0, L_a0 - La_td, v_max, a_max)
+
+
+@njit(cache=True)
+def slip_profile_thrust(ref, t_end1, full, L_a0, t_s, v_max, a_max, La_top):
+    """The rest of ``slip_profile`` on a ``slip_profile_first`` reference: the thrust from t_s."""
     ts = max(t_s, t_end1)
     if full == np.inf and La_top != L_a0:
         _, full = ref_add_move(ref, ts, La_top - L_a0, v_max, a_max)
@@ -104,11 +119,25 @@ def _seg_end(ref, j, tau_max):
 @njit(cache=True)
 def slip_takeoff(ref, L0, tau_max):
     """First time [s] after touch-down the closed-form L rises through L0; NaN if none by tau_max."""
-    n = int(ref[R_NSEG])
+    return _takeoff_scan(ref, 0, int(ref[R_NSEG]), _takeoff_scan_start(ref, L0), L0, tau_max)[0]
+
+
+@njit(cache=True)
+def _takeoff_scan_start(ref, L0):
+    """L - L0 [m] at touch-down, where the take-off scan starts."""
+    w = ref[R_OMEGA]
+    return ref[R_SEG0 + 1] + ref[R_C] + ref[R_SEG0 + 4] - 2.0 * ref[R_SEG0 + 3] / (w * w) - L0
+
+
+@njit(cache=True)
+def _takeoff_scan(ref, j0, j1, fa, L0, tau_max):
+    """``slip_takeoff``'s scan over segments j0..j1-1 from fa, L - L0 [m] at segment j0's start.
+
+    Returns (take-off time [s] or NaN if none in these segments, L - L0 [m] where the scan ended).
+    """
     w = ref[R_OMEGA]
     C = ref[R_C]
-    fa = ref[R_SEG0 + 1] + C + ref[R_SEG0 + 4] - 2.0 * ref[R_SEG0 + 3] / (w * w) - L0
-    for j in range(n):
+    for j in range(j0, j1):
         b = R_SEG0 + SEG_W * j
         t0 = ref[b]
         t1 = _seg_end(ref, j, tau_max)
@@ -145,9 +174,9 @@ def slip_takeoff(ref, L0, tau_max):
                         x = xn
                         break
                     x = xn
-                return t0 + x
+                return t0 + x, fa
             sa, fa = sb, fb
-    return np.nan
+    return np.nan, fa
 
 
 # --------------------------------------------------------------------------- leg angle series
@@ -337,6 +366,12 @@ def slip_theta(ref, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
     for the accuracy study). ``wk`` is the scratch of ``new_workspace``; the leg angle is
     linearised (sin theta ~ theta), which is most of the error left at order 2.
     """
+    return slip_theta_from(ref, 0, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk)
+
+
+@njit(cache=True)
+def slip_theta_from(ref, j0, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
+    """``slip_theta`` from (th0 [rad], thd0 [rad/s]) at the start of segment j0 of ``ref``."""
     M = p[P_M_h]
     jj = (p[P_J_l] + p[P_m_l] * p[P_d_l] ** 2) / M
     b3m = p[P_b3] / M
@@ -350,7 +385,7 @@ def slip_theta(ref, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
     rc = wk[WK_ROT:WK_ROT + MAX_NODES]
     rs = wk[WK_ROT + MAX_NODES:WK_ROT + 2 * MAX_NODES]
     th, thd = th0, thd0
-    for j in range(nseg):
+    for j in range(j0, nseg):
         b = R_SEG0 + SEG_W * j
         t0 = ref[b]
         if t0 >= tau_end:
@@ -447,6 +482,12 @@ def slip_stance(ref, L_td, Ld_td, La_td, th_td, thd_td, L_a0, t_s, v_max, a_max,
     if tau > full:
         return np.nan, np.nan, np.nan, np.nan, np.nan, ts, STANCE_NO_ROOM
     th, thd = slip_theta(ref, th_td, thd_td, tau, order, t_sub, n_nodes, p, wk)
+    return _stance_end(ref, tau, th, thd, ts)
+
+
+@njit(cache=True)
+def _stance_end(ref, tau, th, thd, ts):
+    """``slip_stance``'s return from the take-off time and leg angle: adds Ld_TO and La_TO."""
     j = 0
     n = int(ref[R_NSEG])
     for i in range(1, n):
@@ -454,6 +495,66 @@ def slip_stance(ref, L_td, Ld_td, La_td, th_td, thd_td, L_a0, t_s, v_max, a_max,
             j = i
     _, Ld, _, _, _ = _seg_eval(ref, j, tau - ref[R_SEG0 + SEG_W * j])
     return tau, th, thd, Ld, ref_La(ref, tau), ts, STANCE_OK
+
+
+# A stance prefix: every thrust of one L_a0 starts from the same first move, so the grid
+# evaluates the stance up to that move's end once per L_a0 (``slip_prefix``) and each policy
+# from there (``slip_stance_prefixed``). Nothing is approximated: the prefix holds the very
+# numbers ``slip_stance`` would compute over those segments, so the results are the same bits.
+PF_NSEG = 0     # segments of the first move before its final hold (the thrust starts on that hold)
+PF_T = 1        # [s] start of that hold: the prefix's end
+PF_TH = 2       # [rad] theta at PF_T
+PF_THD = 3      # [rad/s] thetad at PF_T
+PF_TAU = 4      # [s] take-off within the prefix (NaN: none)
+PF_FA = 5       # [m] L - L0 at PF_T, where the take-off scan goes on
+PF_TEND1 = 6    # [s] end of the first move
+PF_FULL = 7     # [s] start of the first segment with no room (inf: none)
+PF_TAU_MAX = 8  # [s] take-off search limit the prefix was scanned for
+PF_REF = 9      # the first move's reference (reference.py layout)
+PF_LEN = PF_REF + R_LEN
+
+
+def new_prefix():
+    """Storage of one stance prefix (PF_* layout)."""
+    return np.zeros(PF_LEN)
+
+
+@njit(cache=True)
+def slip_prefix(pre, L_td, Ld_td, La_td, th_td, thd_td, L_a0, v_max, a_max, tau_max, order, t_sub,
+                n_nodes, p, wk):
+    """The stance prefix of L_a0 [m] from touch-down into ``pre`` (PF_* layout)."""
+    ref = pre[PF_REF:PF_REF + R_LEN]
+    t_end1, full = slip_profile_first(ref, L_td, Ld_td, La_td, L_a0, v_max, a_max, p)
+    n = int(ref[R_NSEG]) - 1
+    t_hold = ref[R_SEG0 + SEG_W * n]
+    tau, fa = _takeoff_scan(ref, 0, n, _takeoff_scan_start(ref, p[P_L0]), p[P_L0], tau_max)
+    # slip_theta's segments end where the next one starts as long as the take-off is later
+    th, thd = slip_theta_from(ref, 0, th_td, thd_td, t_hold, order, t_sub, n_nodes, p, wk)
+    pre[PF_NSEG], pre[PF_T], pre[PF_TH], pre[PF_THD] = n, t_hold, th, thd
+    pre[PF_TAU], pre[PF_FA], pre[PF_TEND1], pre[PF_FULL], pre[PF_TAU_MAX] = tau, fa, t_end1, full, tau_max
+
+
+@njit(cache=True)
+def slip_stance_prefixed(pre, ref, th_td, thd_td, L_a0, t_s, v_max, a_max, La_top, order, t_sub, n_nodes,
+                         p, wk):
+    """``slip_stance`` of (L_a0, t_s) from its prefix ``pre`` (``slip_prefix`` of the same touch-down,
+    L_a0 and tau_max): the same return values, bit for bit. ``ref`` is left holding the profile.
+    """
+    ref[:] = pre[PF_REF:PF_REF + R_LEN]
+    ts, full = slip_profile_thrust(ref, pre[PF_TEND1], pre[PF_FULL], L_a0, t_s, v_max, a_max, La_top)
+    n = int(pre[PF_NSEG])
+    tau = pre[PF_TAU]
+    if tau != tau:
+        tau, _ = _takeoff_scan(ref, n, int(ref[R_NSEG]), pre[PF_FA], p[P_L0], pre[PF_TAU_MAX])
+    if tau != tau:
+        return np.nan, np.nan, np.nan, np.nan, np.nan, ts, STANCE_NO_TAKEOFF
+    if tau > full:
+        return np.nan, np.nan, np.nan, np.nan, np.nan, ts, STANCE_NO_ROOM
+    if tau >= pre[PF_T]:
+        th, thd = slip_theta_from(ref, n, pre[PF_TH], pre[PF_THD], tau, order, t_sub, n_nodes, p, wk)
+    else:  # a take-off within the first move: the prefix's leg angle is past it
+        th, thd = slip_theta_from(ref, 0, th_td, thd_td, tau, order, t_sub, n_nodes, p, wk)
+    return _stance_end(ref, tau, th, thd, ts)
 
 
 # --------------------------------------------------------------------------- the template itself
