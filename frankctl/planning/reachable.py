@@ -35,7 +35,7 @@ from frankctl.params import (P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_ma
 from frankctl.planning.apex import LA_SPRING_MARGIN
 from frankctl.planning.reference import R_LEN
 from frankctl.planning.reference import move_duration
-from frankctl.planning.slip import (PF_LEN, SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK,
+from frankctl.planning.slip import (NO_REFCOUNT, PF_LEN, REFCOUNT, SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK,
                                     WK_USER, new_workspace, slip_prefix, slip_profile, slip_stance,
                                     slip_stance_prefixed, slip_takeoff)
 
@@ -52,7 +52,7 @@ TAKEOFF_PERIODS = 1.0      # take-off searched within one spring period 2*pi/w a
 NO_TAKEOFF_PERIODS = 0.75  # thrust window when the leg would not take off without one
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _servo_response(e0, ed0, t, alpha, w0sq):
     """e(t), e'(t) of e'' + 2*alpha*e' + w0sq*e = 0 from (e0, ed0); any damping ratio."""
     wd2 = w0sq - alpha * alpha
@@ -71,7 +71,7 @@ def _servo_response(e0, ed0, t, alpha, w0sq):
     return ex * (e0 * C + (ed0 + alpha * e0) * S), ex * (ed0 * C - (alpha * ed0 + w0sq * e0) * S)
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def flight_servo_constants(theta_cmd, cg, p):
     """(theta_eq [rad], alpha [1/s], w0^2 [1/s^2]) of the flight hip servo linearised about theta_cmd."""
     M, m_l, L0, d_l = p[P_M_h], p[P_m_l], p[P_L0], p[P_d_l]
@@ -84,7 +84,7 @@ def flight_servo_constants(theta_cmd, cg, p):
     return NK * cg[CG_HIP_KP] * theta_cmd / k_th, 0.5 * c_th / J_eff, k_th / J_eff
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def flight_backsolve(Xf, ground_y, theta_next, cg, p):
     """Closed-form flight from the take-off flight state Xf to the next foot strike.
 
@@ -131,7 +131,7 @@ def flight_backsolve(Xf, ground_y, theta_next, cg, p):
     return x_foot, t, y_apex, xd_apex, True
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def la0_bounds(La_td, cg, p):
     """Search range of L_a0 [m]: the main spring must still push at take-off, and the first move
     must end by the passive compression bottom (a quarter spring period), after which it is a thrust.
@@ -171,7 +171,7 @@ def policy_outcome(ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, 
     return _policy_flight(stance, wk, foot_x, foot_y, cg, p, row)
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def policy_outcome_prefixed(pre, ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
                             order, t_sub, n_nodes, row):
     """``policy_outcome`` with the stance from the prefix ``pre`` of L_a0 (``stance_prefix``):
@@ -191,7 +191,7 @@ def stance_prefix(pre, wk, Xs_td, L_a0, cg, p, order, t_sub, n_nodes):
                 TAKEOFF_PERIODS * 2.0 * math.pi / w, order, t_sub, n_nodes, p, wk)
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row):
     """(t_s [s], La_limit [m]) of the policy, written into a fresh ``row`` marked as no take-off."""
     t_s = t1 + (1.0 - abs(sigma)) * (t_pass - t1)
@@ -202,7 +202,7 @@ def _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row):
     return t_s, La_limit
 
 
-@njit(cache=True)
+@njit(**REFCOUNT)  # calls hybrid.takeoff_map
 def _policy_flight(stance, wk, foot_x, foot_y, cg, p, row):
     """The rest of a policy's row from its ``slip_stance`` result: take-off, eq. 6 and flight."""
     tau, th, thd, Ld, La, _, status = stance

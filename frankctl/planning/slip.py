@@ -46,6 +46,15 @@ MAX_NODES = 8
 
 STANCE_OK, STANCE_NO_TAKEOFF, STANCE_NO_ROOM = 0, 1, 2
 
+# The grid's per-policy functions compile without numba's reference counting: each array
+# argument of a call otherwise costs an atomic incref/decref pair, which measured about 12 % of
+# the grid's time (issue 15; benchmarks/bench_planner.py). They allocate nothing, and the
+# numbers are the same. A function compiled while such a caller compiles inherits the setting,
+# so those that call into other modules (reference.py, hybrid.py) keep it explicitly: code
+# outside planning/ is compiled as it would be otherwise, whichever caller compiles it first.
+NO_REFCOUNT = dict(cache=True, _nrt=False)
+REFCOUNT = dict(cache=True, _nrt=True)
+
 TO_SCAN_STEP = 0.01     # [s] take-off scan: rising through L0 and back within it is a graze
                         # of the stop with no lift, not a take-off worth planning
 LAM2_MIN = 1e-6         # [1/s^2] keeps the exp(+-lam*s) basis well conditioned
@@ -98,7 +107,7 @@ def slip_profile_first(ref, L_td, Ld_td, La_td, L_a0, v_max, a_max, p):
     return ref_add_move(ref, 0.0, L_a0 - La_td, v_max, a_max)
 
 
-@njit(cache=True)
+@njit(**REFCOUNT)  # calls reference.ref_add_move
 def slip_profile_thrust(ref, t_end1, full, L_a0, t_s, v_max, a_max, La_top):
     """The rest of ``slip_profile`` on a ``slip_profile_first`` reference: the thrust from t_s."""
     ts = max(t_s, t_end1)
@@ -109,7 +118,7 @@ def slip_profile_thrust(ref, t_end1, full, L_a0, t_s, v_max, a_max, La_top):
 
 # --------------------------------------------------------------------------- take-off
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _seg_end(ref, j, tau_max):
     n = int(ref[R_NSEG])
     t1 = ref[R_SEG0 + SEG_W * (j + 1)] if j + 1 < n else tau_max
@@ -129,7 +138,7 @@ def _takeoff_scan_start(ref, L0):
     return ref[R_SEG0 + 1] + ref[R_C] + ref[R_SEG0 + 4] - 2.0 * ref[R_SEG0 + 3] / (w * w) - L0
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _takeoff_scan(ref, j0, j1, fa, L0, tau_max):
     """``slip_takeoff``'s scan over segments j0..j1-1 from fa, L - L0 [m] at segment j0's start.
 
@@ -181,7 +190,7 @@ def _takeoff_scan(ref, j0, j1, fa, L0, tau_max):
 
 # --------------------------------------------------------------------------- leg angle series
 
-@njit(cache=True)
+@njit(**REFCOUNT)  # allocates its work array
 def _series(lam2, Dr, Di, U0, U0d, T, w, order):
     """(U(T), U'(T)) of U = u0 + ... + u_order with u_i'' - lam2*u_i = -h(s)*u_(i-1)*delta'.
 
@@ -273,7 +282,7 @@ def _series(lam2, Dr, Di, U0, U0d, T, w, order):
     return U.real, Ud.real
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _series_low(lam2, Dr, Di, U0, U0d, T, w, cwT, swT, order):
     """``_series`` for order <= 2 written out (docs/slip.md, "The closed forms"): the hot path.
 
@@ -349,7 +358,7 @@ def _series_low(lam2, Dr, Di, U0, U0d, T, w, cwT, swT, order):
     return U.real, Ud.real
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _coeffs(L, Ld, Ldd, jj, b3m, gW, qm):
     """(c0, c1) of y'' + c1*y' - c0*y = 0, y = L*theta: the linearised theta equation along L(t)."""
     den = L * (jj + L * L)
@@ -369,7 +378,7 @@ def slip_theta(ref, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
     return slip_theta_from(ref, 0, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk)
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def slip_theta_from(ref, j0, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
     """``slip_theta`` from (th0 [rad], thd0 [rad/s]) at the start of segment j0 of ``ref``."""
     M = p[P_M_h]
@@ -485,7 +494,7 @@ def slip_stance(ref, L_td, Ld_td, La_td, th_td, thd_td, L_a0, t_s, v_max, a_max,
     return _stance_end(ref, tau, th, thd, ts)
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _stance_end(ref, tau, th, thd, ts):
     """``slip_stance``'s return from the take-off time and leg angle: adds Ld_TO and La_TO."""
     j = 0
@@ -534,13 +543,14 @@ def slip_prefix(pre, L_td, Ld_td, La_td, th_td, thd_td, L_a0, v_max, a_max, tau_
     pre[PF_TAU], pre[PF_FA], pre[PF_TEND1], pre[PF_FULL], pre[PF_TAU_MAX] = tau, fa, t_end1, full, tau_max
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def slip_stance_prefixed(pre, ref, th_td, thd_td, L_a0, t_s, v_max, a_max, La_top, order, t_sub, n_nodes,
                          p, wk):
     """``slip_stance`` of (L_a0, t_s) from its prefix ``pre`` (``slip_prefix`` of the same touch-down,
     L_a0 and tau_max): the same return values, bit for bit. ``ref`` is left holding the profile.
     """
-    ref[:] = pre[PF_REF:PF_REF + R_LEN]
+    for i in range(R_LEN):  # a slice assignment needs the reference counting
+        ref[i] = pre[PF_REF + i]
     ts, full = slip_profile_thrust(ref, pre[PF_TEND1], pre[PF_FULL], L_a0, t_s, v_max, a_max, La_top)
     n = int(pre[PF_NSEG])
     tau = pre[PF_TAU]
