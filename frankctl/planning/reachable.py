@@ -35,9 +35,9 @@ from frankctl.params import (P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_ma
 from frankctl.planning.apex import LA_SPRING_MARGIN
 from frankctl.planning.reference import R_LEN
 from frankctl.planning.reference import move_duration
-from frankctl.planning.slip import (NO_REFCOUNT, PF_LEN, REFCOUNT, SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK,
-                                    WK_USER, new_workspace, slip_prefix, slip_profile, slip_stance,
-                                    slip_stance_prefixed, slip_takeoff)
+from frankctl.planning.slip import (HS_LEN, HS_TS, NO_REFCOUNT, PF_LEN, REFCOUNT, SLIP_NODES, SLIP_ORDER,
+                                    SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK, WK_USER, new_workspace, slip_prefix,
+                                    slip_profile, slip_stance, slip_stance_prefixed, slip_takeoff)
 
 # Row layout of a grid evaluation (SI units, radians).
 (RG_LA0, RG_SIGMA, RG_TS, RG_LA_LIMIT, RG_TAU_TO, RG_TH_TO, RG_THD_TO, RG_LD_TO, RG_XD_TO,
@@ -172,14 +172,15 @@ def policy_outcome(ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, 
 
 
 @njit(**NO_REFCOUNT)
-def policy_outcome_prefixed(pre, ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
+def policy_outcome_prefixed(pre, hold, ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
                             order, t_sub, n_nodes, row):
-    """``policy_outcome`` with the stance from the prefix ``pre`` of L_a0 (``stance_prefix``):
-    the same row, bit for bit, without repeating the first move.
+    """``policy_outcome`` with the stance from the prefix ``pre`` of L_a0 (``stance_prefix``) and
+    the held state ``hold`` (``slip.slip_stance_prefixed``): the same row, bit for bit, without
+    repeating the first move, nor the hold the policy of the opposite sigma shares.
     """
     t_s, La_limit = _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row)
-    stance = slip_stance_prefixed(pre, ref, Xs_td[0], Xs_td[3], L_a0, t_s, cg[CG_LA_SPEED], cg[CG_LA_ACCEL],
-                                  La_limit, order, t_sub, n_nodes, p, wk)
+    stance = slip_stance_prefixed(pre, ref, hold, Xs_td[0], Xs_td[3], L_a0, t_s, cg[CG_LA_SPEED],
+                                  cg[CG_LA_ACCEL], La_limit, order, t_sub, n_nodes, p, wk)
     return _policy_flight(stance, wk, foot_x, foot_y, cg, p, row)
 
 
@@ -240,16 +241,20 @@ def reachable_grid(Xs_td, foot_x, foot_y, La0_lo, La0_hi, n_La, n_sigma, cg, p,
     ref = np.zeros(R_LEN)
     wk = new_workspace()
     pre = np.zeros(PF_LEN)
+    holds = np.empty((n_sigma, HS_LEN))
     n_ok = 0
     for i in range(n_La):
         L_a0 = La0_lo + (La0_hi - La0_lo) * (i / (n_La - 1) if n_La > 1 else 0.5)
         t1, t_pass = thrust_window(ref, Xs_td, L_a0, cg, p)
-        # the first move is the same for every sigma of this L_a0: its stance once, here
+        # the first move is the same for every sigma of this L_a0: its stance once, here; and
+        # sigma, -sigma share the hold before their thrusts (when their t_s are the same bits)
         stance_prefix(pre, wk, Xs_td, L_a0, cg, p, order, t_sub, n_nodes)
+        holds[:, HS_TS] = np.nan
         for j in range(n_sigma):
             sigma = SIGMA_MIN + (SIGMA_MAX - SIGMA_MIN) * (j / (n_sigma - 1) if n_sigma > 1 else 0.5)
-            if policy_outcome_prefixed(pre, ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
-                                       order, t_sub, n_nodes, out[i * n_sigma + j]):
+            if policy_outcome_prefixed(pre, holds[min(j, n_sigma - 1 - j)], ref, wk, Xs_td, foot_x, foot_y,
+                                       L_a0, sigma, t1, t_pass, cg, p, order, t_sub, n_nodes,
+                                       out[i * n_sigma + j]):
                 n_ok += 1
     return n_ok
 

@@ -543,26 +543,54 @@ def slip_prefix(pre, L_td, Ld_td, La_td, th_td, thd_td, L_a0, v_max, a_max, tau_
     pre[PF_TAU], pre[PF_FA], pre[PF_TEND1], pre[PF_FULL], pre[PF_TAU_MAX] = tau, fa, t_end1, full, tau_max
 
 
+# The stance at the end of the first move's hold, where a thrust starting at t_s takes over: the
+# same for both thrust directions of one L_a0 and |sigma|, so the grid keeps it per sigma pair.
+HS_TS = 0       # [s] the thrust's start it holds for (NaN: nothing held)
+HS_TAU = 1      # [s] take-off by then (NaN: none)
+HS_FA = 2       # [m] L - L0 at HS_TS for the take-off scan
+HS_TH = 3       # [rad] theta at HS_TS
+HS_THD = 4      # [rad/s] thetad at HS_TS
+HS_LEN = 5
+
+
 @njit(**NO_REFCOUNT)
-def slip_stance_prefixed(pre, ref, th_td, thd_td, L_a0, t_s, v_max, a_max, La_top, order, t_sub, n_nodes,
-                         p, wk):
+def slip_stance_prefixed(pre, ref, hold, th_td, thd_td, L_a0, t_s, v_max, a_max, La_top, order, t_sub,
+                         n_nodes, p, wk):
     """``slip_stance`` of (L_a0, t_s) from its prefix ``pre`` (``slip_prefix`` of the same touch-down,
     L_a0 and tau_max): the same return values, bit for bit. ``ref`` is left holding the profile.
+
+    ``hold`` (HS_* layout) carries the stance at the thrust's start between calls with the same
+    ``pre``: used when it is for this t_s, else computed and left there. Set hold[HS_TS] to NaN
+    for a new prefix.
     """
     for i in range(R_LEN):  # a slice assignment needs the reference counting
         ref[i] = pre[PF_REF + i]
     ts, full = slip_profile_thrust(ref, pre[PF_TEND1], pre[PF_FULL], L_a0, t_s, v_max, a_max, La_top)
     n = int(pre[PF_NSEG])
-    tau = pre[PF_TAU]
+    nseg = int(ref[R_NSEG])
+    tau_max = pre[PF_TAU_MAX]
+    L0 = p[P_L0]
+    b1 = R_SEG0 + SEG_W * (n + 1)
+    if nseg > n + 1 and ref[b1] == ts:
+        # the thrust starts after a hold (segment n): the stance there may be held already
+        if hold[HS_TS] != ts:
+            tau_h, fa_h = pre[PF_TAU], pre[PF_FA]
+            if tau_h != tau_h:
+                tau_h, fa_h = _takeoff_scan(ref, n, n + 1, fa_h, L0, tau_max)
+            th_h, thd_h = slip_theta_from(ref, n, pre[PF_TH], pre[PF_THD], ts, order, t_sub, n_nodes, p, wk)
+            hold[HS_TS], hold[HS_TAU], hold[HS_FA], hold[HS_TH], hold[HS_THD] = ts, tau_h, fa_h, th_h, thd_h
+        j0, t0, tau, fa, th0, thd0 = n + 1, ts, hold[HS_TAU], hold[HS_FA], hold[HS_TH], hold[HS_THD]
+    else:
+        j0, t0, tau, fa, th0, thd0 = n, pre[PF_T], pre[PF_TAU], pre[PF_FA], pre[PF_TH], pre[PF_THD]
     if tau != tau:
-        tau, _ = _takeoff_scan(ref, n, int(ref[R_NSEG]), pre[PF_FA], p[P_L0], pre[PF_TAU_MAX])
+        tau, _ = _takeoff_scan(ref, j0, nseg, fa, L0, tau_max)
     if tau != tau:
         return np.nan, np.nan, np.nan, np.nan, np.nan, ts, STANCE_NO_TAKEOFF
     if tau > full:
         return np.nan, np.nan, np.nan, np.nan, np.nan, ts, STANCE_NO_ROOM
-    if tau >= pre[PF_T]:
-        th, thd = slip_theta_from(ref, n, pre[PF_TH], pre[PF_THD], tau, order, t_sub, n_nodes, p, wk)
-    else:  # a take-off within the first move: the prefix's leg angle is past it
+    if tau >= t0:
+        th, thd = slip_theta_from(ref, j0, th0, thd0, tau, order, t_sub, n_nodes, p, wk)
+    else:  # a take-off before the held state: from touch-down (slip_stance itself)
         th, thd = slip_theta_from(ref, 0, th_td, thd_td, tau, order, t_sub, n_nodes, p, wk)
     return _stance_end(ref, tau, th, thd, ts)
 
