@@ -79,6 +79,7 @@ ADAPT = "frankctl/control/adaptation.py"
 HOP = "frankctl/planning/hop.py"
 PLANNERS = "frankctl/experiments/planners.py"
 STEPLEN = "frankctl/planning/step_length.py"
+SLIP = "frankctl/planning/slip.py"
 SWEEPRUN = "frankctl/sweep/run.py"
 ROBUST = "tests/experiments/test_robustness.py"
 CONFIG = "frankctl/config.py"
@@ -227,6 +228,13 @@ MUTANTS: list[Mutant] = [
     M("step_plan_always_feasible", "a step-length plan that misses S_ref by more than S_TOL is called feasible",
       [(STEPLEN, "    feasible = miss <= S_TOL\n    return StepPlan(", "    feasible = True\n    return StepPlan(")],
       ["tests/planning/test_step_length.py", "tests/experiments/test_step_length.py"]),
+    M("grid_hold_for_other_thrust", "the grid reuses the stance held at one thrust start for another t_s",
+      [(SLIP, "        if hold[HS_TS] != ts:\n", "        if hold[HS_TS] != hold[HS_TS]:\n")],
+      ["tests/planning/test_slip.py", "tests/planning/test_reachable.py"]),
+    M("grid_prefix_past_takeoff", "a policy taking off before its held state starts its leg angle from it",
+      [(SLIP, "    if tau >= t0:\n        th, thd = slip_theta_from(ref, j0,",
+        "    if True:\n        th, thd = slip_theta_from(ref, j0,")],
+      ["tests/planning/test_slip.py", "tests/planning/test_reachable.py"]),
     M("sweep_batch_rows_shuffled", "a batch's rows are matched to the wrong points",
       [(SWEEPRUN, "for point, res in zip(points, rows):", "for point, res in zip(points, rows[::-1]):")],
       ["tests/sweep/test_run.py"]),

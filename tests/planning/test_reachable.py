@@ -12,10 +12,12 @@ from frankctl.planning.flight import STOP_APEX, STOP_TOUCHDOWN, predict_flight
 from frankctl.planning.reachable import (PT_NO_ROOM, PT_OK, RG_LA0, RG_LD_TO, RG_LEN, RG_OK, RG_S, RG_SIGMA, RG_T_FLIGHT,
                                          RG_TH_NEXT, RG_TH_TO, RG_THD_TO, RG_X_FOOT, RG_XD_APEX, RG_Y_APEX,
                                          SIGMA_MAX, SIGMA_MIN, _servo_response, evaluate_policy,
-                                         flight_servo_constants, integrate_flight, servo_saturates)
+                                         flight_servo_constants, integrate_flight, reachable_grid,
+                                         servo_saturates)
 from frankctl.planning.reference import new_ref
 from frankctl.planning.slip import SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, new_workspace
 from frankctl.planning.step_length import GRID_SHAPE
+from tests.planning.conftest import Scenario
 
 
 def _flight_from(row, fig7):
@@ -110,3 +112,20 @@ def test_every_point_of_the_500_point_grid_has_room(fig7):
     assert out.shape[0] == 500
     assert not np.any(out[:, RG_OK] == PT_NO_ROOM)
     assert (out[:, RG_OK] == PT_OK).sum() > 480
+
+
+@pytest.mark.parametrize("scenario,shape", [((0.62, 0.4, -3.0), GRID_SHAPE), ((0.70, 0.8, -8.0), (6, 8))])
+def test_grid_rows_are_each_policy_evaluated_alone(scenario, shape):
+    """The grid shares the first move's stance per L_a0 and the hold per sigma pair; every row must
+    still be, bit for bit, what evaluate_policy (slip_stance from scratch) gives for that policy."""
+    sc = Scenario(*scenario)
+    n_La, n_sig = shape
+    out = np.zeros((n_La * n_sig, RG_LEN))
+    reachable_grid(sc.Xs, sc.foot_x, 0.0, sc.lo, sc.hi, n_La, n_sig, sc.cg, sc.p, SLIP_ORDER, SLIP_T_SUB,
+                   SLIP_NODES, out)
+    ref, wk, row = new_ref(), new_workspace(), np.zeros(RG_LEN)
+    for r in out:
+        evaluate_policy(sc.Xs, sc.foot_x, 0.0, r[RG_LA0], r[RG_SIGMA], sc.cg, sc.p, SLIP_ORDER, SLIP_T_SUB,
+                        SLIP_NODES, ref, wk, row)
+        np.testing.assert_array_equal(r, row)
+    assert (out[:, RG_OK] == PT_OK).sum() > 0.9 * len(out)

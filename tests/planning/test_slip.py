@@ -14,8 +14,9 @@ from frankctl.params import P_J_l, P_L0, P_M_h, P_W_h, P_b3, P_c_main, P_d_l, P_
 from frankctl.planning.reachable import (RG_LA0, RG_LA_LIMIT, RG_LD_TO, RG_OK, RG_TAU_TO, RG_TH_TO, RG_THD_TO,
                                          RG_TS)
 from frankctl.planning.reference import MAX_SEG, R_NSEG, new_ref, ref_closed_form, ref_La, ref_push_segment
-from frankctl.planning.slip import (SLIP_NODES, SLIP_T_SUB, STANCE_OK, _coeffs, _series, _series_low,
-                                    integrate_template, new_workspace, slip_profile, slip_stance, template_rhs)
+from frankctl.planning.slip import (HS_LEN, HS_TS, SLIP_NODES, SLIP_T_SUB, STANCE_NO_TAKEOFF, STANCE_OK, _coeffs,
+                                    _series, _series_low, integrate_template, new_prefix, new_workspace,
+                                    slip_prefix, slip_profile, slip_stance, slip_stance_prefixed, template_rhs)
 from tests.planning.conftest import Scenario
 
 # measured on the Fig. 7 grid (426 points): 0.0005 / 0.0022 deg, 0.00006 / 0.0002 rad/s
@@ -180,3 +181,36 @@ def test_template_integration_takes_off_like_the_reference_closed_form(fig7):
     tau, _, _, Ld = integrate_template(ref, sc.Xs, sc.p)
     L, Ld_cf, _, _, _ = ref_closed_form(ref, tau)
     assert L == pytest.approx(sc.p[P_L0], abs=1e-10) and Ld == pytest.approx(Ld_cf, abs=1e-8)
+
+
+def test_stance_from_a_prefix_and_a_held_hold_is_slip_stance_bit_for_bit(fig7):
+    """The grid's shortcuts (the first move's stance once per L_a0, the hold before a thrust once per
+    sigma pair) are the very numbers of slip_stance, and a held state for another t_s is not used.
+
+    Covers a thrust from the end of the first move (no hold), take-offs before, at and after the
+    thrust's start, a drop and a raise, no first move at all, and no take-off by tau_max.
+    """
+    Xs, cg, p = fig7.Xs, fig7.cg, fig7.p
+    v, a = cg[CG_LA_SPEED], cg[CG_LA_ACCEL]
+    wk = new_workspace()
+    pre, hold = new_prefix(), np.full(HS_LEN, np.nan)
+    statuses = set()
+    for L_a0 in (Xs[2], 0.012, 0.03, 0.05):
+        for tau_max in (0.4, 0.08):
+            slip_prefix(pre, Xs[1], Xs[4], Xs[2], Xs[0], Xs[3], L_a0, v, a, tau_max, 2, SLIP_T_SUB, SLIP_NODES, p,
+                        wk)
+            hold[HS_TS] = np.nan
+            # each t_s twice, the drop after the raise: the second uses what the first held
+            for t_s in (0.0, 0.05, 0.12, 0.12, 0.18, 0.3, 0.05):
+                for La_top in (0.12, 0.0):
+                    ref_a, ref_b = new_ref(), new_ref()
+                    want = slip_stance(ref_a, Xs[1], Xs[4], Xs[2], Xs[0], Xs[3], L_a0, t_s, v, a, La_top, tau_max,
+                                       2, SLIP_T_SUB, SLIP_NODES, p, new_workspace())
+                    got = slip_stance_prefixed(pre, ref_b, hold, Xs[0], Xs[3], L_a0, t_s, v, a, La_top, 2,
+                                               SLIP_T_SUB, SLIP_NODES, p, wk)
+                    np.testing.assert_array_equal(np.array(got), np.array(want))
+                    np.testing.assert_array_equal(ref_b, ref_a)
+                    statuses.add(want[6])
+                    if want[6] == STANCE_OK:
+                        statuses.add("before t_s" if want[0] < t_s else "after t_s")
+    assert {STANCE_OK, STANCE_NO_TAKEOFF, "before t_s", "after t_s"} <= statuses
