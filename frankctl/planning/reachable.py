@@ -203,7 +203,12 @@ def _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row):
     return t_s, La_limit
 
 
-@njit(**REFCOUNT)  # calls hybrid.takeoff_map
+@njit(**REFCOUNT)  # calls into hybrid.py
+def _takeoff_map(Xs, foot_x, foot_y, p, Xf):
+    takeoff_map(Xs, foot_x, foot_y, p, Xf)
+
+
+@njit(**NO_REFCOUNT)
 def _policy_flight(stance, wk, foot_x, foot_y, cg, p, row):
     """The rest of a policy's row from its ``slip_stance`` result: take-off, eq. 6 and flight."""
     tau, th, thd, Ld, La, _, status = stance
@@ -215,7 +220,7 @@ def _policy_flight(stance, wk, foot_x, foot_y, cg, p, row):
     Xs_to = wk[WK_USER:WK_USER + 6]
     Xf = wk[WK_USER + 6:WK_USER + 14]
     Xs_to[0], Xs_to[1], Xs_to[2], Xs_to[3], Xs_to[4], Xs_to[5] = th, p[P_L0], La, thd, Ld, 0.0
-    takeoff_map(Xs_to, foot_x, foot_y, p, Xf)
+    _takeoff_map(Xs_to, foot_x, foot_y, p, Xf)
     row[RG_XD_TO] = Xf[4]
     th_next = theta_td_raibert(cg[CG_THETA0], cg[CG_K_RAIBERT], cg[CG_XDOT_R], Xf[4],
                                cg[CG_TH_MIN], cg[CG_TH_MAX])
@@ -246,16 +251,26 @@ def reachable_grid(Xs_td, foot_x, foot_y, La0_lo, La0_hi, n_La, n_sigma, cg, p,
     for i in range(n_La):
         L_a0 = La0_lo + (La0_hi - La0_lo) * (i / (n_La - 1) if n_La > 1 else 0.5)
         t1, t_pass = thrust_window(ref, Xs_td, L_a0, cg, p)
-        # the first move is the same for every sigma of this L_a0: its stance once, here; and
-        # sigma, -sigma share the hold before their thrusts (when their t_s are the same bits)
+        # the first move is the same for every sigma of this L_a0: its stance once, here
         stance_prefix(pre, wk, Xs_td, L_a0, cg, p, order, t_sub, n_nodes)
-        holds[:, HS_TS] = np.nan
-        for j in range(n_sigma):
-            sigma = SIGMA_MIN + (SIGMA_MAX - SIGMA_MIN) * (j / (n_sigma - 1) if n_sigma > 1 else 0.5)
-            if policy_outcome_prefixed(pre, holds[min(j, n_sigma - 1 - j)], ref, wk, Xs_td, foot_x, foot_y,
-                                       L_a0, sigma, t1, t_pass, cg, p, order, t_sub, n_nodes,
-                                       out[i * n_sigma + j]):
-                n_ok += 1
+        n_ok += _grid_row(pre, holds, ref, wk, Xs_td, foot_x, foot_y, L_a0, t1, t_pass, cg, p, order, t_sub,
+                          n_nodes, n_sigma, out, i * n_sigma)
+    return n_ok
+
+
+@njit(**NO_REFCOUNT)
+def _grid_row(pre, holds, ref, wk, Xs_td, foot_x, foot_y, L_a0, t1, t_pass, cg, p, order, t_sub, n_nodes,
+              n_sigma, out, k0):
+    """The sigma row of L_a0 into out[k0:k0 + n_sigma] from its prefix; returns the valid points."""
+    n_ok = 0
+    for j in range(n_sigma):
+        # sigma and -sigma share the hold before their thrusts (when their t_s are the same bits)
+        holds[j, HS_TS] = np.nan
+    for j in range(n_sigma):
+        sigma = SIGMA_MIN + (SIGMA_MAX - SIGMA_MIN) * (j / (n_sigma - 1) if n_sigma > 1 else 0.5)
+        if policy_outcome_prefixed(pre, holds[min(j, n_sigma - 1 - j)], ref, wk, Xs_td, foot_x, foot_y,
+                                   L_a0, sigma, t1, t_pass, cg, p, order, t_sub, n_nodes, out[k0 + j]):
+            n_ok += 1
     return n_ok
 
 
