@@ -54,6 +54,9 @@ STANCE_OK, STANCE_NO_TAKEOFF, STANCE_NO_ROOM = 0, 1, 2
 # outside planning/ is compiled as it would be otherwise, whichever caller compiles it first.
 NO_REFCOUNT = dict(cache=True, _nrt=False)
 REFCOUNT = dict(cache=True, _nrt=True)
+# The first segment as an int64, not the literal 0: numba would compile a second copy of the
+# functions that start from a segment index for the literal.
+J_TD = np.int64(0)
 
 TO_SCAN_STEP = 0.01     # [s] take-off scan: rising through L0 and back within it is a graze
                         # of the stop with no lift, not a take-off worth planning
@@ -128,7 +131,7 @@ def _seg_end(ref, j, tau_max):
 @njit(cache=True)
 def slip_takeoff(ref, L0, tau_max):
     """First time [s] after touch-down the closed-form L rises through L0; NaN if none by tau_max."""
-    return _takeoff_scan(ref, 0, int(ref[R_NSEG]), _takeoff_scan_start(ref, L0), L0, tau_max)[0]
+    return _takeoff_scan(ref, J_TD, int(ref[R_NSEG]), _takeoff_scan_start(ref, L0), L0, tau_max)[0]
 
 
 @njit(cache=True)
@@ -375,7 +378,7 @@ def slip_theta(ref, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
     for the accuracy study). ``wk`` is the scratch of ``new_workspace``; the leg angle is
     linearised (sin theta ~ theta), which is most of the error left at order 2.
     """
-    return slip_theta_from(ref, 0, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk)
+    return slip_theta_from(ref, J_TD, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk)
 
 
 @njit(**NO_REFCOUNT)
@@ -536,9 +539,9 @@ def slip_prefix(pre, L_td, Ld_td, La_td, th_td, thd_td, L_a0, v_max, a_max, tau_
     t_end1, full = slip_profile_first(ref, L_td, Ld_td, La_td, L_a0, v_max, a_max, p)
     n = int(ref[R_NSEG]) - 1
     t_hold = ref[R_SEG0 + SEG_W * n]
-    tau, fa = _takeoff_scan(ref, 0, n, _takeoff_scan_start(ref, p[P_L0]), p[P_L0], tau_max)
+    tau, fa = _takeoff_scan(ref, J_TD, n, _takeoff_scan_start(ref, p[P_L0]), p[P_L0], tau_max)
     # slip_theta's segments end where the next one starts as long as the take-off is later
-    th, thd = slip_theta_from(ref, 0, th_td, thd_td, t_hold, order, t_sub, n_nodes, p, wk)
+    th, thd = slip_theta_from(ref, J_TD, th_td, thd_td, t_hold, order, t_sub, n_nodes, p, wk)
     pre[PF_NSEG], pre[PF_T], pre[PF_TH], pre[PF_THD] = n, t_hold, th, thd
     pre[PF_TAU], pre[PF_FA], pre[PF_TEND1], pre[PF_FULL], pre[PF_TAU_MAX] = tau, fa, t_end1, full, tau_max
 
@@ -591,7 +594,7 @@ def slip_stance_prefixed(pre, ref, hold, th_td, thd_td, L_a0, t_s, v_max, a_max,
     if tau >= t0:
         th, thd = slip_theta_from(ref, j0, th0, thd0, tau, order, t_sub, n_nodes, p, wk)
     else:  # a take-off before the held state: from touch-down (slip_stance itself)
-        th, thd = slip_theta_from(ref, 0, th_td, thd_td, tau, order, t_sub, n_nodes, p, wk)
+        th, thd = slip_theta_from(ref, J_TD, th_td, thd_td, tau, order, t_sub, n_nodes, p, wk)
     return _stance_end(ref, tau, th, thd, ts)
 
 
