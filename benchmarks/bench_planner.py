@@ -1,11 +1,13 @@
 """Planner speed (apex plan, paper Sec. IV; step-length plan, Sec. V) and the closed form's accuracy.
 
-    python benchmarks/bench_planner.py [--repeat 50] [--ivp-rtol 1e-8] [--accuracy]
+    python benchmarks/bench_planner.py [--repeat 50] [--rounds 3] [--ivp-rtol 1e-8] [--accuracy]
                                        [--baseline 6be09a3 | --no-baseline]
 
 First the targets of issue 15, this tree beside the previous code path (frankctl at
---baseline, from its own git archive in a fresh interpreter, timed by the same snippet right
-after this tree's): the apex plan (plan_apex from the predicted touch-down, model_exact
+--baseline, from its own git archive in a fresh interpreter, timed by the same snippet; the two
+trees take turns for --rounds rounds and each figure is the median over the rounds of the
+round's median, so a burst of load from other work on a shared machine moves one round, not
+the table): the apex plan (plan_apex from the predicted touch-down, model_exact
 energy, cold and warm-started), one candidate of the model touch-down law (flight prediction +
 apex plan + apex speed), the 500-point grid, and the whole step-length plan; and the
 step-length plan's Python path (scipy's Nelder-Mead) beside its compiled path in this process.
@@ -200,12 +202,20 @@ LABELS = {"apex_cold": "apex plan (model_exact), no warm start", "apex_warm": "a
           "plan": "whole step-length plan (grid + refine + ref)"}
 
 
-def targets_table(repeat: int, baseline: str | None) -> None:
+def targets_table(repeat: int, baseline: str | None, rounds: int) -> None:
     code = TARGETS % dict(repeat=repeat)
     root = Path(__file__).resolve().parents[1]
-    print("issue 15 targets: median [ms] of %d runs, warm" % repeat, flush=True)
-    old = _baseline.run(_baseline.export(baseline), code) if baseline else {}
-    new = _baseline.run(root, code)
+    print(f"issue 15 targets: median [ms] of {repeat} runs, warm; median of {rounds} rounds, the trees taking "
+          "turns", flush=True)
+    old_tree = _baseline.export(baseline) if baseline else None
+    olds, news = [], []
+    for i in range(rounds):
+        print(f"  round {i + 1}/{rounds}", flush=True)
+        if old_tree is not None:
+            olds.append(_baseline.run(old_tree, code))
+        news.append(_baseline.run(root, code))
+    old = {k: float(np.median([o[k] for o in olds])) for k in olds[0]} if olds else {}
+    new = {k: float(np.median([n[k] for n in news])) for k in news[0]}
     print(f"| plan | previous code path ({baseline}) | this tree | speed-up | target |")
     print("|---|---|---|---|---|")
     for k, label in LABELS.items():
@@ -218,12 +228,15 @@ def targets_table(repeat: int, baseline: str | None) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=50)
+    ap.add_argument("--rounds", type=int, default=3, help="turns of the two trees in the targets table")
     ap.add_argument("--baseline", default=_baseline.BEFORE, help="git revision of the previous code path")
     ap.add_argument("--no-baseline", action="store_true", help="skip the previous code path")
     ap.add_argument("--ivp-rtol", type=float, default=1e-8)
     ap.add_argument("--accuracy", action="store_true", help="also print the accuracy tables (about a minute)")
     a = ap.parse_args()
-    targets_table(a.repeat, None if a.no_baseline else a.baseline)
+    if a.repeat < 1 or a.rounds < 1:
+        ap.error(f"--repeat {a.repeat} and --rounds {a.rounds} must be at least 1")
+    targets_table(a.repeat, None if a.no_baseline else a.baseline, a.rounds)
     print()
     n_La, n_sig = GRID_SHAPE
 
