@@ -35,8 +35,9 @@ from frankctl.params import (P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_ma
 from frankctl.planning.apex import LA_SPRING_MARGIN
 from frankctl.planning.reference import R_LEN
 from frankctl.planning.reference import move_duration
-from frankctl.planning.slip import (SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK,
-                                    WK_USER, new_workspace, slip_profile, slip_stance, slip_takeoff)
+from frankctl.planning.slip import (HS_LEN, HS_TS, NO_REFCOUNT, PF_LEN, REFCOUNT, SLIP_NODES, SLIP_ORDER,
+                                    SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK, WK_USER, new_workspace, slip_prefix,
+                                    slip_profile, slip_stance, slip_stance_prefixed, slip_takeoff)
 
 # Row layout of a grid evaluation (SI units, radians).
 (RG_LA0, RG_SIGMA, RG_TS, RG_LA_LIMIT, RG_TAU_TO, RG_TH_TO, RG_THD_TO, RG_LD_TO, RG_XD_TO,
@@ -51,7 +52,7 @@ TAKEOFF_PERIODS = 1.0      # take-off searched within one spring period 2*pi/w a
 NO_TAKEOFF_PERIODS = 0.75  # thrust window when the leg would not take off without one
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _servo_response(e0, ed0, t, alpha, w0sq):
     """e(t), e'(t) of e'' + 2*alpha*e' + w0sq*e = 0 from (e0, ed0); any damping ratio."""
     wd2 = w0sq - alpha * alpha
@@ -70,7 +71,7 @@ def _servo_response(e0, ed0, t, alpha, w0sq):
     return ex * (e0 * C + (ed0 + alpha * e0) * S), ex * (ed0 * C - (alpha * ed0 + w0sq * e0) * S)
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def flight_servo_constants(theta_cmd, cg, p):
     """(theta_eq [rad], alpha [1/s], w0^2 [1/s^2]) of the flight hip servo linearised about theta_cmd."""
     M, m_l, L0, d_l = p[P_M_h], p[P_m_l], p[P_L0], p[P_d_l]
@@ -83,7 +84,7 @@ def flight_servo_constants(theta_cmd, cg, p):
     return NK * cg[CG_HIP_KP] * theta_cmd / k_th, 0.5 * c_th / J_eff, k_th / J_eff
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def flight_backsolve(Xf, ground_y, theta_next, cg, p):
     """Closed-form flight from the take-off flight state Xf to the next foot strike.
 
@@ -130,7 +131,7 @@ def flight_backsolve(Xf, ground_y, theta_next, cg, p):
     return x_foot, t, y_apex, xd_apex, True
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def la0_bounds(La_td, cg, p):
     """Search range of L_a0 [m]: the main spring must still push at take-off, and the first move
     must end by the passive compression bottom (a quarter spring period), after which it is a thrust.
@@ -164,15 +165,53 @@ def policy_outcome(ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, 
     """
     v, a = cg[CG_LA_SPEED], cg[CG_LA_ACCEL]
     w = math.sqrt(p[P_k] / p[P_M_h])
+    t_s, La_limit = _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row)
+    stance = slip_stance(ref, Xs_td[1], Xs_td[4], Xs_td[2], Xs_td[0], Xs_td[3], L_a0, t_s, v, a, La_limit,
+                         TAKEOFF_PERIODS * 2.0 * math.pi / w, order, t_sub, n_nodes, p, wk)
+    return _policy_flight(stance, wk, foot_x, foot_y, cg, p, row)
+
+
+@njit(**NO_REFCOUNT)
+def policy_outcome_prefixed(pre, hold, ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
+                            order, t_sub, n_nodes, row):
+    """``policy_outcome`` with the stance from the prefix ``pre`` of L_a0 (``stance_prefix``) and
+    the held state ``hold`` (``slip.slip_stance_prefixed``): the same row, bit for bit, without
+    repeating the first move, nor the hold the policy of the opposite sigma shares.
+    """
+    t_s, La_limit = _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row)
+    stance = slip_stance_prefixed(pre, ref, hold, Xs_td[0], Xs_td[3], L_a0, t_s, cg[CG_LA_SPEED],
+                                  cg[CG_LA_ACCEL], La_limit, order, t_sub, n_nodes, p, wk)
+    return _policy_flight(stance, wk, foot_x, foot_y, cg, p, row)
+
+
+@njit(cache=True)
+def stance_prefix(pre, wk, Xs_td, L_a0, cg, p, order, t_sub, n_nodes):
+    """The stance prefix (slip.py, PF_* layout) shared by every sigma of L_a0 [m] into ``pre``."""
+    w = math.sqrt(p[P_k] / p[P_M_h])
+    slip_prefix(pre, Xs_td[1], Xs_td[4], Xs_td[2], Xs_td[0], Xs_td[3], L_a0, cg[CG_LA_SPEED], cg[CG_LA_ACCEL],
+                TAKEOFF_PERIODS * 2.0 * math.pi / w, order, t_sub, n_nodes, p, wk)
+
+
+@njit(**NO_REFCOUNT)
+def _policy_start(Xs_td, L_a0, sigma, t1, t_pass, cg, p, row):
+    """(t_s [s], La_limit [m]) of the policy, written into a fresh ``row`` marked as no take-off."""
     t_s = t1 + (1.0 - abs(sigma)) * (t_pass - t1)
     La_limit = cg[CG_LA_MAX] if sigma >= 0.0 else la0_bounds(Xs_td[2], cg, p)[0]
     row[:] = np.nan
     row[RG_LA0], row[RG_SIGMA], row[RG_TS], row[RG_LA_LIMIT] = L_a0, sigma, t_s, La_limit
     row[RG_OK] = PT_NO_TAKEOFF
-    tau, th, thd, Ld, La, _, status = slip_stance(ref, Xs_td[1], Xs_td[4], Xs_td[2], Xs_td[0], Xs_td[3],
-                                              L_a0, t_s, v, a, La_limit,
-                                              TAKEOFF_PERIODS * 2.0 * math.pi / w,
-                                              order, t_sub, n_nodes, p, wk)
+    return t_s, La_limit
+
+
+@njit(**REFCOUNT)  # calls into hybrid.py
+def _takeoff_map(Xs, foot_x, foot_y, p, Xf):
+    takeoff_map(Xs, foot_x, foot_y, p, Xf)
+
+
+@njit(**NO_REFCOUNT)
+def _policy_flight(stance, wk, foot_x, foot_y, cg, p, row):
+    """The rest of a policy's row from its ``slip_stance`` result: take-off, eq. 6 and flight."""
+    tau, th, thd, Ld, La, _, status = stance
     if status != STANCE_OK:
         # a profile that needs more segments than the reference holds is outside the family
         row[RG_OK] = PT_NO_ROOM if status == STANCE_NO_ROOM else PT_NO_TAKEOFF
@@ -181,7 +220,7 @@ def policy_outcome(ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, 
     Xs_to = wk[WK_USER:WK_USER + 6]
     Xf = wk[WK_USER + 6:WK_USER + 14]
     Xs_to[0], Xs_to[1], Xs_to[2], Xs_to[3], Xs_to[4], Xs_to[5] = th, p[P_L0], La, thd, Ld, 0.0
-    takeoff_map(Xs_to, foot_x, foot_y, p, Xf)
+    _takeoff_map(Xs_to, foot_x, foot_y, p, Xf)
     row[RG_XD_TO] = Xf[4]
     th_next = theta_td_raibert(cg[CG_THETA0], cg[CG_K_RAIBERT], cg[CG_XDOT_R], Xf[4],
                                cg[CG_TH_MIN], cg[CG_TH_MAX])
@@ -206,15 +245,32 @@ def reachable_grid(Xs_td, foot_x, foot_y, La0_lo, La0_hi, n_La, n_sigma, cg, p,
     """
     ref = np.zeros(R_LEN)
     wk = new_workspace()
+    pre = np.zeros(PF_LEN)
+    holds = np.empty((n_sigma, HS_LEN))
     n_ok = 0
     for i in range(n_La):
         L_a0 = La0_lo + (La0_hi - La0_lo) * (i / (n_La - 1) if n_La > 1 else 0.5)
         t1, t_pass = thrust_window(ref, Xs_td, L_a0, cg, p)
-        for j in range(n_sigma):
-            sigma = SIGMA_MIN + (SIGMA_MAX - SIGMA_MIN) * (j / (n_sigma - 1) if n_sigma > 1 else 0.5)
-            if policy_outcome(ref, wk, Xs_td, foot_x, foot_y, L_a0, sigma, t1, t_pass, cg, p,
-                              order, t_sub, n_nodes, out[i * n_sigma + j]):
-                n_ok += 1
+        # the first move is the same for every sigma of this L_a0: its stance once, here
+        stance_prefix(pre, wk, Xs_td, L_a0, cg, p, order, t_sub, n_nodes)
+        n_ok += _grid_row(pre, holds, ref, wk, Xs_td, foot_x, foot_y, L_a0, t1, t_pass, cg, p, order, t_sub,
+                          n_nodes, n_sigma, out, i * n_sigma)
+    return n_ok
+
+
+@njit(**NO_REFCOUNT)
+def _grid_row(pre, holds, ref, wk, Xs_td, foot_x, foot_y, L_a0, t1, t_pass, cg, p, order, t_sub, n_nodes,
+              n_sigma, out, k0):
+    """The sigma row of L_a0 into out[k0:k0 + n_sigma] from its prefix; returns the valid points."""
+    n_ok = 0
+    for j in range(n_sigma):
+        # sigma and -sigma share the hold before their thrusts (when their t_s are the same bits)
+        holds[j, HS_TS] = np.nan
+    for j in range(n_sigma):
+        sigma = SIGMA_MIN + (SIGMA_MAX - SIGMA_MIN) * (j / (n_sigma - 1) if n_sigma > 1 else 0.5)
+        if policy_outcome_prefixed(pre, holds[min(j, n_sigma - 1 - j)], ref, wk, Xs_td, foot_x, foot_y,
+                                   L_a0, sigma, t1, t_pass, cg, p, order, t_sub, n_nodes, out[k0 + j]):
+            n_ok += 1
     return n_ok
 
 

@@ -32,7 +32,7 @@ from numba import njit
 
 from frankctl.model import _equations as eq
 from frankctl.params import (P_J_l, P_L0, P_M_h, P_W_h, P_b3, P_c_main, P_d_l, P_g, P_k, P_m_l)
-from frankctl.planning.reference import (MAX_SEG, R_C, R_NSEG, R_OMEGA, R_SEG0, SEG_W, _seg_eval,
+from frankctl.planning.reference import (MAX_SEG, R_C, R_LEN, R_NSEG, R_OMEGA, R_SEG0, SEG_W, _seg_eval,
                                          _set_segment, move_duration, ref_add_move, ref_init, ref_La)
 
 # Chosen by measurement (docs/slip.md, "Choosing the order"): order 2 is where the take-off
@@ -45,6 +45,18 @@ MAX_ORDER = 6
 MAX_NODES = 8
 
 STANCE_OK, STANCE_NO_TAKEOFF, STANCE_NO_ROOM = 0, 1, 2
+
+# The grid's per-policy functions compile without numba's reference counting: each array
+# argument of a call otherwise costs an atomic incref/decref pair, which measured about 12 % of
+# the grid's time (issue 15; benchmarks/bench_planner.py). They allocate nothing, and the
+# numbers are the same. A function compiled while such a caller compiles inherits the setting,
+# so those that call into other modules (reference.py, hybrid.py) keep it explicitly: code
+# outside planning/ is compiled as it would be otherwise, whichever caller compiles it first.
+NO_REFCOUNT = dict(cache=True, _nrt=False)
+REFCOUNT = dict(cache=True, _nrt=True)
+# The first segment as an int64, not the literal 0: numba would compile a second copy of the
+# functions that start from a segment index for the literal.
+J_TD = np.int64(0)
 
 TO_SCAN_STEP = 0.01     # [s] take-off scan: rising through L0 and back within it is a graze
                         # of the stop with no lift, not a take-off worth planning
@@ -82,10 +94,25 @@ def slip_profile(ref, L_td, Ld_td, La_td, L_a0, t_s, v_max, a_max, La_top, p):
     reference had no room for, inf if none): a stance taking off after that time is not in the
     family this reference can hold.
     """
+    t_end1, full = slip_profile_first(ref, L_td, Ld_td, La_td, L_a0, v_max, a_max, p)
+    return slip_profile_thrust(ref, t_end1, full, L_a0, t_s, v_max, a_max, La_top)
+
+
+@njit(cache=True)
+def slip_profile_first(ref, L_td, Ld_td, La_td, L_a0, v_max, a_max, p):
+    """``slip_profile`` up to the end of the first move (to L_a0, then hold).
+
+    Returns (t_end1 [s], start time [s] of the first segment that did not fit, inf if none).
+    """
     ref_init(ref, p)
     _set_segment(ref, 0, 0.0, L_td, Ld_td, La_td, 0.0, 0.0)
     ref[R_NSEG] = 1
-    t_end1, full = ref_add_move(ref, 0.0, L_a0 - La_td, v_max, a_max)
+    return ref_add_move(ref, 0.0, L_a0 - La_td, v_max, a_max)
+
+
+@njit(**REFCOUNT)  # calls reference.ref_add_move
+def slip_profile_thrust(ref, t_end1, full, L_a0, t_s, v_max, a_max, La_top):
+    """The rest of ``slip_profile`` on a ``slip_profile_first`` reference: the thrust from t_s."""
     ts = max(t_s, t_end1)
     if full == np.inf and La_top != L_a0:
         _, full = ref_add_move(ref, ts, La_top - L_a0, v_max, a_max)
@@ -94,7 +121,7 @@ def slip_profile(ref, L_td, Ld_td, La_td, L_a0, t_s, v_max, a_max, La_top, p):
 
 # --------------------------------------------------------------------------- take-off
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _seg_end(ref, j, tau_max):
     n = int(ref[R_NSEG])
     t1 = ref[R_SEG0 + SEG_W * (j + 1)] if j + 1 < n else tau_max
@@ -104,11 +131,25 @@ def _seg_end(ref, j, tau_max):
 @njit(cache=True)
 def slip_takeoff(ref, L0, tau_max):
     """First time [s] after touch-down the closed-form L rises through L0; NaN if none by tau_max."""
-    n = int(ref[R_NSEG])
+    return _takeoff_scan(ref, J_TD, int(ref[R_NSEG]), _takeoff_scan_start(ref, L0), L0, tau_max)[0]
+
+
+@njit(cache=True)
+def _takeoff_scan_start(ref, L0):
+    """L - L0 [m] at touch-down, where the take-off scan starts."""
+    w = ref[R_OMEGA]
+    return ref[R_SEG0 + 1] + ref[R_C] + ref[R_SEG0 + 4] - 2.0 * ref[R_SEG0 + 3] / (w * w) - L0
+
+
+@njit(**NO_REFCOUNT)
+def _takeoff_scan(ref, j0, j1, fa, L0, tau_max):
+    """``slip_takeoff``'s scan over segments j0..j1-1 from fa, L - L0 [m] at segment j0's start.
+
+    Returns (take-off time [s] or NaN if none in these segments, L - L0 [m] where the scan ended).
+    """
     w = ref[R_OMEGA]
     C = ref[R_C]
-    fa = ref[R_SEG0 + 1] + C + ref[R_SEG0 + 4] - 2.0 * ref[R_SEG0 + 3] / (w * w) - L0
-    for j in range(n):
+    for j in range(j0, j1):
         b = R_SEG0 + SEG_W * j
         t0 = ref[b]
         t1 = _seg_end(ref, j, tau_max)
@@ -145,14 +186,14 @@ def slip_takeoff(ref, L0, tau_max):
                         x = xn
                         break
                     x = xn
-                return t0 + x
+                return t0 + x, fa
             sa, fa = sb, fb
-    return np.nan
+    return np.nan, fa
 
 
 # --------------------------------------------------------------------------- leg angle series
 
-@njit(cache=True)
+@njit(**REFCOUNT)  # allocates its work array
 def _series(lam2, Dr, Di, U0, U0d, T, w, order):
     """(U(T), U'(T)) of U = u0 + ... + u_order with u_i'' - lam2*u_i = -h(s)*u_(i-1)*delta'.
 
@@ -244,7 +285,7 @@ def _series(lam2, Dr, Di, U0, U0d, T, w, order):
     return U.real, Ud.real
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _series_low(lam2, Dr, Di, U0, U0d, T, w, cwT, swT, order):
     """``_series`` for order <= 2 written out (docs/slip.md, "The closed forms"): the hot path.
 
@@ -320,7 +361,7 @@ def _series_low(lam2, Dr, Di, U0, U0d, T, w, cwT, swT, order):
     return U.real, Ud.real
 
 
-@njit(cache=True)
+@njit(**NO_REFCOUNT)
 def _coeffs(L, Ld, Ldd, jj, b3m, gW, qm):
     """(c0, c1) of y'' + c1*y' - c0*y = 0, y = L*theta: the linearised theta equation along L(t)."""
     den = L * (jj + L * L)
@@ -337,6 +378,12 @@ def slip_theta(ref, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
     for the accuracy study). ``wk`` is the scratch of ``new_workspace``; the leg angle is
     linearised (sin theta ~ theta), which is most of the error left at order 2.
     """
+    return slip_theta_from(ref, J_TD, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk)
+
+
+@njit(**NO_REFCOUNT)
+def slip_theta_from(ref, j0, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
+    """``slip_theta`` from (th0 [rad], thd0 [rad/s]) at the start of segment j0 of ``ref``."""
     M = p[P_M_h]
     jj = (p[P_J_l] + p[P_m_l] * p[P_d_l] ** 2) / M
     b3m = p[P_b3] / M
@@ -350,7 +397,7 @@ def slip_theta(ref, th0, thd0, tau_end, order, t_sub, n_nodes, p, wk):
     rc = wk[WK_ROT:WK_ROT + MAX_NODES]
     rs = wk[WK_ROT + MAX_NODES:WK_ROT + 2 * MAX_NODES]
     th, thd = th0, thd0
-    for j in range(nseg):
+    for j in range(j0, nseg):
         b = R_SEG0 + SEG_W * j
         t0 = ref[b]
         if t0 >= tau_end:
@@ -447,6 +494,12 @@ def slip_stance(ref, L_td, Ld_td, La_td, th_td, thd_td, L_a0, t_s, v_max, a_max,
     if tau > full:
         return np.nan, np.nan, np.nan, np.nan, np.nan, ts, STANCE_NO_ROOM
     th, thd = slip_theta(ref, th_td, thd_td, tau, order, t_sub, n_nodes, p, wk)
+    return _stance_end(ref, tau, th, thd, ts)
+
+
+@njit(**NO_REFCOUNT)
+def _stance_end(ref, tau, th, thd, ts):
+    """``slip_stance``'s return from the take-off time and leg angle: adds Ld_TO and La_TO."""
     j = 0
     n = int(ref[R_NSEG])
     for i in range(1, n):
@@ -454,6 +507,95 @@ def slip_stance(ref, L_td, Ld_td, La_td, th_td, thd_td, L_a0, t_s, v_max, a_max,
             j = i
     _, Ld, _, _, _ = _seg_eval(ref, j, tau - ref[R_SEG0 + SEG_W * j])
     return tau, th, thd, Ld, ref_La(ref, tau), ts, STANCE_OK
+
+
+# A stance prefix: every thrust of one L_a0 starts from the same first move, so the grid
+# evaluates the stance up to that move's end once per L_a0 (``slip_prefix``) and each policy
+# from there (``slip_stance_prefixed``). Nothing is approximated: the prefix holds the very
+# numbers ``slip_stance`` would compute over those segments, so the results are the same bits.
+PF_NSEG = 0     # segments of the first move before its final hold (the thrust starts on that hold)
+PF_T = 1        # [s] start of that hold: the prefix's end
+PF_TH = 2       # [rad] theta at PF_T
+PF_THD = 3      # [rad/s] thetad at PF_T
+PF_TAU = 4      # [s] take-off within the prefix (NaN: none)
+PF_FA = 5       # [m] L - L0 at PF_T, where the take-off scan goes on
+PF_TEND1 = 6    # [s] end of the first move
+PF_FULL = 7     # [s] start of the first segment with no room (inf: none)
+PF_TAU_MAX = 8  # [s] take-off search limit the prefix was scanned for
+PF_REF = 9      # the first move's reference (reference.py layout)
+PF_LEN = PF_REF + R_LEN
+
+
+def new_prefix():
+    """Storage of one stance prefix (PF_* layout)."""
+    return np.zeros(PF_LEN)
+
+
+@njit(cache=True)
+def slip_prefix(pre, L_td, Ld_td, La_td, th_td, thd_td, L_a0, v_max, a_max, tau_max, order, t_sub,
+                n_nodes, p, wk):
+    """The stance prefix of L_a0 [m] from touch-down into ``pre`` (PF_* layout)."""
+    ref = pre[PF_REF:PF_REF + R_LEN]
+    t_end1, full = slip_profile_first(ref, L_td, Ld_td, La_td, L_a0, v_max, a_max, p)
+    n = int(ref[R_NSEG]) - 1
+    t_hold = ref[R_SEG0 + SEG_W * n]
+    tau, fa = _takeoff_scan(ref, J_TD, n, _takeoff_scan_start(ref, p[P_L0]), p[P_L0], tau_max)
+    # slip_theta's segments end where the next one starts as long as the take-off is later
+    th, thd = slip_theta_from(ref, J_TD, th_td, thd_td, t_hold, order, t_sub, n_nodes, p, wk)
+    pre[PF_NSEG], pre[PF_T], pre[PF_TH], pre[PF_THD] = n, t_hold, th, thd
+    pre[PF_TAU], pre[PF_FA], pre[PF_TEND1], pre[PF_FULL], pre[PF_TAU_MAX] = tau, fa, t_end1, full, tau_max
+
+
+# The stance at the end of the first move's hold, where a thrust starting at t_s takes over: the
+# same for both thrust directions of one L_a0 and |sigma|, so the grid keeps it per sigma pair.
+HS_TS = 0       # [s] the thrust's start it holds for (NaN: nothing held)
+HS_TAU = 1      # [s] take-off by then (NaN: none)
+HS_FA = 2       # [m] L - L0 at HS_TS for the take-off scan
+HS_TH = 3       # [rad] theta at HS_TS
+HS_THD = 4      # [rad/s] thetad at HS_TS
+HS_LEN = 5
+
+
+@njit(**NO_REFCOUNT)
+def slip_stance_prefixed(pre, ref, hold, th_td, thd_td, L_a0, t_s, v_max, a_max, La_top, order, t_sub,
+                         n_nodes, p, wk):
+    """``slip_stance`` of (L_a0, t_s) from its prefix ``pre`` (``slip_prefix`` of the same touch-down,
+    L_a0 and tau_max): the same return values, bit for bit. ``ref`` is left holding the profile.
+
+    ``hold`` (HS_* layout) carries the stance at the thrust's start between calls with the same
+    ``pre``: used when it is for this t_s, else computed and left there. Set hold[HS_TS] to NaN
+    for a new prefix.
+    """
+    for i in range(R_LEN):  # a slice assignment needs the reference counting
+        ref[i] = pre[PF_REF + i]
+    ts, full = slip_profile_thrust(ref, pre[PF_TEND1], pre[PF_FULL], L_a0, t_s, v_max, a_max, La_top)
+    n = int(pre[PF_NSEG])
+    nseg = int(ref[R_NSEG])
+    tau_max = pre[PF_TAU_MAX]
+    L0 = p[P_L0]
+    b1 = R_SEG0 + SEG_W * (n + 1)
+    if nseg > n + 1 and ref[b1] == ts:
+        # the thrust starts after a hold (segment n): the stance there may be held already
+        if hold[HS_TS] != ts:
+            tau_h, fa_h = pre[PF_TAU], pre[PF_FA]
+            if tau_h != tau_h:
+                tau_h, fa_h = _takeoff_scan(ref, n, n + 1, fa_h, L0, tau_max)
+            th_h, thd_h = slip_theta_from(ref, n, pre[PF_TH], pre[PF_THD], ts, order, t_sub, n_nodes, p, wk)
+            hold[HS_TS], hold[HS_TAU], hold[HS_FA], hold[HS_TH], hold[HS_THD] = ts, tau_h, fa_h, th_h, thd_h
+        j0, t0, tau, fa, th0, thd0 = n + 1, ts, hold[HS_TAU], hold[HS_FA], hold[HS_TH], hold[HS_THD]
+    else:
+        j0, t0, tau, fa, th0, thd0 = n, pre[PF_T], pre[PF_TAU], pre[PF_FA], pre[PF_TH], pre[PF_THD]
+    if tau != tau:
+        tau, _ = _takeoff_scan(ref, j0, nseg, fa, L0, tau_max)
+    if tau != tau:
+        return np.nan, np.nan, np.nan, np.nan, np.nan, ts, STANCE_NO_TAKEOFF
+    if tau > full:
+        return np.nan, np.nan, np.nan, np.nan, np.nan, ts, STANCE_NO_ROOM
+    if tau >= t0:
+        th, thd = slip_theta_from(ref, j0, th0, thd0, tau, order, t_sub, n_nodes, p, wk)
+    else:  # a take-off before the held state: from touch-down (slip_stance itself)
+        th, thd = slip_theta_from(ref, J_TD, th_td, thd_td, tau, order, t_sub, n_nodes, p, wk)
+    return _stance_end(ref, tau, th, thd, ts)
 
 
 # --------------------------------------------------------------------------- the template itself
