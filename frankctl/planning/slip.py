@@ -52,8 +52,15 @@ STANCE_OK, STANCE_NO_TAKEOFF, STANCE_NO_ROOM = 0, 1, 2
 # numbers are the same. A function compiled while such a caller compiles inherits the setting,
 # so those that call into other modules (reference.py, hybrid.py) keep it explicitly: code
 # outside planning/ is compiled as it would be otherwise, whichever caller compiles it first.
-NO_REFCOUNT = dict(cache=True, _nrt=False)
-REFCOUNT = dict(cache=True, _nrt=True)
+# ``_nrt`` is a private numba option: where a numba release no longer has it, the same functions
+# compile with reference counting (slower, the same numbers) instead of failing at import.
+try:
+    from numba.core.cpu import CPUTargetOptions as _CPUOptions
+    _HAS_NRT_OPTION = hasattr(_CPUOptions, "_nrt")
+except ImportError:  # pragma: no cover - a numba that moved its target options
+    _HAS_NRT_OPTION = False
+NO_REFCOUNT = dict(cache=True, _nrt=False) if _HAS_NRT_OPTION else dict(cache=True)
+REFCOUNT = dict(cache=True, _nrt=True) if _HAS_NRT_OPTION else dict(cache=True)
 # The first segment as an int64, not the literal 0: numba would compile a second copy of the
 # functions that start from a segment index for the literal.
 J_TD = np.int64(0)
