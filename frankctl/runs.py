@@ -17,6 +17,7 @@ import signal
 import subprocess
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import Any, Iterable
 
@@ -67,33 +68,175 @@ def fmt(v: Any) -> str:
 
 
 class CsvStream:
-    """A CSV file written row by row and flushed, with a fixed header."""
+    """A CSV file written row by row (or block by block) and flushed, with a fixed header.
+
+    Binary underneath: the compiled formatter (frankctl/gformat.py) hands over bytes, and the
+    text layer would cost a decode and an encode per block for nothing."""
 
     def __init__(self, path: Path, columns: Iterable[str]):
         self.path = path
         self.columns = list(columns)
-        self._fh = open(path, "w", newline="")
-        self._fh.write(",".join(self.columns) + "\n")
+        self._fh = open(path, "wb")
+        self._fh.write((",".join(self.columns) + "\n").encode())
         self._fh.flush()
+        self._formatters: dict[int, Any] = {}
 
     def write_row(self, row: dict) -> None:
-        self._fh.write(",".join(fmt(row.get(c, float("nan"))) for c in self.columns) + "\n")
+        self._fh.write((",".join(fmt(row.get(c, float("nan"))) for c in self.columns) + "\n").encode())
         self._fh.flush()
 
     def write_array(self, rows: np.ndarray, fmt: str = "%.9g") -> None:
-        """Rows as np.savetxt(fmt, delimiter=",") writes them, byte for byte, in one formatting
-        operation per block instead of one per row (tests/runs/test_trace_formats.py)."""
-        if len(rows):
+        """Rows as np.savetxt(fmt, delimiter=",") writes them, byte for byte; ``%.Pg`` formats
+        (P <= 12) in compiled code, anything else with Python's ``%`` in one operation per block
+        (tests/runs/test_trace_formats.py, tests/runs/test_gformat.py)."""
+        if not len(rows):
+            return
+        from frankctl.gformat import BlockFormatter, parse_g
+
+        prec = parse_g(fmt)
+        if prec is not None:
+            f = self._formatters.get(prec)
+            if f is None:
+                f = self._formatters[prec] = BlockFormatter(prec)
+            self._fh.write(f.format(rows))
+        else:
             rows = np.asarray(rows, dtype=float)
             if rows.ndim == 1:  # savetxt's reading of a 1-D array: one column
                 rows = rows[:, None]
             line = ",".join([fmt] * rows.shape[1]) + "\n"
-            self._fh.write((line * rows.shape[0]) % tuple(rows.ravel().tolist()))
-            self._fh.flush()
+            self._fh.write(((line * rows.shape[0]) % tuple(rows.ravel().tolist())).encode())
+        self._fh.flush()
 
     def close(self) -> None:
         if not self._fh.closed:
             self._fh.close()
+
+
+class BackgroundCsvStream:
+    """A CSV of float rows (trace.csv) formatted and written by a writer thread.
+
+    :meth:`write_array` copies the rows into a ring buffer and returns; the thread formats
+    whatever has gathered in one compiled call that releases the GIL (frankctl/gformat.py) and
+    hands the bytes to the OS, so on a second core the writing overlaps the simulation. The
+    bytes are np.savetxt(fmt="%.Pg", delimiter=",")'s, in order.
+
+    What a run keeps (docs/run-format.md):
+
+    - a hard kill: every row handed over more than ``max_wait_s`` of wall time before it. The
+      thread writes as soon as it gets the GIL (milliseconds); if it falls behind (a starved
+      core), the next :meth:`write_array` waits for it once the oldest unwritten row is
+      ``max_wait_s`` old, so the bound holds whatever the scheduler does;
+    - Ctrl-C / SIGTERM: everything, since the run closes its streams on the way out and
+      :meth:`close` waits for the thread;
+    - an error in the thread (a full disk) is raised in the caller's thread by the next
+      :meth:`write_array` or by :meth:`close`, once.
+    """
+
+    def __init__(self, path: Path, columns: Iterable[str], prec: int = 9, ring_rows: int = 16384,
+                 max_wait_s: float = 0.25):
+        from frankctl.gformat import BlockFormatter
+
+        self.path = path
+        self.columns = list(columns)
+        self.max_wait_s = max_wait_s
+        self._ring = np.empty((ring_rows, len(self.columns)))
+        self._formatter = BlockFormatter(prec)
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        _write_all(self._fd, (",".join(self.columns) + "\n").encode())
+        # rows handed over (head) and rows on disk (tail), counted from the start of the run
+        self._head = self._tail = 0
+        self._pending_since = 0.0  # monotonic time the oldest row not yet on disk was handed over
+        self._cond = threading.Condition()
+        self._closing = False
+        self._error: BaseException | None = None
+        self._raised = False
+        self._thread = threading.Thread(target=self._run, name=f"csv-writer {path.name}", daemon=True)
+        self._thread.start()
+
+    def write_array(self, rows: np.ndarray) -> None:
+        self._check()
+        n = len(rows)
+        if not n:
+            return
+        cap = len(self._ring)
+        done = 0
+        while done < n:
+            with self._cond:
+                while self._head - self._tail >= cap and self._error is None:
+                    self._cond.wait(0.1)  # ring full: the thread is behind; wait for room
+                self._check()
+                if self._head == self._tail:
+                    self._pending_since = time.monotonic()
+                start = self._head % cap
+                m = min(n - done, cap - (self._head - self._tail), cap - start)
+            self._ring[start:start + m] = rows[done:done + m]  # the caller reuses its buffer
+            with self._cond:
+                self._head += m
+                self._cond.notify_all()
+            done += m
+        if self._head != self._tail and time.monotonic() - self._pending_since > self.max_wait_s:
+            self.sync()
+
+    def sync(self) -> None:
+        """Wait until every row handed over is with the OS."""
+        with self._cond:
+            while self._tail < self._head and self._error is None and self._thread.is_alive():
+                self._cond.wait(0.1)
+        self._check()
+
+    def _check(self) -> None:
+        if self._error is not None and not self._raised:
+            self._raised = True
+            raise self._error
+
+    def _run(self) -> None:
+        cap = len(self._ring)
+        try:
+            while True:
+                with self._cond:
+                    while self._head == self._tail and not self._closing:
+                        self._cond.wait()
+                    if self._head == self._tail:
+                        return  # closing, everything written
+                    t_snap, head = time.monotonic(), self._head
+                    start = self._tail % cap
+                    end = start + min(head - self._tail, cap - start)  # up to the ring's end
+                _write_all(self._fd, self._formatter.format(self._ring[start:end]))
+                with self._cond:
+                    self._tail += end - start
+                    if self._tail == head:  # what is left came after the snapshot (or nothing)
+                        self._pending_since = t_snap
+                    self._cond.notify_all()
+        except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+            with self._cond:
+                self._error = exc
+                self._cond.notify_all()
+
+    def close(self) -> None:
+        if self._fd is None:
+            return
+        try:
+            with self._cond:
+                self._closing = True
+                self._cond.notify_all()
+            interrupted = False
+            while self._thread.is_alive():  # a second Ctrl-C must not cut the flush short
+                try:
+                    self._thread.join()
+                except KeyboardInterrupt:
+                    interrupted = True
+            if interrupted:
+                raise KeyboardInterrupt
+        finally:
+            os.close(self._fd)
+            self._fd = None
+        self._check()
+
+
+def _write_all(fd: int, data) -> None:
+    view = memoryview(data)
+    while len(view):
+        view = view[os.write(fd, view):]
 
 
 def git_state(src: Path | None = None) -> tuple[str, bool, bool]:
@@ -214,7 +357,7 @@ class RunDir:
 
     def __init__(self, path: Path):
         self.path = path
-        self.streams: dict[str, CsvStream] = {}
+        self.streams: dict[str, Any] = {}
 
     @classmethod
     def create(cls, out: Path | None, root: Path, stem: str, seed: int) -> "RunDir":
@@ -270,14 +413,27 @@ class RunDir:
         self.streams[name] = s
         return s
 
+    def stream_floats(self, name: str, columns: Iterable[str]) -> BackgroundCsvStream:
+        """A CSV of float rows written by a writer thread (:class:`BackgroundCsvStream`)."""
+        s = BackgroundCsvStream(self.path / name, columns)
+        self.streams[name] = s
+        return s
+
     def stream(self, name: str, columns: Iterable[str]) -> CsvStream:
         s = CsvStream(self.path / name, columns)
         self.streams[name] = s
         return s
 
     def close(self) -> None:
+        """Close every stream, each even when another fails; the first error is raised."""
+        first: BaseException | None = None
         for s in self.streams.values():
-            s.close()
+            try:
+                s.close()
+            except BaseException as exc:  # noqa: BLE001 - re-raised below
+                first = first or exc
+        if first is not None:
+            raise first
 
 
 def _json_default(o: Any) -> Any:

@@ -9,6 +9,7 @@ import os
 
 import numpy as np
 
+from frankctl import gformat
 from frankctl.config import ExperimentConfig, dump_config, load_experiment
 from frankctl.experiments.arrays import ground_heights, sensor_array, sim_array
 from frankctl.experiments.loop import LoopResult, MemorySink, NullSink, run_hops, step_columns
@@ -91,8 +92,11 @@ class RunDirSink:
         self.steps = run.stream("steps.csv", step_columns(cfg))
         self.traces = None
         if trace:
-            self.traces = (run.stream_arrow(trace_file("arrow"), TRACE_COLUMNS) if trace_format == "arrow"
-                           else run.stream("trace.csv", TRACE_COLUMNS))
+            if trace_format == "arrow":
+                self.traces = run.stream_arrow(trace_file("arrow"), TRACE_COLUMNS)
+            else:
+                gformat.warm()  # compile or load before the run, not inside its first phase
+                self.traces = run.stream_floats(trace_file("csv"), TRACE_COLUMNS)
 
     def trace(self, rows: np.ndarray) -> None:
         if self.traces is not None:
