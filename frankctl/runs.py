@@ -139,6 +139,7 @@ class BackgroundCsvStream:
         self.path = path
         self.columns = list(columns)
         self.max_wait_s = max_wait_s
+        self._clock = time.monotonic  # replaceable in tests
         self._ring = np.empty((ring_rows, len(self.columns)))
         self._formatter = BlockFormatter(prec)
         self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
@@ -154,6 +155,8 @@ class BackgroundCsvStream:
         self._thread.start()
 
     def write_array(self, rows: np.ndarray) -> None:
+        if self._fd is None:
+            raise ValueError(f"{self.path.name} is closed")
         self._check()
         n = len(rows)
         if not n:
@@ -166,7 +169,7 @@ class BackgroundCsvStream:
                     self._cond.wait(0.1)  # ring full: the thread is behind; wait for room
                 self._check()
                 if self._head == self._tail:
-                    self._pending_since = time.monotonic()
+                    self._pending_since = self._clock()
                 start = self._head % cap
                 m = min(n - done, cap - (self._head - self._tail), cap - start)
             self._ring[start:start + m] = rows[done:done + m]  # the caller reuses its buffer
@@ -174,7 +177,7 @@ class BackgroundCsvStream:
                 self._head += m
                 self._cond.notify_all()
             done += m
-        if self._head != self._tail and time.monotonic() - self._pending_since > self.max_wait_s:
+        if self._head != self._tail and self._clock() - self._pending_since > self.max_wait_s:
             self.sync()
 
     def sync(self) -> None:
@@ -184,8 +187,11 @@ class BackgroundCsvStream:
                 self._cond.wait(0.1)
         self._check()
 
-    def _check(self) -> None:
-        if self._error is not None and not self._raised:
+    def _check(self, again: bool = True) -> None:
+        """Raise the writer thread's error: every time (rows can no longer be written), or with
+        ``again=False`` only if it was not raised yet (close() in a finally: block must not
+        replace the error on its way up with the same one)."""
+        if self._error is not None and (again or not self._raised):
             self._raised = True
             raise self._error
 
@@ -198,7 +204,7 @@ class BackgroundCsvStream:
                         self._cond.wait()
                     if self._head == self._tail:
                         return  # closing, everything written
-                    t_snap, head = time.monotonic(), self._head
+                    t_snap, head = self._clock(), self._head
                     start = self._tail % cap
                     end = start + min(head - self._tail, cap - start)  # up to the ring's end
                 _write_all(self._fd, self._formatter.format(self._ring[start:end]))
@@ -230,7 +236,7 @@ class BackgroundCsvStream:
         finally:
             os.close(self._fd)
             self._fd = None
-        self._check()
+        self._check(again=False)
 
 
 def _write_all(fd: int, data) -> None:
