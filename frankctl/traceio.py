@@ -45,23 +45,32 @@ class ArrowStream:
         self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
         self._fh = pa.OSFile(str(path), "wb")
         self._writer = pa.ipc.new_stream(self._fh, self._schema)
-        self._pending: list[np.ndarray] = []
+        # the batch being gathered, column-major: each column goes to Arrow without a copy
+        self._cols = np.empty((len(self.columns), max_rows))
+        self._bufs = [pa.py_buffer(c) for c in self._cols]
         self._n_pending = 0
         self._last = time.monotonic()
 
     def write_array(self, rows: np.ndarray) -> None:
-        if len(rows):
-            self._pending.append(np.array(rows, dtype=float))
-            self._n_pending += len(rows)
-        if self._n_pending >= self.max_rows or time.monotonic() - self._last >= self.max_wait_s:
+        rows = np.asarray(rows, dtype=float)
+        done = 0
+        while done < len(rows):
+            m = min(len(rows) - done, self.max_rows - self._n_pending)
+            self._cols[:, self._n_pending:self._n_pending + m] = rows[done:done + m].T
+            self._n_pending += m
+            done += m
+            if self._n_pending == self.max_rows:
+                self.flush()
+        if time.monotonic() - self._last >= self.max_wait_s:
             self.flush()
 
     def flush(self) -> None:
         if self._n_pending:
-            pa = self._pa
-            cols = np.ascontiguousarray(np.concatenate(self._pending).T)  # one copy; columns zero-copy
-            self._writer.write_batch(pa.RecordBatch.from_arrays([pa.array(c) for c in cols], schema=self._schema))
-            self._pending, self._n_pending = [], 0
+            pa, n = self._pa, self._n_pending
+            arrays = [pa.Array.from_buffers(pa.float64(), n, [None, b]) for b in self._bufs]
+            # written through before it returns (OSFile is unbuffered), so the columns are free again
+            self._writer.write_batch(pa.RecordBatch.from_arrays(arrays, schema=self._schema))
+            self._n_pending = 0
         self._last = time.monotonic()
 
     def close(self) -> None:

@@ -131,3 +131,23 @@ def test_a_killed_arrow_run_keeps_its_trace(tmp_path):
     cols, n, _ = read_arrow_trace(out / "trace.arrows")
     assert n >= 3 * 2048
     assert np.all(np.diff(cols["t"]) > 0)
+
+
+def test_arrow_batches_split_at_max_rows_and_keep_every_value(tmp_path):
+    """The stream gathers rows column by column into a batch it reuses: a call larger than a
+    batch is split, and a reused batch buffer never changes a batch already written."""
+    rng = np.random.default_rng(2)
+    parts = [rng.standard_normal((n, 3)) for n in (5, 11, 2, 30, 1)]
+    s = ArrowStream(tmp_path / "t.arrows", ["a", "b", "c"], max_rows=8, max_wait_s=1e9)
+    buf = np.empty((30, 3))
+    for p in parts:
+        buf[:len(p)] = p
+        s.write_array(buf[:len(p)])  # the caller's buffer is reused, as the robot's is
+        buf[:] = np.nan
+    assert read_arrow_trace(tmp_path / "t.arrows")[1] == 48  # six full batches on disk
+    s.close()
+    cols, n, cut = read_arrow_trace(tmp_path / "t.arrows")
+    want = np.concatenate(parts)
+    assert n == 49 and not cut
+    for j, c in enumerate("abc"):
+        np.testing.assert_array_equal(cols[c], want[:, j])
