@@ -15,7 +15,9 @@ from its cache first) and best of --repeat, for
   integrated by the same compiled RK4): what compiling the loop buys;
 - the *solve_ivp reference*: the same Python tick loop with each tick integrated by scipy's
   solve_ivp (DOP853): what the fixed-step compiled integrator buys on top.
-The slow references run fewer hops (--ref-hops).
+The slow references run fewer hops (--ref-hops). The times with output include closing the run's
+files (a writer thread finishes there). Last, the trace.csv writer alone on this run's trace:
+Python's %-formatting against frankctl/gformat.py, in ns per number and MB/s.
 """
 from __future__ import annotations
 
@@ -61,9 +63,10 @@ for fmt in ("none", "csv", "arrow"):
             sink = RunDirSink(run, cfg, True, fmt) if fmt == "arrow" else RunDirSink(run, cfg, True)
         t0 = time.perf_counter()
         r = run_hops(cfg, make_sim_robot(cfg), sink)
+        if run is not None:
+            run.close()  # inside the timing: a writer thread finishes its rows here
         w = time.perf_counter() - t0
         if run is not None:
-            run.close()
             name = "trace.arrows" if fmt == "arrow" else "trace.csv"
             size = (run.path / name).stat().st_size / 1e6
         shutil.rmtree(tmp)
@@ -107,6 +110,52 @@ def _merge(best: dict | None, new: dict) -> dict:
     return {k: (new[k] if new[k]["wall"] < best[k]["wall"] else best[k]) for k in new}
 
 
+def writer_only(hops: int, repeat: int) -> None:
+    """trace.csv's formatting alone, on this run's trace: Python's ``%`` per block (what
+    CsvStream.write_array did before frankctl/gformat.py) against the compiled formatter."""
+    import tempfile
+
+    import numpy as np
+
+    from frankctl import gformat
+    from frankctl.experiments.loop import MemorySink
+    from frankctl.runs import BackgroundCsvStream
+    from frankctl.sim.plant import TRACE_COLUMNS
+
+    mem = MemorySink()
+    run_hops(_cfg(hops), make_sim_robot(_cfg(hops)), mem)
+    rows = mem.trace_array
+    gformat.warm()
+    line = ",".join(["%.9g"] * rows.shape[1]) + "\n"
+
+    def best(f):
+        out = float("inf")
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            f()
+            out = min(out, time.perf_counter() - t0)
+        return out
+
+    def background():
+        with tempfile.TemporaryDirectory() as d:
+            s = BackgroundCsvStream(Path(d) / "trace.csv", TRACE_COLUMNS)
+            for c in mem.rows:
+                s.write_array(c)
+            s.close()
+
+    fmt = gformat.BlockFormatter(9)
+    mb = len(fmt.format(rows)) / 1e6
+    t_py = best(lambda: (line * len(rows)) % tuple(rows.ravel().tolist()))
+    t_c = best(lambda: [fmt.format(c) for c in mem.rows])
+    t_bg = best(background)
+    n = rows.size
+    print(f"trace.csv writer alone ({len(rows)} rows x {rows.shape[1]} columns, {mb:.1f} MB, best of {repeat}): "
+          f"Python %-formatting {t_py * 1e3:.0f} ms ({t_py / n * 1e9:.0f} ns/number, {mb / t_py:.0f} MB/s); "
+          f"frankctl/gformat.py {t_c * 1e3:.1f} ms ({t_c / n * 1e9:.1f} ns/number, {mb / t_c:.0f} MB/s, "
+          f"{t_py / t_c:.0f}x); formatted and written by the writer thread, "
+          f"{len(mem.rows)} blocks: {t_bg * 1e3:.1f} ms")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--hops", type=int, default=100)
@@ -142,6 +191,7 @@ def main() -> None:
     print(f"  this tree without output: planning {n['plan']:.3f} s ({100 * n['plan'] / n['wall']:.0f} %); "
           f"the rest {sim / (n['wall'] - n['plan']):.0f}x real time")
     fast_per_s = n["wall"] / sim
+    writer_only(a.hops, a.repeat)
 
     rcfg = _cfg(a.ref_hops)
 

@@ -118,7 +118,10 @@ class BackgroundCsvStream:
     :meth:`write_array` copies the rows into a ring buffer and returns; the thread formats
     whatever has gathered in one compiled call that releases the GIL (frankctl/gformat.py) and
     hands the bytes to the OS, so on a second core the writing overlaps the simulation. The
-    bytes are np.savetxt(fmt="%.Pg", delimiter=",")'s, in order.
+    bytes are np.savetxt(fmt="%.Pg", delimiter=",")'s, in order. The thread wakes for a batch of
+    ``batch_rows`` rows or ``batch_wait_s`` after the last wake, not per call: every wake costs
+    GIL hand-overs and a write call, which per control phase (~150 rows) would cost the run
+    more than the formatting the thread takes off it.
 
     What a run keeps (docs/run-format.md):
 
@@ -133,12 +136,14 @@ class BackgroundCsvStream:
     """
 
     def __init__(self, path: Path, columns: Iterable[str], prec: int = 9, ring_rows: int = 16384,
-                 max_wait_s: float = 0.25):
+                 max_wait_s: float = 0.25, batch_rows: int = 4096, batch_wait_s: float = 0.05):
         from frankctl.gformat import BlockFormatter
 
         self.path = path
         self.columns = list(columns)
         self.max_wait_s = max_wait_s
+        self.batch_rows, self.batch_wait_s = min(batch_rows, ring_rows), batch_wait_s
+        self._urgent = False  # sync() is waiting: write without waiting for a full batch
         self._clock = time.monotonic  # replaceable in tests
         self._ring = np.empty((ring_rows, len(self.columns)))
         self._formatter = BlockFormatter(prec)
@@ -175,7 +180,8 @@ class BackgroundCsvStream:
             self._ring[start:start + m] = rows[done:done + m]  # the caller reuses its buffer
             with self._cond:
                 self._head += m
-                self._cond.notify_all()
+                if self._head - self._tail >= self.batch_rows:
+                    self._cond.notify_all()
             done += m
         if self._head != self._tail and self._clock() - self._pending_since > self.max_wait_s:
             self.sync()
@@ -183,8 +189,11 @@ class BackgroundCsvStream:
     def sync(self) -> None:
         """Wait until every row handed over is with the OS."""
         with self._cond:
+            self._urgent = True
+            self._cond.notify_all()
             while self._tail < self._head and self._error is None and self._thread.is_alive():
                 self._cond.wait(0.1)
+            self._urgent = False
         self._check()
 
     def _check(self, again: bool = True) -> None:
@@ -200,10 +209,14 @@ class BackgroundCsvStream:
         try:
             while True:
                 with self._cond:
-                    while self._head == self._tail and not self._closing:
-                        self._cond.wait()
+                    timed_out = False  # wake for a batch, close(), sync(), or rows batch_wait_s old
+                    while not (self._closing or self._head - self._tail >= self.batch_rows
+                               or ((timed_out or self._urgent) and self._head != self._tail)):
+                        timed_out = not self._cond.wait(self.batch_wait_s)
                     if self._head == self._tail:
-                        return  # closing, everything written
+                        if self._closing:
+                            return  # everything written
+                        continue
                     t_snap, head = self._clock(), self._head
                     start = self._tail % cap
                     end = start + min(head - self._tail, cap - start)  # up to the ring's end
