@@ -78,6 +78,10 @@ CDEV = "tests/hardware/test_hw_cdevice.py"
 ADAPT = "frankctl/control/adaptation.py"
 HOP = "frankctl/planning/hop.py"
 PLANNERS = "frankctl/experiments/planners.py"
+GFORMAT = "frankctl/gformat.py"
+GFORMAT_TEST = "tests/runs/test_gformat.py"
+RUNS = "frankctl/runs.py"
+WRITER_TEST = "tests/runs/test_trace_writer.py"
 STEPLEN = "frankctl/planning/step_length.py"
 SWEEPRUN = "frankctl/sweep/run.py"
 ROBUST = "tests/experiments/test_robustness.py"
@@ -255,6 +259,13 @@ MUTANTS: list[Mutant] = [
       [(HW_CLI, "    if not line:\n", "    if False:\n")], ["tests/cli/test_hardware_cli.py"]),
     M("port_opened_after_run_dir", "a bad port still creates a run directory",
       [(HW_RUN, "        raise PortError(port, e) from None", "        link = None")], ["tests/cli/test_hardware_cli.py"]),
+    # --- trace writing (issue 15) --------------------------------------------------------------
+    M("gformat_trusts_doubles_at_ties", "the compiled %.9g rounds near-ties with its own double arithmetic "
+      "instead of handing them to Python's correctly rounded formatter",
+      [(GFORMAT, "if abs(s - fl - 0.5) <= s * _BAND:", "if abs(s - fl - 0.5) < 0.0:")], [GFORMAT_TEST]),
+    M("trace_writer_drops_rows_at_close", "the writer thread stops at close() without the rows still pending",
+      [(RUNS, "                    if self._head == self._tail:\n                        if self._closing:",
+        "                    if self._closing:\n                        if True:")], [WRITER_TEST]),
 ]
 
 
