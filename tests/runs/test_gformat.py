@@ -109,3 +109,22 @@ def test_parse_g_takes_only_what_the_compiled_path_writes():
     assert parse_g("%.13g") is None and parse_g("%.9e") is None and parse_g("%9g") is None
     with pytest.raises(ValueError, match="prec must be 1..12"):
         BlockFormatter(13)
+
+
+def fallbacks(x: np.ndarray, prec: int = 9) -> int:
+    """How many numbers of x the compiled loop hands back to Python's formatter."""
+    x = x.reshape(-1, 1)
+    out, pos, k, n = np.empty(x.size * 21, np.uint8), 0, 0, 0
+    while True:
+        pos, k = gformat._format_into(x, prec, out, pos, k)
+        if k >= x.size:
+            return n
+        n, k = n + 1, k + 1
+
+
+def test_python_formats_about_two_numbers_in_a_million():
+    """docs/run-format.md: ~2 in a million random numbers fall back (measured 1.5 and 2.0 per
+    million on 4e6 log-uniform and random-bit doubles); the bound is 3x that."""
+    rng = np.random.default_rng(11)
+    x = 10.0 ** rng.uniform(-30, 30, 2_000_000)
+    assert fallbacks(x) <= 3 * 2.0 * 2

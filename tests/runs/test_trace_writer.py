@@ -234,3 +234,15 @@ def test_an_interrupted_simulation_keeps_every_row_it_handed_over(tmp_path):
     mem = np.column_stack([res.trace[c] for c in res.trace.dtype.names])
     text = (tmp_path / "run" / "trace.csv").read_text()
     assert text.split("\n", 1)[1] == savetxt_bytes(mem) and len(mem) > 1000
+
+
+def test_a_run_directory_streams_the_trace_as_documented(tmp_path):
+    """docs/run-format.md "How the trace is written": ring 16384 rows, a batch 4096 rows or
+    50 ms, a kill loses at most 0.25 s of rows."""
+    from frankctl.runs import RunDir
+
+    run = RunDir.create(tmp_path / "run", tmp_path, "t", 0)
+    s = run.stream_floats("trace.csv", ["a"])
+    assert isinstance(s, BackgroundCsvStream)
+    assert (len(s._ring), s.batch_rows, s.batch_wait_s, s.max_wait_s) == (16384, 4096, 0.05, 0.25)
+    run.close()
