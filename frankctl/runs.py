@@ -53,8 +53,12 @@ def stop_signals():
         signal.signal(signal.SIGTERM, prev)
 
 
-def fmt(v: Any) -> str:
-    """CSV text of a value; floats in repr, so a row reads back to the exact numbers."""
+def _fmt_float(v: Any) -> str:
+    f = float(v)
+    return "nan" if f != f else repr(f)
+
+
+def _fmt_any(v: Any) -> str:
     if v is None:
         return ""
     if isinstance(v, (bool, np.bool_)):
@@ -62,9 +66,21 @@ def fmt(v: Any) -> str:
     if isinstance(v, (int, np.integer)):
         return str(int(v))
     if isinstance(v, (float, np.floating)):
-        f = float(v)
-        return "nan" if math.isnan(f) else repr(f)
+        return _fmt_float(v)
     return str(v)
+
+
+# fmt() by exact type first: the isinstance chain costs about 1 us a value, the most of a
+# steps.csv row's cost (tests/runs/test_fmt.py holds both paths to the same text)
+_FMT_BY_TYPE = {float: _fmt_float, np.float64: _fmt_float, int: str, str: str,
+                bool: lambda v: "1" if v else "0", np.bool_: lambda v: "1" if v else "0",
+                np.int64: lambda v: str(int(v)), type(None): lambda v: ""}
+
+
+def fmt(v: Any) -> str:
+    """CSV text of a value; floats in repr, so a row reads back to the exact numbers."""
+    f = _FMT_BY_TYPE.get(type(v))
+    return f(v) if f is not None else _fmt_any(v)
 
 
 class CsvStream:
