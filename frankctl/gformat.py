@@ -100,11 +100,12 @@ def _format_into(x, prec, out, pos, k0):
                 pos += 3
             else:
                 e = _decimal_exponent_estimate(a)
+                e += 1 if a >= _P10[e + 1 + _P10_OFFSET] else 0  # a compare, not a second scaling
                 s = _scale(a, prec - 1 - e)
-                if s >= top:
+                if s >= top:  # the table's powers beyond 1e22 are rounded: a near-miss
                     e += 1
                     s = _scale(a, prec - 1 - e)
-                elif s < bottom:  # not expected from the estimate; kept for safety
+                elif s < bottom:
                     e -= 1
                     s = _scale(a, prec - 1 - e)
                 fl = math.floor(s)
@@ -113,12 +114,10 @@ def _format_into(x, prec, out, pos, k0):
                     if neg:
                         pos -= 1
                     return pos, k
-                d = np.uint64(fl)
-                if s - fl > 0.5:
-                    d += np.uint64(1)
-                    if d >= itop:  # 9.99999999x rounded up to the next decade
-                        d //= ten
-                        e += 1
+                d = np.uint64(fl) + np.uint64(1 if s - fl > 0.5 else 0)
+                if d >= itop:  # 9.99999999x rounded up, or scaled down to exactly 10**P
+                    d //= ten
+                    e += 1
                 nd = prec  # significant digits kept: trailing zeros go
                 while nd > 1 and d % ten == 0:
                     d //= ten
