@@ -136,11 +136,15 @@ def writer_only(hops: int, repeat: int) -> None:
             out = min(out, time.perf_counter() - t0)
         return out
 
+    handover = [float("inf")]
+
     def background():
         with tempfile.TemporaryDirectory() as d:
             s = BackgroundCsvStream(Path(d) / "trace.csv", TRACE_COLUMNS)
+            t0 = time.perf_counter()
             for c in mem.rows:
                 s.write_array(c)
+            handover[0] = min(handover[0], time.perf_counter() - t0)
             s.close()
 
     fmt = gformat.BlockFormatter(9)
@@ -152,8 +156,8 @@ def writer_only(hops: int, repeat: int) -> None:
     print(f"trace.csv writer alone ({len(rows)} rows x {rows.shape[1]} columns, {mb:.1f} MB, best of {repeat}): "
           f"Python %-formatting {t_py * 1e3:.0f} ms ({t_py / n * 1e9:.0f} ns/number, {mb / t_py:.0f} MB/s); "
           f"frankctl/gformat.py {t_c * 1e3:.1f} ms ({t_c / n * 1e9:.1f} ns/number, {mb / t_c:.0f} MB/s, "
-          f"{t_py / t_c:.0f}x); formatted and written by the writer thread, "
-          f"{len(mem.rows)} blocks: {t_bg * 1e3:.1f} ms")
+          f"{t_py / t_c:.0f}x); the writer thread, {len(mem.rows)} blocks handed over by the caller in "
+          f"{handover[0] * 1e3:.1f} ms, all formatted and written {t_bg * 1e3:.1f} ms")
 
 
 def main() -> None:
