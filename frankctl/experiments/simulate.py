@@ -175,7 +175,11 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
         if run is not None:
             if res is None:
                 run.write_status("error", "exception during the run", 0)
-            run.close()
+            try:
+                run.close()  # the trace's writer thread finishes here, and may report a failed write
+            except Exception as exc:
+                run.write_status("error", f"writing the run directory failed: {exc}", len(res.steps) if res else 0)
+                raise
     summary = summarize(cfg, res)
     if run is not None:
         run.write_json("summary.json", clean_json(summary))

@@ -70,7 +70,9 @@ def test_a_new_session_restages_the_robot(emulator, tmp_path):
     first = run_hardware(cfg, em.url, assume_yes=True, out=tmp_path / "a")
     again = run_hardware(cfg, em.url, assume_yes=True, out=tmp_path / "b")
     assert first.status == again.status == "completed"
-    assert [r["h_apex"] for r in first.steps] == [r["h_apex"] for r in again.steps]
+    # the same hop again; not to the last bit: on a loaded machine a tick may play the command
+    # horizon's entry (the host's own prediction, equal to ~1e-14 m) instead of the fresh command
+    assert [r["h_apex"] for r in again.steps] == pytest.approx([r["h_apex"] for r in first.steps], rel=1e-9, abs=1e-12)
     assert em.stats()["restages"] == 1
 
 

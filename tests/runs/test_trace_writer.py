@@ -246,3 +246,26 @@ def test_a_run_directory_streams_the_trace_as_documented(tmp_path):
     assert isinstance(s, BackgroundCsvStream)
     assert (len(s._ring), s.batch_rows, s.batch_wait_s, s.max_wait_s) == (16384, 4096, 0.05, 0.25)
     run.close()
+
+
+def test_a_write_that_fails_at_close_leaves_the_run_marked_error(tmp_path, monkeypatch):
+    """The writer thread's last write can fail after the last row (a full disk at the end):
+    the run then says so in status.json instead of staying "running"."""
+    import json
+
+    from frankctl.config import load_experiment
+    from frankctl.experiments.simulate import run_simulation
+    from frankctl.runs import BackgroundCsvStream
+
+    real_close = BackgroundCsvStream.close
+
+    def failing_close(self):
+        real_close(self)
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(BackgroundCsvStream, "close", failing_close)
+    cfg, _ = load_experiment(CONFIGS / "apex_height.yaml", ["commands.hops=1"])
+    with pytest.raises(OSError):
+        run_simulation(cfg, out=tmp_path / "run", root=tmp_path)
+    status = json.loads((tmp_path / "run" / "status.json").read_text())
+    assert status["status"] == "error" and "No space left" in status["reason"]
