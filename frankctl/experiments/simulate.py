@@ -115,13 +115,13 @@ def make_sim_robot(cfg: ExperimentConfig) -> SimRobot:
 
 _WARM = False
 
-COMPILE_NOTE = "compiling the simulator (once per install, ~40 s)"
+COMPILE_NOTE = "compiling the simulator (once per install, about a minute)"
 
 
 def compile_cache_cold() -> bool:
     """True when numba has no cached machine code for the simulated loop yet (a fresh install,
     or a change to compiled source: frankctl keys NUMBA_CACHE_DIR on that source), so the first
-    run will spend tens of seconds compiling it (README: about 37 s on two busy cores)."""
+    run will spend tens of seconds compiling it (README: about 75 s on this 2-core machine)."""
     cache = os.environ.get("NUMBA_CACHE_DIR")
     if not cache:
         return True
