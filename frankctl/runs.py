@@ -46,11 +46,41 @@ def stop_signals():
     def _term(signum, frame):
         raise KeyboardInterrupt
 
+    _term.frankctl_stop = True  # interrupts_deferred may hold it back
     prev = signal.signal(signal.SIGTERM, _term)
     try:
         yield
     finally:
         signal.signal(signal.SIGTERM, prev)
+
+
+@contextlib.contextmanager
+def interrupts_deferred():
+    """Ctrl-C (and SIGTERM under stop_signals) arriving inside the block take effect at its end,
+    as a KeyboardInterrupt: for bookkeeping that must not be cut in half, such as a hop counted
+    in the run's status but not yet in steps.csv. Other handlers are left alone; no-op outside
+    the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    pending: list[int] = []
+
+    def _defer(signum, frame):
+        pending.append(signum)
+
+    saved = {}
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        h = signal.getsignal(sig)
+        if h is signal.default_int_handler or getattr(h, "frankctl_stop", False):
+            saved[sig] = h
+            signal.signal(sig, _defer)
+    try:
+        yield
+    finally:
+        for sig, h in saved.items():
+            signal.signal(sig, h)
+        if pending:
+            raise KeyboardInterrupt
 
 
 def _fmt_float(v: Any) -> str:

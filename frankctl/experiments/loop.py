@@ -21,6 +21,7 @@ from frankctl.experiments.planners import make_planner, plan_status
 from frankctl.model.hybrid import STANCE
 from frankctl.planning.apex import PLAN_CLAMPED
 from frankctl.planning.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, ref_set_pending
+from frankctl.runs import interrupts_deferred
 from frankctl.sim import plant as pl
 
 STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "theta_td_cmd", "theta_td", "theta_to",
@@ -243,16 +244,18 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
                 else:
                     plans[hop + 1] = ctrl.plan_flight(hop + 1)
             elif code == pl.EXIT_APEX:
-                plan = plans.pop(hop)
-                row = _step_row(hop, cfg, robot.hs, plan, prev_plan, prev_foot_x)
-                prev_plan, prev_foot_x = plan, row["foot_x"]
-                ctrl.on_apex(hop, row, plan)
-                res.steps.append(row)
-                sink.step(row)
+                # a hop is counted (res.steps, hence status.json) and written (steps.csv) together
+                with interrupts_deferred():
+                    plan = plans.pop(hop)
+                    row = _step_row(hop, cfg, robot.hs, plan, prev_plan, prev_foot_x)
+                    prev_plan, prev_foot_x = plan, row["foot_x"]
+                    ctrl.on_apex(hop, row, plan)
+                    res.steps.append(row)
+                    sink.step(row)
+                    hop += 1
+                    robot.new_hop(hop)
                 if on_hop:
-                    on_hop(hop, row)
-                hop += 1
-                robot.new_hop(hop)
+                    on_hop(hop - 1, row)
             elif code == pl.EXIT_FELL:
                 res.status = "fell"
                 res.reason = f"hop {hop}: {pl.FALL_REASONS.get(int(robot.hs[pl.HS_FALL]), 'fell')}"
