@@ -19,7 +19,7 @@ from frankctl.params import P_L0, P_M_h, P_W_h, P_J_l, P_d_l, P_g, P_m_l
 STANCE, FLIGHT = 1, 0
 
 
-@njit(cache=True, inline="always")  # inlined into rk4_into: a call cost more than the field itself
+@njit(cache=True, inline="always")  # inlined into rk4_into_arrays: a call cost more than the field itself
 def stance_rhs(X, u_leg, u_hip, p, out):
     thdd, Ldd, Ladd = eq.stance_accel(X[0], X[1], X[2], X[3], X[4], X[5], u_leg, u_hip, p)
     out[0] = X[3]
@@ -30,7 +30,7 @@ def stance_rhs(X, u_leg, u_hip, p, out):
     out[5] = Ladd
 
 
-@njit(cache=True, inline="always")  # inlined into rk4_into: a call cost more than the field itself
+@njit(cache=True, inline="always")  # inlined into rk4_into_arrays: a call cost more than the field itself
 def flight_rhs(X, u_leg, u_hip, p, out):
     xdd, ydd, thdd, Ladd = eq.flight_accel(X[0], X[1], X[2], X[3], X[4], X[5], X[6], X[7], u_leg, u_hip, p)
     out[0] = X[4]
@@ -43,7 +43,7 @@ def flight_rhs(X, u_leg, u_hip, p, out):
     out[7] = Ladd
 
 
-@njit(cache=True, inline="always")  # inlined into rk4_into: a call cost more than the field itself
+@njit(cache=True, inline="always")  # inlined into rk4_into_arrays: a call cost more than the field itself
 def rhs(phase, X, u_leg, u_hip, p, out):
     if phase == STANCE:
         stance_rhs(X, u_leg, u_hip, p, out)

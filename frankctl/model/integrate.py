@@ -17,7 +17,7 @@ def rk4_stance(x0, x1, x2, x3, x4, x5, u_leg, u_hip, h, p):
 
     Written on scalars because numba keeps them in registers: the same step on work arrays
     took 2.7 times as long (benchmarks/bench_integrator.py), and this sits in every hot loop.
-    The arithmetic is rk4_into's term for term.
+    The arithmetic is rk4_into_arrays' term for term.
     """
     hh = 0.5 * h
     a1, b1, c1 = eq.stance_accel(x0, x1, x2, x3, x4, x5, u_leg, u_hip, p)
@@ -65,18 +65,10 @@ def rk4_to(phase, X, u_leg, u_hip, h, p, out):
         out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7] = r8
 
 
-@njit(cache=True, inline="always")  # array arguments cost more to pass than the step
-def rk4_into(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
-    """One classical RK4 step of the phase's vector field under held currents, into ``out``
-    (which may be X itself). The work arrays are kept for the callers' signatures; the step
-    itself runs on scalars (rk4_stance / rk4_flight)."""
-    rk4_to(phase, X, u_leg, u_hip, h, p, out)
-
-
 @njit(cache=True)
 def rk4_into_arrays(phase, X, u_leg, u_hip, h, p, k1, k2, k3, k4, tmp, out):
-    """The same step on work arrays, the form rk4_stance/rk4_flight replaced: kept as the
-    reference they are tested and benchmarked against."""
+    """The same step on work arrays (k1..k4, tmp), the form rk4_stance/rk4_flight replaced: kept
+    as the reference they are tested against (tests/model/test_rk4_scalar.py)."""
     n = X.shape[0]
     rhs(phase, X, u_leg, u_hip, p, k1)
     for i in range(n):

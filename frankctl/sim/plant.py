@@ -119,12 +119,13 @@ def fill_standard_normal(rng, out):
 @njit(cache=True)
 def integrate_tick(ps, u_leg, u_hip, sg, p, hs):
     """Advance the plant one control period under held currents; returns 1 if an apex was passed."""
-    return integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, np.empty((6, 8)))
+    return integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, np.empty(8))
 
 
 @njit(cache=True, inline="always")
 def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
-    """``integrate_tick`` with a caller-owned (6, 8) RK4 workspace: the tick loop's, allocated once."""
+    """``integrate_tick`` with a caller-owned buffer of 8 for the stepped state: the tick loop's,
+    allocated once."""
     dt = sg[SG_DT]
     n_sub = int(sg[SG_SUBSTEPS])
     apex = 0
@@ -134,7 +135,7 @@ def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
         h = min(h_nom, remaining)
         phase, X = plant_state(ps)
         n = X.shape[0]
-        Xn = wk[5, :n]
+        Xn = wk[:n]
         rk4_to(phase, X, u_leg, u_hip, h, p, Xn)
         g0 = guard(phase, X, GUARD_CONTACT, ps[PS_GROUND], p)
         g1 = guard(phase, Xn, GUARD_CONTACT, ps[PS_GROUND], p)
@@ -227,7 +228,7 @@ def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace,
     the latest sensor sample across calls.
     """
     cout = np.empty(C_LEN)
-    wk = np.empty((6, 8))
+    wk = np.empty(8)
     n_rows = trace.shape[0]
     row = 0
     # the plant's outputs at the tick's start: sampled, traced, and (after the step) fall-checked

@@ -16,7 +16,7 @@ import numpy as np
 from numba import njit
 
 from frankctl.model.hybrid import FLIGHT, STANCE, rhs
-from frankctl.model.integrate import rk4_into
+from frankctl.model.integrate import rk4_to
 from frankctl.params import P_L0
 
 KIND_FLIGHT, KIND_STANCE, KIND_HELD = 0, 1, 2
@@ -40,7 +40,6 @@ def simulate_chunks(kind, start, length, X0, t, u_leg, u_hip, p, substeps, out):
     ``out[row] = (theta, L, La)`` at each sample of each chunk; row ``start[c]`` is the initial
     state itself. Currents of row i act over [t[i], t[i+1]], as in the run format.
     """
-    k1, k2, k3, k4, tmp = np.empty(8), np.empty(8), np.empty(8), np.empty(8), np.empty(8)
     Xs = np.empty(6)
     Xf = np.empty(8)
     L0 = p[P_L0]
@@ -56,7 +55,7 @@ def simulate_chunks(kind, start, length, X0, t, u_leg, u_hip, p, substeps, out):
                 if j + 1 < n:
                     h = (t[r + 1] - t[r]) / substeps
                     for _ in range(substeps):
-                        rk4_into(STANCE, Xs, u_leg[r], u_hip[r], h, p, k1[:6], k2[:6], k3[:6], k4[:6], tmp[:6], Xs)
+                        rk4_to(STANCE, Xs, u_leg[r], u_hip[r], h, p, Xs)
         else:
             for i in range(8):
                 Xf[i] = X0[c, i]
@@ -67,7 +66,7 @@ def simulate_chunks(kind, start, length, X0, t, u_leg, u_hip, p, substeps, out):
                     h = (t[r + 1] - t[r]) / substeps
                     uh = 0.0 if kind[c] == KIND_HELD else u_hip[r]
                     for _ in range(substeps):
-                        rk4_into(FLIGHT, Xf, u_leg[r], uh, h, p, k1, k2, k3, k4, tmp, Xf)
+                        rk4_to(FLIGHT, Xf, u_leg[r], uh, h, p, Xf)
 
 
 @njit(cache=True)
