@@ -19,7 +19,7 @@ from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
 from frankctl.planning.reference import R_TAU_TO
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def plan_for_theta(est, ref, cg, p, th_td, h_cmd, dLa_guess, slope_guess, want_speed):
     """Stance plan for touch-down angle th_td from the flight estimate in est.
 
@@ -50,7 +50,7 @@ SPEED_ITER = 6
 SPEED_STEP = 0.02  # [rad] first secant step when no slope is known
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def plan_at_takeoff_speed(est, ref, cg, p, h_cmd, xdot_cmd, th_guess, dLa_guess, slope_guess, vslope_guess):
     """Model-based touch-down law: the angle whose planned stance ends at apex speed xdot_cmd.
 
@@ -98,7 +98,7 @@ def plan_at_takeoff_speed(est, ref, cg, p, h_cmd, xdot_cmd, th_guess, dLa_guess,
     return th_best, dLa, status, slope, t_fl, f_best + xdot_cmd, vslope
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def plan_at_touchdown(est, ref, cg, p, h_cmd, dLa_guess, slope_guess):
     """Re-plan from the estimated state at the detected touch-down; the reference starts now."""
     est[E_TTD] = est[E_T]
