@@ -28,3 +28,20 @@ def _numba_cache_dir() -> str:
 
 
 _os.environ.setdefault("NUMBA_CACHE_DIR", _numba_cache_dir())
+
+
+def _point_numba_at_the_cache() -> None:
+    # numba reads NUMBA_CACHE_DIR once, when it is imported. A script or notebook that imported
+    # numba before frankctl would otherwise use numba's default, __pycache__ beside each
+    # source, keyed per file only: a function loaded from there can carry machine code of
+    # callees that have changed since (measured: the planners' apex prediction from an older
+    # build, twice as slow; it could as well be wrong). Functions are bound to a cache when
+    # decorated, so setting it before any frankctl module compiles is enough.
+    import sys
+
+    config = sys.modules.get("numba.core.config")
+    if config is not None:
+        config.CACHE_DIR = _os.environ["NUMBA_CACHE_DIR"]
+
+
+_point_numba_at_the_cache()

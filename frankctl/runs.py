@@ -14,6 +14,7 @@ import math
 import os
 import platform
 import signal
+import _signal  # signal's C core: no enum round trip (interrupts_deferred runs every hop)
 import subprocess
 import sys
 import threading
@@ -70,15 +71,15 @@ def interrupts_deferred():
 
     saved = {}
     for sig in (signal.SIGINT, signal.SIGTERM):
-        h = signal.getsignal(sig)
+        h = _signal.getsignal(sig)
         if h is signal.default_int_handler or getattr(h, "frankctl_stop", False):
             saved[sig] = h
-            signal.signal(sig, _defer)
+            _signal.signal(sig, _defer)
     try:
         yield
     finally:
         for sig, h in saved.items():
-            signal.signal(sig, h)
+            _signal.signal(sig, h)
         if pending:
             raise KeyboardInterrupt
 

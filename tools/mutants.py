@@ -286,6 +286,10 @@ MUTANTS: list[Mutant] = [
     M("trace_writer_drops_rows_at_close", "the writer thread stops at close() without the rows still pending",
       [(RUNS, "                    if self._head == self._tail:\n                        if self._closing:",
         "                    if self._closing:\n                        if True:")], [WRITER_TEST]),
+    M("numba_cache_dir_too_late", "a process that imported numba before frankctl compiles into numba's "
+      "per-file __pycache__ cache, where stale callee code can be found",
+      [("frankctl/__init__.py", "\n_point_numba_at_the_cache()\n", "\n")],
+      ["tests/sim/test_numba_cache_dir.py"]),
 ]
 
 
