@@ -62,6 +62,7 @@ robustness: $(STAMP)
 	$(FK) sweep configs/sweep_robustness.yaml -q --set touchdown.kind=raibert --out $(RB)/kalman_eq6_rls
 	$(FK) sweep configs/sweep_robustness.yaml -q --set adaptation.kind=integral --out $(RB)/kalman_modellaw_integral
 	$(FK) sweep configs/sweep_robustness.yaml -q --out $(RB)/after
+	$(FK) sweep configs/sweep_seeds_realistic.yaml -q --out $(RB)/seeds_realistic
 	$(FK) report $(RB)/before $(RB)/kalman $(RB)/kalman_modellaw $(RB)/kalman_eq6_rls \
 		$(RB)/kalman_modellaw_integral $(RB)/after --out $(RB)/report
 	$(FK) simulate configs/apex_height.yaml -q --no-trace --out $(RB)/apex_height

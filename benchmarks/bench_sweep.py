@@ -42,7 +42,7 @@ def main() -> None:
     t0 = time.perf_counter()
     n_run = min(len(plan.configs), 60)
     for cfg in plan.configs[:n_run]:
-        run_simulation(cfg, write=False)
+        run_simulation(cfg, write=False, keep_trace=False)  # as run_point: no trace kept
     w = time.perf_counter() - t0
     per_core = sum(c.n_hops for c in plan.configs[:n_run]) / w
     print(f"  in-process, no Dask ({n_run} points): {per_core:7.0f} hops/s on one core", flush=True)

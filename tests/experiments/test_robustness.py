@@ -3,6 +3,7 @@
 Figures measured with the commands in docs/robustness.md; bounds about three times those.
 """
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ PAPER_LAW_APEX_MEAN_PCT = 0.05604072683377777
 PAPER_LAW_APEX_STD_PCT = 0.023691919475384942
 
 MISMATCH = "plant.scale={k: 1.1, m_s: 0.9}"
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _mean_from(steps, col, hop0):
@@ -81,11 +83,34 @@ def test_integral_adaptation_learns_it_too_and_rls_does_better(mismatched):
 
 
 def test_realistic_config_meets_the_precision_goal():
-    # measured: hops 3+ 0.55 %, speed within 2.31 % from hop 5 (the issue's goals: 0.8 %, 3 %)
+    # measured at the shipped seed (1): hops 3+ 0.55 %, speed within 2.31 % from hop 5 (the
+    # issue's goals: 0.8 %, 3 %); one realisation of the noise and the ground: the next test
+    # says how typical it is
     res = run_simulation(load("apex_height_realistic.yaml"), write=False)
     assert res.summary["status"] == "completed"
     assert res.summary["apex_error_pct_mean_hop3on"] < 0.8
     assert res.summary["xdot_error_pct_abs_max_hop5on"] < 3.0
+
+
+def test_realistic_precision_over_sixteen_realisations():
+    # measured (configs/sweep_seeds_realistic.yaml, experiment seeds 0-15): apex error hops 3+
+    # 0.50-0.71 % (the 0.8 % goal on every one); largest speed error from hop 5 median 2.98 %,
+    # within the 3 % goal on 8 of 16, worst 5.8 % (seed 13, after a command out of reach); mean
+    # speed error from hop 5 at most 1.22 % (README, docs/robustness.md)
+    from frankctl.sweep.run import PointTask, run_point
+    from frankctl.sweep.spec import load_sweep
+
+    plan = load_sweep(ROOT / "configs" / "sweep_seeds_realistic.yaml")
+    rows = [run_point(PointTask(point=i, cfg=c, overrides=())) for i, c in enumerate(plan.configs)]
+    assert [c.seed for c in plan.configs] == list(range(16))
+    assert all(r["status"].startswith("completed") for r in rows)
+    apex = np.array([r["apex_error_pct_mean_hop3on"] for r in rows])
+    speed_max = np.array([r["xdot_error_pct_abs_max_hop5on"] for r in rows])
+    speed_mean = np.array([r["xdot_error_pct_abs_mean_hop5on"] for r in rows])
+    assert apex.max() < 0.8
+    assert 2.5 < np.median(speed_max) < 3.5
+    assert 5 <= np.sum(speed_max < 3.0) <= 11
+    assert speed_mean.max() < 1.5
 
 
 def test_step_length_realistic_config_stays_within_five_millimetres():
