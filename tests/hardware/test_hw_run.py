@@ -545,6 +545,9 @@ def test_late_host_is_covered_by_the_horizon(emulator, tmp_path, monkeypatch):
     assert sm["missed_deadlines"] > 20 and sm["horizon_ticks_played"] > 20
     assert sm["horizon_ticks_played"] + sm["horizon_held_ticks"] == sm["missed_deadlines"]
     assert sm["horizon_max_run"] >= 1 and sm["horizon"] == 25
-    # the device's own count of missed ticks it played from a horizon agrees within the frames
-    # the host did not see (the last ones before the end)
-    assert abs(st["device"]["horizon_ticks"] - sm["horizon_ticks_played"]) <= 0.1 * sm["horizon_ticks_played"] + 30
+    # The device's own count of ticks played from a horizon: every tick the host counted as played
+    # was, and the rest are ticks whose TELEMETRY the host never logged (the last ones, while it
+    # closes; more of them the busier the machine), so the counts agree up to those, exactly.
+    dev = st["device"]
+    unseen = dev["ticks"] - sm["device_ticks"]
+    assert 0 <= dev["horizon_ticks"] - sm["horizon_ticks_played"] <= unseen, (dev, sm["device_ticks"])
