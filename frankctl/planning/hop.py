@@ -19,6 +19,8 @@ from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
 from frankctl.planning.reference import R_TAU_TO
 
 
+# The per-hop planning calls release the GIL (nogil), as the tick loop does: a writer thread
+# runs meanwhile.
 @njit(cache=True, nogil=True)
 def plan_for_theta(est, ref, cg, p, th_td, h_cmd, dLa_guess, slope_guess, want_speed):
     """Stance plan for touch-down angle th_td from the flight estimate in est.

@@ -219,6 +219,8 @@ def fall_check_at(ps, sg, th, y):
     return FALL_NONE
 
 
+# nogil: the trace writer thread (runs.BackgroundCsvStream) formats while the ticks run, instead
+# of waiting for each return to Python to get the GIL
 @njit(cache=True, nogil=True)
 def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace, step, resume, meas):
     """Run control ticks until an exit condition; returns (exit_code, rows_written, resume_next).
