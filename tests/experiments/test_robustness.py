@@ -3,13 +3,12 @@
 Figures measured with the commands in docs/robustness.md; bounds about three times those.
 """
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
 
 from frankctl.experiments.simulate import run_simulation
-from tests.conftest import load
+from tests.conftest import CONFIGS, load
 
 # The pre-adaptation method on the nominal config (eq. 6, no adaptation), as it was measured
 # before the components were split out: `frankctl simulate configs/apex_height.yaml
@@ -18,7 +17,6 @@ PAPER_LAW_APEX_MEAN_PCT = 0.05604072683377777
 PAPER_LAW_APEX_STD_PCT = 0.023691919475384942
 
 MISMATCH = "plant.scale={k: 1.1, m_s: 0.9}"
-ROOT = Path(__file__).resolve().parents[2]
 
 
 def _mean_from(steps, col, hop0):
@@ -100,7 +98,7 @@ def test_realistic_precision_over_sixteen_realisations():
     from frankctl.sweep.run import PointTask, run_point
     from frankctl.sweep.spec import load_sweep
 
-    plan = load_sweep(ROOT / "configs" / "sweep_seeds_realistic.yaml")
+    plan = load_sweep(CONFIGS / "sweep_seeds_realistic.yaml")
     rows = [run_point(PointTask(point=i, cfg=c, overrides=())) for i, c in enumerate(plan.configs)]
     assert [c.seed for c in plan.configs] == list(range(16))
     assert all(r["status"].startswith("completed") for r in rows)
