@@ -27,4 +27,5 @@ boom: true         # boom adds m_B/3 inertia and m_B*g/2 weight at the hip
 La_min: -0.03      # SEA travel limits [m]
 La_max: 0.12
 La_speed_max: 0.5  # SEA maximum speed for the planners' actuator profile [m/s]
-ground_mu: 0.8     # ground friction coefficient, for slip warnings
+ground_mu: 0.8     # ground friction coefficient: slip warnings, and the MuJoCo plant's friction
+y_pivot: 0.50      # boom pitch axis above the floor [m] (not in Table I; docs/model.md)

@@ -234,6 +234,14 @@ class EstimatorCfg(StrictModel):
     beta: float = Field(1.0, description="alpha_beta: velocity correction gain (0, 2)", gt=0, lt=2)
     accel_std: AccelStd = Field(AccelStd(), description="kalman: std of the model's acceleration error")
     meas_std: MeasStd = Field(MeasStd(), description="kalman: measurement noise std; default from the sensors section")
+    touchdown_rate: float = Field(
+        0.5, description="a touch-down is accepted once the leg compresses at this share of the hip's closing "
+        "speed (the foot has stopped; on compliant ground that takes milliseconds; 0 = at the first contact)",
+        ge=0, le=1)
+    touchdown_max_ticks: int = Field(5, description="... or after this many ticks of contact", ge=1, le=50)
+    takeoff_tol_m: float = Field(
+        0.002, description="a contact loss with the leg more than this below its stop is a foot bounce, "
+        "not a take-off [m]", ge=0, le=0.1)
 
     @model_validator(mode="after")
     def _gains_need_alpha_beta(self) -> "EstimatorCfg":
@@ -251,6 +259,12 @@ class GroundCfg(StrictModel):
         default_factory=list, description="steps: per-foothold heights [m], cycled", max_length=MAX_COMMANDS)
     std: float = Field(0.0, description="random: height std [m]", le=1, **_nonneg)
     max_abs: float = Field(0.02, description="random: heights clipped to +-max_abs [m]", le=1, **_nonneg)
+    # The MuJoCo plant's foot-ground contact (docs/mujoco.md): a spring-damper along the normal
+    # with Coulomb friction robot.ground_mu; frankctl's own plant pins the foot (an impact map).
+    stiffness_N_per_m: float = Field(5.0e4, description="mujoco plant: ground contact stiffness [N/m]",
+                                     ge=1e3, le=1e8, allow_inf_nan=False)
+    damping_Ns_per_m: float = Field(200.0, description="mujoco plant: ground contact damping [N s/m]",
+                                    ge=0, le=1e6, allow_inf_nan=False)
 
     @model_validator(mode="after")
     def _steps_need_heights(self) -> "GroundCfg":
@@ -260,8 +274,18 @@ class GroundCfg(StrictModel):
 
 
 class PlantCfg(StrictModel):
-    """The simulated plant's parameters as factors on the controller's (model mismatch)."""
+    """The simulated plant: its engine, and its parameters as factors on the controller's
+    (model mismatch)."""
 
+    engine: Literal["frankctl", "mujoco"] = Field(
+        "frankctl", description="plant engine: frankctl's own equations (the controller's model, "
+        "foot pinned, boom reduced to M_h, W_h) or MuJoCo (boom as a rod on yaw and pitch hinges, "
+        "soft contact, dry friction; pip install -e .[mujoco]; docs/mujoco.md)")
+    mujoco_timestep_s: float = Field(2e-4, description="mujoco plant: integration step [s] (divides the "
+                                     "control period)", ge=1e-5, le=1e-3, allow_inf_nan=False)
+    current_bandwidth_hz: float | None = Field(
+        None, description="mujoco plant: first-order current loop bandwidth [Hz] (null: the current "
+        "follows its setpoint at once)", ge=1.0, le=1e5, allow_inf_nan=False)
     scale: dict[str, float] = Field(default_factory=dict)
 
     @field_validator("scale")

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from frankctl.control.layout import (CG_EST_A, CG_EST_B, E_APEX_T, E_APEX_XD, E_APEX_Y, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
+from frankctl.control.layout import (CG_EST_A, CG_EST_B, CG_TD_MAX, CG_TD_RATE, CG_TO_TOL, E_LMEAS, E_TD_N, E_APEX_T, E_APEX_XD, E_APEX_Y, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
                                      E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
 from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map
@@ -85,6 +85,7 @@ def estimator_init(est, Xf, t, p):
     est[E_L] = p[P_L0]
     unpack(est, FLIGHT, Xf)
     est[E_INIT] = 1.0
+    est[E_LMEAS] = p[P_L0]
     est[E_APEX_T] = est[E_APEX_Y] = est[E_APEX_XD] = np.nan
 
 
@@ -103,8 +104,15 @@ def estimator_update(est, meas, cg, p):
     dt = meas[M_T] - est[E_T]
     u_leg, u_hip = est[E_ULEG], est[E_UHIP]
     contact = STANCE if meas[M_CONTACT] > 0.5 else FLIGHT
+    L_prev = est[E_LMEAS]
+    est[E_LMEAS] = meas[M_L]
+    if contact != phase and not _contact_settled(est, meas, phase, contact, L_prev, dt, cg, p):
+        contact = phase
     if contact == phase:
+        if phase == FLIGHT:
+            est[E_TD_N] = 0.0
         return _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p)
+    est[E_TD_N] = 0.0
     X0 = pack(est, phase)
     X = rk4_step(phase, X0, u_leg, u_hip, dt, p) if dt > 0.0 else X0
     unpack(est, phase, X)
@@ -141,6 +149,44 @@ def estimator_update(est, meas, cg, p):
         est[E_LD] = 0.0
         unpack(est, FLIGHT, Xf)
     return 1
+
+
+@njit(cache=True)
+def _contact_settled(est, meas, phase, contact, L_prev, dt, cg, p):
+    """Whether a change of the contact flag is the phase change the model knows.
+
+    The model's touch-down is instantaneous: the foot stops and the leg compresses at the hip's
+    closing speed at once. On a compliant ground the foot takes milliseconds to stop, and a
+    stance controller started at the first contact tracks a reference that leads the leg by that
+    much (the saturation this avoids). So a touch-down is accepted once the leg compresses as
+    the pinned-foot model says: where the predicted motion crosses the ground in this period, the
+    measured compression must reach CG_TD_RATE of the model's compression since the crossing
+    (on a rigid ground they agree, and nothing changes); after that, the measured compression
+    rate must reach CG_TD_RATE of the hip's closing speed along the leg; after CG_TD_MAX ticks of
+    contact it is accepted anyway. A contact lost while the leg is still compressed (more than
+    CG_TO_TOL below its stop) is a bounce of the foot: the model's take-off is the leg on its stop.
+    """
+    L0 = p[P_L0]
+    if contact == FLIGHT:
+        return meas[M_L] >= L0 - cg[CG_TO_TOL]
+    est[E_TD_N] += 1.0
+    if est[E_TD_N] >= cg[CG_TD_MAX] or dt <= 0.0 or cg[CG_TD_RATE] <= 0.0:
+        return True
+    u_leg, u_hip = est[E_ULEG], est[E_UHIP]
+    X0 = pack(est, FLIGHT)
+    X = rk4_step(FLIGHT, X0, u_leg, u_hip, dt, p)
+    foot_y = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
+    g0 = guard(FLIGHT, X0, GUARD_CONTACT, foot_y, p)
+    g1 = guard(FLIGHT, X, GUARD_CONTACT, foot_y, p)
+    if g0 > 0.0 and g1 <= 0.0:
+        m = locate_event(FLIGHT, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, foot_y, p)
+        Xs = np.empty(6)
+        touchdown_map(rk4_step(FLIGHT, X0, u_leg, u_hip, m, p), p, Xs)
+        Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)
+        return L0 - meas[M_L] >= cg[CG_TD_RATE] * (L0 - Xs[1])
+    s, c = math.sin(est[E_TH]), math.cos(est[E_TH])
+    closing = -(est[E_XD] * s + est[E_YD] * c)  # > 0 descending
+    return (L_prev - meas[M_L]) / dt >= cg[CG_TD_RATE] * closing
 
 
 @njit(cache=True, inline="always")  # every tick: scalars, no allocation

@@ -42,6 +42,7 @@ _UNITS = {
     "k_p": "N/m", "c_tension": "m", "K_t": "N m/A", "N": "", "gamma": "N/A", "b1": "N s/m", "f1": "N",
     "b2": "N s/m", "f2": "N", "b3": "N m s/rad", "L_B": "m", "m_B": "kg", "u_max": "A", "g": "m/s^2",
     "d_l": "m", "mu": "m/s", "La_min": "m", "La_max": "m", "La_speed_max": "m/s", "ground_mu": "",
+    "y_pivot": "m",
 }
 
 
@@ -81,7 +82,11 @@ class RobotParams(BaseModel):
     La_min: float = Field(-0.03, description="SEA lower travel limit [m]", allow_inf_nan=False)
     La_max: float = Field(0.12, description="SEA upper travel limit [m]", allow_inf_nan=False)
     La_speed_max: float = Field(0.5, description="SEA maximum speed used by the planners [m/s]", **_pos)
-    ground_mu: float = Field(0.8, description="ground friction coefficient (slip warnings only)", **_pos)
+    ground_mu: float = Field(0.8, description="ground friction coefficient: the slip flag's limit, and the MuJoCo "
+                             "plant's Coulomb friction", **_pos)
+    y_pivot: float = Field(0.50, description="height of the boom's pitch axis above the floor [m] (hip height "
+                           "y = y_pivot + L_B*sin(pitch)); used by the MuJoCo plant and the boom encoders",
+                           allow_inf_nan=False)
 
     @field_validator(*_UNITS, mode="after")
     @classmethod
@@ -142,7 +147,7 @@ def _bounds() -> dict[str, tuple[float, float]]:
             continue
         default = f.default if f.default is not None else RobotParams.model_fields["L0"].default / 2
         lower = next((m for m in f.metadata if hasattr(m, "gt") or hasattr(m, "ge")), None)
-        if name in ("c_main", "c_tension", "La_min", "La_max"):
+        if name in ("c_main", "c_tension", "La_min", "La_max", "y_pivot"):
             out[name] = _SIGNED_M
         elif lower is not None and getattr(lower, "gt", None) is not None:
             out[name] = (default / 100, default * 100)

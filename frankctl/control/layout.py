@@ -12,7 +12,11 @@ import numpy as np
  CG_LA_ACCEL, CG_KIND) = range(25)
 # per-channel estimator gains (theta, L, La, x, y): alpha at CG_EST_A + c, beta at CG_EST_B + c
 CG_EST_A, CG_EST_B = 25, 30
-CG_LEN = 35
+# contact transient (estimator.touchdown_*, takeoff_*): a touch-down is accepted once the leg
+# compresses at CG_TD_RATE of the hip's closing speed (or after CG_TD_MAX ticks of contact); a
+# contact loss with the leg more than CG_TO_TOL [m] off its stop is a bounce, not a take-off
+CG_TD_RATE, CG_TD_MAX, CG_TO_TOL = 35, 36, 37
+CG_LEN = 38
 KIND_PFL, KIND_BASELINE = 0, 1
 VARIANT_FULL, VARIANT_REDUCED = 0, 1
 ENERGY_SYMMETRY, ENERGY_MODEL_EXACT, ENERGY_PAPER_EQ7 = 0, 1, 2
@@ -21,8 +25,10 @@ ENERGY_SYMMETRY, ENERGY_MODEL_EXACT, ENERGY_PAPER_EQ7 = 0, 1, 2
 (E_PHASE, E_T, E_TH, E_L, E_LA, E_X, E_Y, E_THD, E_LD, E_LAD, E_XD, E_YD, E_FOOTX, E_FOOTY,
  E_ULEG, E_UHIP, E_TTD, E_THTD_CMD, E_INIT, E_THRUST_A,
  # the estimate's last apex (peak of its parabola): time, height, forward speed
- E_APEX_T, E_APEX_Y, E_APEX_XD) = range(23)
-E_LEN = 23
+ E_APEX_T, E_APEX_Y, E_APEX_XD,
+ # ticks the contact flag has said "stance" while the estimate is in flight; the last L sample
+ E_TD_N, E_LMEAS) = range(25)
+E_LEN = 25
 
 # meas: one sensor sample (SI units after encoder scaling)
 M_T, M_TH, M_L, M_LA, M_X, M_Y, M_CONTACT = range(7)

@@ -36,6 +36,8 @@ def controller_array(cfg: ExperimentConfig) -> np.ndarray:
     cg[lay.CG_FF] = 1.0 if c.feedforward else 0.0
     cg[lay.CG_LA_MIN], cg[lay.CG_LA_MAX] = r.La_min, r.La_max
     cg[lay.CG_KIND] = lay.KIND_BASELINE if c.kind == "baseline" else lay.KIND_PFL
+    e = cfg.estimator
+    cg[lay.CG_TD_RATE], cg[lay.CG_TD_MAX], cg[lay.CG_TO_TOL] = e.touchdown_rate, e.touchdown_max_ticks, e.takeoff_tol_m
     return cg
 
 

@@ -24,6 +24,9 @@ from frankctl.planning.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, re
 from frankctl.runs import interrupts_deferred
 from frankctl.sim import plant as pl
 
+# what a MuJoCo plant measures that frankctl's pinned foot cannot (frankctl/sim/mujoco_plant.py)
+MUJOCO_STEP_COLUMNS = ("foot_slide_mm", "penetration_mm")
+
 STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "theta_td_cmd", "theta_td", "theta_to",
                 "xdot_cmd", "xdot_apex", "xdot_error_pct", "h_plan", "xdot_plan", "xdot_pred", "clamped", "foot_x", "ground_y", "step_length", "ld_to_des", "ld_to_actual", "u_peak",
                 "sat_share", "L_rms_mm", "grf_min", "slip", "t_td", "t_to", "t_apex", "plan_status",
@@ -33,7 +36,8 @@ STEP_LENGTH_COLUMNS = ("step_length_cmd", "step_length_plan", "step_length_pred"
 
 
 def step_columns(cfg: ExperimentConfig) -> tuple[str, ...]:
-    return STEP_COLUMNS + (STEP_LENGTH_COLUMNS if cfg.kind == "step_length" else ())
+    engine = MUJOCO_STEP_COLUMNS if cfg.plant.engine == "mujoco" else ()
+    return STEP_COLUMNS + (STEP_LENGTH_COLUMNS if cfg.kind == "step_length" else ()) + engine
 
 
 class Robot(Protocol):
@@ -248,6 +252,8 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
                 with interrupts_deferred():
                     plan = plans.pop(hop)
                     row = _step_row(hop, cfg, robot.hs, plan, prev_plan, prev_foot_x)
+                    if hasattr(robot, "step_extras"):
+                        row.update(robot.step_extras())
                     prev_plan, prev_foot_x = plan, row["foot_x"]
                     ctrl.on_apex(hop, row, plan)
                     res.steps.append(row)

@@ -106,9 +106,18 @@ class RunDirSink:
         self.steps.write_row(row)
 
 
-def make_sim_robot(cfg: ExperimentConfig) -> SimRobot:
+def make_sim_robot(cfg: ExperimentConfig):
+    """The configured plant engine as a robot of the hop loop (SimRobot, or MujocoRobot)."""
     # Independent streams for ground and sensor noise: changing the noise never moves the ground.
     ground_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(cfg.seed).spawn(2))
+    if cfg.plant.engine == "mujoco":
+        from frankctl.sim.mjcf import ContactSpec
+        from frankctl.sim.mujoco_plant import MujocoRobot
+
+        contact = ContactSpec(cfg.ground.stiffness_N_per_m, cfg.ground.damping_Ns_per_m, cfg.plant_params().ground_mu)
+        return MujocoRobot(cfg.plant_params(), contact, sensor_array(cfg), sim_array(cfg),
+                           ground_heights(cfg, ground_rng), noise_rng, cfg.plant.mujoco_timestep_s,
+                           cfg.plant.current_bandwidth_hz)
     return SimRobot(cfg.plant_params().to_array(), sensor_array(cfg), sim_array(cfg),
                     ground_heights(cfg, ground_rng), noise_rng)
 
