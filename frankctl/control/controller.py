@@ -12,7 +12,7 @@ from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF
                                      C_SAT, C_UHIP, C_ULEG, CG_KIND, CG_LA_FLIGHT, CG_UMAX, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_THRUST_A, E_THTD_CMD,
                                      E_TTD, E_UHIP, E_ULEG, KIND_BASELINE)
-from frankctl.control.pfl import pfl_current
+from frankctl.control.pfl import feedback_share, pfl_current
 from frankctl.control.servos import flight_currents
 from frankctl.estimation import estimator_update
 from frankctl.model.hybrid import STANCE
@@ -33,7 +33,7 @@ def controller_command(est, ref, cg, p, cout):
         ref_apply_pending(ref, tau)  # a touch-down re-plan that was still computing (latency)
         r0, r1, r2, r3, r4 = ref_eval(ref, tau)
         u_leg, Ldd, Lddd, sat = pfl_current(est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD],
-                                            est[E_LAD], r0, r1, r2, r3, r4, cg, p)
+                                            est[E_LAD], r0, r1, r2, r3, r4, cg, p, feedback_share(tau, cg))
         u_hip = 0.0  # the hip is passive in stance (paper Sec. II)
         cout[C_LREF], cout[C_LDREF], cout[C_LDDREF], cout[C_LDDDREF] = r0, r1, r2, r3
         cout[C_LAREF] = ref_La(ref, tau)

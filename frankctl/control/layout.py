@@ -16,7 +16,9 @@ CG_EST_A, CG_EST_B = 25, 30
 # compresses at CG_TD_RATE of the hip's closing speed (or after CG_TD_MAX ticks of contact); a
 # contact loss with the leg more than CG_TO_TOL [m] off its stop is a bounce, not a take-off
 CG_TD_RATE, CG_TD_MAX, CG_TO_TOL = 35, 36, 37
-CG_LEN = 38
+# stance feedback ramp time [s] (controller.feedback_ramp_s; 0 = full feedback from touch-down)
+CG_FB_RAMP = 38
+CG_LEN = 39
 KIND_PFL, KIND_BASELINE = 0, 1
 VARIANT_FULL, VARIANT_REDUCED = 0, 1
 ENERGY_SYMMETRY, ENERGY_MODEL_EXACT, ENERGY_PAPER_EQ7 = 0, 1, 2

@@ -134,8 +134,7 @@ class MujocoPlant:
             fn += f_world[2]
             yaw = d.qpos[self.qa["yaw"]]
             ft += -math.sin(yaw) * f_world[0] + math.cos(yaw) * f_world[1]
-        pos = d.geom_xpos[self.foot]
-        x_foot = self.p.L_B * math.atan2(pos[1], pos[0])
+        x_foot = self.foot_x()
         self.in_contact = fn > 0.0
         slip = 0.0
         if self.in_contact:
@@ -146,8 +145,12 @@ class MujocoPlant:
         return fn, ft, x_foot, slip
 
     def foot_x(self) -> float:
+        """The foot's arc coordinate L_B·azimuth [m], unwrapped with the boom's yaw (a run may go
+        round the pivot more than once)."""
         pos = self.data.geom_xpos[self.foot]
-        return self.p.L_B * math.atan2(pos[1], pos[0])
+        yaw = self.data.qpos[self.qa["yaw"]]
+        c, s = math.cos(yaw), math.sin(yaw)
+        return self.p.L_B * (yaw + math.atan2(c * pos[1] - s * pos[0], c * pos[0] + s * pos[1]))
 
     def foot_bottom_z(self) -> float:
         return float(self.data.geom_xpos[self.foot][2] - FOOT_RADIUS_M)
