@@ -65,6 +65,7 @@ from frankctl.experiments.arrays import initial_flight_state
 from frankctl.experiments.simulate import make_sim_robot
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.sim import plant as pl
+from frankctl.sim.mujoco_plant import CONTACT_THRESHOLD_N
 
 from .cdevice import make_device
 from .device import DeviceConfig, FaultConfig, RawSample
@@ -249,17 +250,63 @@ class SimPlant:
         self.noise.stepped(hop_ended)
 
 
+class MujocoSimPlant(SimPlant):
+    """The MuJoCo plant (plant.engine: mujoco) as the device firmware's ``Plant``: the same
+    staging, noise schedule and hop counting as :class:`SimPlant`, stepped by MuJoCo."""
+
+    def read_raw(self) -> RawSample:
+        if self._counts is None:
+            r = self.robot
+            th, L, La, x, y = (r._state[i] for i in range(5))
+            r.ps[pl.PS_T] = r.plant.t
+            r.ps[pl.PS_PHASE] = STANCE if r.hop.grf_n > CONTACT_THRESHOLD_N else 0
+            pl.sample_sensors_at(r.ps, r.sc, r.ring, self.noise.sample_row(), self.meas, th, L, La, x, y)
+            m = self.meas
+            if m[M_CONTACT] != self._contact:
+                self._contact = m[M_CONTACT]
+                self.noise.contact_changed()
+            self._counts = si_to_counts(self.scaling, m[M_L], m[M_LA], m[M_TH], m[M_X], m[M_Y])
+            self._contact_flag = m[M_CONTACT] > 0.5
+        return RawSample(self._counts, amps_to_mA(self.u[0]), amps_to_mA(self.u[1]), self._contact_flag, 0)
+
+    def step(self) -> None:
+        if not self.released or self.fallen:
+            return
+        r = self.robot
+        u_leg, u_hip = self.u
+        prev = r._state
+        r.plant.step(u_leg, u_hip)
+        r._state = r.plant.state()
+        apex = r.hop.after_step(r.plant.t, 0.0, float("nan"), u_leg, prev, r._state)
+        self.steps += 1
+        self._counts = None
+        fall = r.hop.fall(r.plant.t, r._state)
+        if fall != pl.FALL_NONE:
+            self.fallen = fall
+            return
+        hop_ended = apex == 1
+        if hop_ended:
+            self.hop += 1
+            r.new_hop(self.hop)
+        self.noise.stepped(hop_ended)
+
+
+def make_plant(cfg: ExperimentConfig, scaling: EncoderScaling = FINE_SCALING) -> SimPlant:
+    """The emulated robot of cfg's plant engine."""
+    return MujocoSimPlant(cfg, scaling) if cfg.plant.engine == "mujoco" else SimPlant(cfg, scaling)
+
+
 def warm_plant(cfg: ExperimentConfig) -> None:
     """Compile (or load from numba's cache) every plant call, before the device starts ticking:
     a first call that compiles for seconds would stall the firmware loop and trip its watchdog."""
-    sp = SimPlant(cfg)
+    sp = make_plant(cfg)
     sp.release()
     for _ in range(3):
         sp.read_raw()
         sp.step()
     xs = np.zeros(6)
     xs[1] = cfg.robot.L0
-    stance_grf(xs, 0.0, 0.0, sp.robot.p)
+    stance_grf(xs, 0.0, 0.0, cfg.robot.to_array())
 
 
 # ---------------------------------------------------------------------------------------------
@@ -413,7 +460,7 @@ class Emulator:
                                       overcurrent_A=min(cfg.robot.u_max * 4 / 3, 32.767))
         self.device_config = replace(base, scaling=scaling, tick_rate_hz=int(round(cfg.controller.rate_hz)))
         warm_plant(cfg)
-        self.plant = SimPlant(cfg, scaling)
+        self.plant = make_plant(cfg, scaling)
         # python: DeviceProtocol; c: the reference firmware (firmware/) through its POSIX port
         self.device_kind = device_kind
         self.dev = make_device(device_kind, self.plant, self.device_config, self.faults.rates, now_us=0)
