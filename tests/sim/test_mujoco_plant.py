@@ -1,0 +1,155 @@
+"""The MuJoCo plant (plant.engine: mujoco; docs/mujoco.md): a second engine, built differently.
+
+The references here are physics, not frankctl's code: a passive drop must fall as gravity says
+until the foot meets the floor, MuJoCo and frankctl's own equations must agree on the bounce
+where their physics agree (a stiff ground), and the MJCF must load in MuJoCo itself.
+Figures measured with the commands in docs/mujoco.md; bounds about 3x.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from frankctl.config import load_experiment  # noqa: E402
+from frankctl.experiments.simulate import run_simulation  # noqa: E402
+from frankctl.params import load_params  # noqa: E402
+from frankctl.sim import plant as pl  # noqa: E402
+from frankctl.sim.mjcf import ContactSpec, mjcf_xml  # noqa: E402
+from frankctl.sim.mujoco_plant import MujocoPlant  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+FRANK = ROOT / "configs" / "frank.yaml"
+LA0 = 0.02
+
+
+def _sea_hold(p, La, Lad):
+    """The same SEA servo on both plants: La held at LA0 against the springs (2e4 N/m, 750 N s/m)."""
+    u_hold = (p.k * (LA0 + p.c_main) + p.k_p * (LA0 + p.c_tension)) / p.gamma
+    return u_hold + (2e4 * (LA0 - La) - 750.0 * Lad) / p.gamma
+
+
+def _drop(p, contact, ticks=1500):
+    """Hip height per 1 ms tick of a drop from 0.62 m at rest, MuJoCo and frankctl side by side."""
+    Xf = np.array([0.0, 0.62, 0.0, LA0, 0.0, 0.0, 0.0, 0.0])
+    mj = MujocoPlant(p, contact, 1e-3, 1e-4)
+    mj.set_flight_state(Xf)
+    parr = p.to_array()
+    ps = np.zeros(pl.PS_LEN)
+    ps[pl.PS_XF:pl.PS_XF + 8] = Xf
+    sg = np.zeros(pl.SG_LEN)
+    sg[pl.SG_DT], sg[pl.SG_SUBSTEPS], sg[pl.SG_TH_MAX] = 1e-3, 4, 1.0
+    sg[pl.SG_STANCE_MAX] = sg[pl.SG_FLIGHT_MAX] = 9.0
+    hs = np.zeros(pl.HS_LEN)
+    y_mj, y_fk, td_mj, td_fk = [], [], None, None
+    for k in range(ticks):
+        sm, sf = mj.state(), pl.true_outputs(ps, parr)
+        mj.step(_sea_hold(p, sm[2], sm[9]), 0.0)
+        pl.integrate_tick(ps, _sea_hold(p, sf[2], sf[9]), 0.0, sg, parr, hs)
+        y_mj.append(mj.state()[4])
+        y_fk.append(pl.true_outputs(ps, parr)[4])
+        if td_mj is None and mj.contact()[0] > 0.0:
+            td_mj = k
+        if td_fk is None and int(ps[pl.PS_PHASE]) == 1:
+            td_fk = k
+    return np.array(y_mj), np.array(y_fk), td_mj, td_fk
+
+
+def _apexes(y):
+    d = np.diff(y)
+    i = np.where((d[:-1] > 0) & (d[1:] <= 0))[0] + 1
+    return y[i], i
+
+
+def test_exported_mjcf_loads_in_mujoco_with_table_i_masses(tmp_path):
+    from typer.testing import CliRunner
+
+    from frankctl.cli.main import app
+
+    out = tmp_path / "frank.xml"
+    res = CliRunner().invoke(app, ["export", "mjcf", str(FRANK), "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    m = mujoco.MjModel.from_xml_path(str(out))
+    p = load_params(FRANK)
+    # body, leg and boom, and nothing else of weight (the servo frames carry 1e-5 kg each)
+    assert sum(m.body_mass) == pytest.approx(p.m_s + p.m_l + p.m_B, abs=1e-4)
+    names = {m.joint(i).name for i in range(m.njnt)}
+    assert names == {"yaw", "pitch", "hip_perp", "hip", "leg", "sea"}
+    # the reflected actuator mass is the SEA joint's armature, not a body's weight
+    assert m.dof_armature[m.joint("sea").dofadr[0]] == pytest.approx(p.m_e)
+    again = CliRunner().invoke(app, ["export", "mjcf", str(FRANK), "--out", str(out)])
+    assert again.exit_code == 2 and "exists" in again.output
+
+
+def test_free_fall_meets_the_floor_when_gravity_says():
+    """Foot 77 mm above the floor at rest: contact after sqrt(2 h / g_eff) on both engines,
+    g_eff = W_h / M_h with the boom's rod inertia (MuJoCo's rod, frankctl's M_h, W_h)."""
+    p = load_params(FRANK)
+    _, _, td_mj, td_fk = _drop(p, ContactSpec(1e6, 1500.0, 0.8), ticks=200)
+    h = 0.62 - p.L0
+    # the leg's weight hangs on the stop; the whole robot falls with the boom's inertia
+    g_eff = (p.W_h + p.m_l * p.g) / (p.M_h + p.m_l)
+    t_expected_ms = 1e3 * math.sqrt(2 * h / g_eff)
+    assert abs(td_mj - t_expected_ms) <= 1.5
+    assert abs(td_fk - t_expected_ms) <= 1.5
+
+
+def test_mujoco_and_frankctl_agree_on_a_drop_and_bounce_on_stiff_ground():
+    """Measured (K = 1e6 N/m, B = 1500 N s/m): first rebound apex 0.5938 m (MuJoCo) against
+    0.5964 m (frankctl), 2.7 mm apart; the apexes 1 tick apart. Bounds 8 mm and 3 ticks."""
+    p = load_params(FRANK)
+    y_mj, y_fk, _, _ = _drop(p, ContactSpec(1e6, 1500.0, 0.8), ticks=600)
+    (a_mj, i_mj), (a_fk, i_fk) = _apexes(y_mj), _apexes(y_fk)
+    assert len(a_mj) >= 1 and len(a_fk) >= 1
+    assert a_mj[0] > 0.55  # it did bounce: most of the drop's energy came back
+    assert abs(a_mj[0] - a_fk[0]) < 0.008
+    assert abs(int(i_mj[0]) - int(i_fk[0])) <= 3
+
+
+def test_contact_mapping_sets_the_foot_transient():
+    """ContactSpec -> MuJoCo's (timeconst, dampratio): omega = sqrt(K/m), zeta = B/(2 sqrt(K m))."""
+    c = ContactSpec(5e4, 200.0, 0.8)
+    tc, zeta = c.solref(0.548)
+    omega = math.sqrt(5e4 / 0.548)
+    assert zeta == pytest.approx(200.0 / (2 * math.sqrt(5e4 * 0.548)))
+    assert tc == pytest.approx(1.0 / (0.95 * omega * zeta))
+    with pytest.raises(ValueError, match="time constant"):
+        mjcf_xml(load_params(FRANK), ContactSpec(1e8, 10.0, 0.8), timestep_s=1e-3)
+
+
+def _mj_run(config: str, hops: int, *extra: str):
+    cfg, _ = load_experiment(ROOT / "configs" / config, ["plant.engine=mujoco", f"commands.hops={hops}", *extra])
+    return run_simulation(cfg, write=False, keep_trace=False)
+
+
+def test_apex_height_on_mujoco_within_three_times_measured():
+    """Measured (8 hops, defaults): apex error hops 3+ 0.32 %, forward speed 0.415-0.423 m/s."""
+    res = _mj_run("apex_height.yaml", 8)
+    assert res.summary["status"] == "completed"
+    err = np.array([s["apex_error_pct"] for s in res.steps])
+    assert err[3:].mean() < 1.0
+    xd = np.array([s["xdot_apex"] for s in res.steps])[3:]
+    assert np.all(np.abs(xd - 0.42) < 0.42 * 0.03)
+    assert {"foot_slide_mm", "penetration_mm"} <= set(res.steps[0])
+    assert 0.5 < np.mean([s["penetration_mm"] for s in res.steps]) < 7.0  # 2.3 mm measured
+
+
+def test_step_length_on_mujoco_holds_with_the_touchdown_rules():
+    """Measured (10 hops): mean |S - S_ref| 1.6 mm; with the first contact taken as the
+    touch-down and any contact loss as a take-off (the estimator before them) 27 mm."""
+    res = _mj_run("step_length.yaml", 10)
+    e = np.array([s["step_length_error"] for s in res.steps], dtype=float)
+    assert np.nanmean(np.abs(e)) < 0.005
+
+
+def test_feedback_ramp_cuts_saturation_on_compliant_ground():
+    """Measured (8 hops): saturated share of stance 4.0 % with the 40 ms ramp, 9.5 % without."""
+    ramp = _mj_run("apex_height.yaml", 8)
+    none = _mj_run("apex_height.yaml", 8, "controller.feedback_ramp_s=0")
+    s_ramp = np.mean([s["sat_share"] for s in ramp.steps])
+    s_none = np.mean([s["sat_share"] for s in none.steps])
+    assert s_ramp < 0.7 * s_none
