@@ -286,9 +286,18 @@ class MujocoSimPlant(SimPlant):
             return
         hop_ended = apex == 1
         if hop_ended:
+            # the plant's truth of each hop, for grading a run by what the robot did rather than
+            # by the host's estimate (tools/mujoco_table.py)
+            self.truth_hops.append({"step": self.hop, "h_apex": r.hs[pl.HS_Y_APEX], "xdot_apex": r.hs[pl.HS_XD_APEX],
+                                    "foot_x": r.hs[pl.HS_FOOT_X], "ground_y": r.hs[pl.HS_GROUND_Y],
+                                    **r.step_extras()})
             self.hop += 1
             r.new_hop(self.hop)
         self.noise.stepped(hop_ended)
+
+    def stage(self) -> None:
+        super().stage()
+        self.truth_hops: list[dict] = []
 
 
 def make_plant(cfg: ExperimentConfig, scaling: EncoderScaling = FINE_SCALING) -> SimPlant:
