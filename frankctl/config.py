@@ -76,7 +76,9 @@ class BaselineCfg(StrictModel):
 class ControllerCfg(StrictModel):
     kind: Literal["pfl", "baseline"] = Field("pfl", description="4th-order PFL, or the paper's Fig. 2 baseline")
     baseline: BaselineCfg = BaselineCfg()
-    variant: Literal["full", "reduced"] = Field("full", description="full 2D eps or reduced (theta terms dropped)")
+    variant: Literal["full", "reduced", "reduced_printed"] = Field(
+        "full", description="PFL terms: 'full' (the 2D model of Sec. III); 'reduced' (theta terms dropped, "
+        "Sec. IV, with the boom's M_h, W_h: frankctl's); 'reduced_printed' (Sec. IV as printed: m_s and m_s*g)")
     rate_hz: float = Field(1000.0, description="controller rate [Hz]", le=MAX_RATE_HZ, **_pos)
     poles: PFLPoles = PFLPoles()
     feedforward: bool = Field(True, description="add L_ref'''' to v_L")
@@ -107,9 +109,12 @@ class TouchdownCfg(StrictModel):
 
 
 class PlannerCfg(StrictModel):
-    energy: Literal["model_exact", "symmetry", "paper_eq7"] = Field(
-        "model_exact", description="take-off targeting: model-exact; 'symmetry' (eq. 7's approximation "
-        "re-derived for the boom); 'paper_eq7' (the paper's L'_TO formula with eq. 7, as printed)")
+    energy: Literal["model_exact", "symmetry", "paper_eq7", "paper_eq7_plus"] = Field(
+        "model_exact", description="take-off targeting: 'model_exact' (frankctl's); 'symmetry' (frankctl's "
+        "derivation: eq. 7's assumptions in the exact take-off kinematics with the boom, not the printed "
+        "formula); 'paper_eq7' (the paper's L'_TO formula with eq. 7, as printed); 'paper_eq7_plus' (the "
+        "printed formula with its thetad term's sign flipped, the text's 'slightly higher' L'_TO: frankctl's "
+        "reading)")
     replan_at_touchdown: bool = Field(True, description="re-plan from the measured touch-down state")
     replan_delay_ticks: int = Field(
         0, description="planning latency: controller ticks after touch-down before the re-plan applies "

@@ -5,8 +5,11 @@
 # Left open by the text, and chosen here:
 # - the baseline's structure: the text says only "simplistic PID methods" relying on "feedback of
 #   apex state measurements only"; here a fixed SEA thrust profile (servo to the flight set-point
-#   plus a constant thrust current while the leg extends) whose amplitude is a PID on the
-#   step-to-step apex error e_i = h_cmd,i - h_apex,i-1, no feed-forward from the command;
+#   plus a constant thrust current while the leg extends) whose amplitude is a PID on the apex
+#   error of the hops already made, A_i = A0 + Kp e_i-1 + Ki sum(e) + Kd (e_i-1 - e_i-2) with
+#   e_i-1 = h_cmd,i-1 - h_apex,i-1 (the last hop's command minus its apex: the controller learns of
+#   a command only after the hop, frankctl/experiments/planners.py BaselineTuner), no
+#   feed-forward from the command;
 # - its gains: tuned by a grid search on the vertical panel (docs/paper.md), the same in both panels;
 # - the apex commands: those of configs/paper/fig4_fig5.yaml, so Fig. 2 and Fig. 5 compare directly.
 # - forward hopping as in configs/paper/fig4_fig5.yaml: theta0 = -3 deg, K = 0.3, xdot_r = 0.42 m/s.

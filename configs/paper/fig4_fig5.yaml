@@ -2,10 +2,14 @@
 # hopping at 0.42 m/s), Sec. IV. frankctl's improved method for the same figures:
 # configs/apex_height.yaml. `frankctl replicate` runs both and compares them (docs/paper.md).
 #
-# As printed: the reduced PFL of Sec. IV, eq. 4 with eq. 5 (no L''''_ref feed-forward), the take-off
-# speed from the paper's energy-offset formula with the eq. 7 symmetry approximation, all planning
-# in the preceding flight ("all calculations must be accomplished in the preceding flight phase",
-# Fig. 3), no re-planning at touch-down, eq. 6 for the touch-down angle, 1 kHz.
+# As printed: the reduced PFL as printed in Sec. IV (its L-equation with the body mass m_s and
+# weight m_s*g, not the boom model's M_h, W_h), eq. 4 with eq. 5 (no L''''_ref feed-forward), the
+# take-off speed from eq. 7 as printed (the paper's energy-offset formula with the symmetry
+# approximation, its sign as printed), all planning in the preceding flight ("all calculations
+# must be accomplished in the preceding flight phase", Fig. 3), no re-planning at touch-down,
+# eq. 6 for the touch-down angle, 1 kHz.
+# Read, not printed: the reduced PFL's friction term divided by m_s (printed outside the 1/m_s,
+# which a force cannot be; frankctl/model/derive.py PRINTED_REDUCED).
 # Left open by the text, and chosen here:
 # - the apex commands: the paper gives none; chosen so that flights last 0.30-0.40 s as the
 #   Fig. 3 caption says (measured: see docs/paper.md), changing step to step as in Fig. 5;
@@ -17,7 +21,7 @@ kind: apex_height
 seed: 0
 robot: ../frank.yaml
 controller:
-  variant: reduced              # Sec. IV: "it is sufficient to use a reduced PFL construction"
+  variant: reduced_printed      # Sec. IV: "it is sufficient to use a reduced PFL construction", m_s and g
   feedforward: false            # eq. 5 as printed: v_L has no L''''_ref term
   rate_hz: 1000                 # "maximum sampling rate of 1 KHz"
   poles: {omega_n: 40.0, zeta: 1.0, p3: 100.0, p4: 100.0}

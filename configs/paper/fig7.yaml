@@ -8,10 +8,18 @@
 # take-off we use a minimization algorithm", Sec. V-B), no re-planning at touch-down; the PFL is
 # "(4)-(5)", i.e. the full construction of Sec. III (the reduced one of Sec. IV is introduced "for
 # the case of apex height regulation" only), with eq. 5 as printed: no L''''_ref feed-forward.
-# (With --set controller.variant=reduced the step errors grow: docs/paper.md.)
+# (With --set controller.variant=reduced_printed the step errors grow: docs/paper.md.)
 # Left open by the text, and chosen here:
 # - K = 0.3 rad per m/s (not given), the poles (not given), no reference start blend;
 # - the step-length commands: those of configs/step_length.yaml, inside the reachable range.
+# frankctl's extensions of the Sec. V planner, which no config turns off (docs/slip.md):
+# - the SLIP template keeps hip friction b3, the leg's inertia J_leg and the leg's weight
+#   m_l*g*d_l (the paper's SLIP has none of them), and the boom's M_h, W_h (docs/slip.md 1);
+# - the perturbation series' constants fitted by weighted least squares per interval of at most
+#   40 ms, not the paper's expansion (docs/slip.md 4);
+# - the grid and the optimiser in (L_a0, sigma), sigma in [-1, 1] folding t_s and the thrust's
+#   direction into one continuous axis, not (L_a0, t_s) (docs/slip.md 2);
+# - actuator corners rounded at planner.La_accel (20 m/s^2), not the paper's sharp corners.
 kind: step_length
 seed: 0
 robot: ../frank.yaml

@@ -198,6 +198,9 @@ def report_command(
         ("status", lambda r: r["status"] + ("" if r["complete"] else " (incomplete)")),
         ("hops", lambda r: str(r["hops"])),
         ("apex error [%]", lambda r: _pm(r["apex_error_pct_mean"], r["apex_error_pct_std"], ".2f")),
+        # the same errors per commanded apex height instead of clearance (docs/paper.md)
+        ("apex error [% of height]", lambda r: _pm(r["apex_error_height_pct_mean"],
+                                                   r["apex_error_height_pct_std"], ".2f")),
     ]
     if any(r["step_length_error_mean"] == r["step_length_error_mean"] for r in result.rows):
         lines.append(("step-length error [mm]", lambda r: _pm(

@@ -26,7 +26,10 @@ def summary_table(summary: dict, run_dir: Path | None) -> Table:
     rows = [
         ("status", f"{summary['status']} {summary['reason']}".strip()),
         ("hops", f"{summary['hops']}/{summary['hops_requested']}"),
-        ("apex error mean ± std [%]", f"{f(summary['apex_error_pct_mean'])} ± {f(summary['apex_error_pct_std'])}"),
+        ("apex error mean ± std [% of clearance]",
+         f"{f(summary['apex_error_pct_mean'])} ± {f(summary['apex_error_pct_std'])}"),
+        ("apex error mean ± std [% of height]",
+         f"{f(summary.get('apex_error_height_pct_mean'))} ± {f(summary.get('apex_error_height_pct_std'))}"),
         ("apex error max [%]", f(summary["apex_error_pct_max"])),
         ("apex error mean, hops 3+ [%]", f(summary.get("apex_error_pct_mean_hop3on"))),
         ("apex speed error |mean| / max, hops 5+ [%]",

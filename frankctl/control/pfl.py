@@ -2,7 +2,7 @@
 from numba import njit
 
 from frankctl.control.layout import (CG_FF, CG_KD, CG_KDD, CG_KDDD, CG_KP, CG_UMAX, CG_VARIANT,
-                                     VARIANT_FULL)
+                                     VARIANT_FULL, VARIANT_REDUCED_PRINTED)
 from frankctl.control.servos import clip
 from frankctl.model import _equations as eq
 
@@ -12,6 +12,8 @@ def pfl_terms(th, L, La, thd, Ld, Lad, cg, p):
     """(beta, eps, Ldd, Lddd) of the chosen variant on a (estimated) stance state."""
     if int(cg[CG_VARIANT]) == VARIANT_FULL:
         return eq.pfl_full(th, L, La, thd, Ld, Lad, 0.0, p)
+    if int(cg[CG_VARIANT]) == VARIANT_REDUCED_PRINTED:
+        return eq.pfl_reduced_printed(L, La, Ld, Lad, p)
     return eq.pfl_reduced(L, La, Ld, Lad, p)
 
 

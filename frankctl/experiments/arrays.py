@@ -17,7 +17,8 @@ def controller_array(cfg: ExperimentConfig) -> np.ndarray:
     k = pfl_gains(c.poles.omega_n, c.poles.zeta, c.poles.p3, c.poles.p4)
     cg = np.zeros(lay.CG_LEN)
     cg[lay.CG_KP], cg[lay.CG_KD], cg[lay.CG_KDD], cg[lay.CG_KDDD] = k.Kp, k.Kd, k.Kdd, k.Kddd
-    cg[lay.CG_VARIANT] = lay.VARIANT_FULL if c.variant == "full" else lay.VARIANT_REDUCED
+    cg[lay.CG_VARIANT] = {"full": lay.VARIANT_FULL, "reduced": lay.VARIANT_REDUCED,
+                          "reduced_printed": lay.VARIANT_REDUCED_PRINTED}[c.variant]
     cg[lay.CG_UMAX] = r.u_max
     cg[lay.CG_HIP_KP], cg[lay.CG_HIP_KD] = c.hip_kp, c.hip_kd
     cg[lay.CG_SEA_KP], cg[lay.CG_SEA_KD] = c.sea_kp, c.sea_kd
@@ -32,7 +33,8 @@ def controller_array(cfg: ExperimentConfig) -> np.ndarray:
     cg[lay.CG_LA_SPEED] = cfg.planner.La_speed or r.La_speed_max
     cg[lay.CG_LA_ACCEL] = cfg.planner.La_accel
     cg[lay.CG_ENERGY_MODE] = {"model_exact": lay.ENERGY_MODEL_EXACT, "symmetry": lay.ENERGY_SYMMETRY,
-                              "paper_eq7": lay.ENERGY_PAPER_EQ7}[cfg.planner.energy]
+                              "paper_eq7": lay.ENERGY_PAPER_EQ7,
+                              "paper_eq7_plus": lay.ENERGY_PAPER_EQ7_PLUS}[cfg.planner.energy]
     cg[lay.CG_FF] = 1.0 if c.feedforward else 0.0
     cg[lay.CG_LA_MIN], cg[lay.CG_LA_MAX] = r.La_min, r.La_max
     cg[lay.CG_KIND] = lay.KIND_BASELINE if c.kind == "baseline" else lay.KIND_PFL

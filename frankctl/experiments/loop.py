@@ -24,7 +24,7 @@ from frankctl.planning.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, re
 from frankctl.runs import interrupts_deferred
 from frankctl.sim import plant as pl
 
-STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "theta_td_cmd", "theta_td", "theta_to",
+STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "apex_error_height_pct", "theta_td_cmd", "theta_td", "theta_to",
                 "xdot_cmd", "xdot_apex", "xdot_error_pct", "h_plan", "xdot_plan", "xdot_pred", "clamped", "foot_x", "ground_y", "step_length", "ld_to_des", "ld_to_actual", "u_peak",
                 "sat_share", "L_rms_mm", "grf_min", "slip", "t_td", "t_to", "t_apex", "plan_status",
                 "plan_ms", "replan_ms")
@@ -140,8 +140,17 @@ class LoopResult:
 
 
 def apex_error_pct(h_apex: float, h_cmd: float, L0: float, ground_y: float) -> float:
-    """Paper's apex error: percent of the commanded apex clearance off the ground."""
+    """Apex error [%] of the commanded apex *clearance*, h_cmd - L0 - ground_y [m]: the foot's
+    height above the ground at apex. frankctl's reading of Fig. 5's "commanded apex height
+    clearance off the ground", and its headline: the smaller denominator makes it the stricter."""
     return 100.0 * abs(h_apex - h_cmd) / (h_cmd - L0 - ground_y)
+
+
+def apex_error_height_pct(h_apex: float, h_cmd: float, ground_y: float) -> float:
+    """Apex error [%] of the commanded apex *height* above the ground, h_cmd - ground_y [m]: the
+    other reading of Fig. 5's caption (docs/paper.md), about (h_cmd - L0)/h_cmd ~ 1/4 of
+    apex_error_pct on FRANK."""
+    return 100.0 * abs(h_apex - h_cmd) / (h_cmd - ground_y)
 
 
 def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_plan: dict,
@@ -154,6 +163,7 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
         "h_cmd": h_cmd,
         "h_apex": hs[pl.HS_Y_APEX],
         "apex_error_pct": apex_error_pct(hs[pl.HS_Y_APEX], h_cmd, cfg.robot.L0, hs[pl.HS_GROUND_Y]),
+        "apex_error_height_pct": apex_error_height_pct(hs[pl.HS_Y_APEX], h_cmd, hs[pl.HS_GROUND_Y]),
         "theta_td_cmd": plan.get("theta_td_cmd", math.nan),
         "theta_td": hs[pl.HS_THETA_TD],
         "theta_to": hs[pl.HS_THETA_TO],

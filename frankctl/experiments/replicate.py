@@ -45,7 +45,8 @@ class Spec:
 RUNS = (
     Spec("paper_fig2_vertical", "paper/fig2_vertical.yaml", note="PID on the apex error, vertical"),
     Spec("paper_fig2_forward", "paper/fig2_forward.yaml", note="PID on the apex error, forward"),
-    Spec("paper_fig4_fig5", "paper/fig4_fig5.yaml", note="reduced PFL, eq. 5, printed eq. 7, flight planning"),
+    Spec("paper_fig4_fig5", "paper/fig4_fig5.yaml",
+         note="reduced PFL as printed (m_s, g), eq. 5, printed eq. 7, flight planning"),
     Spec("paper_fig7", "paper/fig7.yaml", note="PFL (4)-(5), SLIP planner at take-off only"),
     Spec("improved_fig2_vertical", "apex_height_baseline.yaml", tuple(VERTICAL), "improved",
          "PI + command feed-forward, vertical"),
@@ -55,13 +56,22 @@ RUNS = (
     Spec("improved_fig7", "step_length.yaml", (), "improved", "feed-forward, touch-down re-plan"),
     # What separates the two methods, one change at a time
     Spec("paper_fig4_fig5_symmetry", "paper/fig4_fig5.yaml", ("planner.energy=symmetry",), "paper",
-         "as paper_fig4_fig5, eq. 7 re-derived for the boom (planner.energy: symmetry)"),
+         "as paper_fig4_fig5, frankctl's take-off derivation (planner.energy: symmetry: eq. 7's "
+         "assumptions in the exact take-off kinematics, with the boom)"),
+    # The printed take-off formula's error taken apart: the boom, the sign of its theta-dot term,
+    # and the reduced PFL's masses
+    Spec("paper_fig4_fig5_no_boom", "paper/fig4_fig5.yaml", ("robot.boom=false",), "paper",
+         "as paper_fig4_fig5 on a robot without the boom (plant and model)"),
+    Spec("paper_fig4_fig5_eq7_plus", "paper/fig4_fig5.yaml", ("planner.energy=paper_eq7_plus",), "paper",
+         "as paper_fig4_fig5, the printed formula's theta-dot term with the other sign (frankctl's reading)"),
+    Spec("paper_fig4_fig5_reduced_boom", "paper/fig4_fig5.yaml", ("controller.variant=reduced",), "paper",
+         "as paper_fig4_fig5, the reduced PFL with the boom's M_h, W_h (frankctl's) instead of m_s, g"),
     Spec("improved_fig4_fig5_delayed", "apex_height.yaml", (f"planner.replan_delay_ticks={REPLAN_DELAY_TICKS}",),
          "improved", f"as improved_fig4_fig5, the touch-down re-plan applied {REPLAN_DELAY_TICKS} ticks late"),
     Spec("improved_fig4_fig5_flight_only", "apex_height.yaml", ("planner.replan_at_touchdown=false",),
          "improved", "as improved_fig4_fig5, planning in flight only (no touch-down re-plan)"),
-    Spec("paper_fig7_reduced", "paper/fig7.yaml", ("controller.variant=reduced",), "paper",
-         "as paper_fig7 with the reduced PFL of Sec. IV"),
+    Spec("paper_fig7_reduced", "paper/fig7.yaml", ("controller.variant=reduced_printed",), "paper",
+         "as paper_fig7 with the reduced PFL of Sec. IV as printed"),
     Spec("improved_fig7_flight_only", "step_length.yaml", ("planner.replan_at_touchdown=false",), "improved",
          "as improved_fig7, planning at take-off only (no touch-down re-plan)"),
 )
@@ -115,9 +125,10 @@ def _range(a: np.ndarray, scale: float = 1e3, fmt: str = ".0f") -> str:
     return "–" if a.size == 0 else f"{a.min() * scale:{fmt}}–{a.max() * scale:{fmt}}"
 
 
-def _apex(res: RunResult) -> str:
-    s = res.summary
-    return _pm(s["apex_error_pct_mean"], s["apex_error_pct_std"])
+def _apex(res: RunResult, height: bool = False) -> str:
+    """Mean ± std apex error [%] of the commanded clearance, or (``height``) of the apex height."""
+    s, key = res.summary, "apex_error_height_pct" if height else "apex_error_pct"
+    return _pm(s[f"{key}_mean"], s[f"{key}_std"])
 
 
 def _step_err(res: RunResult, counts: bool = True) -> str:
@@ -150,10 +161,17 @@ def table_rows(r: dict[str, RunResult]) -> list[Row]:
 
     grid_points = GRID_SHAPE[0] * GRID_SHAPE[1]
     rows = [
-        Row("Fig. 5 apex error, mean ± std [% of the commanded clearance]", "1.6 ± 1.3 (hardware)",
-            _apex(P), _apex(I), "fig4_fig5"),
-        Row("Fig. 5 apex error, one change at a time [%]", "–",
-            f"eq. 7 re-derived for the boom: {_apex(r['paper_fig4_fig5_symmetry'])}",
+        Row("Fig. 5 apex error, mean ± std [% of the commanded clearance, h_cmd − L0 − ground]",
+            "1.6 ± 1.3 (hardware)", _apex(P), _apex(I), "fig4_fig5"),
+        Row("Fig. 5 apex error, mean ± std [% of the commanded apex height, h_cmd − ground]",
+            "1.6 ± 1.3 (hardware), if the caption means this", _apex(P, True), _apex(I, True), "fig4_fig5"),
+        Row("Fig. 5 apex error, the printed take-off formula taken apart [% of clearance]", "–",
+            f"no boom: {_apex(r['paper_fig4_fig5_no_boom'])}; θ̇ term's other sign: "
+            f"{_apex(r['paper_fig4_fig5_eq7_plus'])}; reduced PFL with M_h, W_h: "
+            f"{_apex(r['paper_fig4_fig5_reduced_boom'])}", "–",
+            "paper_fig4_fig5_no_boom, paper_fig4_fig5_eq7_plus, paper_fig4_fig5_reduced_boom"),
+        Row("Fig. 5 apex error, one change at a time [% of clearance]", "–",
+            f"frankctl's take-off derivation (symmetry): {_apex(r['paper_fig4_fig5_symmetry'])}",
             f"re-plan {REPLAN_DELAY_TICKS} ticks late: {_apex(r['improved_fig4_fig5_delayed'])}; "
             f"flight planning only: {_apex(r['improved_fig4_fig5_flight_only'])}",
             "paper_fig4_fig5_symmetry, improved_fig4_fig5_delayed, improved_fig4_fig5_flight_only"),
@@ -171,7 +189,7 @@ def table_rows(r: dict[str, RunResult]) -> list[Row]:
         Row("Fig. 7 step-length error |S − S_ref|, mean (max) [mm]", "\"good accuracy for feasible step commands\"",
             _step_err(P7), _step_err(I7), "fig7"),
         Row("Fig. 7 step-length error, one change at a time [mm]", "–",
-            f"reduced PFL: {_step_err(r['paper_fig7_reduced'], False)}",
+            f"reduced PFL as printed: {_step_err(r['paper_fig7_reduced'], False)}",
             f"take-off planning only: {_step_err(r['improved_fig7_flight_only'], False)}",
             "paper_fig7_reduced, improved_fig7_flight_only"),
         Row("Fig. 2 baseline apex error, vertical [%]", "\"very sub-par\"", _apex(r["paper_fig2_vertical"]),
@@ -191,30 +209,105 @@ def _ratio(base: RunResult, pfl: RunResult) -> str:
 
 # --------------------------------------------------------------------------- the report
 
-WHAT_DIFFERS = """
-<p><b>Paper method</b> (configs/paper/): what Sec. III–V print — the reduced PFL of Sec. IV for
-apex regulation and the construction (4)–(5) for Fig. 7, eq. 5 without an L⁗_ref feed-forward,
-the take-off speed from the printed energy-offset formula with eq. 7, all planning in the
-preceding flight, eq. 6 with θ0 = −3°, and for Fig. 2 a PID on the measured apex error alone.
+METHODS = """
+<p><b>Paper method</b> (configs/paper/): what Sec. III–V print — the reduced PFL of Sec. IV as
+printed (m_s and m_s·g in its L-equation) for apex regulation and the construction (4)–(5) for
+Fig. 7, eq. 5 without an L⁗_ref feed-forward, the take-off speed from the printed energy-offset
+formula with eq. 7, all planning in the preceding flight, eq. 6 with θ0 = −3°, and for Fig. 2 a
+PID on the measured apex error alone.
 <b>Improved method</b> (configs/apex_height*.yaml, step_length.yaml): frankctl's extensions — full
 PFL, the L⁗_ref feed-forward, a model-exact take-off target (θ integrated along the planned L(t),
 flight integrated to the apex), re-planning from the measured touch-down state, a start blend,
 and for Fig. 2 a PI with feed-forward from the commanded apex.</p>
-<p><b>Why the numbers differ.</b> The printed take-off formula ignores the boom (its share of the
-hip's mass and weight) and the cos θ of the take-off height, so it asks for too little take-off
-speed: the paper method's apex falls short by a near-constant offset, the largest part of its
-apex error. The same paper method with eq. 7 re-derived for the boom is the second row. The
-improved method is lower again because it predicts θ_TO and θ̇_TO instead of assuming symmetry,
-integrates the flight to the apex, and uses the full PFL with the L⁗_ref feed-forward. On this
-flat, noise-free simulation the predicted touch-down is the actual one, so the touch-down re-plan
-does little for Fig. 5 (second row: applied late, or not at all); for Fig. 7 it is most of the
-gain (the row "one change at a time" under Fig. 7), and on uneven ground it absorbs early and late
-touch-downs. The paper's PID cannot anticipate command changes (its error is known only after
-the hop), so on step-to-step commands it is far worse than either PFL. On this boom model,
-forward hopping does not degrade it further: the boom couples the vertical and forward motion only
-weakly at these small angles. Hardware effects (noise, model error, body flex, uneven floor) are
-not in these runs: the paper's 1.6 ± 1.3 % is a hardware figure, the others are simulation.</p>
 """
+
+# What the sentences below call "little" or "most": a factor of two either way
+LITTLE = 2.0
+DEGRADES_REL = 0.05  # forward hopping "degrades" the PID if its mean error is 5 % (relative) higher
+
+
+def what_differs(r: dict) -> list[str]:
+    """'What differs and why', each sentence decided by the runs ``r`` (Spec.name -> an object
+    with ``summary`` and ``steps``, a RunResult): the same numbers can never carry the opposite
+    conclusion. Plain text; render_page and write_tables format it."""
+    def m(name: str, key: str = "apex_error_pct_mean") -> float:
+        return float(r[name].summary[key])
+
+    def step(name: str) -> float:
+        return 1e3 * m(name, "step_length_abs_error_mean")
+
+    P, I = m("paper_fig4_fig5"), m("improved_fig4_fig5")
+    S, NB = m("paper_fig4_fig5_symmetry"), m("paper_fig4_fig5_no_boom")
+    PL, RB = m("paper_fig4_fig5_eq7_plus"), m("paper_fig4_fig5_reduced_boom")
+    steps = r["paper_fig4_fig5"].steps
+    short = sum(1 for st in steps if st["h_apex"] < st["h_cmd"])
+    out = []
+    part = "most" if P - S > 0.5 * P else ("part" if S < P else "none")
+    if part == "none":
+        out.append(f"The printed take-off formula is not what limits the paper method: frankctl's take-off "
+                   f"derivation (planner.energy: symmetry) gives {S:.2f} % against the printed formula's {P:.2f} %.")
+    else:
+        out.append(f"The printed take-off formula is {part} of the paper method's apex error: the paper method "
+                   f"gives {P:.2f} % of the commanded clearance, its apex below the command on {short} of "
+                   f"{len(steps)} hops, and with frankctl's take-off derivation instead (planner.energy: "
+                   f"symmetry: eq. 7's assumptions put into the exact take-off kinematics, with the boom) "
+                   f"{S:.2f} %.")
+    # Without the boom M_h = m_s and W_h = m_s*g, so the two reduced PFLs coincide there: the
+    # boom's share of the take-off formula's error is measured with the PFL that knows the boom.
+    if NB < RB:
+        out.append(f"With a reduced PFL that knows the boom (M_h, W_h) the printed formula misses by {RB:.2f} %; "
+                   f"on a robot without the boom (robot.boom=false, where m_s and g are exact) by {NB:.2f} %: "
+                   f"the boom explains {RB - NB:.2f} of the {RB:.2f} points, the rest is the θ-dependent take-off "
+                   f"terms the formula leaves out (−L0·θ̇·sin θ_TO, the cos θ_TO factors).")
+    else:
+        out.append(f"The boom does not explain it: with a reduced PFL that knows the boom the printed formula "
+                   f"misses by {RB:.2f} %, without the boom (robot.boom=false) by {NB:.2f} %.")
+    out.append(f"The printed sign of the formula's θ̇ term lowers L̇_TO for θ̇_TD > 0, where the text says the "
+               f"offset commands \"a slightly higher\" L̇_TO; with the other sign (planner.energy: "
+               f"paper_eq7_plus) the error is {PL:.2f} %, {'lower' if PL < P else 'not lower'} than the "
+               f"printed sign's {P:.2f} %.")
+    Lp, Lb = m("paper_fig4_fig5", "L_rms_mm_mean"), m("paper_fig4_fig5_reduced_boom", "L_rms_mm_mean")
+    out.append(f"The reduced PFL as printed (m_s, g on the boom robot) gives {P:.2f} % against {RB:.2f} % with "
+               f"M_h, W_h, and a stance |L − L_ref| RMS of {Lp:.2f} mm against {Lb:.2f} mm: the printed masses "
+               f"{'track worse' if Lp > Lb else 'track no worse'}"
+               f"{', and their tracking error happens to offset part of the take-off formula' if P < RB else ''}.")
+    ratio = P / I if I > 0 else math.inf
+    out.append(f"The improved method gives {I:.3f} %, {ratio:.0f}× lower"
+               f"{' (an order of magnitude or more)' if ratio >= 10 else ''}: it predicts θ_TO and θ̇_TO "
+               f"instead of assuming symmetry, integrates the flight to the apex, and uses the full PFL with "
+               f"the L⁗_ref feed-forward.")
+    D, F = m("improved_fig4_fig5_delayed"), m("improved_fig4_fig5_flight_only")
+    if max(D, F) < LITTLE * I:
+        out.append(f"On this flat, noise-free simulation the touch-down re-plan does little for Fig. 5: applied "
+                   f"{REPLAN_DELAY_TICKS} ticks late {D:.3f} %, left out {F:.3f} %, against {I:.3f} %.")
+    else:
+        out.append(f"The touch-down re-plan matters for Fig. 5: applied {REPLAN_DELAY_TICKS} ticks late "
+                   f"{D:.3f} %, left out {F:.3f} %, against {I:.3f} %.")
+    I7, F7 = step("improved_fig7"), step("improved_fig7_flight_only")
+    P7, R7 = step("paper_fig7"), step("paper_fig7_reduced")
+    if I7 * LITTLE < F7:
+        out.append(f"For Fig. 7 the touch-down re-plan is most of the gain: take-off planning only gives "
+                   f"{F7:.3f} mm mean |S − S_ref| against {I7:.3f} mm; the paper method gives {P7:.3f} mm.")
+    else:
+        out.append(f"For Fig. 7 the touch-down re-plan changes little: take-off planning only gives "
+                   f"{F7:.3f} mm mean |S − S_ref| against {I7:.3f} mm; the paper method gives {P7:.3f} mm.")
+    out.append(f"The reduced PFL as printed {'costs' if R7 > P7 else 'does not cost'} accuracy on Fig. 7: "
+               f"{R7:.3f} mm against the full construction's {P7:.3f} mm.")
+    V, Fw = m("paper_fig2_vertical"), m("paper_fig2_forward")
+    pid_ratio = Fw / P if P > 0 else math.inf
+    out.append(f"The paper's PID cannot anticipate command changes (its error is known only after the hop): "
+               f"on step-to-step commands it gives {Fw:.2f} % in forward hopping, "
+               f"{pid_ratio:.1f}× the paper method's PFL{'' if pid_ratio > 1 else ' (no worse than PFL)'}.")
+    if Fw > V * (1 + DEGRADES_REL):
+        out.append(f"Forward hopping degrades it further ({Fw:.2f} % against {V:.2f} % vertical), as the paper says.")
+    else:
+        out.append(f"Forward hopping does not degrade it further ({Fw:.2f} % against {V:.2f} % vertical, within "
+                   f"{100 * DEGRADES_REL:.0f} %): the paper's claim of further degradation does not reproduce in "
+                   f"this simulation.")
+    out.append("Hardware effects (noise, model error, body flex, uneven floor) are not in these runs: the "
+               "paper's 1.6 ± 1.3 % is a hardware figure, the others are simulation.")
+    return out
+
 
 # (group, runs, figure keys to show on the page with the paper's description of the figure)
 GROUPS = (
@@ -252,7 +345,7 @@ def _e(v) -> str:
     return html.escape(str(v), quote=True)
 
 
-def write_tables(rows: list[Row], out_dir: Path, command: str) -> tuple[Path, Path]:
+def write_tables(rows: list[Row], out_dir: Path, command: str, differs: list[str] = ()) -> tuple[Path, Path]:
     csv_path, md_path = out_dir / "replicate.csv", out_dir / "replicate.md"
     with csv_path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh, lineterminator="\n")
@@ -267,12 +360,15 @@ def write_tables(rows: list[Row], out_dir: Path, command: str) -> tuple[Path, Pa
 
     lines += [f"| {cell(r.quantity)} | {cell(r.paper)} | {cell(r.paper_method)} | {cell(r.improved)} |"
               for r in rows]
+    if differs:
+        lines += ["", "What differs and why (each sentence decided by the runs above):", ""]
+        lines += [f"- {d}" for d in differs]
     md_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return csv_path, md_path
 
 
 def render_page(rows: list[Row], figures: list[tuple[str, FigureFile, str, str]], runs: dict[str, RunResult],
-                out_dir: Path, command: str) -> str:
+                out_dir: Path, command: str, differs: list[str] = ()) -> str:
     head = "".join(f"<th>{h}</th>" for h in ("quantity", "paper reports", "frankctl, paper method",
                                             "frankctl, improved method"))
     body = "".join(f"<tr><td>{_e(r.quantity)}</td><td>{_e(r.paper)}</td><td class=num>{_e(r.paper_method)}</td>"
@@ -295,7 +391,8 @@ def render_page(rows: list[Row], figures: list[tuple[str, FigureFile, str, str]]
 <p class=note>Produced by <code>{_e(command)}</code> on {stamp}. Every frankctl number below is computed from
 the runs listed at the end; only the "paper reports" column is quoted from the paper.</p>
 <h2>Numbers the paper states</h2><div class=scroll><table><tr>{head}</tr>{body}</table></div>
-<h2>What differs and why</h2>{WHAT_DIFFERS}
+<h2>What differs and why</h2>{METHODS}<p><b>Why the numbers differ</b> (each sentence decided by
+these runs):</p><ul>{''.join(f"<li>{_e(d)}</li>" for d in differs)}</ul>
 <h2>The paper's figures, regenerated</h2>{''.join(figs)}
 <h2>Runs</h2><div class=scroll><table><tr><th>run</th><th>method</th><th>config</th><th>what</th><th>status</th>
 <th>directory</th></tr>{run_rows}</table></div>
@@ -342,9 +439,10 @@ def replicate(out: Path, hops: int | None = None, log: Callable[[str], None] = p
         else:
             log(f"warning: figure {key} of {group} was not drawn")
     rows = table_rows(runs)
-    csv_path, md_path = write_tables(rows, out, command)
+    differs = what_differs(runs)
+    csv_path, md_path = write_tables(rows, out, command, differs)
     page = out / "replicate.html"
-    page.write_text(render_page(rows, figures, runs, out, command), encoding="utf-8")
+    page.write_text(render_page(rows, figures, runs, out, command, differs), encoding="utf-8")
     log(f"table: {md_path}")
     log(f"report: {page}")
     return ReplicateResult(out, page, csv_path, md_path, rows, runs, [(g, f) for g, f, _, _ in figures])

@@ -27,12 +27,15 @@ SETTLED_SPEED_HOP = 5  # xdot_error_pct_*_hop5on: hops 5 and later
 def summarize(cfg: ExperimentConfig, res) -> dict:
     steps = res.steps
     err_mean, err_std, err_max = _stats([s["apex_error_pct"] for s in steps])
+    # the same errors per metre of commanded apex height instead of clearance (docs/paper.md)
+    h_mean, h_std, h_max = _stats([s.get("apex_error_height_pct", math.nan) for s in steps])
     rms_mean, _, _ = _stats([s["L_rms_mm"] for s in steps])
     n_stance = sum(1 for _ in steps)
     plan = [s["plan_ms"] for s in steps]
     # The first hops start from the initial condition and, with adaptation, from an unlearnt
     # correction; "settled" figures leave them out.
     settled_apex = [s["apex_error_pct"] for s in steps[SETTLED_APEX_HOP:]]
+    settled_height = [s.get("apex_error_height_pct", math.nan) for s in steps[SETTLED_APEX_HOP:]]
     xdot_err = [abs(s["xdot_error_pct"]) for s in steps[SETTLED_SPEED_HOP:]]
     out = {
         "kind": cfg.kind,
@@ -44,6 +47,10 @@ def summarize(cfg: ExperimentConfig, res) -> dict:
         "apex_error_pct_std": err_std,
         "apex_error_pct_max": err_max,
         "apex_error_pct_mean_hop3on": _stats(settled_apex)[0],
+        "apex_error_height_pct_mean": h_mean,
+        "apex_error_height_pct_std": h_std,
+        "apex_error_height_pct_max": h_max,
+        "apex_error_height_pct_mean_hop3on": _stats(settled_height)[0],
         "xdot_error_pct_abs_mean_hop5on": _stats(xdot_err)[0],
         "xdot_error_pct_abs_max_hop5on": _stats(xdot_err)[2],
         "clamped_commands": int(sum(s.get("clamped", 0) == 1 for s in steps)),

@@ -342,6 +342,77 @@ def pfl_reduced(L, La, Ld, Lad, p):
 
 
 @njit(cache=True)
+def pfl_reduced_printed(L, La, Ld, Lad, p):
+    """Reduced PFL terms as Sec. IV prints them, m_s and m_s*g for M_h and W_h: (beta, eps, Ldd, Lddd)."""
+    L0 = p[0]
+    m_s = p[1]
+    m_e = p[3]
+    k = p[5]
+    c_main = p[6]
+    k_p = p[7]
+    c_tension = p[8]
+    gamma = p[11]
+    b1 = p[12]
+    f1 = p[13]
+    b2 = p[14]
+    f2 = p[15]
+    g = p[20]
+    mu = p[22]
+    t0 = 1/m_s
+    t1 = 1/m_e
+    t2 = k*t1
+    t3 = k_p*t2
+    t4 = Lad*k
+    t5 = t0*t4
+    t6 = k**2
+    t7 = L0*t6
+    t8 = La*t6
+    t9 = m_s**(-2)
+    t10 = Ld*t9
+    t11 = b2**2
+    t12 = g*t0
+    t13 = c_main*t6
+    t14 = t11*t9
+    t15 = 1/math.pi
+    t16 = 1/mu
+    t17 = math.atan(Ld*t16)
+    t18 = 2*f2
+    t19 = t17*t18
+    t20 = Ld**2
+    t21 = 1/(mu + t16*t20)
+    t22 = 4*t12
+    t23 = f2*t15
+    t24 = b2*t21
+    t25 = L*k
+    t26 = 4*t23
+    t27 = 2*t20
+    t28 = Ld**4
+    t29 = 1/(mu**3 + mu*t27 + t16*t28)
+    t30 = 8*t17
+    t31 = math.pi**(-2)
+    t32 = f2**2
+    t33 = t31*t32
+    t34 = t33*t9
+    t35 = mu**2
+    t36 = 1/t35
+    t37 = 1/(t27 + t28*t36 + t35)
+    t38 = t37*t9
+    t39 = 4*t33*t38
+    t40 = Ld*b2
+    t41 = 8*t23
+    t42 = Ld*g*k*t0*t29*t41
+    t43 = t29*t41
+    t44 = L*t10*t43*t6
+    t45 = b2*k*t20*t43*t9
+    t46 = math.pi**(-3)
+    t47 = f2**3
+    t48 = Ld*k
+    t49 = 16*t17*t29*t34*t48
+    t50 = t0*(t19 + math.pi*(g*m_s - k*(-L + L0 + La + c_main) + t40))
+    return (gamma*t0*t2, t0*(4*L**2*Ld*f2*t15*t29*t6*t9 + 8*L*Ld*f2*g*k*t0*t15*t29 + 16*L*Ld*k*t17*t29*t31*t32*t9 + 8*L*b2*f2*k*t15*t20*t29*t9 - L*k*t14 + L*t0*t6 + L*t1*t6 + 4*L0**2*Ld*f2*t15*t29*t6*t9 + 8*L0*La*Ld*f2*t15*t29*t6*t9 + 8*L0*Ld*c_main*f2*t15*t29*t6*t9 + 4*L0*b2*f2*k*t15*t21*t9 + L0*k*t11*t9 + 4*L0*k*t31*t32*t37*t9 - L0*t42 - L0*t44 - L0*t45 - L0*t49 + 4*La**2*Ld*f2*t15*t29*t6*t9 + 8*La*Ld*c_main*f2*t15*t29*t6*t9 + 4*La*b2*f2*k*t15*t21*t9 + La*k*t11*t9 + 4*La*k*t31*t32*t37*t9 - La*t3 - La*t42 - La*t44 - La*t45 - La*t49 + 4*Ld**3*f2*t11*t15*t29*t9 + 2*Ld*b2*k*t0 + 4*Ld*c_main**2*f2*t15*t29*t6*t9 + 4*Ld*f2*g**2*t15*t29 + 2*Ld*f2*k*t0*t15*t21 + 16*Ld*g*t0*t17*t29*t31*t32 + 16*Ld*t17**2*t29*t46*t47*t9 - b1*t1*t4 - b2**3*t10 + 4*b2*c_main*f2*k*t15*t21*t9 + 8*b2*f2*g*t0*t15*t20*t29 + 16*b2*t17*t20*t29*t31*t32*t9 - b2*t5 + c_main*k*t11*t9 + 4*c_main*k*t31*t32*t37*t9 - c_main*t42 - c_main*t44 - c_main*t45 - c_main*t49 - c_tension*t3 - 2*f1*t15*t2*math.atan(Lad*t16) + 2*f2*k*t0*t15*t17 + g*k - t0*t13 - t0*t7 - t0*t8 - t1*t13 - t1*t7 - t1*t8 - t10*t11*t21*t26 - t11*t12 - t14*t15*t19 - t15*t18*t21*t5 - t22*t23*t24 - t22*t33*t37 - t24*t25*t26*t9 - t24*t30*t34 - t25*t39 - t30*t38*t46*t47 - t39*t40), -t15*t50, t0*(t31*t50*(math.pi*b2 + t16*t18/(t20*t36 + 1)) + t4 - t48))
+
+
+@njit(cache=True)
 def stance_energy(th, L, La, thd, Ld, Lad, p):
     """Stance mechanical energy T + V [J]."""
     L0 = p[0]

@@ -78,9 +78,22 @@ def flight_model():
     return T, V, [sp.simplify(e) for e in qdd]
 
 
-def pfl_terms(reduced: bool = False):
-    """(beta, eps, Ldd, Lddd) with L'''' = beta*u_leg + eps along the stance vector field."""
+# Sec. IV prints the reduced model's L-equation with the body mass and weight, m_s and m_s*g,
+# where the boom model has M_h and W_h; its friction term -(2 f2/pi) atan(Ld/mu) is printed
+# outside the 1/m_s, which cannot be (f2 is a force, the rest an acceleration), so it is read
+# inside, as the Lagrangian gives it.
+PRINTED_REDUCED = {PAR["M_h"]: PAR["m_s"], PAR["W_h"]: PAR["m_s"] * PAR["g"]}
+
+
+def pfl_terms(reduced: bool = False, printed: bool = False):
+    """(beta, eps, Ldd, Lddd) with L'''' = beta*u_leg + eps along the stance vector field.
+
+    ``printed`` (with ``reduced``): Sec. IV's masses as printed, m_s and m_s*g for M_h and W_h.
+    """
     _, _, qdd = stance_model(reduced)
+    if printed:
+        assert reduced, "only the reduced construction is printed with m_s and g"
+        qdd = [e.subs(PRINTED_REDUCED) for e in qdd]
     X = [th, L, La, thd, Ld, Lad]
     Xdot = [thd, Ld, Lad, qdd[0], qdd[1], qdd[2]]
     if reduced:
@@ -125,6 +138,7 @@ def all_functions() -> list[Generated]:
     Tf, Vf, qdd_f = flight_model()
     beta, eps, Ldd, Lddd = pfl_terms(False)
     beta_r, eps_r, Ldd_r, Lddd_r = pfl_terms(True)
+    beta_p, eps_p, Ldd_p, Lddd_p = pfl_terms(True, printed=True)
     grf, _ = stance_grf()
     S = ["th", "L", "La", "thd", "Ld", "Lad"]
     F = ["x", "y", "th", "La", "xd", "yd", "thd", "Lad"]
@@ -137,6 +151,9 @@ def all_functions() -> list[Generated]:
                   "Full 4th-order PFL terms (beta, eps, Ldd, Lddd): L'''' = beta*u_leg + eps."),
         Generated("pfl_reduced", ["L", "La", "Ld", "Lad"], [beta_r, eps_r, Ldd_r, Lddd_r],
                   "Reduced PFL terms (theta terms dropped, paper Sec. IV): (beta, eps, Ldd, Lddd)."),
+        Generated("pfl_reduced_printed", ["L", "La", "Ld", "Lad"], [beta_p, eps_p, Ldd_p, Lddd_p],
+                  "Reduced PFL terms as Sec. IV prints them, m_s and m_s*g for M_h and W_h: "
+                  "(beta, eps, Ldd, Lddd)."),
         Generated("stance_energy", S, [Ts + Vs], "Stance mechanical energy T + V [J]."),
         Generated("flight_energy", F, [Tf + Vf], "Flight mechanical energy T + V [J]."),
         Generated("stance_grf", ["th", "L", "thd", "Ld", "thdd", "Ldd"], grf,

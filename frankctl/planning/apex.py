@@ -5,13 +5,17 @@ piecewise-linear profile (hold La, then at maximum SEA speed move by dLa, centre
 compression bottom where the spring force, hence the injected work, is largest) so that the
 coming flight reaches the commanded apex. Two ways to pick the take-off state:
 
-- ``symmetry``: the paper's energy offset with eq. 7 (theta_TO = -theta_TD,
-  thetad_TO = thetad_TD) gives the take-off leg speed, generalised to the boom (effective
-  gravity of hip plus leg) and to the exact take-off kinematics; dLa is bisected for it.
+- ``symmetry`` (frankctl's derivation, not the paper's formula): eq. 7's assumptions
+  (theta_TO = -theta_TD, thetad_TO = thetad_TD) put into the exact take-off kinematics
+  (ydot_TO = v_r cos theta_TO - L0 thetad_TO sin theta_TO) and the boom's effective gravity of
+  hip plus leg; dLa is bisected for the take-off leg speed it gives.
 - ``paper_eq7``: the paper's take-off leg speed exactly as printed (Sec. IV),
   m_s/(m_l+m_s)*Ld_TO = sqrt(2g(h_des - L0)) - L0*thetad_TO*m_l/(2(m_l+m_s)), with eq. 7's
   thetad_TO = thetad_TD (theta_TO = -theta_TD does not enter it): Table I masses, plain g, no
   boom, no cos(theta) in the take-off height. dLa is bisected for it as for ``symmetry``.
+- ``paper_eq7_plus``: the same formula with the opposite sign of its thetad term
+  (+ L0*thetad_TO*m_l/(2(m_l+m_s))): the sign that makes the offset command "a slightly higher"
+  Ld_TO for thetad_TD > 0, as the paper's text says; frankctl's reading, not the print.
 - ``model_exact``: theta_TO and thetad_TO come from integrating the theta equation along the
   planned L(t), then the flight is integrated to the apex under the flight servos; dLa is
   root-found on the predicted apex height itself.
@@ -24,7 +28,7 @@ from numba import njit
 from frankctl.control.layout import (CG_ENERGY_MODE, CG_K_RAIBERT, CG_LA_FLIGHT, CG_LA_MAX,
                                      CG_LA_ACCEL, CG_LA_MIN, CG_LA_SPEED, CG_T_BLEND, CG_TH_MAX, CG_TH_MIN,
                                      CG_THETA0, CG_XDOT_R, ENERGY_MODEL_EXACT,
-                                     ENERGY_PAPER_EQ7)
+                                     ENERGY_PAPER_EQ7, ENERGY_PAPER_EQ7_PLUS)
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.model import _equations as eq
 from frankctl.model.hybrid import takeoff_map
@@ -109,9 +113,16 @@ def ld_to_paper_eq7(h_cmd, thetad_td, foot_y, p):
     Unlike ld_to_symmetry this is not the small-angle form of anything: its thetad term stays at
     theta = 0, and it ignores the boom's share of the hip's mass and weight.
     """
+    return ld_to_paper_eq7_signed(h_cmd, thetad_td, foot_y, -1.0, p)
+
+
+@njit(cache=True)
+def ld_to_paper_eq7_signed(h_cmd, thetad_td, foot_y, sign, p):
+    """ld_to_paper_eq7 with the thetad term's sign as an argument: -1.0 is the print, +1.0 the
+    sign under which the offset raises Ld_TO for thetad_TD > 0 (the text's "slightly higher")."""
     L0, m_s, m_l = p[P_L0], p[P_m_s], p[P_m_l]
     h_des = h_cmd - foot_y
-    rhs = math.sqrt(2.0 * p[P_g] * max(h_des - L0, 0.0)) - L0 * thetad_td * m_l / (2.0 * (m_l + m_s))
+    rhs = math.sqrt(2.0 * p[P_g] * max(h_des - L0, 0.0)) + sign * L0 * thetad_td * m_l / (2.0 * (m_l + m_s))
     return rhs * (m_l + m_s) / m_s
 
 
@@ -175,8 +186,11 @@ def plan_apex_speed(ref, Xs_td, foot_x, foot_y, h_cmd, dLa_guess, slope_guess, L
     # off the ground before the leg reaches its stop, which the stance model cannot represent.
     lo = max(max(cg[CG_LA_MIN], LA_SPRING_MARGIN - p[P_c_main]) - La_td, -span)
     hi = min(cg[CG_LA_MAX] - La_td, span)
-    if int(cg[CG_ENERGY_MODE]) == ENERGY_PAPER_EQ7:
+    mode = int(cg[CG_ENERGY_MODE])
+    if mode == ENERGY_PAPER_EQ7:
         ld_target = ld_to_paper_eq7(h_cmd, Xs_td[3], foot_y, p)
+    elif mode == ENERGY_PAPER_EQ7_PLUS:
+        ld_target = ld_to_paper_eq7_signed(h_cmd, Xs_td[3], foot_y, 1.0, p)
     else:
         ld_target = ld_to_symmetry(h_cmd, Xs_td[0], Xs_td[3], foot_y, p)
     tol = 1e-8  # 10 nm of apex, or 10 um/s of take-off speed

@@ -37,6 +37,8 @@ METRICS: dict[str, Quantity] = {
     "apex_error_pct_mean_hop3on": Quantity("mean apex error, hops 3+", "% of clearance"),
     "apex_error_pct_max": Quantity("largest apex error", "% of clearance"),
     "apex_error_pct_std": Quantity("apex error std", "% of clearance"),
+    "apex_error_height_pct_mean": Quantity("mean apex error, all hops", "% of height"),
+    "apex_error_height_pct_std": Quantity("apex error std", "% of height"),
     "xdot_error_pct_abs_mean_hop5on": Quantity("mean |apex speed error|, hops 5+", "% of command"),
     "xdot_error_pct_abs_max_hop5on": Quantity("largest |apex speed error|, hops 5+", "% of command"),
     "L_rms_mm_mean": Quantity("stance |L − L_ref| RMS", "mm"),

@@ -38,8 +38,10 @@ COLUMNS: tuple[Column, ...] = (
     Column("status", "status", ""),
     Column("complete", "complete", ""),
     Column("hops", "hops", "d"),
-    Column("apex_error_pct_mean", "apex error mean [%]", ".2f"),
-    Column("apex_error_pct_std", "apex error std [%]", ".2f"),
+    Column("apex_error_pct_mean", "apex error mean [% of clearance]", ".2f"),
+    Column("apex_error_pct_std", "apex error std [% of clearance]", ".2f"),
+    Column("apex_error_height_pct_mean", "apex error mean [% of height]", ".2f"),
+    Column("apex_error_height_pct_std", "apex error std [% of height]", ".2f"),
     Column("step_length_error_mean", "step-length error mean [mm]", ".3f", 1e3, "_m"),
     Column("step_length_error_std", "step-length error std [mm]", ".3f", 1e3, "_m"),
     Column("u_peak_max", "peak current [A]", ".2f", 1.0, "_A"),
@@ -160,6 +162,8 @@ def summary_row(run: RunDir) -> dict[str, Any]:
         "hops": hops,
         "apex_error_pct_mean": _mean(col("apex_error_pct")),
         "apex_error_pct_std": _std(col("apex_error_pct")),
+        "apex_error_height_pct_mean": _mean(col("apex_error_height_pct")),
+        "apex_error_height_pct_std": _std(col("apex_error_height_pct")),
         "step_length_error_mean": _mean(sl_err),
         "step_length_error_std": _std(sl_err),
         "u_peak_max": peak_current(run),
@@ -179,7 +183,8 @@ def summary_mismatches(run: RunDir, row: dict[str, Any]) -> list[str]:
     if run.summary is None or run.incomplete:
         return []
     out = []
-    for key in ("hops", "apex_error_pct_mean", "apex_error_pct_std", "u_peak_max",
+    for key in ("hops", "apex_error_pct_mean", "apex_error_pct_std", "apex_error_height_pct_mean",
+                "apex_error_height_pct_std", "u_peak_max",
                 "L_rms_mm_mean", "plan_ms_p50", "plan_ms_p99", "step_length_error_mean",
                 "step_length_error_std"):
         if key not in run.summary:

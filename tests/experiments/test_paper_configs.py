@@ -1,7 +1,7 @@
 """configs/paper/*: the paper's method as printed, not frankctl's improvements."""
 import pytest
 
-from frankctl.control.layout import CG_FF, CG_VARIANT, ENERGY_PAPER_EQ7, CG_ENERGY_MODE, VARIANT_REDUCED
+from frankctl.control.layout import CG_FF, CG_VARIANT, ENERGY_PAPER_EQ7, CG_ENERGY_MODE, VARIANT_REDUCED_PRINTED
 from frankctl.experiments.arrays import controller_array
 from tests.conftest import CONFIGS, load
 
@@ -15,12 +15,12 @@ def test_paper_configs_say_so_and_plan_in_flight_only(name):
     assert cfg.planner.replan_at_touchdown is False and cfg.controller.rate_hz == 1000
 
 
-def test_fig5_paper_pfl_is_the_reduced_pfl_without_feedforward():
+def test_fig5_paper_pfl_is_the_printed_reduced_pfl_without_feedforward():
     cfg = load("paper/fig4_fig5.yaml")
-    assert cfg.controller.kind == "pfl" and cfg.controller.variant == "reduced"
+    assert cfg.controller.kind == "pfl" and cfg.controller.variant == "reduced_printed"
     assert cfg.controller.feedforward is False
     cg = controller_array(cfg)  # what the compiled controller is actually given
-    assert int(cg[CG_VARIANT]) == VARIANT_REDUCED and cg[CG_FF] == 0.0
+    assert int(cg[CG_VARIANT]) == VARIANT_REDUCED_PRINTED and cg[CG_FF] == 0.0
 
 
 def test_fig7_paper_pfl_is_eq4_eq5_without_feedforward():

@@ -82,3 +82,17 @@ def test_pfl_terms_are_the_fourth_derivative_along_the_flow():
         assert Lddd == pytest.approx(Lddd_fd, rel=1e-5, abs=1e-6)
         L4_fd = (eq.pfl_full(*(X + h * f(X)), 0.0, p)[3] - eq.pfl_full(*(X - h * f(X)), 0.0, p)[3]) / (2 * h)
         assert beta * u + eps == pytest.approx(L4_fd, rel=1e-4, abs=1e-3)
+
+
+def test_reduced_printed_is_the_reduced_pfl_with_m_s_and_g():
+    """Sec. IV prints m_s and g where the boom model has M_h, W_h: without the boom the two
+    reduced constructions are the same function, with it they differ."""
+    rng = np.random.default_rng(11)
+    no_boom, boom = RobotParams(boom=False).to_array(), RobotParams().to_array()
+    for _ in range(20):
+        s = _random_state(rng)
+        args = [s[a] for a in ("L", "La", "Ld", "Lad")]
+        assert eq.pfl_reduced_printed(*args, no_boom) == pytest.approx(eq.pfl_reduced(*args, no_boom), rel=1e-12)
+        # the printed construction never reads M_h or W_h: it is the boomless one on any robot
+        assert eq.pfl_reduced_printed(*args, boom) == pytest.approx(eq.pfl_reduced(*args, no_boom), rel=1e-12)
+        assert eq.pfl_reduced_printed(*args, boom)[0] != pytest.approx(eq.pfl_reduced(*args, boom)[0], rel=1e-3)

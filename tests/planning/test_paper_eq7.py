@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from frankctl.control.layout import CG_ENERGY_MODE, ENERGY_PAPER_EQ7
+from frankctl.control.layout import CG_ENERGY_MODE, ENERGY_PAPER_EQ7, ENERGY_PAPER_EQ7_PLUS
 from frankctl.experiments.arrays import controller_array
-from frankctl.planning.apex import ld_to_paper_eq7, ld_to_symmetry, plan_apex
+from frankctl.planning.apex import ld_to_paper_eq7, ld_to_paper_eq7_signed, ld_to_symmetry, plan_apex
 from frankctl.planning.reference import R_LD_TO, new_ref
 from tests.conftest import load
 
@@ -46,3 +46,21 @@ def test_planner_hits_the_paper_eq7_take_off_speed():
     _, status, _ = plan_apex(ref, Xs, 0.0, 0.0, 0.64, 0.0, 0.0, 0.0, 0.0, cg, p)
     assert status == 0
     assert ref[R_LD_TO] == pytest.approx(_printed(0.64, 0.9), abs=1e-6)
+
+
+def test_paper_eq7_plus_flips_only_the_sign_of_the_thetad_term():
+    """The text says the offset commands "a slightly higher" L'_TO; the printed sign lowers it for
+    thetad_TD > 0. paper_eq7_plus is the other sign, and raises it."""
+    p = load("apex_height.yaml").robot.to_array()
+    base = ld_to_paper_eq7(0.65, 0.0, 0.0, p)
+    printed, plus = ld_to_paper_eq7(0.65, 0.9, 0.0, p), ld_to_paper_eq7_signed(0.65, 0.9, 0.0, 1.0, p)
+    assert printed < base < plus
+    assert plus - base == pytest.approx(base - printed, rel=1e-12)
+    cfg = load("apex_height.yaml", "planner.energy=paper_eq7_plus")
+    assert int(controller_array(cfg)[CG_ENERGY_MODE]) == ENERGY_PAPER_EQ7_PLUS
+    Xs = np.array([-0.07, 0.543, 0.02, 0.9, -1.1, 0.0])
+    ref = new_ref()
+    _, status, _ = plan_apex(ref, Xs, 0.0, 0.0, 0.64, 0.0, 0.0, 0.0, 0.0, controller_array(cfg), p)
+    assert status == 0
+    rhs = math.sqrt(2 * 9.81 * (0.64 - 0.543)) + 0.543 * 0.9 * 0.548 / (2 * (0.548 + 7.59))
+    assert ref[R_LD_TO] == pytest.approx(rhs / (7.59 / (0.548 + 7.59)), abs=1e-6)
