@@ -23,7 +23,8 @@ touchdown:
 adaptation:
   kind: rls                     # learn the hop map's bias (docs/robustness.md); 'none' = the paper
 planner:
-  energy: model_exact           # eq. 7 symmetry approximation: --set planner.energy=symmetry
+  energy: model_exact           # frankctl's; symmetry: frankctl's derivation from eq. 7's assumptions;
+                                # paper_eq7: the paper's printed formula
   replan_at_touchdown: true
 initial: {y_apex: 0.62, xdot: 0.42}
 commands:

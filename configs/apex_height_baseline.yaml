@@ -19,7 +19,8 @@ controller:
 touchdown: {kind: raibert, theta0_deg: -4.2, K: 0.3, xdot_r: 0.42}
 adaptation: {kind: none}
 planner:
-  energy: model_exact           # eq. 7 symmetry approximation: --set planner.energy=symmetry
+  energy: model_exact           # frankctl's; symmetry: frankctl's derivation from eq. 7's assumptions;
+                                # paper_eq7: the paper's printed formula
   replan_at_touchdown: true
 initial: {y_apex: 0.62, xdot: 0.42}
 commands:

@@ -29,8 +29,10 @@ EQ6 = ["touchdown.kind=raibert", "adaptation.kind=none"]  # the planner before d
 APEX_ROWS = [
     ("apex_height", [], "improved (default)"),
     ("apex_height", EQ6, "`touchdown.kind=raibert adaptation.kind=none` (eq. 6, no adaptation)"),
-    ("apex_height", EQ6 + ["planner.energy=symmetry"], "… and `planner.energy=symmetry` (eq. 7 re-derived)"),
-    ("apex_height", EQ6 + ["controller.variant=reduced"], "… and `controller.variant=reduced`"),
+    ("apex_height", EQ6 + ["planner.energy=symmetry"],
+     "… and `planner.energy=symmetry` (frankctl's take-off derivation from eq. 7's assumptions)"),
+    ("apex_height", EQ6 + ["controller.variant=reduced"],
+     "… and `controller.variant=reduced` (Sec. IV's reduced PFL with the boom's M_h, W_h)"),
     ("apex_height_baseline", [], "Fig. 2 baseline (tuned)"),
     ("apex_height_realistic", [], "improved (default)"),
     ("apex_height_realistic", ["adaptation.kind=none"], "`adaptation.kind=none`"),

@@ -113,3 +113,9 @@ def test_what_differs_says_what_the_runs_say():
 def test_fabricated_runs_flip_the_sentence(change, gone, said):
     text = _runs(**change)
     assert gone not in text and said in text
+
+
+@pytest.mark.parametrize("overrides, L_rms_mm", [((), 1.89), (("controller.variant=reduced",), 0.74)])
+def test_printed_reduced_pfl_tracks_worse(overrides, L_rms_mm):
+    """docs/model.md: the printed masses' stance |L - L_ref| RMS against the boom-aware one's."""
+    assert _summary(*overrides)["L_rms_mm_mean"] == pytest.approx(L_rms_mm, abs=0.006)
