@@ -165,16 +165,15 @@ def table_rows(r: dict[str, RunResult]) -> list[Row]:
             "1.6 ± 1.3 (hardware)", _apex(P), _apex(I), "fig4_fig5"),
         Row("Fig. 5 apex error, mean ± std [% of the commanded apex height, h_cmd − ground]",
             "1.6 ± 1.3 (hardware), if the caption means this", _apex(P, True), _apex(I, True), "fig4_fig5"),
-        Row("Fig. 5 apex error, the printed take-off formula taken apart [% of clearance]", "–",
-            f"no boom: {_apex(r['paper_fig4_fig5_no_boom'])}; θ̇ term's other sign: "
-            f"{_apex(r['paper_fig4_fig5_eq7_plus'])}; reduced PFL with M_h, W_h: "
-            f"{_apex(r['paper_fig4_fig5_reduced_boom'])}", "–",
-            "paper_fig4_fig5_no_boom, paper_fig4_fig5_eq7_plus, paper_fig4_fig5_reduced_boom"),
         Row("Fig. 5 apex error, one change at a time [% of clearance]", "–",
-            f"frankctl's take-off derivation (symmetry): {_apex(r['paper_fig4_fig5_symmetry'])}",
+            f"frankctl's take-off derivation (symmetry): {_apex(r['paper_fig4_fig5_symmetry'])}; "
+            f"no boom: {_apex(r['paper_fig4_fig5_no_boom'])}; θ̇ term's other sign (paper_eq7_plus): "
+            f"{_apex(r['paper_fig4_fig5_eq7_plus'])}; reduced PFL with M_h, W_h: "
+            f"{_apex(r['paper_fig4_fig5_reduced_boom'])}",
             f"re-plan {REPLAN_DELAY_TICKS} ticks late: {_apex(r['improved_fig4_fig5_delayed'])}; "
             f"flight planning only: {_apex(r['improved_fig4_fig5_flight_only'])}",
-            "paper_fig4_fig5_symmetry, improved_fig4_fig5_delayed, improved_fig4_fig5_flight_only"),
+            "paper_fig4_fig5_symmetry, paper_fig4_fig5_no_boom, paper_fig4_fig5_eq7_plus, "
+            "paper_fig4_fig5_reduced_boom, improved_fig4_fig5_delayed, improved_fig4_fig5_flight_only"),
         Row("Stance duration, min–max [ms]", "as short as 150", _range(stance_s(P)), _range(stance_s(I)),
             "fig4_fig5"),
         Row("Controller rate [kHz]", "1", rate(P), rate(I), "fig4_fig5 config"),
