@@ -176,7 +176,8 @@ def test_realtime_run_completes_and_reports_latency(emulator, tmp_path):
 # current step (dominant) and its 10 nm encoder step, plus the estimate standing in for plant
 # truth. Bounds here are about twice the measured differences.
 STEP_BOUNDS = {
-    "h_apex": 1.5e-6, "apex_error_pct": 2e-3, "theta_td_cmd": 1e-4, "theta_td": 1e-4, "theta_to": 1e-4,
+    # the height reading is the clearance one scaled by (h - L0)/h <= 0.18 on these commands
+    "h_apex": 1.5e-6, "apex_error_pct": 2e-3, "apex_error_height_pct": 3.6e-4, "theta_td_cmd": 1e-4, "theta_td": 1e-4, "theta_to": 1e-4,
     "xdot_apex": 2.5e-4, "xdot_error_pct": 0.015, "h_plan": 7e-7, "xdot_plan": 4e-5, "xdot_pred": 4e-5, "foot_x": 1.5e-4, "ground_y": 2e-8, "step_length": 1.5e-4, "ld_to_des": 7e-5,
     "ld_to_actual": 7e-5, "L_rms_mm": 4e-4, "grf_min": 0.03, "t_td": 1.2e-5, "t_to": 1.2e-5, "t_apex": 1.2e-5,
 }
