@@ -12,6 +12,8 @@
 # - its gains: tuned by a grid search on the vertical panel (docs/paper.md), the same in both panels;
 # - the apex commands: those of configs/paper/fig4_fig5.yaml, so Fig. 2 and Fig. 5 compare directly.
 # - vertical hopping: eq. 6 with theta0 = 0 and xdot_r = 0 (K keeps the hop in place).
+# frankctl's contact-transient rules off (docs/mujoco.md): the first contact is the touch-down,
+# every contact loss a take-off, full feedback from touch-down.
 kind: apex_height
 seed: 0
 robot: ../frank.yaml
@@ -28,3 +30,4 @@ commands:
            0.71, 0.73, 0.68, 0.70, 0.74, 0.69, 0.72, 0.71, 0.68, 0.73,
            0.70, 0.74, 0.69, 0.71, 0.72, 0.68, 0.73, 0.70, 0.69, 0.72,
            0.71, 0.70]
+estimator: {touchdown_rate: 0.0, takeoff_tol_m: 0.1}   # no contact-transient rules (frankctl's)

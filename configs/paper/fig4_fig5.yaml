@@ -17,10 +17,13 @@
 # - the PFL poles (not given) and the 1D stance trajectory (its equations are omitted in the paper):
 #   frankctl's closed-form reference with one actuator move at the compression bottom;
 # - no reference start blend (t_blend_s: 0): the paper describes none.
+# frankctl's contact-transient rules off (docs/mujoco.md): the first contact is the touch-down,
+# every contact loss a take-off, full feedback from touch-down.
 kind: apex_height
 seed: 0
 robot: ../frank.yaml
 controller:
+  feedback_ramp_s: 0.0          # full error feedback from touch-down (the ramp is frankctl's)
   variant: reduced_printed      # Sec. IV: "it is sufficient to use a reduced PFL construction", m_s and g
   feedforward: false            # eq. 5 as printed: v_L has no L''''_ref term
   rate_hz: 1000                 # "maximum sampling rate of 1 KHz"
@@ -37,3 +40,4 @@ commands:
            0.71, 0.73, 0.68, 0.70, 0.74, 0.69, 0.72, 0.71, 0.68, 0.73,
            0.70, 0.74, 0.69, 0.71, 0.72, 0.68, 0.73, 0.70, 0.69, 0.72,
            0.71, 0.70]
+estimator: {touchdown_rate: 0.0, takeoff_tol_m: 0.1}   # no contact-transient rules (frankctl's)

@@ -20,10 +20,13 @@
 # - the grid and the optimiser in (L_a0, sigma), sigma in [-1, 1] folding t_s and the thrust's
 #   direction into one continuous axis, not (L_a0, t_s) (docs/slip.md 2);
 # - actuator corners rounded at planner.La_accel (20 m/s^2), not the paper's sharp corners.
+# frankctl's contact-transient rules off (docs/mujoco.md): the first contact is the touch-down,
+# every contact loss a take-off, full feedback from touch-down.
 kind: step_length
 seed: 0
 robot: ../frank.yaml
 controller:
+  feedback_ramp_s: 0.0          # full error feedback from touch-down (the ramp is frankctl's)
   variant: full                 # Sec. V step v: the 4-th order PFL (4)-(5)
   feedforward: false            # eq. 5 as printed
   rate_hz: 1000
@@ -36,3 +39,4 @@ initial: {y_apex: 0.62, xdot: 0.4}
 commands:
   hold_hops: 3
   step_length: [0.21, 0.23, 0.20, 0.24, 0.22, 0.19, 0.25, 0.21, 0.23, 0.20, 0.22]
+estimator: {touchdown_rate: 0.0, takeoff_tol_m: 0.1}   # no contact-transient rules (frankctl's)
