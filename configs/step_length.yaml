@@ -1,6 +1,8 @@
 # frankctl's improved method for Fig. 7; the paper's method as printed: configs/paper/fig7.yaml.
 # Improvements enabled here: the L''''_ref feed-forward in v_L, re-planning at the measured
-# touch-down, a 0.1 s reference start blend.
+# touch-down, a 0.1 s reference start blend, RLS adaptation of the step-length target
+# (docs/robustness.md: on the MuJoCo plant it takes the mean step error from 1.8 to 1.0 mm,
+# docs/mujoco.md; on frankctl's own plant it changes nothing measurable).
 # Fig. 7 of the paper in simulation: step-length control with the closed-form SLIP planner
 # (Sec. V) on the full plant (SEA, friction, unsprung leg, boom). Touch-down angles by eq. 6
 # with theta0 = -3 deg and xdot_r = 0.4 m/s; the step-length reference changes every 3 hops and
@@ -16,6 +18,7 @@ controller:
   La_flight: 0.02
 touchdown: {theta0_deg: -3.0, K: 0.3, xdot_r: 0.4}
 planner: {replan_at_touchdown: true}
+adaptation: {kind: rls}
 initial: {y_apex: 0.62, xdot: 0.4}
 commands:
   hold_hops: 3
