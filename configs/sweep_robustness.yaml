@@ -19,7 +19,9 @@ random:
   perturb: {k: 10, m_s: 10, m_l: 10, m_e: 10, J_l: 10, gamma: 10, K_t: 10,
             b1: 10, f1: 10, b2: 10, f2: 10, b3: 10, k_p: 10}
   draws:
-    # White noise on the sampled channels, up to roughly encoder-count level.
+    # White noise on the sampled channels, up to roughly encoder-count level: the plant's only.
+    # The estimator keeps its own noise model (estimator.meas_std, FRANK's datasheet figures by
+    # default) at every point, as a robot that knows its encoders only from the datasheet.
     sensors.theta.noise_std: {uniform: [0.0, 1.0e-4]}   # rad
     sensors.L.noise_std: {uniform: [0.0, 5.0e-5]}       # m
     sensors.La.noise_std: {uniform: [0.0, 1.0e-4]}      # m

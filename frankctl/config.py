@@ -178,6 +178,10 @@ class InitialCfg(StrictModel):
     xdot: float = Field(0.42, description="initial forward speed [m/s]", ge=-10, le=10, **_fin)
 
 
+# sensors.contact_debounce_ticks by default (docs/model.md, Sensing: chosen by measurement)
+CONTACT_DEBOUNCE_TICKS = 0
+
+
 class SensorChannel(StrictModel):
     noise_std: float = Field(0.0, description="white noise std [m or rad]", **_nonneg)
     resolution: float = Field(0.0, description="quantisation step [m or rad] (0 = none)", **_nonneg)
@@ -190,7 +194,21 @@ class SensorsCfg(StrictModel):
     La: SensorChannel = SensorChannel()
     x: SensorChannel = SensorChannel()
     y: SensorChannel = SensorChannel()
-    contact_delay_ticks: int = Field(0, ge=0, le=31)
+    contact_delay_ticks: int = Field(0, description="contact switch read this many controller ticks late",
+                                     ge=0, le=31)
+    contact_debounce_ticks: int = Field(
+        CONTACT_DEBOUNCE_TICKS, ge=0, le=31,
+        description="the reported contact flag changes once the switch has read the other state on "
+                    "this many + 1 consecutive ticks (0 = no debounce; docs/model.md)")
+
+    @model_validator(mode="after")
+    def _contact_fits_the_ring(self) -> "SensorsCfg":
+        # the simulated switch keeps the last 32 samples (sim.plant.RING)
+        if self.contact_delay_ticks + self.contact_debounce_ticks > 31:
+            raise _KeyedError("sensors.contact_debounce_ticks", self.contact_debounce_ticks,
+                              f"contact_delay_ticks + contact_debounce_ticks must be at most 31 "
+                              f"(contact_delay_ticks = {self.contact_delay_ticks})")
+        return self
 
 
 # Bound per channel: far above any encoder noise [m, rad] or model error [m/s^2, rad/s^2], and
@@ -209,23 +227,32 @@ class AccelStd(StrictModel):
     y: float = Field(1.0, le=MAX_EST_VALUE, **_nonneg)
 
 
-class MeasStd(StrictModel):
-    """Measurement noise std per channel [rad for theta, m for the rest]; a channel left out
-    takes its sensor's noise and quantisation (sensors.*)."""
+# The estimator's noise model by default: FRANK's encoder figures (the sensors of
+# configs/apex_height_realistic.yaml: white noise, quantisation step^2/12 added), fixed, so that
+# a run's Kalman gains never follow the noise its simulated plant draws (docs/model.md).
+DATASHEET_MEAS_STD = {"theta": 2.0e-4, "L": 5.0e-5, "La": 5.0e-5, "x": 3.0e-4, "y": 3.0e-4}
 
-    theta: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
-    L: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
-    La: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
-    x: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
-    y: float | None = Field(None, le=MAX_EST_VALUE, **_nonneg)
+
+class MeasStd(StrictModel):
+    """The estimator's measurement noise std per channel [rad for theta, m for the rest].
+
+    Default: FRANK's encoder figures (DATASHEET_MEAS_STD), whatever the simulated sensors draw.
+    ``null`` takes the channel's simulated sensor noise and quantisation (sensors.*): an
+    estimator told the plant's true noise, for studies of a perfectly characterised sensor."""
+
+    theta: float | None = Field(DATASHEET_MEAS_STD["theta"], le=MAX_EST_VALUE, **_nonneg)
+    L: float | None = Field(DATASHEET_MEAS_STD["L"], le=MAX_EST_VALUE, **_nonneg)
+    La: float | None = Field(DATASHEET_MEAS_STD["La"], le=MAX_EST_VALUE, **_nonneg)
+    x: float | None = Field(DATASHEET_MEAS_STD["x"], le=MAX_EST_VALUE, **_nonneg)
+    y: float | None = Field(DATASHEET_MEAS_STD["y"], le=MAX_EST_VALUE, **_nonneg)
 
 
 class EstimatorCfg(StrictModel):
     """Correction after the model prediction (frankctl/estimation.py).
 
     ``kalman`` (default): per channel the steady-state Kalman gain of a position measurement
-    with the sensor's noise (``sensors.*.noise_std`` and quantisation, unless ``meas_std`` says
-    otherwise) against the model's acceleration error ``accel_std``. ``alpha_beta``: the same
+    with the estimator's own noise model ``meas_std`` (FRANK's encoder figures unless set; never
+    the simulated sensors' draw) against the model's acceleration error ``accel_std``. ``alpha_beta``: the same
     update with the gains ``alpha``, ``beta`` set by hand on every channel.
     """
 
@@ -233,7 +260,8 @@ class EstimatorCfg(StrictModel):
     alpha: float = Field(1.0, description="alpha_beta: position correction gain (0, 1]", gt=0, le=1)
     beta: float = Field(1.0, description="alpha_beta: velocity correction gain (0, 2)", gt=0, lt=2)
     accel_std: AccelStd = Field(AccelStd(), description="kalman: std of the model's acceleration error")
-    meas_std: MeasStd = Field(MeasStd(), description="kalman: measurement noise std; default from the sensors section")
+    meas_std: MeasStd = Field(MeasStd(), description="kalman: measurement noise std; default FRANK's encoder "
+                              "figures, null per channel = the simulated sensor's")
 
     @model_validator(mode="after")
     def _gains_need_alpha_beta(self) -> "EstimatorCfg":

@@ -69,6 +69,7 @@ def sensor_array(cfg: ExperimentConfig) -> np.ndarray:
         sc[pl.SC_RES + i] = ch.resolution
         sc[pl.SC_DELAY + i] = ch.delay_ticks
     sc[pl.SC_DELAY + 5] = s.contact_delay_ticks
+    sc[pl.SC_DEBOUNCE] = s.contact_debounce_ticks
     return sc
 
 
@@ -95,10 +96,26 @@ def ground_heights(cfg: ExperimentConfig, rng: np.random.Generator) -> np.ndarra
 
 
 def initial_flight_state(cfg: ExperimentConfig) -> np.ndarray:
-    """At apex: hip at (0, y_apex) moving forward, leg at theta0, SEA at its flight set-point."""
+    """The plant's release: at apex, hip at (0, y_apex) moving forward, leg at theta0, SEA at its
+    flight set-point. The simulated plant starts here; the estimator does not (measured_flight_state)."""
     Xf = np.zeros(8)
     Xf[1] = cfg.initial.y_apex
     Xf[2] = math.radians(cfg.touchdown.theta0_deg)
     Xf[3] = cfg.controller.La_flight
+    Xf[4] = cfg.initial.xdot
+    return Xf
+
+
+def measured_flight_state(cfg: ExperimentConfig, meas: np.ndarray) -> np.ndarray:
+    """The estimator's starting flight state from the robot's first sensor sample ``meas``.
+
+    Positions (x, y, theta, La) are the sample's, noise and quantisation included. No encoder
+    has measured a velocity yet, so the velocities are what the operator releasing the robot
+    knows: held still at the apex (y', theta', La' = 0) and pushed off at the commanded release
+    speed ``initial.xdot``. In simulation the plant starts at that same speed, so only the
+    positions differ from the plant's; nothing here is read from the plant.
+    """
+    Xf = np.zeros(8)
+    Xf[0], Xf[1], Xf[2], Xf[3] = meas[lay.M_X], meas[lay.M_Y], meas[lay.M_TH], meas[lay.M_LA]
     Xf[4] = cfg.initial.xdot
     return Xf

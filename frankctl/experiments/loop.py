@@ -16,7 +16,7 @@ import numpy as np
 from frankctl.config import ExperimentConfig
 from frankctl.control import layout as lay
 from frankctl.estimation import estimator_init
-from frankctl.experiments.arrays import controller_array, initial_flight_state
+from frankctl.experiments.arrays import controller_array, initial_flight_state, measured_flight_state
 from frankctl.experiments.planners import make_planner, plan_status
 from frankctl.model.hybrid import STANCE
 from frankctl.planning.apex import PLAN_CLAMPED
@@ -226,9 +226,12 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
              on_hop: Callable[[int, dict], None] | None = None) -> LoopResult:
     """Run cfg.n_hops hops of the apex-height experiment on ``robot``."""
     ctrl = Controller(cfg)
-    Xf0 = initial_flight_state(cfg)
-    robot.reset(Xf0)
-    ctrl.start(Xf0, robot.t)
+    robot.reset(initial_flight_state(cfg))
+    # The estimate starts from what the robot measures, never from the plant's state; a robot
+    # that cannot sample before it is armed (the serial link) starts from the nominal release.
+    first_sample = getattr(robot, "first_sample", None)
+    ctrl.start(measured_flight_state(cfg, first_sample()) if first_sample else initial_flight_state(cfg),
+               robot.t)
     res = LoopResult()
     wall0 = time.perf_counter()
     plans: dict[int, dict] = {0: ctrl.plan_flight(0)}

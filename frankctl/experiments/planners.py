@@ -203,11 +203,17 @@ class BaselineTuner:
 
 
 class BaselinePlanner:
-    """Fig. 2's baseline: eq. 6 in flight, a thrust amplitude from the apex errors at touch-down."""
+    """Fig. 2's baseline: eq. 6 in flight, a thrust amplitude from the apex errors at touch-down.
+
+    Like the PFL planners it learns from each apex as the controller's estimator saw it
+    (E_APEX_Y), at the touch-down that follows: steps.csv's h_apex is the plant's truth, which
+    the robot's controller never has.
+    """
 
     def __init__(self, cfg):
         self.cfg = cfg
         self.tuner = BaselineTuner(cfg.controller.baseline)
+        self.apex_t = -math.inf  # time of the last estimated apex learnt from [s]
 
     def plan_flight(self, ctrl, hop: int) -> dict:
         xdot = self.cfg.xdot_cmd(hop)
@@ -217,11 +223,14 @@ class BaselinePlanner:
     def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
         est = ctrl.est
         est[lay.E_TTD] = est[lay.E_T]
+        if est[lay.E_APEX_T] > self.apex_t:  # one flight since the last touch-down: hop - 1's apex
+            self.apex_t = est[lay.E_APEX_T]
+            self.tuner.record(self.cfg.h_cmd(hop - 1) - est[lay.E_APEX_Y])
         est[lay.E_THRUST_A] = self.tuner.amplitude(self.cfg.h_cmd(hop))
         return {}
 
     def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
-        self.tuner.record(row["h_cmd"] - row["h_apex"])
+        pass
 
 
 def make_planner(cfg) -> HopPlanner:

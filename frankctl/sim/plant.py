@@ -27,10 +27,12 @@ PS_XS = 8            # 6 stance states
 PS_XF = PS_XS + 6    # 8 flight states
 PS_LEN = PS_XF + 8
 
-# sensor configuration sc: per channel (theta, L, La, x, y, contact) noise std, resolution, delay
+# sensor configuration sc: per channel (theta, L, La, x, y, contact) noise std, resolution, delay;
+# then the contact switch's debounce [ticks]
 N_CH = 6
 SC_NOISE, SC_RES, SC_DELAY = 0, N_CH, 2 * N_CH
-SC_LEN = 3 * N_CH
+SC_DEBOUNCE = 3 * N_CH
+SC_LEN = 3 * N_CH + 1
 RING = 32
 # sensor channel c lands in meas[_M_OF_CH + c]: the channels are in the measurement's order
 _M_OF_CH = M_TH
@@ -88,22 +90,39 @@ def sample_sensors(ps, sc, ring, noise_row, p, meas):
 
 @njit(cache=True, inline="always")  # once per tick: no call overhead
 def sample_sensors_at(ps, sc, ring, noise_row, meas, th, L, La, x, y):
-    """sample_sensors given the plant's true outputs now (the tick loop has them already)."""
+    """sample_sensors given the plant's true outputs now (the tick loop has them already).
+
+    The contact switch (docs/model.md, Sensing): it closes at the plant's touch-down and opens at
+    its take-off (threshold: the foot's first and last contact), is read ``delay`` ticks late,
+    and its reported flag changes only once the read value has differed from it on
+    ``debounce + 1`` consecutive samples. ``meas[M_CONTACT]`` carries the reported flag from
+    one sample to the next.
+    """
     k = int(ps[PS_RING])
     slot = k % RING
     ring[slot, 0], ring[slot, 1], ring[slot, 2] = th, L, La
     ring[slot, 3], ring[slot, 4] = x, y
     ring[slot, 5] = 1.0 if int(ps[PS_PHASE]) == STANCE else 0.0
     ps[PS_RING] = k + 1
-    for c in range(N_CH):
+    for c in range(5):
         d = min(int(sc[SC_DELAY + c]), k, RING - 1)
-        v = ring[(k - d) % RING, c]
-        if c < 5:
-            v += sc[SC_NOISE + c] * noise_row[c]
-            res = sc[SC_RES + c]
-            if res > 0.0:
-                v = math.floor(v / res + 0.5) * res
+        v = ring[(k - d) % RING, c] + sc[SC_NOISE + c] * noise_row[c]
+        res = sc[SC_RES + c]
+        if res > 0.0:
+            v = math.floor(v / res + 0.5) * res
         meas[_M_OF_CH + c] = v
+    d = int(sc[SC_DELAY + 5])
+    flag = meas[M_CONTACT]
+    # before the first debounce + 1 samples there is no run long enough to change the flag
+    if k >= int(sc[SC_DEBOUNCE]):
+        change = True
+        for j in range(int(sc[SC_DEBOUNCE]) + 1):
+            if ring[(k - min(d + j, k, RING - 1)) % RING, 5] == flag:
+                change = False
+                break
+        if change:
+            flag = 1.0 - flag
+    meas[M_CONTACT] = flag
     meas[M_T] = ps[PS_T]
 
 

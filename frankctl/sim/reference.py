@@ -91,12 +91,25 @@ class ReferenceRobot(SimRobot):
         ps[pl.PS_T] = t_end
         return apex
 
+    def first_sample(self) -> np.ndarray:
+        """As SimRobot's, with this loop's one draw per tick: the first tick's, kept for it."""
+        self._first_noise = self.rng.standard_normal(pl.N_CH) if self._noisy else None
+        meas = np.zeros(len(self.meas))
+        pl.sample_sensors(self.ps.copy(), self.sc, self.ring.copy(),
+                          self._zero_noise[0] if self._first_noise is None else self._first_noise, self.p, meas)
+        return meas
+
+    def _tick_noise(self) -> np.ndarray:
+        first, self._first_noise = getattr(self, "_first_noise", None), None
+        if first is not None:
+            return first
+        return self._zero_noise[0] if not self._noisy else self.rng.standard_normal(pl.N_CH)
+
     def advance(self, ctrl, step: int) -> tuple[int, np.ndarray]:
         cout = self._cout
         while True:
             if self._resume == 0:
-                pl.sample_sensors(self.ps, self.sc, self.ring, self._zero_noise[0] if not self._noisy
-                                  else self.rng.standard_normal(pl.N_CH), self.p, self.meas)
+                pl.sample_sensors(self.ps, self.sc, self.ring, self._tick_noise(), self.p, self.meas)
                 if controller_estimate(ctrl.est, self.meas, ctrl.cg, ctrl.p) == 1:
                     self._resume = 1
                     return pl.EXIT_CONTACT, self.trace[:0]

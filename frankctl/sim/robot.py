@@ -32,13 +32,29 @@ class SimRobot:
         # filled in place each call: the draws of rng.standard_normal((chunk, N_CH)), no allocation
         self._noise = np.zeros((chunk, pl.N_CH))
         self._zero_noise = np.zeros((chunk, pl.N_CH))
+        self._prefilled = False
 
     def reset(self, Xf0: np.ndarray, t0: float = 0.0) -> None:
         self.ps[:] = 0.0
         self.ps[pl.PS_PHASE] = 0
         self.ps[pl.PS_T] = t0
         self.ps[pl.PS_XF:pl.PS_XF + 8] = Xf0
+        self._prefilled = False
         self.new_hop(0)
+
+    def first_sample(self) -> np.ndarray:
+        """The sensor sample the first tick will take (its noise draw, quantisation, delay), for
+        the estimator's start. The noise block of the first ``advance`` is drawn here, so the
+        noise stream is the one a run without this call draws; the plant and its delay ring
+        are left as they were."""
+        noise = self._zero_noise
+        if self._noisy:
+            noise = self._noise
+            pl.fill_standard_normal(self.rng, noise)
+            self._prefilled = True
+        meas = np.zeros(M_LEN)
+        pl.sample_sensors(self.ps.copy(), self.sc, self.ring.copy(), noise[0], self.p, meas)
+        return meas
 
     def new_hop(self, hop: int) -> None:
         self.hs[:] = np.nan
@@ -55,7 +71,10 @@ class SimRobot:
         noise = self._zero_noise
         if self._noisy:
             noise = self._noise
-            pl.fill_standard_normal(self.rng, noise)
+            if self._prefilled:  # first_sample drew this block: its row 0 is the first tick's
+                self._prefilled = False
+            else:
+                pl.fill_standard_normal(self.rng, noise)
         code, rows, self._resume = pl.run_ticks(
             self.ps, self.p, self.sc, self.ring, noise, self.sg, ctrl.est, ctrl.ref, ctrl.cg, ctrl.p,
             self.hs, self.trace, step, self._resume, self.meas)

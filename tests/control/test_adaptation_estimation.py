@@ -70,17 +70,26 @@ def test_none_is_the_identity_and_nan_is_not_learnt():
     assert b.target("h", 0.63) == 0.63
 
 
-def test_estimator_gains_take_each_channel_from_the_sensors_unless_told():
+def test_estimator_gains_come_from_the_datasheet_never_from_the_plants_noise():
+    from frankctl.config import DATASHEET_MEAS_STD
     from frankctl.experiments.arrays import estimator_gains
     from tests.conftest import load
 
+    # the plant's noise doubled and zeroed: the estimator's gains do not move
+    quiet = load("apex_height_realistic.yaml", "sensors.theta.noise_std=0", "sensors.L.noise_std=0")
+    loud = load("apex_height_realistic.yaml", "sensors.theta.noise_std=4e-4", "sensors.L.noise_std=1e-4")
+    assert estimator_gains(quiet) == estimator_gains(loud)
+    alphas, betas = estimator_gains(loud)
+    assert (alphas[0], betas[0]) == pytest.approx(kalman_gains(DATASHEET_MEAS_STD["theta"], 2.0, 1e-3))
+    # set by hand per channel
     cfg = load("apex_height_realistic.yaml", "estimator.meas_std.L=1e-3")
     alphas, betas = estimator_gains(cfg)
-    s = cfg.sensors
-    # theta from its sensor: noise and quantisation step^2/12
-    want_theta = kalman_gains(math.hypot(s.theta.noise_std, s.theta.resolution / math.sqrt(12)), 2.0, 1e-3)
-    assert (alphas[0], betas[0]) == pytest.approx(want_theta)
     assert (alphas[1], betas[1]) == pytest.approx(kalman_gains(1e-3, 3.0, 1e-3))
+    # null: told the simulated sensor's noise and quantisation step^2/12
+    told = load("apex_height_realistic.yaml", "estimator.meas_std.theta=null")
+    s = told.sensors
+    want_theta = kalman_gains(math.hypot(s.theta.noise_std, s.theta.resolution / math.sqrt(12)), 2.0, 1e-3)
+    assert estimator_gains(told)[0][0] == pytest.approx(want_theta[0])
     # hand-set gains everywhere with alpha_beta; refused with kalman
     ab = load("apex_height_realistic.yaml", "estimator={kind: alpha_beta, alpha: 0.5, beta: 0.08}")
     assert estimator_gains(ab) == ([0.5] * 5, [0.08] * 5)

@@ -10,11 +10,12 @@ import pytest
 from frankctl.experiments.simulate import run_simulation
 from tests.conftest import CONFIGS, load
 
-# The pre-adaptation method on the nominal config (eq. 6, no adaptation), as it was measured
-# before the components were split out: `frankctl simulate configs/apex_height.yaml
-# --set touchdown.kind=raibert --set adaptation.kind=none --no-trace` -> 0.05604 +- 0.02369 %.
-PAPER_LAW_APEX_MEAN_PCT = 0.05604072683377777
-PAPER_LAW_APEX_STD_PCT = 0.023691919475384942
+# The pre-adaptation method on the nominal config (eq. 6, no adaptation): `frankctl simulate
+# configs/apex_height.yaml --set touchdown.kind=raibert --set adaptation.kind=none --no-trace`
+# -> 0.056047 +- 0.023695 %. A regression pin: re-measured for issue 23 (the estimator's
+# datasheet noise model and its start from the first sample; before: 0.056041 +- 0.023692 %).
+PAPER_LAW_APEX_MEAN_PCT = 0.056046751083875426
+PAPER_LAW_APEX_STD_PCT = 0.02369480989550382
 
 MISMATCH = "plant.scale={k: 1.1, m_s: 0.9}"
 
@@ -81,7 +82,7 @@ def test_integral_adaptation_learns_it_too_and_rls_does_better(mismatched):
 
 
 def test_realistic_config_meets_the_precision_goal():
-    # measured at the shipped seed (1): hops 3+ 0.55 %, speed within 2.31 % from hop 5 (the
+    # measured at the shipped seed (1): hops 3+ 0.44 %, speed within 2.50 % from hop 5 (the
     # issue's goals: 0.8 %, 3 %); one realisation of the noise and the ground: the next test
     # says how typical it is
     res = run_simulation(load("apex_height_realistic.yaml"), write=False)
@@ -91,10 +92,10 @@ def test_realistic_config_meets_the_precision_goal():
 
 
 def test_realistic_precision_over_sixteen_realisations():
-    # measured (configs/sweep_seeds_realistic.yaml, experiment seeds 0-15): apex error hops 3+
-    # 0.50-0.71 % (the 0.8 % goal on every one); largest speed error from hop 5 median 2.98 %,
-    # within the 3 % goal on 8 of 16, worst 5.8 % (seed 13, after a command out of reach); mean
-    # speed error from hop 5 at most 1.22 % (README, docs/robustness.md)
+    # measured (configs/sweep_seeds_realistic.yaml, experiment seeds 0-15; issue 23): apex error
+    # hops 3+ 0.41-0.72 % (the 0.8 % goal on every one); largest speed error from hop 5 median
+    # 2.82 %, within the 3 % goal on 9 of 16, worst 4.33 %; mean speed error from hop 5 at most
+    # 1.35 % (docs/robustness.md)
     from frankctl.sweep.run import PointTask, run_point
     from frankctl.sweep.spec import load_sweep
 
@@ -112,7 +113,7 @@ def test_realistic_precision_over_sixteen_realisations():
 
 
 def test_step_length_realistic_config_stays_within_five_millimetres():
-    # measured: mean |S - S_ref| 3.0 mm over 32 feasible steps (10.4 mm without adaptation)
+    # measured: mean |S - S_ref| 3.6 mm over 32 feasible steps (10.2 mm without adaptation)
     res = run_simulation(load("step_length_realistic.yaml"), write=False)
     feas = [s for s in res.steps if s["feasible"] == 1]
     assert len(feas) >= 30

@@ -291,9 +291,13 @@ def test_lockstep_is_the_simulator_plus_the_wire_exactly(emulator, tmp_path):
     assert sent == [(round(u * 1000), round(uh * 1000)) for *_, u, uh in wire.log]
 
 
-def test_lockstep_replays_the_simulators_sensor_noise(emulator, tmp_path):
+def test_lockstep_replays_the_simulators_sensor_noise(emulator, tmp_path, monkeypatch):
     # Noise, filter, mismatch and rough ground; no quantisation (a 1 mA difference would flip an
     # encoder step within tens of ticks and the runs would become two realisations).
+    # The serial link has no sample before it is armed, so its estimate starts from the nominal
+    # release (docs/model.md); the simulator, told the same, must then replay it.
+    from frankctl.sim.robot import SimRobot
+    monkeypatch.delattr(SimRobot, "first_sample")
     noisy = ["commands.hops=3", "seed=3", "sensors.theta.noise_std=2e-4", "sensors.L.noise_std=5e-5",
              "sensors.La.noise_std=5e-5", "sensors.x.noise_std=3e-4", "sensors.y.noise_std=3e-4",
              "estimator.kind=alpha_beta", "estimator.alpha=0.5", "estimator.beta=0.08", "plant.scale.k=1.04", "plant.scale.m_s=0.97",

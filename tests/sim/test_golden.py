@@ -1,7 +1,14 @@
 """The speed work (issue 15) must not move results: steps.csv against main's, hop by hop.
 
-The golden files come from tests/data/golden/make_golden.py run on main's code before the
-speed work. Wall-time columns are left out; every other value must agree to 1e-9 relative
+The golden steps.csv files are regression snapshots, not physics references: they hold what the
+code computed when they were last made, right or wrong, and catch any change of results, meant
+or not. That a result is *correct* is for the independent tests (tests/model's hand-derived
+equations, tests/sim/test_reference_agreement.py's scipy integration, the closed forms in
+tests/planning); a mutant only this file kills is a regression kill, not a physics one.
+
+The golden files come from tests/data/golden/make_golden.py, rerun whenever a change is meant to
+move results (last: issue 23, the estimator's own noise model and start from a measured state,
+the baseline learning from the estimate; the commit says before and after). Wall-time columns are left out; every other value must agree to 1e-9 relative
 (absolute 1e-12 near zero), which compiled code reordering a sum would still meet, while any
 change to a planner's decisions or the plant's integration moves them far more.
 """

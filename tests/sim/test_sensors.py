@@ -1,5 +1,7 @@
 """The simulated encoders: a delay of d ticks shifts the signal by exactly d; quantisation rounds
-to the resolution. Driven through the plant's own sample_sensors with a scripted plant state."""
+to the resolution; the contact switch's debounce holds its flag until the switch has read the
+other state on debounce + 1 consecutive samples. Driven through the plant's own sample_sensors
+with a scripted plant state."""
 import numpy as np
 import pytest
 
@@ -18,8 +20,9 @@ def _truth(k):
     return np.array([th, L, La, 0.0, 0.0, 0.0])
 
 
-def _sample_sequence(delays, resolution=0.0, n=40, contact_flip=None):
+def _sample_sequence(delays, resolution=0.0, n=40, contact_flip=None, debounce=0, stance_at=None):
     sc = np.zeros(pl.SC_LEN)
+    sc[pl.SC_DEBOUNCE] = debounce
     for c, d in enumerate(delays):
         sc[pl.SC_DELAY + c] = d
         if c < 5:
@@ -28,8 +31,10 @@ def _sample_sequence(delays, resolution=0.0, n=40, contact_flip=None):
     ring = np.zeros((pl.RING, pl.N_CH))
     noise = np.zeros(pl.N_CH)
     truth, meas = [], []
+    m = np.zeros(M_LEN)  # carried from sample to sample, as every robot does
+    m[M_CONTACT] = 1.0 if stance_at is None or stance_at(0) else 0.0
     for k in range(n):
-        stance = contact_flip is None or k < contact_flip
+        stance = stance_at(k) if stance_at else (contact_flip is None or k < contact_flip)
         X = _truth(k)
         ps[pl.PS_PHASE] = STANCE if stance else FLIGHT
         if stance:
@@ -39,7 +44,6 @@ def _sample_sequence(delays, resolution=0.0, n=40, contact_flip=None):
             ps[pl.PS_XF:pl.PS_XF + 8] = [x, y, X[0], X[2], 0, 0, 0, 0]
         th, L, La, x, y, *_ = pl.true_outputs(ps, P)
         truth.append((th, L, La, x, y, 1.0 if stance else 0.0))
-        m = np.zeros(M_LEN)
         pl.sample_sensors(ps, sc, ring, noise, P, m)
         meas.append([m[i] for i in CHANNELS])
     return np.array(truth), np.array(meas)
@@ -75,3 +79,19 @@ def test_quantisation_rounds_to_the_nearest_step(res):
 def test_zero_resolution_means_no_quantisation():
     truth, meas = _sample_sequence((0,) * 6, resolution=0.0, n=20)
     np.testing.assert_array_equal(meas, truth)
+
+
+@pytest.mark.parametrize("delay, debounce", [(0, 0), (0, 2), (3, 4), (1, 30)])
+def test_a_clean_contact_edge_is_late_by_delay_plus_debounce(delay, debounce):
+    truth, meas = _sample_sequence((0,) * 5 + (delay,), n=60, contact_flip=12, debounce=debounce)
+    assert list(np.flatnonzero(np.diff(meas[:, 5]))) == [11 + delay + debounce]
+
+
+def test_the_debounce_ignores_chatter_shorter_than_it():
+    # flight, then a 2-sample bounce, flight again, then a real touch-down at 20
+    def stance_at(k):
+        return k in (8, 9) or k >= 20
+    _, meas = _sample_sequence((0,) * 6, n=40, debounce=2, stance_at=stance_at)
+    assert list(np.flatnonzero(np.diff(meas[:, 5]))) == [21]  # the bounce never shows
+    _, meas = _sample_sequence((0,) * 6, n=40, debounce=1, stance_at=stance_at)
+    assert list(np.flatnonzero(np.diff(meas[:, 5]))) == [8, 10, 20]  # a 1-tick debounce passes it

@@ -147,3 +147,16 @@ def test_set_overrides_every_point_and_is_recorded(tmp_path):
     assert plan.fingerprint != load_sweep(write_sweep(tmp_path, **SMALL)).fingerprint
     with pytest.raises(ConfigError, match="adaptation.kind"):
         load_sweep(write_sweep(tmp_path, **SMALL), ["adaptation.kind=sometimes"])
+
+
+def test_robustness_sweep_draws_plant_noise_the_estimator_is_not_told():
+    """Each point's sensors draw their own noise; the estimator's noise model (its Kalman gains)
+    is the same datasheet figure at every point, as on a robot that knows only its datasheet."""
+    from frankctl.experiments.arrays import estimator_gains
+    from tests.conftest import CONFIGS
+
+    plan = load_sweep(CONFIGS / "sweep_robustness.yaml")
+    noise = {c.sensors.L.noise_std for c in plan.configs}
+    assert len(noise) > 50
+    gains = {tuple(map(tuple, estimator_gains(c))) for c in plan.configs}
+    assert len(gains) == 1
