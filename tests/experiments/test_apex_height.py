@@ -39,20 +39,22 @@ def test_nominal_run_completes_every_hop_and_writes_the_run_dir(nominal):
         assert col in steps[0]
 
 
-def test_pfl_tracks_leg_length_under_a_millimetre(nominal):
+def test_pfl_tracks_leg_length_within_3x_of_its_measured_rms(nominal):
     tr = np.genfromtxt(nominal.run_dir / "trace.csv", delimiter=",", names=True)
     stance = tr[tr["phase"] == 1]
     assert len(stance) > 32 * 150
     rms_mm = 1e3 * np.sqrt(np.mean((stance["L"] - stance["L_ref"]) ** 2))
-    assert rms_mm < 1.0
+    # measured 0.0197 mm (this test, `pytest tests/experiments/test_apex_height.py`, issue 23)
+    assert rms_mm < 0.06, rms_mm
     # currents stay within u_max always
     assert np.max(np.abs(tr["u_leg"])) <= 15.0 + 1e-12
     assert np.max(np.abs(tr["u_hip"])) <= 15.0 + 1e-12
 
 
-def test_model_exact_mean_apex_error_under_half_percent(nominal):
+def test_model_exact_mean_apex_error_within_3x_of_measured(nominal):
     err = np.array([s["apex_error_pct"] for s in nominal.steps])
-    assert err.mean() < 0.5
+    # measured 0.0188 % (this test; `frankctl simulate configs/apex_height.yaml` prints it too)
+    assert err.mean() < 0.06, err.mean()
     # recomputed from the definition, not trusted from the row
     for s in nominal.steps:
         want = 100 * abs(s["h_apex"] - s["h_cmd"]) / (s["h_cmd"] - 0.543 - s["ground_y"])
@@ -63,7 +65,8 @@ def test_symmetry_option_runs_and_is_worse_than_model_exact(nominal):
     sym = run_simulation(load("apex_height.yaml", "planner.energy=symmetry"), write=False)
     assert sym.summary["status"] == "completed"
     assert sym.summary["apex_error_pct_mean"] > nominal.summary["apex_error_pct_mean"]
-    assert sym.summary["apex_error_pct_mean"] < 10.0
+    # measured 0.59 % (`frankctl simulate configs/apex_height.yaml --set planner.energy=symmetry`)
+    assert sym.summary["apex_error_pct_mean"] < 1.8, sym.summary["apex_error_pct_mean"]
 
 
 def _without_ms(path):
@@ -85,7 +88,8 @@ def test_realistic_config_hops_on_uneven_ground_with_noise():
     assert res.summary["status"] == "completed"
     ground = np.array([s["ground_y"] for s in res.steps])
     assert ground.std() > 0.003  # the ground really is uneven
-    assert res.summary["apex_error_pct_mean"] < 6.0
+    # measured 0.72 % (`frankctl simulate configs/apex_height_realistic.yaml --set commands.hops=16`)
+    assert res.summary["apex_error_pct_mean"] < 2.2, res.summary["apex_error_pct_mean"]
 
 
 def test_a_fall_is_a_result_not_a_crash(tmp_path):

@@ -39,8 +39,47 @@ def test_the_table_is_filled_from_the_runs(replicated):
     assert len(rows) >= 10
     for row in rows:
         for col in ("frankctl, paper method", "frankctl, improved method"):
-            assert any(ch.isdigit() for ch in row[col]), (row["quantity"], col, row[col])
+            cell = row[col]
+            # a number from a run, never a placeholder for one that is missing
+            assert any(ch.isdigit() for ch in cell) and "–" != cell.strip() and "nan" not in cell.lower(), \
+                (row["quantity"], col, cell)
     by = {r["quantity"]: r for r in rows}
+
+    def row(prefix):
+        return next(r for q, r in by.items() if q.startswith(prefix))
+
+    def steps(name):
+        with open(out / name / "steps.csv") as fh:
+            return list(csv.DictReader(fh))
+
+    def col(name, key):
+        return [float(s[key]) for s in steps(name)]
+
+    def summary(name):
+        return json.loads((out / name / "summary.json").read_text())
+
+    # each cell recomputed here from the run directory replicate wrote, not from its helpers
+    for name, cell in (("paper_fig4_fig5", "frankctl, paper method"), ("improved_fig4_fig5", "frankctl, improved method")):
+        td, to = col(name, "t_td"), col(name, "t_to")
+        stance = [b - a for a, b in zip(td, to)]
+        assert row("Stance duration")[cell] == f"{1e3 * min(stance):.0f}–{1e3 * max(stance):.0f}"
+        flight = [b - a for a, b in zip(to[:-1], td[1:])]
+        assert row("Flight duration")[cell] == f"{1e3 * min(flight):.0f}–{1e3 * max(flight):.0f}"
+        xd = col(name, "xdot_apex")
+        assert row("Forward speed at apex")[cell] == f"{sum(xd) / len(xd):.3f} ({min(xd):.3f}–{max(xd):.3f})"
+    for name, cell in (("paper_fig7", "frankctl, paper method"), ("improved_fig7", "frankctl, improved method")):
+        feas = [s for s in steps(name) if s["feasible"] == "1"]
+        err = [abs(float(s["step_length_error"])) for s in feas]
+        assert row("Fig. 7 step-length error |S")[cell].startswith(
+            f"{1e3 * sum(err) / len(err):.3f} (max {1e3 * max(err):.3f}), {len(feas)} feasible")
+    for prefix, name in (("Fig. 2 baseline apex error, vertical", "fig2_vertical"),
+                         ("Fig. 2 baseline apex error, forward", "fig2_forward")):
+        for method, cell in (("paper", "frankctl, paper method"), ("improved", "frankctl, improved method")):
+            s = summary(f"{method}_{name}")
+            fmt = ".3f" if s["apex_error_pct_mean"] < 1 else ".2f"
+            assert row(prefix)[cell] == f"{s['apex_error_pct_mean']:{fmt}} ± {s['apex_error_pct_std']:{fmt}}"
+    ratio = summary("paper_fig2_forward")["apex_error_pct_mean"] / summary("paper_fig4_fig5")["apex_error_pct_mean"]
+    assert row("Fig. 2 baseline / PFL")["frankctl, paper method"] == f"{ratio:.1f}×"
     apex = next(r for q, r in by.items() if q.startswith("Fig. 5 apex error"))
     assert apex["paper reports"].startswith("1.6 ± 1.3")
     # the cell is the run's own summary, not a typed number

@@ -7,7 +7,7 @@ from frankctl.experiments.simulate import run_simulation
 from tests.conftest import load
 
 
-def test_fig7_scenario_lands_feasible_steps_within_5_mm(tmp_path):
+def test_fig7_scenario_lands_feasible_steps_within_3x_of_measured(tmp_path):
     res = run_simulation(load("step_length.yaml"), out=tmp_path / "sl", trace=False)
     assert res.summary["status"] == "completed"
     assert res.summary["hops"] >= 30
@@ -20,9 +20,12 @@ def test_fig7_scenario_lands_feasible_steps_within_5_mm(tmp_path):
     assert len(feas) >= 0.9 * (len(res.steps) - 1)
     err = np.array([s["step_length"] - s["step_length_cmd"] for s in feas])
     np.testing.assert_allclose(err, [s["step_length_error"] for s in feas])
-    assert np.mean(np.abs(err)) < 5e-3
-    # the planner's own prediction meets the command within 1 mm wherever it was reachable
-    assert max(abs(s["step_length_pred"] - s["step_length_cmd"]) for s in feas) < 1e-3
+    # measured 0.056 mm (`frankctl simulate configs/step_length.yaml` prints it; issue 23)
+    assert np.mean(np.abs(err)) < 1.7e-4, np.mean(np.abs(err))
+    # the planner's own prediction meets the command wherever it was reachable: measured 0.97 um
+    # at most (this test); README says "within 3 um", which this bound pins
+    pred_miss = max(abs(s["step_length_pred"] - s["step_length_cmd"]) for s in feas)
+    assert pred_miss < 3e-6, pred_miss
     # the command changes every 3 hops
     cmds = [s["step_length_cmd"] for s in res.steps]
     assert cmds[0] == cmds[1] == cmds[2] != cmds[3]
