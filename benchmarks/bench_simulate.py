@@ -4,9 +4,11 @@
                                                  [--rounds 2] [--baseline 6be09a3]
 
 100 hops of the nominal config (configs/apex_height.yaml). Printed: wall time and real-time
-factor (simulated seconds per wall second) without output, with trace.csv + steps.csv, and
-with trace.arrows + steps.csv (--trace-format arrow), each warm (numba compiled or loaded
-from its cache first) and best of --repeat, for
+factor (simulated seconds per wall second) without output, with trace.csv + steps.csv, with
+trace.arrows + steps.csv (--trace-format arrow), and the whole run as ``frankctl simulate``
+makes it (run_simulation with write=True: run directory, git metadata, config, summary and
+status files besides the trace), each warm (numba compiled or loaded from its cache first)
+and best of --repeat, for
 
 - this tree and the *previous code path*: frankctl at --baseline (default: the commit the
   speed work of issue 15 started from), run from its own ``git archive`` in a fresh
@@ -74,6 +76,23 @@ for fmt in ("none", "csv", "arrow"):
             best = w
             plan = sum(s["plan_ms"] + s["replan_ms"] for s in r.steps) / 1e3
     out[fmt] = dict(wall=best, sim=r.sim_time_s, hops=len(r.steps), mb=size, plan=plan)
+# What `frankctl simulate` pays beyond the loop and its files: the run directory, git metadata,
+# config, overrides, summary and status writes: the whole run_simulation, write=True.
+try:
+    from frankctl.experiments.simulate import run_simulation
+except ImportError:
+    run_simulation = None
+if run_simulation is not None and "out" in inspect.signature(run_simulation).parameters:
+    best = math.inf
+    for _ in range(%(repeat)d):
+        tmp = tempfile.mkdtemp()
+        t0 = time.perf_counter()
+        rr = run_simulation(cfg, out=Path(tmp) / "run", write=True, trace=True)
+        w = time.perf_counter() - t0
+        size = (Path(tmp) / "run" / "trace.csv").stat().st_size / 1e6
+        shutil.rmtree(tmp)
+        best = min(best, w)
+    out["whole"] = dict(wall=best, sim=rr.summary["sim_time_s"], hops=len(rr.steps), mb=size, plan=0.0)
 print(json.dumps(out))
 '''
 
@@ -183,8 +202,11 @@ def main() -> None:
     print(f"{new['none']['hops']} hops, {sim:.2f} s simulated; wall best of {a.repeat} x {a.rounds} rounds:")
     print("| output | previous code path | this tree | speed-up |")
     print("|---|---|---|---|")
-    labels = {"none": "none", "csv": "trace.csv + steps.csv", "arrow": "trace.arrows + steps.csv"}
-    for k in ("none", "csv", "arrow"):
+    labels = {"none": "none", "csv": "trace.csv + steps.csv", "arrow": "trace.arrows + steps.csv",
+              "whole": "the whole run_simulation (write=True, trace.csv): what `frankctl simulate` pays"}
+    for k in ("none", "csv", "arrow", "whole"):
+        if k not in new:
+            continue
         n = new[k]
         o = old.get(k)
         left = f"{o['wall']:.3f} s ({sim / o['wall']:.0f}x real time)" if o else "(no such format)"
