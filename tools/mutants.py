@@ -1,12 +1,18 @@
-"""Mutation check: plausible bugs in the core, each of which the fast tests must catch.
+"""Mutation check: plausible bugs in the core, each of which its named tests must catch.
 
     python tools/mutants.py [--jobs 2] [--only NAME ...] [--list] [--fresh-cache]
 
 Each mutant is a list of exact (file, old text, new text) edits, applied to a private copy of
-the repository; the chosen tests then run in that copy. A mutant is *killed* when a test fails
-and *survives* when they all pass. The script prints a table and exits 1 if any mutant survives
-(or any edit no longer applies: the code moved, so the table below needs updating, which is
-better than a mutant that silently stops testing anything).
+the repository, and names the tests that must catch it; only those tests run on it. A mutant is
+*killed* when one of its named tests fails, *survives* when they all pass, and is an *error*
+when the edit no longer applies (the code moved: the table below needs updating, which is
+better than a mutant that silently stops testing anything), the tests time out or pytest cannot
+run them (a collection error says nothing about the mutant). The script prints a table and
+exits 1 unless every mutant is killed.
+
+The baseline: every test any selected mutant names runs first on the unmutated copy and must
+pass (a test that already fails would "kill" every mutant naming it); a timeout there is an
+error too.
 
 Why a copy and not an in-place edit: other work may be running in the tree, and a crash here
 must never leave a mutated core behind. Each worker slot keeps one copy path so numba's on-disk
@@ -30,17 +36,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-# The fast tests a mutant runs against, in this order (each mutant's own `tests` go first, so a
-# killed mutant usually stops after seconds). `-m "not slow"` drops the sympy re-derivation and
-# the browser check.
-FAST_TESTS = [
-    "tests/control", "tests/estimation", "tests/sim", "tests/model", "tests/experiments", "tests/planning",
-    "tests/hardware/test_hw_protocol.py", "tests/hardware/test_hw_device.py",
-    "tests/hardware/test_hw_horizon_device.py",
-    "tests/hardware/test_hw_safety.py",
-    "tests/hardware/test_hw_cdevice.py", "tests/hardware/test_hw_horizon_cdevice.py",
-]
-
 REGENERATE = [sys.executable, "-m", "frankctl.model.derive"]
 
 
@@ -53,8 +48,29 @@ class Mutant:
     post: tuple[str, ...] = ()                # a command run in the copy after the edits
 
 
+# Tests earlier runs recorded as the first to kill a mutant, outside the tests it named
+# (docs/results-history.md: until issue 23 every mutant also ran the fast tests, and any failure
+# counted). Named here so the stricter rule credits them; golden-snapshot kills are not
+# carried over (a regression kill is not a physics one, tests/sim/test_golden.py).
+ALSO_NAMED = {
+    "boom_inertia_half": ("tests/sim/test_reference_agreement.py", "tests/model/test_eom_by_hand.py"),
+    "boom_weight_third": ("tests/model/test_eom_by_hand.py",),
+    "sensor_delay_off_by_one": ("tests/sim/test_reference_agreement.py", "tests/estimation/test_estimator_on_trace.py"),
+    "pfl_kdd_error_sign": ("tests/sim/test_reference_agreement.py", "tests/estimation/test_estimator_on_trace.py"),
+    "current_not_clipped": ("tests/model/test_eom_by_hand.py", "tests/estimation/test_estimator_on_trace.py"),
+    "raibert_sign": ("tests/model/test_eom_by_hand.py", "tests/experiments/test_baseline.py"),
+    "apex_plan_ignores_thetad_to": ("tests/experiments/test_apex_height.py", "tests/estimation/test_estimator_on_trace.py"),
+    "symmetry_plain_gravity": ("tests/planning/test_symmetry_takeoff.py",),
+    "pfl_full_to_reduced": ("tests/estimation/test_estimator_on_trace.py",),
+    "rk4_weights": ("tests/estimation/test_estimator_on_trace.py",),
+    "event_location_coarse": ("tests/estimation/test_estimator_on_trace.py",),
+    "device_horizon_count_misses_entry_1": ("tests/hardware/test_hw_horizon_device.py",),
+}
+
+
 def M(name, why, edits, tests=(), post=()):
-    return Mutant(name, why, tuple(edits), tuple(tests), tuple(post))
+    tests = tuple(tests) + tuple(t for t in ALSO_NAMED.get(name, ()) if t not in tests)
+    return Mutant(name, why, tuple(edits), tests, tuple(post))
 
 
 PFL = "frankctl/control/pfl.py"
@@ -90,6 +106,16 @@ CONFIG = "frankctl/config.py"
 HW_CLI = "frankctl/cli/hardware_cmd.py"
 HW_RUN = "frankctl/experiments/hardware.py"
 
+SUMMARY = "frankctl/experiments/summary.py"
+LOOP = "frankctl/experiments/loop.py"
+ARRAYS = "frankctl/experiments/arrays.py"
+SPEC = "frankctl/sweep/spec.py"
+UNCERT = "frankctl/sysid/uncertainty.py"
+PROTOCOL = "frankctl/hardware/protocol.py"
+RUNDIR = "frankctl/report/rundir.py"
+METRICS_TEST = "tests/experiments/test_step_metrics.py"
+TRUTH_TEST = "tests/experiments/test_no_plant_truth.py"
+
 E2E = "tests/experiments/test_bounds.py"
 FIGS = "frankctl/report/figures.py"
 TABLES = "frankctl/report/tables.py"
@@ -112,7 +138,7 @@ MUTANTS: list[Mutant] = [
     M("sensor_delay_ignored", "sensor delay ignored",
       [(PLANT, "d = min(int(sc[SC_DELAY + c]), k, RING - 1)", "d = 0")], ["tests/sim/test_sensors.py"]),
     M("sensor_quantisation_removed", "encoder quantisation removed",
-      [(PLANT, "if res > 0.0:\n                v = math.floor", "if res < 0.0:\n                v = math.floor")],
+      [(PLANT, "if res > 0.0:\n            v = math.floor", "if res < 0.0:\n            v = math.floor")],
       ["tests/sim/test_sensors.py"]),
     M("flight_b3_sign", "sign of the flight b3 term flipped in derive.py, module regenerated",
       [(DERIVE, 'Q = [0, 0, p["N"] * p["K_t"] * u_hip - p["b3"] * thd,',
@@ -242,7 +268,8 @@ MUTANTS: list[Mutant] = [
       [(PLANT, "    for i in range(out.shape[0]):\n        for j in range(out.shape[1]):\n            out[i, j]",
         "    for j in range(out.shape[1]):\n        for i in range(out.shape[0]):\n            out[i, j]")],
       ["tests/sim/test_noise_draws.py", "tests/sim/test_golden.py"]),
-    M("apex_speed_cache_stale", "the model law is handed the apex speed of the apex plan's first thrust, not its last",
+    M("apex_speed_cache_stale", "the model law is handed the apex speed of the apex plan's first thrust, not its last "
+      "(a regression kill: only the golden snapshot sees it)",
       [(APEX, "        x0, f0, v0 = x1, f1, v1\n", "        x0, f0 = x1, f1\n")],
       ["tests/sim/test_golden.py"]),
     M("rls_cap_removed", "the RLS covariance is no longer capped at the prior",
@@ -290,6 +317,67 @@ MUTANTS: list[Mutant] = [
     M("trace_writer_drops_rows_at_close", "the writer thread stops at close() without the rows still pending",
       [(RUNS, "                    if self._head == self._tail:\n                        if self._closing:",
         "                    if self._closing:\n                        if True:")], [WRITER_TEST]),
+    # --- measurements that cannot flatter (issue 23): each module's figures against a plain recount ---
+    M("summary_std_population", "summary.json's apex error std with ddof 0 (the population's) instead of 1",
+      [(SUMMARY, "float(a.std(ddof=1))", "float(a.std(ddof=0))")], [METRICS_TEST]),
+    M("summary_settled_from_hop2", "the settled apex figure starts one hop early",
+      [(SUMMARY, "steps[SETTLED_APEX_HOP:]", "steps[SETTLED_APEX_HOP - 1:]")], [METRICS_TEST]),
+    M("summary_nan_averaged", "a hop without an apex error (NaN) enters the mean",
+      [(SUMMARY, "    a = np.array([v for v in values if v == v], dtype=float)\n    if a.size == 0:",
+        "    a = np.array(values, dtype=float)\n    if a.size == 0:")], [METRICS_TEST]),
+    M("summary_speed_error_signed", "the settled speed error averaged with its sign (errors cancel)",
+      [(SUMMARY, 'xdot_err = [abs(s["xdot_error_pct"])', 'xdot_err = [(s["xdot_error_pct"])')], [METRICS_TEST]),
+    M("loop_l_rms_not_per_tick", "steps.csv's L RMS divides the root, not the mean square, by the tick count",
+      [(LOOP, "1e3 * math.sqrt(hs[pl.HS_ERR2] / n)", "1e3 * math.sqrt(hs[pl.HS_ERR2]) / n")], [METRICS_TEST]),
+    M("loop_sat_share_off_by_one", "the saturated share divides by one tick more than the stance had",
+      [(LOOP, "hs[pl.HS_N_SAT] / n if n", "hs[pl.HS_N_SAT] / (n + 1) if n")], [METRICS_TEST]),
+    M("arrays_contact_delay_dropped", "sensors.contact_delay_ticks never reaches the simulated switch",
+      [(ARRAYS, "    sc[pl.SC_DELAY + 5] = s.contact_delay_ticks\n", "")], [METRICS_TEST]),
+    M("arrays_contact_debounce_dropped", "sensors.contact_debounce_ticks never reaches the simulated switch",
+      [(ARRAYS, "    sc[pl.SC_DEBOUNCE] = s.contact_debounce_ticks\n", "")], [METRICS_TEST]),
+    M("arrays_quantisation_variance", "a sensor's quantisation taken as variance step/12 instead of step^2/12",
+      [(ARRAYS, "ch.resolution / math.sqrt(12.0)", "ch.resolution / 12.0")], ["tests/control/test_adaptation_estimation.py"]),
+    M("arrays_estimate_theta_from_zero", "the estimate starts with the leg vertical, not at the measured angle",
+      [(ARRAYS, "meas[lay.M_X], meas[lay.M_Y], meas[lay.M_TH], meas[lay.M_LA]",
+        "meas[lay.M_X], meas[lay.M_Y], 0.0, meas[lay.M_LA]")], [METRICS_TEST]),
+    M("arrays_ground_unclipped", "rough ground heights not clipped to ground.max_abs",
+      [(ARRAYS, "np.clip(rng.normal(0.0, g.std, n), -g.max_abs, g.max_abs)", "rng.normal(0.0, g.std, n)")],
+      [METRICS_TEST]),
+    M("estimator_starts_from_plant", "the estimate starts from the plant's own initial state",
+      [(LOOP, "    robot.reset(initial_flight_state(cfg))\n", "    Xf0 = initial_flight_state(cfg)\n    robot.reset(Xf0)\n"),
+       (LOOP, "ctrl.start(measured_flight_state(cfg, first_sample()) if first_sample else initial_flight_state(cfg),",
+        "ctrl.start(Xf0,")], [TRUTH_TEST]),
+    M("baseline_learns_plant_truth", "the baseline learns from steps.csv's h_apex (the plant's truth)",
+      [(PLANNERS, "            self.tuner.record(self.cfg.h_cmd(hop - 1) - est[lay.E_APEX_Y])\n", "            pass\n"),
+       (PLANNERS, "    def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:\n        pass\n\n\ndef make_planner",
+        "    def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:\n"
+        "        self.tuner.record(row[\"h_cmd\"] - row[\"h_apex\"])\n\n\ndef make_planner")], [TRUTH_TEST]),
+    M("estimator_told_plant_noise", "the estimator's noise model defaults to the plant's drawn noise",
+      [(CONFIG, 'theta: float | None = Field(DATASHEET_MEAS_STD["theta"]', "theta: float | None = Field(None"),
+       (CONFIG, 'L: float | None = Field(DATASHEET_MEAS_STD["L"]', "L: float | None = Field(None")],
+      ["tests/sweep/test_spec.py::test_robustness_sweep_draws_plant_noise_the_estimator_is_not_told"]),
+    M("spec_perturb_replaces_base", "a sweep's perturbation replaces the base config's plant mismatch",
+      [(SPEC, "_round(f0 * (1.0 + d))", "_round(1.0 + d)")],
+      ["tests/sweep/test_spec.py::test_random_draws_and_perturbations"]),
+    M("uncertainty_dof_ignores_nuisance", "sysid's residual variance forgets the nuisance parameters' dof",
+      [(UNCERT, "dof = max(1, n - p_total)", "dof = max(1, n - n_phys)")],
+      ["tests/sysid/test_uncertainty.py::test_nuisance_columns_are_projected_out"]),
+    M("uncertainty_inflation_formula", "sysid's AR(1) variance inflation 1/(1-rho) instead of (1+rho)/(1-rho)",
+      [(UNCERT, "infl = (1.0 + rho) / (1.0 - rho)", "infl = 1.0 / (1.0 - rho)")],
+      ["tests/sysid/test_uncertainty.py::test_autocorrelated_residuals_inflate_the_errors"]),
+    M("protocol_offset_sign", "the wire's encoder offset added instead of removed",
+      [(PROTOCOL, "return (counts - self.offset_counts) / self.counts_per_unit",
+        "return (counts + self.offset_counts) / self.counts_per_unit")], ["tests/hardware/test_hw_protocol.py"]),
+    M("protocol_mA_truncated", "currents truncated to the wire's mA instead of rounded",
+      [(PROTOCOL, "round(current_A * MA_PER_A)", "int(current_A * MA_PER_A)")], ["tests/hardware/test_hw_protocol.py"]),
+    M("rundir_cut_row_kept", "a report reads a trace's last, cut row as data",
+      [(RUNDIR, 'truncated = bool(text) and not text.endswith("\\n")', "truncated = False")],
+      ["tests/report/test_report.py::test_truncated_trace_drops_partial_row"]),
+    M("contact_debounce_ignored", "the simulated contact switch reports its first read of a new state (no debounce)",
+      [(PLANT, "for j in range(int(sc[SC_DEBOUNCE]) + 1):", "for j in range(1):")], ["tests/sim/test_sensors.py"]),
+    M("baseline_thrust_while_compressing", "the Fig. 2 baseline thrusts while the leg compresses, not while it extends",
+      [("frankctl/control/baseline.py", "    if Ld > 0.0:\n        u += thrust_A", "    if Ld < 0.0:\n        u += thrust_A")],
+      ["tests/experiments/test_baseline.py"]),
     M("numba_cache_dir_too_late", "a process that imported numba before frankctl compiles into numba's "
       "per-file __pycache__ cache, where stale callee code can be found",
       [("frankctl/__init__.py", "\n_point_numba_at_the_cache()\n", "\n")],
@@ -367,30 +455,62 @@ def run_tests(slot: Path, tests: list[str], timeout: float) -> tuple[int, str, f
                            timeout=timeout)
         return p.returncode, p.stdout + p.stderr, time.perf_counter() - t0
     except subprocess.TimeoutExpired as e:
-        return -9, f"timeout after {timeout:.0f} s\n{e.stdout or ''}", time.perf_counter() - t0
+        return TIMEOUT, f"timeout after {timeout:.0f} s\n{e.stdout or ''}", time.perf_counter() - t0
 
 
-def first_failure(output: str) -> str:
+TIMEOUT = -9
+
+
+def failed_tests(output: str) -> list[str]:
+    """Node ids of the tests pytest reported FAILED or ERROR (-rfE summary lines)."""
+    out = []
     for line in output.splitlines():
         if line.startswith(("FAILED ", "ERROR ")):
-            return line.split()[1].split(" - ")[0]
-    for line in output.splitlines():
-        if "Error" in line or "error" in line:
-            return line.strip()[:80]
-    return "?"
-
-
-def ordered_tests(m: Mutant) -> list[str]:
-    seen, out = set(), []
-    for t in (*m.tests, *FAST_TESTS):
-        if t not in seen and (ROOT / t.split("::")[0]).exists():
-            seen.add(t)
-            out.append(t)
+            out.append(line.split()[1].split(" - ")[0])
     return out
+
+
+def named_by(node: str, tests: tuple[str, ...]) -> bool:
+    """Whether a failing node id is one of the named tests (a file, a folder or a node id)."""
+    path = node.split("::")[0]
+    for t in tests:
+        if node == t or node.startswith(t + "::") or node.startswith(t + "[") or path == t:
+            return True
+        if "::" not in t and path.startswith(t.rstrip("/") + "/"):
+            return True
+    return False
+
+
+def named_tests(mutants: list[Mutant]) -> list[str]:
+    """Every test the mutants name, once each, in order of first mention."""
+    seen: list[str] = []
+    for m in mutants:
+        for t in m.tests:
+            if t not in seen and (ROOT / t.split("::")[0]).exists():
+                seen.append(t)
+    # a node id inside a named file or folder already runs with it
+    return [t for t in seen if not any(o != t and named_by(t, (o,)) for o in seen)]
+
+
+def verdict(m: Mutant, rc: int, out: str) -> tuple[str, str]:
+    """(status, by) of a mutant from its tests' exit code and output."""
+    if rc == 0:
+        return "survived", ""
+    if rc == TIMEOUT:
+        return "error", "timeout"
+    failed = failed_tests(out)
+    if rc != 1:  # 2: collection error or interrupted, 3-5: internal error, usage, nothing collected
+        return "error", f"pytest exit {rc}" + (f": {failed[0]}" if failed else "")
+    mine = [f for f in failed if named_by(f, m.tests)]
+    if mine:
+        return "killed", mine[0]
+    return "error", f"failed outside the named tests: {failed[0]}" if failed else "pytest exit 1, no failure listed"
 
 
 def run_mutant(m: Mutant, slot: Path, timeout: float, fresh_cache: bool) -> Outcome:
     t0 = time.perf_counter()
+    if not m.tests:
+        return Outcome(m.name, "error", "names no tests", 0.0)
     if fresh_cache and (slot / "cache").exists():
         shutil.rmtree(slot / "cache")
     repo = fresh_copy(slot)
@@ -402,14 +522,12 @@ def run_mutant(m: Mutant, slot: Path, timeout: float, fresh_cache: bool) -> Outc
         p = subprocess.run(list(m.post), cwd=repo, env=slot_env(slot), capture_output=True, text=True)
         if p.returncode != 0:
             return Outcome(m.name, "error", f"post step failed: {p.stderr[-300:]}", time.perf_counter() - t0)
-    rc, out, _ = run_tests(slot, ordered_tests(m), timeout)
-    dt = time.perf_counter() - t0
-    if rc == 0:
-        return Outcome(m.name, "survived", "", dt, out)
-    if rc in (1, 2, -9):
-        by = first_failure(out) if rc != -9 else "timeout"
-        return Outcome(m.name, "killed", by, dt, out)
-    return Outcome(m.name, "error", f"pytest exit {rc}", dt, out)
+    tests = named_tests([m])
+    if not tests:  # pytest with no paths would run the whole suite
+        return Outcome(m.name, "error", "none of its named tests exists", time.perf_counter() - t0)
+    rc, out, _ = run_tests(slot, tests, timeout)
+    status, by = verdict(m, rc, out)
+    return Outcome(m.name, status, by, time.perf_counter() - t0, out)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -450,10 +568,15 @@ def main(argv: list[str] | None = None) -> int:
         assert_imports_copy(s)
 
     if not args.no_baseline:
-        # A test that fails without any mutation would "kill" every mutant: the unmutated copy
-        # must pass first (this also fills slot 0's numba cache).
-        rc, out, dt = run_tests(slots[0], ordered_tests(Mutant("baseline", "", ())), args.timeout)
-        print(f"baseline (no mutation): {'passed' if rc == 0 else 'FAILED'} in {dt:.0f} s", flush=True)
+        # A test that fails without any mutation would "kill" every mutant naming it: every
+        # named test must pass on the unmutated copy first (this also fills slot 0's numba cache).
+        tests = named_tests(mutants)
+        if not tests:
+            print("none of the selected mutants' named tests exists", file=sys.stderr)
+            return 2
+        rc, out, dt = run_tests(slots[0], tests, args.timeout)
+        state = "passed" if rc == 0 else "TIMED OUT" if rc == TIMEOUT else "FAILED"
+        print(f"baseline (no mutation, {len(tests)} named test paths): {state} in {dt:.0f} s", flush=True)
         if rc != 0:
             print(out[-3000:], file=sys.stderr)
             return 2
@@ -474,7 +597,7 @@ def main(argv: list[str] | None = None) -> int:
         return o
 
     t0 = time.perf_counter()
-    print(f"{len(mutants)} mutants, {len(slots)} at a time, tests: {' '.join(FAST_TESTS)}", flush=True)
+    print(f"{len(mutants)} mutants, {len(slots)} at a time, each against its named tests", flush=True)
     with ThreadPoolExecutor(len(slots)) as ex:
         outcomes = list(ex.map(job, mutants))
     total = time.perf_counter() - t0

@@ -183,6 +183,8 @@ def test_scaling_round_trip_and_quantisation():
 def test_current_scaling():
     assert amps_to_mA(1.2344) == 1234 and amps_to_mA(-15.0) == -15000
     assert amps_to_mA(1e6) == 32767
+    # the nearest mA, not the one towards zero, on both signs
+    assert amps_to_mA(1.2346) == 1235 and amps_to_mA(-1.2346) == -1235
     assert mA_to_amps(amps_to_mA(3.217)) == 3.217
     with pytest.raises(ValueError):
         amps_to_mA(math.nan)
