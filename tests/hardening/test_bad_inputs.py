@@ -222,6 +222,8 @@ def test_sweep_size_limits(scratch, spec, needle):
     ("commands.hops=1000000000", "commands.hops"), ("commands.hold_hops=99999", "commands.hold_hops"),
     ("commands.h_apex.0=1e9", "commands.h_apex"), ("controller.rate_hz=1e12", "controller.rate_hz"),
     ("robot=[1, 2]", "robot"), ("a: &a [1]", "--set"),
+    ("sensors={contact_delay_ticks: 20, contact_debounce_ticks: 20}", "sensors.contact_debounce_ticks"),
+    ("sensors.contact_debounce_ticks=-1", "sensors.contact_debounce_ticks"),
 ])
 @pytest.mark.parametrize("command", [c_simulate, c_run_hardware, c_emulate], ids=lambda c: c.__name__[2:])
 def test_bad_override_is_a_clean_error(scratch, command, override, needle):
