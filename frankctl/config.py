@@ -84,7 +84,7 @@ class ControllerCfg(StrictModel):
     feedforward: bool = Field(True, description="add L_ref'''' to v_L")
     t_blend_s: float = Field(0.1, description="reference start blend duration [s] (0 = none)", **_nonneg)
     feedback_ramp_s: float = Field(
-        0.04, description="stance error feedback ramps in over this time after touch-down [s], while the "
+        0.06, description="stance error feedback ramps in over this time after touch-down [s], while the "
         "foot settles on a compliant ground (0 = full feedback at once, the paper)", ge=0, le=0.2)
     hip_kp: float = Field(20.5, description="flight hip servo gain [A/rad]", **_nonneg)
     hip_kd: float = Field(0.9, description="flight hip servo damping [A s/rad]", **_nonneg)

@@ -127,11 +127,11 @@ def _mj_run(config: str, hops: int, *extra: str):
 
 
 def test_apex_height_on_mujoco_within_three_times_measured():
-    """Measured (8 hops, defaults): apex error hops 3+ 0.32 %, forward speed 0.415-0.423 m/s."""
+    """Measured (8 hops, defaults): apex error hops 3+ 0.46 %, forward speed 0.417-0.426 m/s."""
     res = _mj_run("apex_height.yaml", 8)
     assert res.summary["status"] == "completed"
     err = np.array([s["apex_error_pct"] for s in res.steps])
-    assert err[3:].mean() < 1.0
+    assert err[3:].mean() < 1.4
     xd = np.array([s["xdot_apex"] for s in res.steps])[3:]
     assert np.all(np.abs(xd - 0.42) < 0.42 * 0.03)
     assert {"foot_slide_mm", "penetration_mm"} <= set(res.steps[0])
@@ -139,17 +139,19 @@ def test_apex_height_on_mujoco_within_three_times_measured():
 
 
 def test_step_length_on_mujoco_holds_with_the_touchdown_rules():
-    """Measured (10 hops): mean |S - S_ref| 1.6 mm; with the first contact taken as the
-    touch-down and any contact loss as a take-off (the estimator before them) 27 mm."""
+    """Measured (10 hops): mean |S - S_ref| 0.94 mm; with the first contact taken as the
+    touch-down, any contact loss as a take-off and no feedback ramp (before them) 75 mm and a
+    fall after 4 hops."""
     res = _mj_run("step_length.yaml", 10)
     e = np.array([s["step_length_error"] for s in res.steps], dtype=float)
-    assert np.nanmean(np.abs(e)) < 0.005
+    assert res.summary["status"] == "completed" and len(res.steps) == 10
+    assert np.nanmean(np.abs(e)) < 0.003
 
 
 def test_feedback_ramp_cuts_saturation_on_compliant_ground():
-    """Measured (8 hops): saturated share of stance 4.0 % with the 40 ms ramp, 9.5 % without."""
+    """Measured (8 hops): saturated share of stance 1.0 % with the 60 ms ramp, 10.8 % without."""
     ramp = _mj_run("apex_height.yaml", 8)
     none = _mj_run("apex_height.yaml", 8, "controller.feedback_ramp_s=0")
     s_ramp = np.mean([s["sat_share"] for s in ramp.steps])
     s_none = np.mean([s["sat_share"] for s in none.steps])
-    assert s_ramp < 0.7 * s_none
+    assert s_ramp < 0.3 * s_none
