@@ -33,11 +33,13 @@ from frankctl.params import RobotParams
 METRICS = ("apex_error_pct_mean", "apex_error_pct_std", "apex_error_pct_max", "apex_error_pct_mean_hop3on",
            "xdot_error_pct_abs_mean_hop5on", "xdot_error_pct_abs_max_hop5on", "clamped_commands", "L_rms_mm_mean",
            "u_peak_max", "sat_share", "slip_steps", "sim_time_s")
-STEP_LENGTH_METRICS = ("step_length_error_mean", "step_length_error_std")  # step_length runs only
+STEP_LENGTH_METRICS = ("step_length_error_mean", "step_length_error_std", "step_length_abs_error_mean",
+                       "step_length_abs_error_max")  # step_length runs only
 Metric = Literal["apex_error_pct_mean", "apex_error_pct_std", "apex_error_pct_max", "apex_error_pct_mean_hop3on",
                  "xdot_error_pct_abs_mean_hop5on", "xdot_error_pct_abs_max_hop5on", "clamped_commands", "L_rms_mm_mean",
                  "u_peak_max", "sat_share", "slip_steps", "sim_time_s",
-                 "step_length_error_mean", "step_length_error_std"]
+                 "step_length_error_mean", "step_length_error_std", "step_length_abs_error_mean",
+                 "step_length_abs_error_max"]
 
 NUMERIC_PARAMS = tuple(n for n, f in RobotParams.model_fields.items() if f.annotation in (float, float | None))
 
