@@ -172,18 +172,18 @@ def _contact_settled(est, meas, phase, contact, L_prev, dt, cg, p):
     est[E_TD_N] += 1.0
     if est[E_TD_N] >= cg[CG_TD_MAX] or dt <= 0.0 or cg[CG_TD_RATE] <= 0.0:
         return True
-    u_leg, u_hip = est[E_ULEG], est[E_UHIP]
+    u_l, u_h = est[E_ULEG], est[E_UHIP]  # the currents of the period that ends here
     X0 = pack(est, FLIGHT)
-    X = rk4_step(FLIGHT, X0, u_leg, u_hip, dt, p)
+    X = rk4_step(FLIGHT, X0, u_l, u_h, dt, p)
     foot_y = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
     g0 = guard(FLIGHT, X0, GUARD_CONTACT, foot_y, p)
     g1 = guard(FLIGHT, X, GUARD_CONTACT, foot_y, p)
     if g0 > 0.0 and g1 <= 0.0:
-        m = locate_event(FLIGHT, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, foot_y, p)
+        m = locate_event(FLIGHT, X0, u_l, u_h, dt, g0, g1, GUARD_CONTACT, foot_y, p)
         Xs = np.empty(6)
-        touchdown_map(rk4_step(FLIGHT, X0, u_leg, u_hip, m, p), p, Xs)
-        Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)
-        return L0 - meas[M_L] >= cg[CG_TD_RATE] * (L0 - Xs[1])
+        touchdown_map(rk4_step(FLIGHT, X0, u_l, u_h, m, p), p, Xs)
+        Xp = rk4_step(STANCE, Xs, u_l, u_h, dt - m, p)
+        return L0 - meas[M_L] >= cg[CG_TD_RATE] * (L0 - Xp[1])
     s, c = math.sin(est[E_TH]), math.cos(est[E_TH])
     closing = -(est[E_XD] * s + est[E_YD] * c)  # > 0 descending
     return (L_prev - meas[M_L]) / dt >= cg[CG_TD_RATE] * closing

@@ -321,7 +321,8 @@ MUTANTS: list[Mutant] = [
     M("summary_std_population", "summary.json's apex error std with ddof 0 (the population's) instead of 1",
       [(SUMMARY, "float(a.std(ddof=1))", "float(a.std(ddof=0))")], [METRICS_TEST]),
     M("summary_settled_from_hop2", "the settled apex figure starts one hop early",
-      [(SUMMARY, "steps[SETTLED_APEX_HOP:]", "steps[SETTLED_APEX_HOP - 1:]")], [METRICS_TEST]),
+      [(SUMMARY, "settled_apex = [s[\"apex_error_pct\"] for s in steps[SETTLED_APEX_HOP:]]",
+        "settled_apex = [s[\"apex_error_pct\"] for s in steps[SETTLED_APEX_HOP - 1:]]")], [METRICS_TEST]),
     M("summary_nan_averaged", "a hop without an apex error (NaN) enters the mean",
       [(SUMMARY, "    a = np.array([v for v in values if v == v], dtype=float)\n    if a.size == 0:",
         "    a = np.array(values, dtype=float)\n    if a.size == 0:")], [METRICS_TEST]),
@@ -382,6 +383,23 @@ MUTANTS: list[Mutant] = [
       "per-file __pycache__ cache, where stale callee code can be found",
       [("frankctl/__init__.py", "\n_point_numba_at_the_cache()\n", "\n")],
       ["tests/sim/test_numba_cache_dir.py"]),
+    # the MuJoCo plant (docs/mujoco.md)
+    M("mjcf_main_spring_preload_sign", "the main spring's preload c_main with the wrong sign in the MJCF tendon",
+      [("frankctl/sim/mjcf.py", 'springlength="{f(-p.c_main)}"', 'springlength="{f(p.c_main)}"')],
+      ["tests/sim/test_mujoco_plant.py"]),
+    M("mjcf_sea_armature_halved", "the SEA's reflected mass m_e halved in the MJCF",
+      [("frankctl/sim/mjcf.py", 'armature="{f(p.m_e)}"', 'armature="{f(p.m_e / 2)}"')],
+      ["tests/sim/test_mujoco_plant.py"]),
+    M("mjcf_floor_priority_lost", "the floor's contact parameters averaged with the foot's MuJoCo defaults "
+      "(a 20 ms contact whatever ground.stiffness says)",
+      [("frankctl/sim/mjcf.py", ' priority="1"', '')],
+      ["tests/sim/test_mujoco_plant.py"]),
+    M("feedback_ramp_ignored", "the PFL error feedback acts in full from touch-down whatever feedback_ramp_s says",
+      [("frankctl/control/pfl.py", "    if T <= 0.0 or tau >= T:\n        return 1.0", "    if True:\n        return 1.0")],
+      ["tests/sim/test_mujoco_plant.py"]),
+    M("foot_bounce_is_takeoff", "every contact loss is a take-off, a foot bounce with the leg compressed included",
+      [("frankctl/estimation.py", "        return meas[M_L] >= L0 - cg[CG_TO_TOL]", "        return True")],
+      ["tests/sim/test_mujoco_plant.py"]),
 ]
 
 

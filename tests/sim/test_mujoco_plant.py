@@ -155,3 +155,15 @@ def test_feedback_ramp_cuts_saturation_on_compliant_ground():
     s_ramp = np.mean([s["sat_share"] for s in ramp.steps])
     s_none = np.mean([s["sat_share"] for s in none.steps])
     assert s_ramp < 0.3 * s_none
+
+
+def test_a_lightly_damped_ground_is_what_costs_precision():
+    """docs/robustness.md's physics sweep: the ground's damping decides most. Measured (12 hops):
+    apex error hops 3+ 0.58 % and 3.9 % of stance saturated at 100 N s/m, 0.32 % and 1.0 % at
+    400 N s/m."""
+    soft = _mj_run("apex_height.yaml", 12, "ground.damping_Ns_per_m=100")
+    firm = _mj_run("apex_height.yaml", 12, "ground.damping_Ns_per_m=400")
+    e = {k: np.mean([s["apex_error_pct"] for s in r.steps[3:]]) for k, r in (("soft", soft), ("firm", firm))}
+    sat = {k: np.mean([s["sat_share"] for s in r.steps]) for k, r in (("soft", soft), ("firm", firm))}
+    assert e["soft"] > 1.3 * e["firm"]
+    assert sat["soft"] > 2.0 * sat["firm"]
