@@ -10,12 +10,14 @@ import pytest
 from frankctl.experiments.simulate import run_simulation
 from tests.conftest import CONFIGS, load
 
-# The pre-adaptation method on the nominal config (eq. 6, no adaptation): `frankctl simulate
-# configs/apex_height.yaml --set touchdown.kind=raibert --set adaptation.kind=none --no-trace`
-# -> 0.056047 +- 0.023695 %. A regression pin: re-measured for issue 23 (the estimator's
-# datasheet noise model and its start from the first sample; before: 0.056041 +- 0.023692 %).
-PAPER_LAW_APEX_MEAN_PCT = 0.056046751083875426
-PAPER_LAW_APEX_STD_PCT = 0.02369480989550382
+# The pre-adaptation method on the nominal config (eq. 6, no adaptation, no feedback ramp):
+# `frankctl simulate configs/apex_height.yaml --set touchdown.kind=raibert --set adaptation.kind=none
+# --set controller.feedback_ramp_s=0 --no-trace` -> 0.0560464 +- 0.0236947 %. A regression pin:
+# re-measured for issue 22 (the touch-down rules; before them 0.0560468 +- 0.0236948 %) and
+# issue 23 (the estimator's datasheet noise model and its start from the first sample; before
+# that: 0.056041 +- 0.023692 %).
+PAPER_LAW_APEX_MEAN_PCT = 0.056046351778458944
+PAPER_LAW_APEX_STD_PCT = 0.02369465715935453
 
 MISMATCH = "plant.scale={k: 1.1, m_s: 0.9}"
 
@@ -25,7 +27,8 @@ def _mean_from(steps, col, hop0):
 
 
 def test_adaptation_none_with_eq6_reproduces_the_numbers_before_it():
-    res = run_simulation(load("apex_height.yaml", "touchdown.kind=raibert", "adaptation.kind=none"), write=False)
+    res = run_simulation(load("apex_height.yaml", "touchdown.kind=raibert", "adaptation.kind=none",
+                              "controller.feedback_ramp_s=0"), write=False)
     assert res.summary["apex_error_pct_mean"] == pytest.approx(PAPER_LAW_APEX_MEAN_PCT, rel=1e-9)
     assert res.summary["apex_error_pct_std"] == pytest.approx(PAPER_LAW_APEX_STD_PCT, rel=1e-9)
     # with no adaptation the planner aims at the command itself

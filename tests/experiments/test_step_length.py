@@ -22,9 +22,10 @@ def test_fig7_scenario_lands_feasible_steps_within_3x_of_measured(tmp_path):
     np.testing.assert_allclose(err, [s["step_length_error"] for s in feas])
     # measured 0.056 mm (`frankctl simulate configs/step_length.yaml` prints it; issue 23)
     assert np.mean(np.abs(err)) < 1.7e-4, np.mean(np.abs(err))
-    # the planner's own prediction meets the command wherever it was reachable: measured 0.97 um
-    # at most (this test); README says "within 3 um", which this bound pins
-    pred_miss = max(abs(s["step_length_pred"] - s["step_length_cmd"]) for s in feas)
+    # the planner's own prediction meets its target (the command, adapted by the RLS step
+    # channel) wherever it was reachable: measured 1.0 um at most (this test); README says
+    # "within 3 um", which this bound pins
+    pred_miss = max(abs(s["step_length_pred"] - s["step_length_plan"]) for s in feas)
     assert pred_miss < 3e-6, pred_miss
     # the command changes every 3 hops
     cmds = [s["step_length_cmd"] for s in res.steps]
