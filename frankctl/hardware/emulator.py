@@ -65,7 +65,6 @@ from frankctl.experiments.arrays import initial_flight_state
 from frankctl.experiments.simulate import make_sim_robot
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.sim import plant as pl
-from frankctl.sim.mujoco_plant import CONTACT_THRESHOLD_N
 
 from .cdevice import make_device
 from .device import DeviceConfig, FaultConfig, RawSample
@@ -212,8 +211,7 @@ class SimPlant:
         # Sampling twice at one instant (a session tick, an arm tick) must read the same thing
         # and must not consume a noise row or a delay-ring slot the simulator would not.
         if self._counts is None:
-            r = self.robot
-            pl.sample_sensors(r.ps, r.sc, r.ring, self.noise.sample_row(), r.p, self.meas)
+            self._sample(self.noise.sample_row())
             m = self.meas
             if m[M_CONTACT] != self._contact:
                 self._contact = m[M_CONTACT]
@@ -221,6 +219,11 @@ class SimPlant:
             self._counts = si_to_counts(self.scaling, m[M_L], m[M_LA], m[M_TH], m[M_X], m[M_Y])
             self._contact_flag = m[M_CONTACT] > 0.5
         return RawSample(self._counts, amps_to_mA(self.u[0]), amps_to_mA(self.u[1]), self._contact_flag, 0)
+
+    def _sample(self, noise_row: np.ndarray) -> None:
+        """One sensor sample of the plant into self.meas (the simulator's sensor model)."""
+        r = self.robot
+        pl.sample_sensors(r.ps, r.sc, r.ring, noise_row, r.p, self.meas)
 
     def apply_current(self, u_leg_A: float, u_hip_A: float) -> None:
         self.u = (u_leg_A, u_hip_A)
@@ -254,20 +257,8 @@ class MujocoSimPlant(SimPlant):
     """The MuJoCo plant (plant.engine: mujoco) as the device firmware's ``Plant``: the same
     staging, noise schedule and hop counting as :class:`SimPlant`, stepped by MuJoCo."""
 
-    def read_raw(self) -> RawSample:
-        if self._counts is None:
-            r = self.robot
-            th, L, La, x, y = (r._state[i] for i in range(5))
-            r.ps[pl.PS_T] = r.plant.t
-            r.ps[pl.PS_PHASE] = STANCE if r.hop.grf_n > CONTACT_THRESHOLD_N else 0
-            pl.sample_sensors_at(r.ps, r.sc, r.ring, self.noise.sample_row(), self.meas, th, L, La, x, y)
-            m = self.meas
-            if m[M_CONTACT] != self._contact:
-                self._contact = m[M_CONTACT]
-                self.noise.contact_changed()
-            self._counts = si_to_counts(self.scaling, m[M_L], m[M_LA], m[M_TH], m[M_X], m[M_Y])
-            self._contact_flag = m[M_CONTACT] > 0.5
-        return RawSample(self._counts, amps_to_mA(self.u[0]), amps_to_mA(self.u[1]), self._contact_flag, 0)
+    def _sample(self, noise_row: np.ndarray) -> None:
+        self.robot.sample(noise_row, self.meas)
 
     def step(self) -> None:
         if not self.released or self.fallen:

@@ -316,6 +316,15 @@ class MujocoRobot:
     def t(self) -> float:
         return self.plant.t
 
+    def sample(self, noise_row: np.ndarray, meas: np.ndarray) -> None:
+        """One sample of the device's sensors now into meas: the simulator's sensor model
+        (noise, quantisation, delay) on MuJoCo's state, the contact switch closed above
+        CONTACT_THRESHOLD_N."""
+        th, L, La, x, y = self._state[:5]
+        self.ps[pl.PS_T] = self.plant.t
+        self.ps[pl.PS_PHASE] = STANCE if self.hop.grf_n > CONTACT_THRESHOLD_N else FLIGHT
+        pl.sample_sensors_at(self.ps, self.sc, self.ring, noise_row, meas, th, L, La, x, y)
+
     def step_extras(self) -> dict:
         return {"foot_slide_mm": 1e3 * self.hop.slide_m, "penetration_mm": 1e3 * self.hop.penetration_max_m}
 
@@ -335,9 +344,7 @@ class MujocoRobot:
             th, L, La, x, y, xd, yd, thd, Ld, Lad = state
             t = plant.t
             if self._resume == 0:
-                ps[pl.PS_T] = t
-                ps[pl.PS_PHASE] = STANCE if hop.grf_n > CONTACT_THRESHOLD_N else FLIGHT
-                pl.sample_sensors_at(ps, self.sc, self.ring, noise[row], meas, th, L, La, x, y)
+                self.sample(noise[row], meas)
                 if controller_estimate(est, meas, cg, p) == 1:
                     self._resume = 1
                     return pl.EXIT_CONTACT, self.trace[:row]
