@@ -29,30 +29,70 @@ import frankctl
 
 # A run that did every hop: "completed_with_clamps" when some commands were out of the robot's
 # reach and the planner aimed at the nearest reachable hop instead (steps.csv "clamped").
-COMPLETED_STATUSES = frozenset({"completed", "completed_with_clamps"})
+# "completed_degraded": a hardware run that did every hop on a link too late too often for the
+# hops to count as the controller's (frankctl/experiments/hardware.py degraded_reason).
+COMPLETED_STATUSES = frozenset({"completed", "completed_with_clamps", "completed_degraded"})
 # Statuses after which the run wrote everything it was going to write. "fell" is a legitimate
 # end of an experiment (the robot lost balance), not a broken run.
 FINAL_STATUSES = COMPLETED_STATUSES | {"fell"}
+
+
+class Stop:
+    """Which signal ended a run: ``signum`` is SIGTERM once one arrived under :func:`stop_signals`,
+    else None (a KeyboardInterrupt then came from Ctrl-C, SIGINT's default handler)."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    @property
+    def what(self) -> str:
+        return "SIGTERM" if self.signum == signal.SIGTERM else "Ctrl-C (SIGINT)"
+
+    @property
+    def exit_code(self) -> int:
+        """The shell's convention for a process ended by a signal: 128 + its number (130, 143)."""
+        return 128 + int(signal.SIGTERM if self.signum == signal.SIGTERM else signal.SIGINT)
+
+
+_active_stop: Stop | None = None
+
+
+class StartupInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM before a run's loop started (compile, connect): ``message`` says where,
+    and whether ``run_dir`` (None: nothing was written) holds its status.json."""
+
+    def __init__(self, message: str, run_dir: Path | None, stop: Stop):
+        super().__init__(message)
+        self.message, self.run_dir, self.stop = message, run_dir, stop
 
 
 @contextlib.contextmanager
 def stop_signals():
     """SIGTERM ends a run like Ctrl-C (a KeyboardInterrupt), so `kill` also ends it cleanly:
     a hardware run disarms, a simulation or sweep writes its status as interrupted and keeps
-    its data (docs/run-format.md). No-op outside the main thread."""
+    its data (docs/run-format.md). Yields a :class:`Stop` that says which of the two it was;
+    nested blocks (the CLI's around a run's own) share the outermost one. No-op outside the
+    main thread."""
+    global _active_stop
     if threading.current_thread() is not threading.main_thread():
-        yield
+        yield Stop()
         return
+    if _active_stop is not None:
+        yield _active_stop
+        return
+    stop = _active_stop = Stop()
 
     def _term(signum, frame):
+        stop.signum = signum
         raise KeyboardInterrupt
 
     _term.frankctl_stop = True  # interrupts_deferred may hold it back
     prev = signal.signal(signal.SIGTERM, _term)
     try:
-        yield
+        yield stop
     finally:
         signal.signal(signal.SIGTERM, prev)
+        _active_stop = None
 
 
 @contextlib.contextmanager
@@ -81,6 +121,8 @@ def interrupts_deferred():
         for sig, h in saved.items():
             _signal.signal(sig, h)
         if pending:
+            if pending[0] == signal.SIGTERM and _active_stop is not None:
+                _active_stop.signum = signal.SIGTERM  # held back here, so _term never saw it
             raise KeyboardInterrupt
 
 

@@ -7,8 +7,7 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from frankctl.config import ConfigError
-from frankctl.userfiles import UserFileError
+from frankctl.userfiles import ConfigError, UserFileError  # not frankctl.config: pydantic and numpy, for --help
 
 err_console = Console(stderr=True)
 
@@ -33,15 +32,31 @@ def _patch_help() -> None:
 
     # Help strings carry units in brackets ("[ms]", "[A]", "[default: ...]"); read as rich
     # markup they would vanish, so help text is shown literally (frankctl uses no markup there).
-    from rich.markup import escape as _escape
-    from typer import rich_utils
+    # typer.rich_utils (rich.markdown, a quarter of a second) is only imported when help is
+    # rendered, so the patch is applied there too: `frankctl --version` does not pay for it.
+    from typer.core import TyperCommand, TyperGroup
 
-    make_text = rich_utils._make_rich_text
+    def patch_rich_utils() -> None:
+        from rich.markup import escape as _escape
+        from typer import rich_utils
 
-    def literal_text(*, text: str, style: str = "", markup_mode):
-        return make_text(text=_escape(text) if markup_mode == "rich" else text, style=style, markup_mode=markup_mode)
+        if getattr(rich_utils, "_frankctl_patched", False):
+            return
+        make_text = rich_utils._make_rich_text
 
-    rich_utils._make_rich_text = literal_text
+        def literal_text(*, text: str, style: str = "", markup_mode):
+            return make_text(text=_escape(text) if markup_mode == "rich" else text, style=style,
+                             markup_mode=markup_mode)
+
+        rich_utils._make_rich_text = literal_text
+        rich_utils._frankctl_patched = True
+
+    for cls in (TyperCommand, TyperGroup):
+        def format_help(self, ctx, formatter, _shown=cls.format_help):
+            patch_rich_utils()
+            return _shown(self, ctx, formatter)
+
+        cls.format_help = format_help
     TyperOption.display_type_rich = display_type_rich
     if hasattr(TyperArgument, "_usage_display_name"):
         TyperArgument._usage_display_name = usage_name
@@ -89,3 +104,39 @@ def user_errors():
     except (IsADirectoryError, NotADirectoryError, PermissionError, FileNotFoundError) as exc:
         error_line(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "))
         raise typer.Exit(2)
+
+
+def status_text(status: str, reason: str) -> str:
+    """A run's status and reason as one phrase: "interrupted by SIGTERM during hop 3", not
+    "interrupted interrupted by ..." (reasons often begin with the status's own word)."""
+    if reason.startswith(status):
+        return reason
+    return f"{status}: {reason}" if reason else status
+
+
+# Exit codes (README "Exit codes", docs/hardware.md): 0 the run did what was asked, 1 it ended
+# early (aborted, error), 2 bad input, 3 a hardware run completed but degraded, 128 + signal
+# number when a signal stopped it (130 Ctrl-C, 143 SIGTERM).
+EXIT_DEGRADED = 3
+
+
+@contextmanager
+def interruptible():
+    """SIGTERM like Ctrl-C for the whole command, start-up included, and either one ends it with
+    128 + the signal's number and a line saying where it stopped. Yields the runs.Stop record
+    the command's run shares (frankctl.runs.stop_signals)."""
+    from frankctl.runs import StartupInterrupted, stop_signals
+
+    with stop_signals() as stop:
+        try:
+            yield stop
+        except StartupInterrupted as exc:
+            where = (f"status in {exc.run_dir / 'status.json'}" if exc.run_dir is not None
+                     else "no run directory was written")
+            error_line(f"{exc.message}; {where}", "interrupted")
+            raise typer.Exit(exc.stop.exit_code) from None
+        except KeyboardInterrupt:
+            error_line(f"by {stop.what} during start-up, before the run began; no run directory was written",
+                       "interrupted")
+            raise typer.Exit(stop.exit_code) from None
+

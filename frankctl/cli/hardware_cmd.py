@@ -15,10 +15,9 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import ROBOT_HELP, error_line, user_errors, with_robot
-from frankctl.config import load_experiment
-from frankctl.hardware.protocol import DEFAULT_HORIZON
-from frankctl.runs import FINAL_STATUSES
+from frankctl.cli.common import (EXIT_DEGRADED, ROBOT_HELP, error_line, interruptible, status_text, user_errors,
+                                 with_robot)
+from frankctl.hardware.protocol import DEFAULT_HORIZON  # light (struct, cobs): an option's default
 
 console = Console()
 err = Console(stderr=True)
@@ -28,12 +27,31 @@ def _fmt(v, fmt="{:.3f}") -> str:
     return "–" if v is None or v != v else fmt.format(v)
 
 
+def short_reason(summary: dict) -> str:
+    """The reason without its "Try: ..." advice, which is printed as lines under the table."""
+    from frankctl.experiments.hardware import advice_suffix
+
+    reason, tail = summary.get("reason") or "", advice_suffix(summary.get("advice") or [])
+    return reason[:-len(tail)] if tail and reason.endswith(tail) else reason
+
+
+def print_outcome(summary: dict, out: Console = err) -> None:
+    """What the table cannot hold: a degraded run's verdict and the advice, one item a line."""
+    if summary.get("status") == "completed_degraded":
+        out.print(f"[bold yellow]degraded:[/] {escape(short_reason(summary))}", highlight=False, soft_wrap=True)
+    advice = summary.get("advice") or []
+    if advice:
+        out.print("what to try:", highlight=False)
+        for a in advice:
+            out.print(f"  - {escape(a)}", highlight=False, soft_wrap=True)
+
+
 def hardware_table(summary: dict, run_dir: Path | None) -> Table:
     t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
     t.add_column("metric")
     t.add_column("value", justify="right")
     rows = [
-        ("status", f"{summary['status']} {summary['reason']}".strip()),
+        ("status", status_text(summary["status"], short_reason(summary))),
         ("hops", f"{summary['hops']}/{summary['hops_requested']}"),
         ("apex error mean ± std [%]", f"{_fmt(summary['apex_error_pct_mean'])} ± {_fmt(summary['apex_error_pct_std'])}"),
         ("latency p50 / p99 / max [ms]", " / ".join(_fmt(summary.get(k)) for k in
@@ -104,11 +122,13 @@ def run_hardware(
                               "current, link latency, missed deadlines (refreshed 4 times a second)"),
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
+    from frankctl.config import load_experiment
     from frankctl.experiments.hardware import run_hardware as _run
     from frankctl.experiments.loop import clamp_warning
     from frankctl.hardware.link import SafetyLimits
+    from frankctl.runs import FINAL_STATUSES
 
-    with user_errors():
+    with user_errors(), interruptible() as stop:
         overrides = with_robot(set_, robot)
         # The link options are the config's link: section overridden, so they are validated and
         # recorded (config.yaml, overrides.yaml) like any other key.
@@ -177,8 +197,13 @@ def run_hardware(
             if view is not None:
                 view.__exit__(None, None, None) if "robot" in holder else view.close()
     console.print(hardware_table(res.summary, res.run_dir))
+    print_outcome(res.summary)
     if dry_run and res.summary.get("armed") and res.status != "completed":
         err.print(DRY_RUN_NOTE, highlight=False)
+    if res.status == "interrupted":
+        raise typer.Exit(stop.exit_code)
+    if res.status == "completed_degraded":
+        raise typer.Exit(EXIT_DEGRADED)
     if res.status not in FINAL_STATUSES:
         raise typer.Exit(1)
 
@@ -211,6 +236,7 @@ def emulate(
                               "commands, watchdog trips, events (instead of the event log)"),
 ) -> None:
     """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
+    from frankctl.config import load_experiment
     from frankctl.hardware.cdevice import DEVICE_KINDS, FirmwareBuildError, load_library
     from frankctl.hardware.device import DeviceConfig
     from frankctl.hardware.emulator import CLOCKS, FINE_SCALING, FaultSpecError, run_emulator

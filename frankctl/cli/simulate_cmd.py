@@ -10,9 +10,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import ROBOT_HELP, err_console, error_line, user_errors, with_robot
-from frankctl.config import load_experiment
-from frankctl.runs import FINAL_STATUSES
+from frankctl.cli.common import (ROBOT_HELP, err_console, error_line, interruptible, status_text, user_errors,
+                                 with_robot)
 
 console = Console()
 
@@ -24,7 +23,7 @@ def summary_table(summary: dict, run_dir: Path | None) -> Table:
     def f(v, fmt="{:.3f}"):
         return "–" if v is None or v != v else fmt.format(v)
     rows = [
-        ("status", f"{summary['status']} {summary['reason']}".strip()),
+        ("status", status_text(summary["status"], summary["reason"])),
         ("hops", f"{summary['hops']}/{summary['hops_requested']}"),
         ("apex error mean ± std [% of clearance]",
          f"{f(summary['apex_error_pct_mean'])} ± {f(summary['apex_error_pct_std'])}"),
@@ -67,14 +66,16 @@ def simulate(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
 ) -> None:
     """Run an apex-height or step-length experiment in simulation."""
+    from frankctl.config import load_experiment
     from frankctl.experiments.loop import clamp_warning
     from frankctl.experiments.simulate import COMPILE_NOTE, run_simulation
+    from frankctl.runs import FINAL_STATUSES
     from frankctl.traceio import TRACE_FORMATS
 
     if trace_format not in TRACE_FORMATS:
         error_line(f"--trace-format {trace_format!r}: must be one of {', '.join(TRACE_FORMATS)}")
         raise typer.Exit(2)
-    with user_errors():
+    with user_errors(), interruptible() as stop:
         overrides = with_robot(set_, robot)
         cfg, _ = load_experiment(config, overrides, seed)
         with Progress(TextColumn("[bold]hops"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -102,5 +103,7 @@ def simulate(
 
         rep = make_report([res.run_dir], res.run_dir / "report")
         console.print(f"report: {rep.out_dir / 'report.html'}")
+    if res.summary["status"] == "interrupted":
+        raise typer.Exit(stop.exit_code)
     if res.summary["status"] not in FINAL_STATUSES:
         raise typer.Exit(1)

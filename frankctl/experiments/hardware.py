@@ -42,7 +42,8 @@ from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, Comm
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event
 from frankctl.model.hybrid import STANCE, stance_grf
-from frankctl.runs import RunDir, clean_json, release_claim, stop_signals
+from frankctl.runs import (COMPLETED_STATUSES, RunDir, StartupInterrupted, Stop, clean_json, release_claim,
+                           stop_signals)
 from frankctl.userfiles import UserFileError
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
 
@@ -195,6 +196,46 @@ class PortError(UserFileError):
                                            "printed by `frankctl emulate`, or socket://HOST:PORT")
 
 
+# A hardware run that did every hop still is not the controller's run if the link was late
+# too often: on a missed deadline the device played a predicted horizon entry or held the last
+# one, so those ticks ran open loop. Above these shares it ends "completed_degraded" (exit code
+# 3, docs/hardware.md). Covered misses are a subset of the missed ones, so the second rule is on
+# the misses the horizon did *not* cover (the device held a stale current): rarer and worse.
+MAX_MISSED_SHARE = 0.05
+MAX_UNCOVERED_SHARE = 0.01
+DEGRADED_ADVICE = [
+    "--rt-priority 50 (SCHED_FIFO for the loop; needs root or CAP_SYS_NICE)",
+    "fewer other programs on this machine",
+    "on the emulator --clock lockstep, which does not depend on timing",
+]
+
+
+def advice_suffix(advice: list[str]) -> str:
+    """How the advice is appended to a reason in status.json (one line of text there)."""
+    return ". Try: " + "; ".join(advice) if advice else ""
+
+
+def degraded_reason(summary: dict) -> str | None:
+    """Why a completed hardware run's hops do not count as closed-loop ones, or None.
+
+    Reads summary.json's ``device_ticks``, ``missed_deadlines`` and ``horizon_held_ticks``."""
+    ticks = summary.get("device_ticks") or 0
+    if not ticks:
+        return None
+    missed = summary.get("missed_deadlines") or 0
+    held = summary.get("horizon_held_ticks") or 0
+    why = []
+    if missed / ticks > MAX_MISSED_SHARE:
+        why.append(f"{missed / ticks:.1%} of deadlines missed ({missed} of {ticks} ticks; "
+                   f"limit {MAX_MISSED_SHARE:.0%})")
+    if held / ticks > MAX_UNCOVERED_SHARE:
+        why.append(f"{held / ticks:.1%} of ticks missed and not covered by the horizon, the device held a "
+                   f"stale current ({held} of {ticks}; limit {MAX_UNCOVERED_SHARE:.0%})")
+    if not why:
+        return None
+    return "every hop ran, but the link was late: " + "; ".join(why)
+
+
 @dataclass
 class HardwareRunResult:
     config: ExperimentConfig
@@ -307,11 +348,27 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                 with contextlib.suppress(OSError):
                     run.path.rmdir()
         raise PortError(port, e) from None
+    def write_start() -> None:
+        run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
+                        cfg.plant_params().params_hash(), argv)
+
+    started = False
     try:
-        warm_host(cfg)
+        with stop_signals() as stop:
+            warm_host(cfg)
+            if run is not None:
+                write_start()
+            started = True
+    except KeyboardInterrupt:
+        link.close()  # no session yet: closes the port
+        # The compile can take minutes on a cold cache; a run stopped in it still says so.
+        msg = f"interrupted by {stop.what} while compiling the controller, before connecting; nothing was armed"
         if run is not None:
-            run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
-                            cfg.plant_params().params_hash(), argv)
+            with shielded():
+                if not started:
+                    write_start()
+                run.write_status("interrupted", msg, 0)
+        raise StartupInterrupted(msg, run.path if run is not None else None, stop) from None
     except BaseException:
         link.close()  # no session yet: closes the port
         raise
@@ -325,11 +382,13 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     robot: HardwareRobot | None = None
     res: LoopResult | None = None
     status, reason, end = "error", "", "exception"
+    advice: list[str] = []
     disarm_acked: bool | None = None
     wall0 = time.perf_counter()
     gc_was_enabled = gc.isenabled()
+    stop = Stop()
     try:
-        with stop_signals():
+        with stop_signals() as stop:
             ident = link.connect(timeout_s=connect_timeout_s)
             hw_meta["device"] = ident_dict(ident)
             hw_meta["u_max_A"] = link.u_max_A
@@ -363,6 +422,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
             status, reason, end = res.status, res.reason, res.status
     except RunAborted as e:
         status, reason, end = "aborted", e.message, e.kind
+        advice = e.advice
     except ProtocolMismatch as e:
         status, reason, end = "aborted", f"{e}; nothing was armed", "protocol_mismatch"
     except LinkError as e:
@@ -370,7 +430,9 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
         status, reason, end = "aborted", f"{e}", {"LinkTimeout": "no_answer", "LinkDisconnected": "disconnected"
                                                   }.get(kind, "link_error")
     except KeyboardInterrupt:
-        status, reason, end = "interrupted", "interrupted by the user", "interrupted"
+        where = (f"during hop {len(rec.steps_rows)}" if robot is not None
+                 else "before arming (connecting to the device); nothing was armed")
+        status, reason, end = "interrupted", f"interrupted by {stop.what} {where}", "interrupted"
     except Exception as e:  # noqa: BLE001 - any failure must still end in zero current and a status
         status, reason, end = "error", f"{type(e).__name__}: {e}", "exception"
         traceback.print_exc()  # a bug: the status says what, stderr says where
@@ -391,6 +453,16 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
                            disarm_acked=disarm_acked, device=hw_meta.get("device", {}))
             summary.update(_timing(robot))
             summary.update(link_stats(link))
+            degraded = degraded_reason(summary) if status in COMPLETED_STATUSES else None
+            if degraded is not None:
+                status, end = "completed_degraded", "completed_degraded"
+                reason = degraded + (f"; {reason}" if reason else "")
+                advice = advice or DEGRADED_ADVICE
+                summary.update(status=status, reason=reason, end=end)
+            summary["advice"] = advice
+            if advice:  # status.json's reason keeps what to try, as before; the terminal shows it as lines
+                reason += advice_suffix(advice)
+                summary["reason"] = reason
             rec.close()
             if run is not None:
                 run.write_json("summary.json", clean_json(summary))

@@ -178,8 +178,10 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
         sink = TeeSink(sink, memory)
     res: LoopResult | None = None
     try:
-        with stop_signals():  # SIGTERM like Ctrl-C: run_hops ends the run as interrupted
+        with stop_signals() as stop:  # SIGTERM like Ctrl-C: run_hops ends the run as interrupted
             res = run_hops(cfg, robot, sink, on_hop)
+        if res.status == "interrupted":  # the loop cannot tell Ctrl-C from SIGTERM; stop can
+            res.reason = res.reason.replace("by the user", f"by {stop.what}", 1)
     finally:
         if run is not None:
             if res is None:

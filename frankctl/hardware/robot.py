@@ -66,10 +66,11 @@ U32 = 1 << 32
 class RunAborted(RuntimeError):
     """The run was stopped for a reason the host detected; ``kind`` is machine-readable."""
 
-    def __init__(self, kind: str, message: str):
+    def __init__(self, kind: str, message: str, advice: list[str] | None = None):
         super().__init__(message)
         self.kind = kind
         self.message = message
+        self.advice = list(advice or [])  # what to try, one item a line on the terminal
 
 
 class Recorder(Protocol):
@@ -409,12 +410,13 @@ class HardwareRobot:
         return self._hbuf[:n].copy()
 
     def _aborted(self, trip) -> "RunAborted":
-        return RunAborted(trip.kind, trip.message + self._late_hint(trip))
+        seen, advice = self._late_hint(trip)
+        return RunAborted(trip.kind, trip.message + seen, advice)
 
-    def _late_hint(self, trip) -> str:
-        """What to try when the host was too late for the device (docs/hardware.md)."""
+    def _late_hint(self, trip) -> tuple[str, list[str]]:
+        """What the host saw and what to try when it was too late for the device (docs/hardware.md)."""
         if not (trip.kind == "missed_deadlines" or (trip.kind == "device_fault" and "WATCHDOG" in trip.message)):
-            return ""
+            return "", []
         lat = np.array(self.latencies_s) * 1e3
         seen = (f"latency p99 {np.percentile(lat, 99):.2f} ms, max {lat.max():.1f} ms over {lat.size} commands, "
                 f"longest gap between commands {1e3 * self.max_gap_s:.1f} ms" if lat.size else "no command was sent")
@@ -427,10 +429,11 @@ class HardwareRobot:
                        f"{self.horizon} ticks + {wd} ms; it stores up to {hmax})")
         else:
             horizon = "a device with protocol 1.1 and --horizon (this one stores no horizon)"
-        return (f". The host answered too late for the device ({seen}). Try: {horizon}; --rt-priority 50 "
-                "(SCHED_FIFO for the loop; needs root or CAP_SYS_NICE); fewer other programs on this machine; "
-                "on the emulator a TCP port (frankctl emulate --tcp 0, --port socket://127.0.0.1:PORT) or "
-                "--clock lockstep, which does not depend on timing")
+        return (f". The host answered too late for the device ({seen})",
+                [horizon, "--rt-priority 50 (SCHED_FIFO for the loop; needs root or CAP_SYS_NICE)",
+                 "fewer other programs on this machine",
+                 "on the emulator a TCP port (frankctl emulate --tcp 0, --port socket://127.0.0.1:PORT) or "
+                 "--clock lockstep, which does not depend on timing"])
 
     def _check(self, s: TelemetrySample) -> None:
         trip = self.monitor.check_telemetry(s, expect_armed=True)

@@ -65,7 +65,7 @@ def assert_completed_or_stopped_by_limits(res) -> None:
     gives a hop without its thrust: the hip drops below its floor, and the run ends there with
     zero current, as under load with stress-ng --cpu 2). Anything else (exceptions, device
     faults, timeouts) is."""
-    assert res.status in ("completed", "fell") or (
+    assert res.status in ("completed", "completed_degraded", "fell") or (
         res.status == "aborted" and res.summary["end"] in ("sea", "leg_length", "angle")), (res.status, res.reason)
 
 
@@ -544,9 +544,10 @@ def test_late_host_is_covered_by_the_horizon(emulator, tmp_path, monkeypatch):
     res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg, 5), horizon=25)
     sm, st = res.summary, em.stats()
     # A busy machine can still stall the host for longer than the whole horizon (30 ms here);
-    # only then may the run end on missed deadlines.
-    assert res.status == "completed" or (sm["end"] == "missed_deadlines" and sm["max_command_gap_ms"] > 25), \
-        res.reason
+    # only then may the run end on missed deadlines. Every hop ran on a late link (most ticks
+    # missed, covered): that is not a plain "completed" (issue 26), it is the degraded status.
+    assert (res.status == "completed_degraded" and "of deadlines missed" in res.reason) or (
+        sm["end"] == "missed_deadlines" and sm["max_command_gap_ms"] > 25), res.reason
     assert sm["missed_deadlines"] > 20 and sm["horizon_ticks_played"] > 20
     assert sm["horizon_ticks_played"] + sm["horizon_held_ticks"] == sm["missed_deadlines"]
     assert sm["horizon_max_run"] >= 1 and sm["horizon"] == 25
