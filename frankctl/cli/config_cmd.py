@@ -4,11 +4,12 @@ from __future__ import annotations
 import re
 import types
 from pathlib import Path
-from typing import Annotated, Any, Iterator, Literal, Optional, Union, get_args, get_origin
+from typing import TYPE_CHECKING, Annotated, Any, Iterator, Literal, Optional, Union, get_args, get_origin
 
 import typer
-from pydantic import BaseModel
-from pydantic_core import PydanticUndefined
+
+if TYPE_CHECKING:  # pydantic is imported by the commands that use it: `frankctl --help` must not wait for it
+    from pydantic import BaseModel
 
 from frankctl.cli.common import ROBOT_HELP, user_errors, with_robot
 
@@ -48,6 +49,8 @@ def _unit(name: str, description: str, model: type[BaseModel]) -> str:
 
 def schema_rows(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str, str, str, str, str]]:
     """(dotted key, type, unit, default, description) for every leaf of ``model``, in order."""
+    from pydantic_core import PydanticUndefined
+
     from frankctl.config import _submodel
 
     for name, field in model.model_fields.items():

@@ -14,14 +14,14 @@ from rich.text import Text
 
 from frankctl.userfiles import ConfigError
 
-from frankctl.report import ReportError, make_report
-from frankctl.report.tables import COLUMNS, format_cell
-
-_COLUMN = {c.key: c for c in COLUMNS}
+# frankctl.report (matplotlib) is imported where a report is made, not here: `frankctl --help`
+# imports every command module, and must answer at once (tests/cli/test_lazy_imports.py).
 
 
 def _cell(key: str, row: dict) -> str:
-    return format_cell(_COLUMN[key], row.get(key))
+    from frankctl.report.tables import COLUMNS, format_cell
+
+    return format_cell(next(c for c in COLUMNS if c.key == key), row.get(key))
 
 
 def _pm(mean: float, std: float, fmt: str) -> str:
@@ -80,6 +80,8 @@ def default_out_dir(run_dirs: list[Path], now: datetime | None = None) -> Path:
 
 def _write_sweep_report(make, out_dir: Path, done: str) -> None:
     """Run one of the sweep report writers, list what it wrote; a ReportError is exit 2."""
+    from frankctl.report import ReportError
+
     try:
         paths = make(out_dir)
     except (ReportError, ConfigError) as exc:
@@ -157,6 +159,7 @@ def report_command(
     A sweep directory (from `frankctl sweep`) gets its own figures: each metric against each
     axis, and heat maps for two-axis grids.
     """
+    from frankctl.report import ReportError, make_report
     from frankctl.report.figures import FORMATS, PRESETS
 
     if style not in PRESETS:

@@ -13,7 +13,6 @@ from rich.table import Table
 from rich.text import Text
 
 from frankctl.cli.common import ROBOT_HELP, err_console, user_errors, with_robot
-from frankctl.runs import COMPLETED_STATUSES
 
 console = Console()
 
@@ -53,6 +52,8 @@ def result_tables(plan, rows: list[dict[str, str]], sweep_dir: Path) -> list[Tab
     t.add_column("metric (completed points)")
     for c in ("mean", "p50", "p95", "max"):
         t.add_column(c, justify="right")
+    from frankctl.runs import COMPLETED_STATUSES
+
     ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
     for m in plan.spec.metrics:
         t.add_row(Text(m), *(Text(_f(v)) for v in _stats([_num(r[m]) for r in ok])))
