@@ -106,6 +106,15 @@ def user_errors():
         raise typer.Exit(2)
 
 
+def warn_implausible(cfg) -> None:
+    """A warning line on stderr per value the physics hardly allows (frankctl/plausibility.py):
+    the run goes ahead, the likely unit mistake is named."""
+    from frankctl.plausibility import plausibility_warnings
+
+    for line in plausibility_warnings(cfg):
+        err_console.print(f"[bold yellow]warning:[/] {escape(line)}", highlight=False, soft_wrap=True)
+
+
 def status_text(status: str, reason: str) -> str:
     """A run's status and reason as one phrase: "interrupted by SIGTERM during hop 3", not
     "interrupted interrupted by ..." (reasons often begin with the status's own word)."""

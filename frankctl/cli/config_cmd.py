@@ -11,7 +11,7 @@ import typer
 if TYPE_CHECKING:  # pydantic is imported by the commands that use it: `frankctl --help` must not wait for it
     from pydantic import BaseModel
 
-from frankctl.cli.common import ROBOT_HELP, user_errors, with_robot
+from frankctl.cli.common import ROBOT_HELP, user_errors, warn_implausible, with_robot
 
 config_app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False,
                          help="Show a config as frankctl resolves it, or list the valid keys.")
@@ -104,4 +104,5 @@ def show_cmd(
 
     with user_errors():
         cfg, _ = load_experiment(config, with_robot(set_, robot), seed)
+        warn_implausible(cfg)
     print(dump_config(cfg), end="")

@@ -16,7 +16,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from frankctl.cli.common import (EXIT_DEGRADED, ROBOT_HELP, error_line, interruptible, status_text, user_errors,
-                                 with_robot)
+                                 warn_implausible, with_robot)
 from frankctl.hardware.protocol import DEFAULT_HORIZON  # light (struct, cobs): an option's default
 
 console = Console()
@@ -136,6 +136,7 @@ def run_hardware(
                     "min_firmware": min_firmware}
         overrides += [f"link.{k}={json.dumps(v)}" for k, v in cli_link.items() if v is not None]
         cfg, _ = load_experiment(config, overrides, seed)
+        warn_implausible(cfg)
         if cfg.link.port is None:
             error_line(f"{config}: no port: pass --port URL or set link.port in the config")
             raise typer.Exit(2)
@@ -244,6 +245,7 @@ def emulate(
 
     with user_errors():
         cfg, _ = load_experiment(config, set_, seed)
+        warn_implausible(cfg)
         if clock not in CLOCKS:
             err.print(f"[bold red]error:[/] --clock must be one of {', '.join(CLOCKS)}", highlight=False)
             raise typer.Exit(2)

@@ -11,7 +11,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from frankctl.cli.common import (ROBOT_HELP, err_console, error_line, interruptible, status_text, user_errors,
-                                 with_robot)
+                                 warn_implausible, with_robot)
 
 console = Console()
 
@@ -78,6 +78,7 @@ def simulate(
     with user_errors(), interruptible() as stop:
         overrides = with_robot(set_, robot)
         cfg, _ = load_experiment(config, overrides, seed)
+        warn_implausible(cfg)
         with Progress(TextColumn("[bold]hops"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                       TextColumn("{task.fields[last]}"), console=console, disable=quiet, transient=True) as bar:
             task = bar.add_task("hops", total=cfg.n_hops, last="")
