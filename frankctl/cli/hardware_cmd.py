@@ -51,7 +51,9 @@ def hardware_table(summary: dict, run_dir: Path | None) -> Table:
     t.add_column("metric")
     t.add_column("value", justify="right")
     rows = [
-        ("status", status_text(summary["status"], short_reason(summary))),
+        # a degraded run's reason is long and printed under the table whole
+        ("status", summary["status"] if summary["status"] == "completed_degraded"
+         else status_text(summary["status"], short_reason(summary))),
         ("hops", f"{summary['hops']}/{summary['hops_requested']}"),
         ("apex error mean ± std [%]", f"{_fmt(summary['apex_error_pct_mean'])} ± {_fmt(summary['apex_error_pct_std'])}"),
         ("latency p50 / p99 / max [ms]", " / ".join(_fmt(summary.get(k)) for k in

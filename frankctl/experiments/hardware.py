@@ -224,10 +224,11 @@ def degraded_reason(summary: dict) -> str | None:
         return None
     missed = summary.get("missed_deadlines") or 0
     held = summary.get("horizon_held_ticks") or 0
+    covered = summary.get("horizon_ticks_played") or 0
     why = []
     if missed / ticks > MAX_MISSED_SHARE:
-        why.append(f"{missed / ticks:.1%} of deadlines missed ({missed} of {ticks} ticks; "
-                   f"limit {MAX_MISSED_SHARE:.0%})")
+        why.append(f"{missed / ticks:.1%} of deadlines missed ({missed} of {ticks} ticks, {covered} of them "
+                   f"covered by the horizon; limit {MAX_MISSED_SHARE:.0%})")
     if held / ticks > MAX_UNCOVERED_SHARE:
         why.append(f"{held / ticks:.1%} of ticks missed and not covered by the horizon, the device held a "
                    f"stale current ({held} of {ticks}; limit {MAX_UNCOVERED_SHARE:.0%})")
@@ -419,6 +420,8 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
             gc.freeze()  # what exists now is not garbage; and a collection is a pause in the middle of a tick
             gc.disable()
             res = run_hops(cfg, robot, rec, on_hop)
+            if res.status == "interrupted":  # the loop cannot tell Ctrl-C from SIGTERM; stop can
+                res.reason = res.reason.replace("by the user", f"by {stop.what}", 1)
             status, reason, end = res.status, res.reason, res.status
     except RunAborted as e:
         status, reason, end = "aborted", e.message, e.kind

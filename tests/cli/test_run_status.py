@@ -28,8 +28,10 @@ APEX = str(ROOT / "configs" / "apex_height.yaml")
 
 def test_degraded_rule_names_the_share_and_its_limit():
     # the run: 82 % of deadlines missed, all of them covered by the horizon
-    why = degraded_reason({"device_ticks": 10_000, "missed_deadlines": 8_200, "horizon_held_ticks": 0})
-    assert why is not None and "82.0% of deadlines missed" in why and "limit 5%" in why
+    why = degraded_reason({"device_ticks": 10_000, "missed_deadlines": 8_200, "horizon_held_ticks": 0,
+                           "horizon_ticks_played": 8_200})
+    assert why is not None and "82.0% of deadlines missed (8200 of 10000 ticks, 8200 of them covered" in why
+    assert "limit 5%" in why
     assert "not covered" not in why
     # just inside both limits: not degraded
     assert degraded_reason({"device_ticks": 10_000, "missed_deadlines": int(MAX_MISSED_SHARE * 10_000),
@@ -71,6 +73,7 @@ def test_degraded_run_exits_3_with_the_share_and_advice_as_lines(monkeypatch, tm
     r = _invoke_with(monkeypatch, tmp_path, _fake_result(tmp_path, "completed_degraded",
                                                          why + advice_suffix(DEGRADED_ADVICE), DEGRADED_ADVICE))
     assert r.exit_code == 3, r.output
+    assert "│ status" in r.output and "completed_degraded" in r.output
     assert "degraded: every hop ran, but the link was late: 82.0% of deadlines missed" in r.output
     lines = r.output.splitlines()
     for a in DEGRADED_ADVICE:
@@ -153,4 +156,35 @@ def test_run_hardware_signal_while_compiling_writes_its_status(tmp_path, sig, co
     assert status["reason"].startswith(f"interrupted by {what} while compiling") and "nothing was armed" in status["reason"]
     assert (out / "config.yaml").exists() and (out / "metadata.json").exists()
     assert f"status in {out / 'status.json'}" in p.stderr
+    assert "Traceback" not in p.stderr
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_run_hardware_signal_during_a_hop_disarms_and_exits_128_plus_signum(tmp_path, sig, code):
+    em = subprocess.Popen([sys.executable, "-m", "frankctl.cli.hardware_cmd", "emulate", APEX, "--clock", "lockstep",
+                           "--tcp", "0", "-q"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        url = em.stdout.readline().strip()
+        assert url.startswith("socket://"), em.stderr.read() if em.poll() is not None else url
+        out = tmp_path / "run"
+        patch = ("import frankctl.experiments.hardware as h\n"
+                 "orig = h.run_hops\n"
+                 "def run_hops(cfg, robot, rec, on_hop):\n"
+                 "    def hop(i, row):\n"
+                 "        on_hop(i, row)\n"
+                 "        if i == 1:\n"
+                 f"            {_kill_self(sig)}\n"
+                 "    return orig(cfg, robot, rec, hop)\n"
+                 "h.run_hops = run_hops")
+        p = _run_patched(patch, ["run-hardware", APEX, "--port", url, "--yes", "--no-trace", "--set",
+                                 "commands.hops=50", "--out", str(out)])
+    finally:
+        em.terminate()
+        em.wait(timeout=60)
+    assert p.returncode == code, p.stderr
+    what = "SIGTERM" if sig == signal.SIGTERM else "Ctrl-C (SIGINT)"
+    status = json.loads((out / "status.json").read_text())
+    assert status == {"status": "interrupted", "reason": f"interrupted by {what} during hop 2", "hops": 2}, status
+    assert json.loads((out / "summary.json").read_text())["disarm_acked"] is True
+    assert f"interrupted by {what} during hop 2" in p.stdout and "interrupted interrupted" not in p.stdout
     assert "Traceback" not in p.stderr
