@@ -11,11 +11,13 @@ import hashlib
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+
+if TYPE_CHECKING:
+    import numpy as np
 
 # Layout of the parameter vector handed to compiled code. M_h and W_h are derived (boom on/off)
 # so the equations never branch on the boom flag.
@@ -122,6 +124,8 @@ class RobotParams(BaseModel):
         """The flat parameter vector of compiled code, laid out as :data:`P_NAMES`."""
         values = self.model_dump()
         values.update(d_l=self.d_l_value, M_h=self.M_h, W_h=self.W_h)
+        import numpy as np  # here, not at the top: `frankctl config *` reads params without numpy
+
         return np.array([float(values[n]) for n in P_NAMES], dtype=np.float64)
 
     def scaled(self, factors: dict[str, float]) -> "RobotParams":

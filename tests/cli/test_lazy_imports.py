@@ -1,14 +1,16 @@
 """Issue 26 item 1: `frankctl --version` and `--help` answer at once, because importing the CLI
 imports no command's heavy dependencies (numba's compiler, matplotlib, scipy, pydantic, numpy):
-the command modules import them inside the commands. Checked by module, not by the clock."""
+the command modules import them inside the commands; `config keys|show` need pydantic, not numpy. Checked by module, not by the clock."""
 from __future__ import annotations
 
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
+ROOT = Path(__file__).resolve().parents[2]
 HEAVY = ("numba", "matplotlib", "scipy", "sympy", "numpy", "pydantic", "frankctl.config", "frankctl.report")
 
 _PROBE = """
@@ -36,8 +38,10 @@ def test_the_cli_answers_without_importing_heavy_modules(args):
         assert p.stdout.startswith("frankctl ")
 
 
-def test_config_keys_needs_the_schema_but_not_the_simulator():
-    p = subprocess.run([sys.executable, "-c", _PROBE.format(heavy=("numba", "matplotlib", "scipy", "sympy")),
-                        "config", "keys", "poles"], capture_output=True, text=True, timeout=120)
-    assert "controller.poles" in p.stdout
+@pytest.mark.parametrize("args, shown", [(["config", "keys", "poles"], "controller.poles"),
+                                          (["config", "show", "configs/apex_height.yaml"], "controller:")])
+def test_config_commands_need_the_schema_but_not_numpy_or_the_simulator(args, shown):
+    p = subprocess.run([sys.executable, "-c", _PROBE.format(heavy=("numba", "matplotlib", "scipy", "sympy", "numpy")),
+                        *args], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert shown in p.stdout, p.stderr
     assert json.loads(p.stderr.strip().splitlines()[-1]) == []
