@@ -188,3 +188,24 @@ def test_run_hardware_signal_during_a_hop_disarms_and_exits_128_plus_signum(tmp_
     assert json.loads((out / "summary.json").read_text())["disarm_acked"] is True
     assert f"interrupted by {what} during hop 2" in p.stdout and "interrupted interrupted" not in p.stdout
     assert "Traceback" not in p.stderr
+
+
+def test_run_hardware_signal_while_connecting_says_nothing_was_armed(tmp_path):
+    import socket
+
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(1)  # a port that accepts and never answers: the run is in connect() when it signals
+    try:
+        out = tmp_path / "run"
+        patch = ("import frankctl.hardware.link as l\n"
+                 f"l.HostLink.connect = lambda self, timeout_s=2.0: ({_kill_self(signal.SIGTERM).replace('; ', ', ')})")
+        p = _run_patched(patch, ["run-hardware", APEX, "--port", f"socket://127.0.0.1:{srv.getsockname()[1]}",
+                                 "--yes", "--out", str(out)])
+    finally:
+        srv.close()
+    assert p.returncode == 143, p.stderr
+    status = json.loads((out / "status.json").read_text())
+    assert status["status"] == "interrupted" and status["hops"] == 0
+    assert status["reason"] == "interrupted by SIGTERM before arming (connecting to the device); nothing was armed"
+    assert "Traceback" not in p.stderr
