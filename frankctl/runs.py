@@ -14,6 +14,7 @@ import math
 import os
 import platform
 import signal
+import stat
 import _signal  # signal's C core: no enum round trip (interrupts_deferred runs every hop)
 import subprocess
 import sys
@@ -123,7 +124,7 @@ class CsvStream:
     def __init__(self, path: Path, columns: Iterable[str]):
         self.path = path
         self.columns = list(columns)
-        self._fh = open(path, "wb")
+        self._fh = open_new(path)
         self._fh.write((",".join(self.columns) + "\n").encode())
         self._fh.flush()
         self._formatters: dict[int, Any] = {}
@@ -194,7 +195,7 @@ class BackgroundCsvStream:
         self._clock = time.monotonic  # replaceable in tests
         self._ring = np.empty((ring_rows, len(self.columns)))
         self._formatter = BlockFormatter(prec)
-        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        self._fd = open_new_fd(path)
         _write_all(self._fd, (",".join(self.columns) + "\n").encode())
         # rows handed over (head) and rows on disk (tail), counted from the start of the run
         self._head = self._tail = 0
@@ -299,6 +300,34 @@ class BackgroundCsvStream:
         self._check(again=False)
 
 
+# Every file of a run is created new (O_EXCL) and never through a link (O_NOFOLLOW): a name planted
+# in the run directory by someone else (a symlink to a file outside it, issue 28) is an error,
+# not a file to write through.
+_NEW_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+
+
+def open_new_fd(path: Path, mode: int = 0o644) -> int:
+    """A file descriptor of a new file at ``path``; FileExistsError (naming the path and the
+    rule) when anything, a symlink included, already has that name."""
+    try:
+        return os.open(path, _NEW_FLAGS, mode)
+    except FileExistsError:
+        raise FileExistsError(errno.EEXIST, "exists already (run files are only ever created new, "
+                              "never written through a file or link in their way)", str(path)) from None
+
+
+def open_new(path: Path, text: bool = False):
+    """:func:`open_new_fd` as a file object (binary unless ``text``)."""
+    fd = open_new_fd(path)
+    return os.fdopen(fd, "w", encoding="utf-8", newline="") if text else os.fdopen(fd, "wb")
+
+
+def write_new(path: Path, text: str) -> None:
+    """A new file holding ``text`` (:func:`open_new`)."""
+    with open_new(path, text=True) as fh:
+        fh.write(text)
+
+
 def _write_all(fd: int, data) -> None:
     view = memoryview(data)
     while len(view):
@@ -373,16 +402,36 @@ def claim_dir(path: Path, what: str) -> Path:
     The directory is made if missing, then claimed by creating a lock file in it with O_EXCL
     (exactly one of two racing runs succeeds) and checked for emptiness again once the lock is
     held; :meth:`RunDir.write_start` drops the lock after its first file, from when on the
-    directory is not empty. Anything else raises FileExistsError (a non-empty directory,
-    another writer) or :class:`OutDirError` (a file, unwritable)."""
-    if path.exists() and not path.is_dir():
+    directory is not empty. An existing directory must be the user's own and not writable by
+    others: anyone who can write into it could plant a link where a run file is about to be
+    created (issue 28). Anything else raises FileExistsError (a non-empty directory, another
+    writer) or :class:`OutDirError` (a file, unwritable, someone else's)."""
+    if not str(path):
+        raise OutDirError(path, rule=f"is empty; {what} needs a directory name")
+    try:
+        existed = True
+        st = os.stat(path)
+    except FileNotFoundError:
+        existed = False
+    except OSError as exc:
+        raise OutDirError(path, exc) from None
+    if existed and not stat.S_ISDIR(st.st_mode):
         raise OutDirError(path, rule=f"is a file, not a directory; {what} needs a new or empty directory")
     try:
         path.mkdir(parents=True, exist_ok=True)
+        st = os.stat(path)
     except OSError as exc:
         raise OutDirError(path, exc) from None
-    if not path.is_dir():
+    if not stat.S_ISDIR(st.st_mode):
         raise OutDirError(path, rule=f"is a file, not a directory; {what} needs a new or empty directory")
+    if existed and st.st_uid != os.geteuid():
+        raise OutDirError(path, rule=f"belongs to another user (uid {st.st_uid}); {what} writes only into "
+                                     "a directory of its own")
+    if st.st_mode & stat.S_IWOTH:
+        if existed:
+            raise OutDirError(path, rule=f"is writable by others (mode {stat.S_IMODE(st.st_mode):o}); {what} "
+                                         "writes only into a directory no one else can write (chmod o-w)")
+        os.chmod(path, stat.S_IMODE(st.st_mode) & ~stat.S_IWOTH)  # made so under umask 0: ours to fix
 
     def _not_empty() -> bool:
         return any(p.name != LOCK_NAME for p in path.iterdir())
@@ -390,7 +439,7 @@ def claim_dir(path: Path, what: str) -> Path:
     if _not_empty():
         raise FileExistsError(f"{path} exists and is not empty; runs are never overwritten")
     try:
-        fd = os.open(path / LOCK_NAME, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+        fd = os.open(path / LOCK_NAME, _NEW_FLAGS, 0o644)
     except FileExistsError:
         raise FileExistsError(f"{path} is being written by another run (its {LOCK_NAME} exists); "
                               "runs are never overwritten") from None
@@ -439,9 +488,9 @@ class RunDir:
 
     def write_start(self, config_yaml: str, overrides: list[str], seed: int, kind: str,
                     params_hash: str, plant_params_hash: str, argv: list[str] | None = None) -> None:
-        (self.path / "config.yaml").write_text(config_yaml)
+        write_new(self.path / "config.yaml", config_yaml)
         release_claim(self.path)  # the directory is not empty from now on
-        (self.path / "overrides.yaml").write_text(yaml.safe_dump(list(overrides)))
+        write_new(self.path / "overrides.yaml", yaml.safe_dump(list(overrides)))
         commit, dirty, untracked = git_state()
         argv = list(sys.argv if argv is None else argv)
         meta = {
@@ -465,8 +514,21 @@ class RunDir:
 
     def write_json(self, name: str, obj: Any) -> None:
         tmp = self.path / (name + ".tmp")
-        tmp.write_text(json.dumps(obj, indent=2, default=_json_default) + "\n")
-        tmp.replace(self.path / name)
+        text = json.dumps(obj, indent=2, default=_json_default) + "\n"
+        try:
+            fh = open_new(tmp, text=True)
+        except FileExistsError:  # left by a write that failed (a full disk): ours, in our directory
+            if os.path.islink(tmp) or not os.path.isfile(tmp):
+                raise
+            tmp.unlink()
+            fh = open_new(tmp, text=True)
+        try:
+            with fh:
+                fh.write(text)
+        except BaseException:
+            tmp.unlink(missing_ok=True)  # no torn .tmp left behind
+            raise
+        tmp.replace(self.path / name)  # a rename replaces a link planted at `name`, never writes through it
 
     def write_status(self, status: str, reason: str, hops: int) -> None:
         self.write_json("status.json", {"status": status, "reason": reason, "hops": hops})

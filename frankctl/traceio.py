@@ -9,6 +9,8 @@ directly (``pyarrow.ipc.open_stream``). pyarrow is imported only when the format
 """
 from __future__ import annotations
 
+import os
+
 import time
 from pathlib import Path
 from typing import Iterable
@@ -43,6 +45,11 @@ class ArrowStream:
         self.max_rows, self.max_wait_s = max_rows, max_wait_s
         self._pa = pa
         self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
+        from frankctl.runs import open_new_fd
+
+        # created new and not through a link (frankctl.runs.open_new_fd); Arrow then opens the
+        # file it finds there, in a directory only this user can write (runs.claim_dir)
+        os.close(open_new_fd(path))
         self._fh = pa.OSFile(str(path), "wb")
         self._writer = pa.ipc.new_stream(self._fh, self._schema)
         # the batch being gathered, column-major: each column goes to Arrow without a copy

@@ -84,8 +84,14 @@ def user_errors():
             error_line(line, "config error")
         raise typer.Exit(2)
     except FileExistsError as exc:
-        error_line(str(exc))
+        error_line(os_error_text(exc) if exc.filename is not None else str(exc))
         raise typer.Exit(2)
-    except (IsADirectoryError, NotADirectoryError, PermissionError, FileNotFoundError) as exc:
-        error_line(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "))
+    except OSError as exc:  # ENOSPC, EROFS, ENAMETOOLONG, ELOOP, ...: the path and what the OS said
+        error_line(os_error_text(exc))
         raise typer.Exit(2)
+
+
+def os_error_text(exc: OSError) -> str:
+    """One line for an OSError: the path it concerns and the OS's words, no errno noise."""
+    name = exc.filename if exc.filename is not None else ""
+    return f"{name}: {exc.strerror or exc}".lstrip(": ")

@@ -42,7 +42,7 @@ from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, Comm
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event
 from frankctl.model.hybrid import STANCE, stance_grf
-from frankctl.runs import RunDir, clean_json, release_claim, stop_signals
+from frankctl.runs import RunDir, clean_json, open_new, release_claim, stop_signals
 from frankctl.userfiles import UserFileError
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
 
@@ -57,7 +57,7 @@ class LineFile:
     """A CSV file of preformatted lines (the raw link logs), flushed by its owner's schedule."""
 
     def __init__(self, path: Path, columns):
-        self.fh = open(path, "w", newline="")
+        self.fh = open_new(path, text=True)
         self.fh.write(",".join(columns) + "\n")
         self.fh.flush()
 

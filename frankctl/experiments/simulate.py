@@ -172,7 +172,12 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
         run = RunDir.create(out, root, stem, cfg.seed)
         run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                         cfg.plant_params().params_hash(), argv)
-        sink = RunDirSink(run, cfg, trace, trace_format)
+        try:
+            sink = RunDirSink(run, cfg, trace, trace_format)
+        except BaseException:
+            run.write_status("error", "the run's files could not be created", 0)
+            run.close()
+            raise
     memory = MemorySink() if (keep_trace if keep_trace is not None else not write) else None
     if memory is not None:
         sink = TeeSink(sink, memory)

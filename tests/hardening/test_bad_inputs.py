@@ -394,3 +394,53 @@ def test_report_hops_range_is_limited(scratch, hops):
     run.mkdir()
     r = runner.invoke(app, ["report", str(run), "--hops", hops, "--out", str(files / "rep")])
     check_clean_error(r, "--hops", cwd, files / "rep")
+
+
+# ---------------------------------------------------------------- planted links (issue 28)
+
+def _one_clean_line(result, needle: str) -> str:
+    assert result.exit_code == 2, f"exit {result.exit_code}: {result.output!r} {result.exception!r}"
+    assert isinstance(result.exception, SystemExit), repr(result.exception)
+    assert "Traceback" not in result.output
+    lines = [ln for ln in result.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and needle in lines[0], lines
+    return lines[0]
+
+
+def test_world_writable_existing_out_is_refused(scratch):
+    """The issue's case: an existing, empty, world-writable --out, where anyone can plant
+    steps.csv/trace.csv links once the lock appears. Refused before anything is written."""
+    cwd, files, _ = scratch
+    victim = _write(files / "victim.txt", "precious\n")
+    out = files / "shared"
+    out.mkdir()
+    out.chmod(0o777)
+    r = runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", out) + ["--set", "commands.hops=1"])
+    assert "writable by others" in _one_clean_line(r, str(out))
+    assert list(out.iterdir()) == [] and victim.read_text() == "precious\n"
+    assert not any(cwd.iterdir())
+
+
+@pytest.mark.parametrize("planted", ["steps.csv", "trace.csv"])
+def test_link_planted_after_the_lock_is_not_written_through(scratch, monkeypatch, planted):
+    """steps.csv or trace.csv planted as a symlink to a file outside --out right after the run
+    claimed it (the race of issue 28, here made certain): the run stops with exit 2 naming the
+    file, the file outside is untouched, and the run's status says error."""
+    import frankctl.runs as runs
+
+    cwd, files, _ = scratch
+    victim = _write(files / "victim.txt", "precious\n")
+    out = files / "run"
+    release = runs.release_claim
+
+    def release_and_plant(path):
+        release(path)
+        (Path(path) / planted).symlink_to(victim)
+
+    monkeypatch.setattr(runs, "release_claim", release_and_plant)
+    r = runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", out) + ["--set", "commands.hops=1"])
+    _one_clean_line(r, str(out / planted))
+    assert victim.read_text() == "precious\n"
+    assert (out / planted).is_symlink()
+    assert yaml.safe_load((out / "status.json").read_text())["status"] == "error"
+    assert not list(out.glob("*.tmp")) and not any(cwd.iterdir())

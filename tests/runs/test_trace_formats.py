@@ -28,14 +28,15 @@ def test_csv_block_write_is_byte_equal_to_savetxt(tmp_path):
     rows[:, 1] = 7.0
     rows[3, 4], rows[4, 5], rows[5, 6], rows[6, 7] = np.nan, np.inf, -np.inf, -0.0
     for fmt in ("%.9g", "%.10g"):
-        s = CsvStream(tmp_path / "a.csv", ["c"] * 30)
+        path = tmp_path / f"a{fmt[2:-1]}.csv"  # a new file each: run files are never overwritten
+        s = CsvStream(path, ["c"] * 30)
         s.write_array(rows, fmt=fmt)
         s.write_array(rows[:1], fmt=fmt)
         s.close()
         want = io.StringIO()
         np.savetxt(want, rows, fmt=fmt, delimiter=",")
         np.savetxt(want, rows[:1], fmt=fmt, delimiter=",")
-        assert (tmp_path / "a.csv").read_text() == ",".join(["c"] * 30) + "\n" + want.getvalue()
+        assert path.read_text() == ",".join(["c"] * 30) + "\n" + want.getvalue()
 
 
 def test_arrow_batches_are_on_disk_before_close_and_a_cut_batch_is_dropped(tmp_path):
