@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from contextlib import contextmanager
+from pathlib import Path
 
 import typer
 from rich.console import Console
@@ -59,6 +60,15 @@ def with_robot(set_: list[str], robot) -> list[str]:
     from frankctl.config import robot_override
 
     return ([robot_override(robot)] if robot is not None else []) + list(set_)
+
+
+def out_path(value: str) -> Path:
+    """--out as given: an empty name is refused here, as typed, because Path("") is "." and would
+    write into the current directory (issue 28). Used as the options' ``parser``."""
+    if not str(value).strip():
+        error_line(f"--out {value!r}: empty; give a path (the current directory is never implied)")
+        raise typer.Exit(2)
+    return Path(value)
 
 
 def error_line(text: str, prefix: str = "error") -> None:

@@ -6,7 +6,7 @@ from typing import Optional
 
 import typer
 
-from frankctl.cli.common import error_line, user_errors
+from frankctl.cli.common import error_line, user_errors, out_path
 
 export_app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_enable=False)
 
@@ -15,7 +15,7 @@ export_app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exce
 def mjcf_cmd(
     source: Path = typer.Argument(..., help="robot parameter file (configs/frank.yaml) or an experiment config, "
                                   "whose ground contact and plant.scale are then used", show_default=False),
-    out: Optional[Path] = typer.Option(None, "--out", help="file to write [default: <stem>.xml here]"),
+    out: Optional[Path] = typer.Option(None, "--out", parser=out_path, help="file to write [default: <stem>.xml here]"),
     set_: list[str] = typer.Option([], "--set", metavar="KEY=VALUE",
                                    help="experiment config only: override a value (repeatable)"),
     force: bool = typer.Option(False, "--force", help="overwrite an existing file"),

@@ -15,7 +15,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import ROBOT_HELP, error_line, user_errors, with_robot
+from frankctl.cli.common import ROBOT_HELP, error_line, user_errors, with_robot, out_path
 from frankctl.config import load_experiment
 from frankctl.hardware.protocol import DEFAULT_HORIZON
 from frankctl.runs import FINAL_STATUSES
@@ -93,7 +93,7 @@ def run_hardware(
                                    help="override a config value: dotted.key=value (repeatable)"),
     robot: Optional[Path] = typer.Option(None, "--robot", metavar="FILE", help=ROBOT_HELP),
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (recorded; the robot has its own noise)"),
-    out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
+    out: Optional[Path] = typer.Option(None, "--out", parser=out_path, help="run directory (default: a new one under results/)"),
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv"),
     max_missed: int = typer.Option(10, "--max-missed", help="consecutive missed deadlines that abort the run"),
     rt_priority: int = typer.Option(0, "--rt-priority", min=0, max=99, help="run the loop at SCHED_FIFO priority N (1-99; 0: off)"),

@@ -9,13 +9,13 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import user_errors
+from frankctl.cli.common import user_errors, out_path
 
 console = Console()
 
 
 def replicate_command(
-    out: Path = typer.Option(Path("results/replicate"), "--out", help="directory for the runs and the report "
+    out: Path = typer.Option(Path("results/replicate"), "--out", parser=out_path, help="directory for the runs and the report "
                              "(must not exist or be empty)"),
     hops: Optional[int] = typer.Option(None, "--hops", min=2, help="hops per run (default: each config's "
                                        "own); fewer for a quick look"),

@@ -12,6 +12,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from frankctl.cli.common import os_error_text, out_path
 from frankctl.userfiles import ConfigError
 
 from frankctl.report import ReportError, make_report
@@ -132,7 +133,7 @@ def report_command(
     ],
     out: Annotated[
         Optional[Path],
-        typer.Option("--out", "-o", help="Output directory [default: <run>/report for one run, "
+        typer.Option("--out", "-o", parser=out_path, help="Output directory [default: <run>/report for one run, "
                      "results/report_<timestamp> for several]", show_default=False),
     ] = None,
     hops: Annotated[
@@ -177,15 +178,17 @@ def report_command(
     try:
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)
+        if out_dir.exists() and not out_dir.is_dir():  # before any run is read
+            raise ReportError(f"--out {out_dir}: is a file, not a directory; the report needs a directory")
         with report_progress() as progress:
             result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation,
                                  style=style, fmt=fmt, progress=progress)
     except (ReportError, ValueError, ConfigError, FileExistsError) as exc:
         typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None
-    except OSError as exc:
-        typer.echo(f"frankctl report: {exc}", err=True)
-        raise typer.Exit(1) from None
+    except OSError as exc:  # a read-only, full or too long --out, an unreadable run file: the path
+        typer.echo(f"frankctl report: {os_error_text(exc)}", err=True)
+        raise typer.Exit(2) from None
 
     # Metrics down, runs across: a few runs with long names fit an 80-column terminal.
     table = Table(title="frankctl report")

@@ -10,7 +10,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import ROBOT_HELP, err_console, error_line, user_errors, with_robot
+from frankctl.cli.common import ROBOT_HELP, err_console, error_line, user_errors, with_robot, out_path
 from frankctl.config import load_experiment
 from frankctl.runs import FINAL_STATUSES
 
@@ -58,7 +58,7 @@ def simulate(
                                    help="override a config value: dotted.key=value (repeatable)"),
     robot: Optional[Path] = typer.Option(None, "--robot", metavar="FILE", help=ROBOT_HELP),
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (sensor noise, rough ground)"),
-    out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
+    out: Optional[Path] = typer.Option(None, "--out", parser=out_path, help="run directory (default: a new one under results/)"),
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv (controller-rate log)"),
     trace_format: str = typer.Option("csv", "--trace-format",
                                      help="trace file: csv (trace.csv) or arrow (trace.arrows, Arrow IPC "

@@ -12,7 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 from rich.text import Text
 
-from frankctl.cli.common import ROBOT_HELP, err_console, user_errors, with_robot
+from frankctl.cli.common import ROBOT_HELP, err_console, user_errors, with_robot, out_path
 from frankctl.runs import COMPLETED_STATUSES
 
 console = Console()
@@ -80,7 +80,7 @@ def sweep_command(
     workers: Annotated[Optional[int], typer.Option(
         "--workers", "-w", min=1, help="local worker processes [default: CPU count]", show_default=False)] = None,
     out: Annotated[Optional[Path], typer.Option(
-        "--out", "-o", help="sweep directory [default: results/sweeps/<name>]", show_default=False)] = None,
+        "--out", "-o", parser=out_path, help="sweep directory [default: results/sweeps/<name>]", show_default=False)] = None,
     resume: Annotated[bool, typer.Option(
         "--resume", help="continue the sweep in the directory: points already in points.csv are skipped")] = False,
     retry_failed: Annotated[bool, typer.Option(

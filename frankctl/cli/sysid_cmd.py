@@ -13,7 +13,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import user_errors
+from frankctl.cli.common import os_error_text, out_path, user_errors
 from frankctl.sysid.errors import SysidError
 from frankctl.userfiles import ConfigError
 
@@ -41,7 +41,7 @@ def fit_cmd(
     params: Path = typer.Option(Path("configs/frank.yaml"), "--params", help="robot parameters: the prior, and "
                                 "the values of everything not fitted"),
     fit: str = typer.Option("k,gamma,b1,f1,b2,f2,b3", "--fit", help="comma-separated parameters to fit"),
-    out: Path = typer.Option(Path("fitted.yaml"), "--out", help="fitted params file (same schema as --params); "
+    out: Path = typer.Option(Path("fitted.yaml"), "--out", parser=out_path, help="fitted params file (same schema as --params); "
                              "the report goes to <out stem>_report/ beside it"),
     holdout_every: int = typer.Option(5, "--holdout-every", min=0,
                                       help="hold out every N-th chunk of each kind for validation (0: none)"),
@@ -63,6 +63,7 @@ def fit_cmd(
     try:
         if out.exists() and not force:
             raise FileExistsError(f"{out} exists; pass --force to overwrite it")
+        io.check_fit_outputs(out, report_dir)
         prior = io.load_params_file(params)
         names = F.parse_fit_names(fit)
         F.influences(prior, names)
@@ -95,8 +96,10 @@ def fit_cmd(
         io.write_fit_report(report_dir, F.tables(res, true_params), md, F.summary(res) | {"header": header},
                             {k: v for k, v in figs.items() if v is not None}, force)
         io.write_text_new(out, io.params_yaml(res.params, header), force=True)
-    except (SysidError, FileExistsError, ConfigError) as exc:
+    except (SysidError, ConfigError) as exc:
         _fail("fit", str(exc))
+    except OSError as exc:  # ENOSPC, EROFS, ENAMETOOLONG, EISDIR, ENOTDIR: the path, one line
+        _fail("fit", os_error_text(exc) if exc.filename is not None else str(exc))
     for note in notes:
         err.print(f"note: {escape(note)}", highlight=False)
     t = Table(title=f"fitted {', '.join(names)}")
@@ -128,7 +131,7 @@ def excite_cmd(
     bench_clamped: bool = typer.Option(False, "--bench-clamped", help="with --port: state that the body is clamped "
                                        "in a fixture during bench episodes (the host cannot see it; their rows get "
                                        "held=1). Required if the config has bench episodes"),
-    out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
+    out: Optional[Path] = typer.Option(None, "--out", parser=out_path, help="run directory (default: a new one under results/)"),
     set_: list[str] = typer.Option([], "--set", help="override a config value: dotted.key=value (repeatable)"),
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (chirp phases, drop heights, sensor noise)"),
 ) -> None:

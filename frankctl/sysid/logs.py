@@ -10,8 +10,10 @@ when present. Leading ``# key: value`` lines may carry ``plant_params_hash``.
 """
 from __future__ import annotations
 
+import errno
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -268,6 +270,27 @@ def params_yaml(params: RobotParams, header: list[str]) -> str:
     data["d_l"] = params.d_l_value
     body = yaml.safe_dump(data, sort_keys=False, default_flow_style=False)
     return "".join(f"# {h}\n" for h in header) + body
+
+
+def check_fit_outputs(out: Path, report_dir: Path) -> None:
+    """Before a fit (minutes of work): ``out`` can be written as a file and ``report_dir`` made
+    as a directory beside it, or OSError naming the path (read-only, missing, too long a name,
+    a directory in the way of the file or a file in the way of the directory; issue 28)."""
+    if out.is_dir():
+        raise IsADirectoryError(errno.EISDIR, "is a directory; --out names the fitted params file", str(out))
+    if report_dir.exists() and not report_dir.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "is a file; the fit's report directory goes there", str(report_dir))
+    parent = out.parent
+    if not parent.is_dir():
+        raise NotADirectoryError(errno.ENOTDIR, "not a directory (or missing); --out must be in an existing one",
+                                 str(parent))
+    # a real file as long as the report directory's name: read-only, permissions, name length
+    probe = parent / f".{report_dir.name}.{os.getpid()}.probe"
+    try:
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600))
+    except OSError as exc:
+        raise type(exc)(exc.errno, exc.strerror, str(out)) from None
+    probe.unlink()
 
 
 def write_text_new(path: Path, text: str, force: bool) -> None:
