@@ -15,7 +15,7 @@ from typing import Annotated, Any, Callable, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from frankctl.params import RobotParams, range_problem
+from frankctl.params import RobotParams, no_bool_for_number, range_problem
 from frankctl.userfiles import ConfigError, UserFileError, parse_yaml, read_yaml_mapping, shorten  # noqa: F401 - re-exported
 
 
@@ -23,6 +23,8 @@ class StrictModel(BaseModel):
     """Base of every config section: unknown keys are errors, values are frozen."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    _no_bool = field_validator("*", mode="before")(classmethod(no_bool_for_number))
 
 
 # Limits on what one run may ask for (docs/limits.md); the messages name the rule.

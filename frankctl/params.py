@@ -10,6 +10,8 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import types
+import typing
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +48,26 @@ _UNITS = {
 }
 
 
+def _numeric(annotation: Any) -> bool:
+    """int or float (or Optional of one), not bool: the fields a YAML true/false must not fill."""
+    if annotation in (int, float):
+        return True
+    args = [a for a in typing.get_args(annotation) if a is not type(None)]
+    return typing.get_origin(annotation) in (typing.Union, types.UnionType) and bool(args) and \
+        all(a in (int, float) for a in args)
+
+
+def no_bool_for_number(cls, value: Any, info: ValidationInfo) -> Any:
+    """A ``field_validator("*", mode="before")``: pydantic takes true as 1 for an int field, so
+    ``commands.hops: true`` ran one hop (issue 28); a boolean where a number is expected is an
+    error instead."""
+    if isinstance(value, bool) and info.field_name is not None:
+        field = cls.model_fields.get(info.field_name)
+        if field is not None and _numeric(field.annotation):
+            raise ValueError(f"{str(value).lower()} is a boolean; a number is expected")
+    return value
+
+
 class RobotParams(BaseModel):
     """FRANK's physical parameters (Table I of the paper), SI units.
 
@@ -53,6 +75,8 @@ class RobotParams(BaseModel):
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    _no_bool = field_validator("*", mode="before")(classmethod(no_bool_for_number))
 
     L0: float = Field(0.543, description="natural leg length (hard stop) [m]", **_pos)
     m_s: float = Field(7.59, description="sprung (body) mass [kg]", **_pos)

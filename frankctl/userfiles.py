@@ -13,6 +13,8 @@ YAML is read with a :class:`yaml.SafeLoader` subclass that keeps ``safe_load`` s
 from __future__ import annotations
 
 import json
+import os
+import stat
 from pathlib import Path
 from typing import Any
 
@@ -53,12 +55,18 @@ def read_bytes(path: str | Path, *, what: str = "file", max_bytes: int = MAX_FIL
     """The bytes of a regular file no larger than ``max_bytes``; UserFileError otherwise."""
     path = Path(path)
     try:
-        if path.is_dir():
+        st = os.stat(path)
+        if stat.S_ISDIR(st.st_mode):
             raise UserFileError(path, f"is a directory, expected a {what}")
-        size = path.stat().st_size
-        if size > max_bytes:
-            raise UserFileError(path, f"is {size} bytes; a {what} may be at most {max_bytes} bytes")
-        with open(path, "rb") as fh:
+        if not stat.S_ISREG(st.st_mode):  # a FIFO would block open() until a writer came
+            raise UserFileError(path, f"is not a regular file (a FIFO, socket or device); a {what} must be a file")
+        if st.st_size > max_bytes:
+            raise UserFileError(path, f"is {st.st_size} bytes; a {what} may be at most {max_bytes} bytes")
+        # O_NONBLOCK: a regular file swapped for a FIFO after the stat still cannot block the open
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+        with os.fdopen(fd, "rb") as fh:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise UserFileError(path, f"is not a regular file (a FIFO, socket or device); a {what} must be a file")
             data = fh.read(max_bytes + 1)
     except FileNotFoundError:
         raise UserFileError(path, f"{what} not found") from None
@@ -100,7 +108,45 @@ class LimitedSafeLoader(yaml.SafeLoader):
     def compose_document(self):
         node = super().compose_document()
         _expanded_size(node, self.max_nodes)
+        _check_duplicate_keys(node)
         return node
+
+
+class _DuplicateKey(yaml.YAMLError):
+    def __init__(self, key: str, line: int):
+        self.key, self.line = key, line
+        super().__init__(key)
+
+
+_MERGE_TAG = "tag:yaml.org,2002:merge"
+
+
+def _check_duplicate_keys(root: yaml.Node) -> None:
+    """A key written twice in one mapping is an error (safe_load keeps the last one silently).
+    Checked on the composed nodes, before ``<<`` merges are flattened: a key overriding a merged
+    one is not a duplicate. The message names the dotted key."""
+    seen: set[int] = set()
+
+    def walk(node: yaml.Node, prefix: str) -> None:
+        if id(node) in seen:  # an alias: checked where its anchor was
+            return
+        seen.add(id(node))
+        if isinstance(node, yaml.SequenceNode):
+            for i, child in enumerate(node.value):
+                walk(child, f"{prefix}.{i}" if prefix else str(i))
+        elif isinstance(node, yaml.MappingNode):
+            keys: set[tuple[str, str]] = set()
+            for k, v in node.value:
+                if isinstance(k, yaml.ScalarNode) and k.tag != _MERGE_TAG:
+                    name = f"{prefix}.{k.value}" if prefix else str(k.value)
+                    if (k.tag, k.value) in keys:
+                        raise _DuplicateKey(name, k.start_mark.line + 1)
+                    keys.add((k.tag, k.value))
+                    walk(v, name)
+                else:
+                    walk(v, prefix)
+
+    walk(root, "")
 
 
 def _expanded_size(root: yaml.Node, budget: int) -> int:
@@ -139,6 +185,9 @@ def parse_yaml(text: str, source: str | Path) -> Any:
     """``yaml.safe_load`` of ``text`` with the alias budget; UserFileError names ``source``."""
     try:
         return yaml.load(text, Loader=LimitedSafeLoader)  # noqa: S506 - a SafeLoader subclass
+    except _DuplicateKey as exc:
+        raise UserFileError(source, f"{shorten(exc.key, 60)}: duplicate key (line {exc.line}); "
+                                    "a key may appear once in a mapping") from None
     except _BudgetExceeded as exc:
         raise UserFileError(source, f"YAML {exc}; at most {MAX_YAML_NODES} nodes after alias expansion") from None
     except yaml.constructor.ConstructorError as exc:

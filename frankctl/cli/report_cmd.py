@@ -1,6 +1,7 @@
 """`frankctl report RUN_DIR [RUN_DIR ...]`: figures, table and one page from run directories."""
 from __future__ import annotations
 
+import os
 import sys
 from contextlib import contextmanager
 from datetime import datetime, timezone
@@ -19,6 +20,18 @@ from frankctl.report import ReportError, make_report
 from frankctl.report.tables import COLUMNS, format_cell
 
 _COLUMN = {c.key: c for c in COLUMNS}
+
+
+def check_out_dir(out_dir: Path) -> None:
+    """Before any run is read: ``out_dir`` is a directory, or can be made in its nearest existing
+    ancestor (writable, on a writable file system); ReportError naming it otherwise (issue 28)."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ReportError(f"--out {out_dir}: is a file, not a directory; the report needs a directory")
+    anc = out_dir if out_dir.exists() else next((p for p in out_dir.parents if p.exists()), Path("."))
+    if not anc.is_dir():
+        raise ReportError(f"--out {out_dir}: {anc} is a file, not a directory")
+    if not os.access(anc, os.W_OK | os.X_OK):  # EROFS counts too, root included
+        raise ReportError(f"--out {out_dir}: cannot be written ({anc} is read-only or not writable)")
 
 
 def _cell(key: str, row: dict) -> str:
@@ -178,8 +191,7 @@ def report_command(
     try:
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)
-        if out_dir.exists() and not out_dir.is_dir():  # before any run is read
-            raise ReportError(f"--out {out_dir}: is a file, not a directory; the report needs a directory")
+        check_out_dir(out_dir)
         with report_progress() as progress:
             result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation,
                                  style=style, fmt=fmt, progress=progress)

@@ -12,7 +12,7 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich.table import Table
 from rich.text import Text
 
-from frankctl.cli.common import ROBOT_HELP, err_console, user_errors, with_robot, out_path
+from frankctl.cli.common import ROBOT_HELP, err_console, error_line, out_path, user_errors, with_robot
 from frankctl.runs import COMPLETED_STATUSES
 
 console = Console()
@@ -99,7 +99,7 @@ def sweep_command(
 ) -> None:
     """Run a sweep (grid, Monte Carlo, seeds, ground profiles) of simulate points on Dask."""
     from frankctl.runs import stop_signals
-    from frankctl.sweep.run import SchedulerError, prepare_sweep_dir, run_sweep
+    from frankctl.sweep.run import SchedulerError, check_scheduler, prepare_sweep_dir, run_sweep
     from frankctl.sweep.spec import load_sweep
 
     with user_errors():
@@ -117,6 +117,12 @@ def sweep_command(
                       f"axes: {escape(axes)}", highlight=False)
         if dry_run:
             return
+        if scheduler:  # before anything is created: a sweep that cannot start leaves nothing behind
+            try:
+                check_scheduler(scheduler)
+            except SchedulerError as exc:
+                error_line(str(exc))
+                raise typer.Exit(2) from None
         # Before the progress bar: a directory that holds another sweep is a plain user error.
         prepare_sweep_dir(plan, sweep_dir, resume)
         with Progress(TextColumn("[bold]points"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),

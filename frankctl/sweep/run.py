@@ -27,7 +27,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from frankctl.config import ConfigError, ExperimentConfig, dump_config
-from frankctl.runs import claim_dir, release_claim
+from frankctl.runs import claim_dir, release_claim, write_new
 from frankctl.runs import fmt as run_fmt
 from frankctl.userfiles import MAX_CSV_BYTES, UserFileError, read_json_object, read_text
 from frankctl.sweep.spec import METRICS, STEP_LENGTH_METRICS, SweepPlan, yaml_value
@@ -255,9 +255,9 @@ def prepare_sweep_dir(plan: SweepPlan, sweep_dir: Path, resume: bool) -> dict:
     if sweep_dir.is_dir() and any(sweep_dir.iterdir()):
         raise FileExistsError(f"{sweep_dir} exists, is not empty and holds no sweep")
     claim_dir(sweep_dir, "a sweep")  # atomic: of two sweeps started into one --out, one proceeds
-    (sweep_dir / "sweep.yaml").write_text(plan.spec_text)
+    write_new(sweep_dir / "sweep.yaml", plan.spec_text)
     release_claim(sweep_dir)
-    (sweep_dir / "base_config.yaml").write_text(dump_config(plan.base_config))
+    write_new(sweep_dir / "base_config.yaml", dump_config(plan.base_config))
     meta = sweep_meta(plan)
     _write_json(meta_path, meta)
     return meta
@@ -269,6 +269,28 @@ def _main_thread() -> bool:
     import threading
 
     return threading.current_thread() is threading.main_thread()
+
+
+def check_scheduler(scheduler: str, timeout_s: float = 5.0) -> None:
+    """SchedulerError unless ``scheduler`` is a tcp:// (or host:port) address something listens
+    on: checked before the sweep directory is created, so an unreachable or garbled address
+    leaves nothing behind (issue 28). The full handshake is still dask_client's."""
+    import socket
+
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    try:
+        proto, loc = parse_address(scheduler, strict=False)
+        if proto not in ("tcp", "tls", "ws", "wss"):
+            raise ValueError(f"protocol {proto!r}; a sweep's scheduler is a tcp://, tls://, ws:// or wss:// address")
+        host, port = parse_host_port(loc)
+    except (ValueError, TypeError) as exc:
+        raise SchedulerError(f"--scheduler {scheduler}: not a scheduler address ({exc})") from None
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout_s).close()
+    except (OSError, ValueError) as exc:
+        raise SchedulerError(f"cannot reach the dask scheduler at {scheduler}: "
+                             f"{getattr(exc, 'strerror', None) or exc}") from None
 
 
 @contextmanager

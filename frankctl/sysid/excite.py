@@ -22,14 +22,14 @@ from dataclasses import dataclass
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from frankctl.config import PlantCfg, SensorsCfg, StrictModel as _Strict
 from frankctl.control.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.estimation import rk4_step
 from frankctl.experiments.arrays import sensor_array
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf
-from frankctl.params import RobotParams
+from frankctl.params import RobotParams, no_bool_for_number
 from frankctl.sim import plant as pl
 
 EXCITE_COLUMNS = pl.TRACE_COLUMNS + ("held",)
@@ -58,6 +58,10 @@ class Servo(_Strict):
 class BenchEpisode(_Strict):
     """Leg in the air, body clamped: SEA chirp around a position servo (hip at rest)."""
 
+    # the shared no-boolean check, without the discriminator (pydantic refuses a before-validator there)
+    _no_bool = field_validator("repeat", "duration_s", "La_set", "sea_steps_A", mode="before")(
+        classmethod(no_bool_for_number))
+
     kind: Literal["bench"]
     repeat: int = Field(1, ge=1, le=100)
     duration_s: float = Field(3.0, **_pos)
@@ -69,6 +73,8 @@ class BenchEpisode(_Strict):
 
 class DropEpisode(_Strict):
     """Released from rest at hip height h (leg vertical), falls onto the leg and bounces."""
+
+    _no_bool = field_validator("repeat", "duration_s", "La_set", mode="before")(classmethod(no_bool_for_number))
 
     kind: Literal["drop"]
     repeat: int = Field(1, ge=1, le=100)

@@ -444,3 +444,142 @@ def test_link_planted_after_the_lock_is_not_written_through(scratch, monkeypatch
     assert (out / planted).is_symlink()
     assert yaml.safe_load((out / "status.json").read_text())["status"] == "error"
     assert not list(out.glob("*.tmp")) and not any(cwd.iterdir())
+
+
+# ---------------------------------------------------------------- issue 28: validated before created
+
+def k_fifo(tmp, base):
+    p = tmp / "fifo.yaml"
+    os.mkfifo(p)  # open() would block until a writer came: refused from its stat
+    return p, "fifo.yaml"
+
+
+def k_duplicate_key(tmp, base):
+    text = yaml.safe_dump(_base(base)) + "seed: 7\nseed: 8\n"
+    return _write(tmp / "dup.yaml", text), "seed"
+
+
+def k_bool_for_int(tmp, base):
+    data = _base(base)
+    data["seed"] = True
+    return _write(tmp / "boolseed.yaml", yaml.safe_dump(data)), "seed"
+
+
+ISSUE28_KINDS = [k_fifo, k_duplicate_key, k_bool_for_int]
+
+
+@pytest.mark.parametrize("kind", ISSUE28_KINDS, ids=lambda k: k.__name__[2:])
+@pytest.mark.parametrize("command,base", [(c_simulate, "apex_height.yaml"), (c_sysid_excite, "sysid_excite.yaml"),
+                                          (c_sweep_base, "apex_height.yaml")],
+                         ids=lambda c: getattr(c, "__name__", "")[2:] or None)
+def test_issue28_bad_config_is_a_clean_error(scratch, command, base, kind):
+    cwd, files, out = scratch
+    cfg, needle = kind(files, base)
+    check_clean_error(runner.invoke(app, command(cfg, out)), needle, cwd, out)
+
+
+@pytest.mark.parametrize("override", ["commands.hops=true", "robot.k=true", "controller.poles.p4=false"])
+def test_boolean_where_a_number_is_expected(scratch, override):
+    cwd, files, out = scratch
+    r = runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", out) + ["--set", override])
+    check_clean_error(r, override.split("=")[0], cwd, out)
+    assert "boolean" in r.stderr
+
+
+def test_duplicate_key_in_a_nested_mapping_names_the_dotted_key(tmp_path):
+    from frankctl.userfiles import UserFileError, parse_yaml
+
+    with pytest.raises(UserFileError, match=r"commands\.hops.*duplicate key \(line 3\)"):
+        parse_yaml("commands:\n  hops: 2\n  hops: 3\n", "x.yaml")
+    # a key overriding a << merge is not a duplicate; safe_load's result otherwise
+    text = "a: &a {x: 1, y: 2}\nb:\n  <<: *a\n  x: 5\n"
+    assert parse_yaml(text, "m.yaml") == yaml.safe_load(text)
+
+
+@pytest.mark.parametrize("argv", [
+    ["simulate", str(CONFIGS / "apex_height.yaml"), "-q"],
+    ["sweep", str(CONFIGS / "sweep_gains.yaml"), "-q"],
+    ["report", "."],
+    ["sysid", "fit", ".", "--params", str(CONFIGS / "frank.yaml")],
+], ids=["simulate", "sweep", "report", "sysid_fit"])
+def test_empty_out_is_refused(scratch, argv):
+    cwd, files, _ = scratch
+    check_clean_error(runner.invoke(app, argv + ["--out", ""]), "--out ''", cwd, None)
+
+
+@pytest.mark.parametrize("scheduler, needle", [("tcp://127.0.0.1:1", "cannot reach"),
+                                               ("garbage://", "not a scheduler address")])
+def test_unusable_scheduler_leaves_nothing_behind(scratch, scheduler, needle):
+    cwd, files, out = scratch
+    r = runner.invoke(app, c_sweep(CONFIGS / "sweep_gains.yaml", out) + ["--scheduler", scheduler])
+    check_clean_error(r, needle, cwd, out)
+
+
+def test_out_name_too_long_is_a_clean_error(scratch):
+    cwd, files, _ = scratch
+    out = files / ("x" * 300)
+    # the one line quotes the 300-character name itself, so check_clean_error's length cap does not apply
+    _one_clean_line(runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", out)), "File name too long")
+    assert not any(files.iterdir()) and not any(cwd.iterdir())  # (out.exists() itself raises ENAMETOOLONG)
+
+
+def _read_only_dir(files: Path) -> Path:
+    """A directory writes into fail with EROFS (a read-only tmpfs) or EACCES (chmod, not root)."""
+    ro = files / "ro"
+    ro.mkdir()
+    if os.geteuid() == 0:
+        import subprocess
+
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)],
+                          capture_output=True).returncode != 0:
+            pytest.skip("root without mount: no read-only directory to try")
+    else:
+        ro.chmod(0o500)
+    return ro
+
+
+@pytest.fixture
+def read_only(scratch):
+    ro = _read_only_dir(scratch[1])
+    yield ro
+    if os.geteuid() == 0:
+        import subprocess
+
+        subprocess.run(["umount", str(ro)], capture_output=True)
+    else:
+        ro.chmod(0o700)
+
+
+@pytest.fixture
+def short_run(scratch):
+    run = scratch[1] / "run"
+    assert runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", run) + ["--set", "commands.hops=2"]
+                         ).exit_code == 0
+    return run
+
+
+def test_report_into_a_read_only_or_file_out_is_a_clean_error(scratch, read_only, short_run):
+    cwd, files, _ = scratch
+    r = runner.invoke(app, ["report", str(short_run), "--no-animation", "--out", str(read_only / "rep")])
+    check_clean_error(r, str(read_only / "rep"), cwd, read_only / "rep")
+    f = _write(files / "afile", "x")
+    r = runner.invoke(app, ["report", str(short_run), "--no-animation", "--out", str(f)])
+    check_clean_error(r, "is a file", cwd, None)
+
+
+def test_sysid_fit_out_is_checked_before_the_fit(scratch, read_only, short_run, monkeypatch):
+    from frankctl.sysid import fit as F
+
+    cwd, files, _ = scratch
+
+    def no_fit(*a, **k):
+        raise AssertionError("the fit ran before --out was checked")
+
+    monkeypatch.setattr(F, "fit", no_fit)
+    args = ["sysid", "fit", str(short_run), "--params", str(CONFIGS / "frank.yaml"), "--out"]
+    check_clean_error(runner.invoke(app, args + [str(read_only / "fitted.yaml")]), "fitted.yaml", cwd,
+                      read_only / "fitted.yaml")
+    (files / "od").mkdir()
+    check_clean_error(runner.invoke(app, args + [str(files / "od"), "--force"]), "is a directory", cwd, None)
+    _write(files / "x_report", "")
+    check_clean_error(runner.invoke(app, args + [str(files / "x.yaml"), "--force"]), "x_report", cwd, files / "x.yaml")
