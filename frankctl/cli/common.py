@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from contextlib import contextmanager
+from pathlib import Path
 
 import typer
 from rich.console import Console
@@ -76,6 +77,15 @@ def with_robot(set_: list[str], robot) -> list[str]:
     return ([robot_override(robot)] if robot is not None else []) + list(set_)
 
 
+def out_path(value: str) -> Path:
+    """--out as given: an empty name is refused here, as typed, because Path("") is "." and would
+    write into the current directory (issue 28). Used as the options' ``parser``."""
+    if not str(value).strip():
+        error_line(f"--out {value!r}: empty; give a path (the current directory is never implied)")
+        raise typer.Exit(2)
+    return Path(value)
+
+
 def error_line(text: str, prefix: str = "error") -> None:
     """One message line on stderr, never wrapped, markup in ``text`` shown as is."""
     err_console.print(f"[bold red]{prefix}:[/] {escape(text)}", highlight=False, soft_wrap=True)
@@ -99,10 +109,10 @@ def user_errors():
             error_line(line, "config error")
         raise typer.Exit(2)
     except FileExistsError as exc:
-        error_line(str(exc))
+        error_line(os_error_text(exc) if exc.filename is not None else str(exc))
         raise typer.Exit(2)
-    except (IsADirectoryError, NotADirectoryError, PermissionError, FileNotFoundError) as exc:
-        error_line(f"{exc.filename or ''}: {exc.strerror or exc}".lstrip(": "))
+    except OSError as exc:  # ENOSPC, EROFS, ENAMETOOLONG, ELOOP, ...: the path and what the OS said
+        error_line(os_error_text(exc))
         raise typer.Exit(2)
 
 
@@ -149,3 +159,8 @@ def interruptible():
                        "interrupted")
             raise typer.Exit(stop.exit_code) from None
 
+
+def os_error_text(exc: OSError) -> str:
+    """One line for an OSError: the path it concerns and the OS's words, no errno noise."""
+    name = exc.filename if exc.filename is not None else ""
+    return f"{name}: {exc.strerror or exc}".lstrip(": ")

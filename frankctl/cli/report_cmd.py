@@ -1,6 +1,7 @@
 """`frankctl report RUN_DIR [RUN_DIR ...]`: figures, table and one page from run directories."""
 from __future__ import annotations
 
+import os
 import sys
 from contextlib import contextmanager
 from datetime import datetime, timezone
@@ -12,10 +13,23 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from frankctl.cli.common import os_error_text, out_path
 from frankctl.userfiles import ConfigError
 
 # frankctl.report (matplotlib) is imported where a report is made, not here: `frankctl --help`
 # imports every command module, and must answer at once (tests/cli/test_lazy_imports.py).
+
+
+def check_out_dir(out_dir: Path) -> None:
+    """Before any run is read: ``out_dir`` is a directory, or can be made in its nearest existing
+    ancestor (writable, on a writable file system); ReportError naming it otherwise (issue 28)."""
+    if out_dir.exists() and not out_dir.is_dir():
+        raise ReportError(f"--out {out_dir}: is a file, not a directory; the report needs a directory")
+    anc = out_dir if out_dir.exists() else next((p for p in out_dir.parents if p.exists()), Path("."))
+    if not anc.is_dir():
+        raise ReportError(f"--out {out_dir}: {anc} is a file, not a directory")
+    if not os.access(anc, os.W_OK | os.X_OK):  # EROFS counts too, root included
+        raise ReportError(f"--out {out_dir}: cannot be written ({anc} is read-only or not writable)")
 
 
 def _cell(key: str, row: dict) -> str:
@@ -134,7 +148,7 @@ def report_command(
     ],
     out: Annotated[
         Optional[Path],
-        typer.Option("--out", "-o", help="Output directory [default: <run>/report for one run, "
+        typer.Option("--out", "-o", parser=out_path, help="Output directory [default: <run>/report for one run, "
                      "results/report_<timestamp> for several]", show_default=False),
     ] = None,
     hops: Annotated[
@@ -180,15 +194,16 @@ def report_command(
     try:
         hop_list = parse_hops(hops)
         out_dir = out if out is not None else default_out_dir(run_dirs)
+        check_out_dir(out_dir)
         with report_progress() as progress:
             result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation,
                                  style=style, fmt=fmt, progress=progress)
     except (ReportError, ValueError, ConfigError, FileExistsError) as exc:
         typer.echo(f"frankctl report: {exc}", err=True)
         raise typer.Exit(2) from None
-    except OSError as exc:
-        typer.echo(f"frankctl report: {exc}", err=True)
-        raise typer.Exit(1) from None
+    except OSError as exc:  # a read-only, full or too long --out, an unreadable run file: the path
+        typer.echo(f"frankctl report: {os_error_text(exc)}", err=True)
+        raise typer.Exit(2) from None
 
     # Metrics down, runs across: a few runs with long names fit an 80-column terminal.
     table = Table(title="frankctl report")

@@ -11,7 +11,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from frankctl.cli.common import (ROBOT_HELP, err_console, error_line, interruptible, status_text, user_errors,
-                                 warn_implausible, with_robot)
+                                 out_path, warn_implausible, with_robot)
 
 console = Console()
 
@@ -57,7 +57,7 @@ def simulate(
                                    help="override a config value: dotted.key=value (repeatable)"),
     robot: Optional[Path] = typer.Option(None, "--robot", metavar="FILE", help=ROBOT_HELP),
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed (sensor noise, rough ground)"),
-    out: Optional[Path] = typer.Option(None, "--out", help="run directory (default: a new one under results/)"),
+    out: Optional[Path] = typer.Option(None, "--out", parser=out_path, help="run directory (default: a new one under results/)"),
     no_trace: bool = typer.Option(False, "--no-trace", help="skip trace.csv (controller-rate log)"),
     trace_format: str = typer.Option("csv", "--trace-format",
                                      help="trace file: csv (trace.csv) or arrow (trace.arrows, Arrow IPC "
