@@ -19,7 +19,7 @@ from pathlib import Path
 
 from frankctl.config import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
-from frankctl.experiments.simulate import make_sim_robot, warm_up
+from frankctl.build import make_sim_robot, warm_up
 from frankctl.sim.reference import ReferenceRobot
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "apex_height.yaml"

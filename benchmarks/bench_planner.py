@@ -40,8 +40,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _baseline  # noqa: E402
 
 from frankctl.config import load_experiment
-from frankctl.control.layout import CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_SPEED
-from frankctl.experiments.arrays import controller_array
+from frankctl.layout import CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_SPEED
+from frankctl.build import controller_array
 from frankctl.model.hybrid import takeoff_map, touchdown_map
 from frankctl.params import P_L0
 from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
@@ -49,7 +49,7 @@ from frankctl.planning.reachable import (PT_NO_ROOM, PT_NO_TAKEOFF, RG_LA0, RG_L
                                          RG_OK, RG_S, RG_TH_NEXT, RG_TH_TO, RG_THD_TO, RG_TS, RG_X_FOOT,
                                          flight_backsolve, integrate_flight, la0_bounds,
                                          reachable_grid_default)
-from frankctl.planning.reference import MAX_SEG, new_ref
+from frankctl.control.reference import MAX_SEG, new_ref
 from frankctl.planning.slip import (SLIP_NODES, SLIP_T_SUB, integrate_template, new_workspace, slip_profile,
                                     slip_stance)
 from frankctl.planning.step_length import GRID_SHAPE, plan_step_length
@@ -145,15 +145,15 @@ TARGETS = r'''
 import json, math, time
 import numpy as np
 from frankctl.config import load_experiment
-from frankctl.control import layout as lay
+from frankctl import layout as lay
 from frankctl.control.pfl import pfl_terms
-from frankctl.experiments.arrays import controller_array
+from frankctl.build import controller_array
 from frankctl.model.hybrid import touchdown_map
 from frankctl.planning.apex import plan_apex
 from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
 from frankctl.planning.hop import plan_for_theta
 from frankctl.planning.reachable import RG_LEN, RG_OK, RG_S, la0_bounds, reachable_grid_default
-from frankctl.planning.reference import new_ref
+from frankctl.control.reference import new_ref
 from frankctl.planning.step_length import plan_step_length
 R = %(repeat)d
 def timed(fn):

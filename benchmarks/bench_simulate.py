@@ -33,7 +33,7 @@ import _baseline  # noqa: E402
 
 from frankctl.config import load_experiment  # noqa: E402
 from frankctl.experiments.loop import NullSink, run_hops  # noqa: E402
-from frankctl.experiments.simulate import make_sim_robot  # noqa: E402
+from frankctl.build import make_sim_robot  # noqa: E402
 from frankctl.sim import plant as pl  # noqa: E402
 from frankctl.sim.reference import ReferenceRobot  # noqa: E402
 

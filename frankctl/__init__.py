@@ -7,7 +7,7 @@ __version__ = "0.1.0"
 
 
 # Modules whose constants are frozen into compiled code although they compile nothing themselves.
-_CONSTANT_MODULES = ("params.py", "control/layout.py")
+_CONSTANT_MODULES = ("params.py", "layout.py")
 
 
 def _numba_cache_dir() -> str:

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from frankctl.control.layout import (CG_EST_A, CG_EST_B, CG_TD_MAX, CG_TD_RATE, CG_TO_TOL, E_LMEAS, E_TD_N, E_APEX_T, E_APEX_XD, E_APEX_Y, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
+from frankctl.layout import (CG_EST_A, CG_EST_B, CG_TD_MAX, CG_TD_RATE, CG_TO_TOL, E_LMEAS, E_TD_N, E_APEX_T, E_APEX_XD, E_APEX_Y, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
                                      E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
 from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map

@@ -142,7 +142,7 @@ def excite_cmd(
     with user_errors():
         cfg = io.load_excite_config(config, set_, seed)
         if port is not None:
-            from frankctl.hardware.excite_link import check_hardware_config, run_excite_hardware
+            from frankctl.experiments.excite_link import check_hardware_config, run_excite_hardware
 
             cmd += ["--port", port, "--baud", str(baud)] + (["--yes"] if yes else []) + (
                 ["--bench-clamped"] if bench_clamped else [])

@@ -9,7 +9,7 @@ used: this is what PFL is compared against.
 """
 from numba import njit
 
-from frankctl.control.layout import CG_LA_FLIGHT, CG_SEA_KD, CG_SEA_KP, CG_UMAX
+from frankctl.layout import CG_LA_FLIGHT, CG_SEA_KD, CG_SEA_KP, CG_UMAX
 from frankctl.control.servos import clip
 from frankctl.params import P_L0, P_c_main, P_c_tension, P_gamma, P_k, P_k_p
 

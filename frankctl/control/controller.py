@@ -8,7 +8,7 @@ import numpy as np
 from numba import njit
 
 from frankctl.control.baseline import baseline_current
-from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LREF,
+from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LREF,
                                      C_SAT, C_UHIP, C_ULEG, CG_KIND, CG_LA_FLIGHT, CG_UMAX, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_THRUST_A, E_THTD_CMD,
                                      E_TTD, E_UHIP, E_ULEG, KIND_BASELINE)
@@ -16,7 +16,7 @@ from frankctl.control.pfl import feedback_share, pfl_current
 from frankctl.control.servos import flight_currents
 from frankctl.estimation import estimator_update
 from frankctl.model.hybrid import STANCE
-from frankctl.planning.reference import ref_apply_pending, ref_eval, ref_La
+from frankctl.control.reference import ref_apply_pending, ref_eval, ref_La
 
 
 @njit(cache=True, inline="always")

@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 from frankctl.control.controller import controller_command
-from frankctl.control.layout import C_LEN, E_FOOTX, E_FOOTY, E_L, E_LD, E_PHASE, E_T, E_TTD, E_UHIP, E_ULEG
+from frankctl.layout import C_LEN, E_FOOTX, E_FOOTY, E_L, E_LD, E_PHASE, E_T, E_TTD, E_UHIP, E_ULEG
 from frankctl.estimation import pack, unpack
 from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map
 from frankctl.model.integrate import GUARD_CONTACT, guard, locate_event, rk4_step

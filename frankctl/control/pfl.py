@@ -1,7 +1,7 @@
 """4th-order partial feedback linearization on the leg length (paper eqs. 4-5)."""
 from numba import njit
 
-from frankctl.control.layout import (CG_FB_RAMP, CG_FF, CG_KD, CG_KDD, CG_KDDD, CG_KP, CG_UMAX, CG_VARIANT,
+from frankctl.layout import (CG_FB_RAMP, CG_FF, CG_KD, CG_KDD, CG_KDDD, CG_KP, CG_UMAX, CG_VARIANT,
                                      VARIANT_FULL, VARIANT_REDUCED_PRINTED)
 from frankctl.control.servos import clip
 from frankctl.model import _equations as eq

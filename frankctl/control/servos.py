@@ -3,7 +3,7 @@ import math
 
 from numba import njit
 
-from frankctl.control.layout import CG_HIP_KD, CG_HIP_KP, CG_SEA_KD, CG_SEA_KP, CG_UMAX
+from frankctl.layout import CG_HIP_KD, CG_HIP_KP, CG_SEA_KD, CG_SEA_KP, CG_UMAX
 from frankctl.params import P_c_main, P_c_tension, P_gamma, P_k, P_k_p
 
 

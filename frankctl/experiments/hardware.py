@@ -30,9 +30,9 @@ import numpy as np
 from frankctl.config import ExperimentConfig, dump_config, load_experiment
 from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.control.horizon import predict_horizon
-from frankctl.control.layout import C_LEN, M_LEN
+from frankctl.layout import C_LEN, M_LEN
 from frankctl.estimation import pack, rk4_step
-from frankctl.experiments.arrays import initial_flight_state
+from frankctl.build import initial_flight_state
 from frankctl.experiments.loop import Controller, LoopResult, run_hops, step_columns
 from frankctl.experiments.simulate import warm_up
 from frankctl.experiments.summary import summarize

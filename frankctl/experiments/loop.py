@@ -14,13 +14,13 @@ from typing import Callable, Protocol
 import numpy as np
 
 from frankctl.config import ExperimentConfig
-from frankctl.control import layout as lay
+from frankctl import layout as lay
 from frankctl.estimation import estimator_init
-from frankctl.experiments.arrays import controller_array, initial_flight_state, measured_flight_state
+from frankctl.build import controller_array, initial_flight_state, measured_flight_state
 from frankctl.experiments.planners import make_planner, plan_status
 from frankctl.model.hybrid import STANCE
 from frankctl.planning.apex import PLAN_CLAMPED
-from frankctl.planning.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, ref_set_pending
+from frankctl.control.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, ref_set_pending
 from frankctl.runs import interrupts_deferred
 from frankctl.sim import plant as pl
 

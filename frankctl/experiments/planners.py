@@ -11,14 +11,14 @@ from __future__ import annotations
 import math
 from typing import Protocol
 
-from frankctl.control import layout as lay
+from frankctl import layout as lay
 from frankctl.control.adaptation import Adaptation
 from frankctl.control.pfl import pfl_terms
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE
 from frankctl.planning.apex import PLAN_CLAMPED
-from frankctl.planning.reference import R_LEN
+from frankctl.control.reference import R_LEN
 from frankctl.planning.hop import plan_at_takeoff_speed, plan_at_touchdown, plan_for_theta
 from frankctl.planning.step_length import plan_step_length, touchdown_prediction
 

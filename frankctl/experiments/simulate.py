@@ -11,7 +11,7 @@ import numpy as np
 
 from frankctl import gformat
 from frankctl.config import ExperimentConfig, dump_config, load_experiment
-from frankctl.experiments.arrays import ground_heights, sensor_array, sim_array
+from frankctl.build import make_sim_robot
 from frankctl.experiments.loop import LoopResult, MemorySink, NullSink, run_hops, step_columns
 from frankctl.experiments.summary import summarize
 from frankctl.runs import RunDir, clean_json, stop_signals
@@ -104,22 +104,6 @@ class RunDirSink:
 
     def step(self, row: dict) -> None:
         self.steps.write_row(row)
-
-
-def make_sim_robot(cfg: ExperimentConfig):
-    """The configured plant engine as a robot of the hop loop (SimRobot, or MujocoRobot)."""
-    # Independent streams for ground and sensor noise: changing the noise never moves the ground.
-    ground_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(cfg.seed).spawn(2))
-    if cfg.plant.engine == "mujoco":
-        from frankctl.sim.mjcf import ContactSpec
-        from frankctl.sim.mujoco_plant import MujocoRobot
-
-        contact = ContactSpec(cfg.ground.stiffness_N_per_m, cfg.ground.damping_Ns_per_m, cfg.plant_params().ground_mu)
-        return MujocoRobot(cfg.plant_params(), contact, sensor_array(cfg), sim_array(cfg),
-                           ground_heights(cfg, ground_rng), noise_rng, cfg.plant.mujoco_timestep_s,
-                           cfg.plant.current_bandwidth_hz)
-    return SimRobot(cfg.plant_params().to_array(), sensor_array(cfg), sim_array(cfg),
-                    ground_heights(cfg, ground_rng), noise_rng)
 
 
 _WARM = False

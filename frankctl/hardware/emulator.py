@@ -60,9 +60,9 @@ from typing import Callable
 import numpy as np
 
 from frankctl.config import ExperimentConfig
-from frankctl.control.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
-from frankctl.experiments.arrays import initial_flight_state
-from frankctl.experiments.simulate import make_sim_robot
+from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
+from frankctl.build import initial_flight_state
+from frankctl.build import make_sim_robot
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.sim import plant as pl
 from frankctl.sim.mujoco_plant import CONTACT_THRESHOLD_N

@@ -45,13 +45,13 @@ import numpy as np
 
 from frankctl.config import ExperimentConfig
 from frankctl.control.controller import controller_command, controller_estimate
-from frankctl.control.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LEN, C_LREF,
+from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LEN, C_LREF,
                                      C_SAT, C_UHIP, C_ULEG, E_L, E_LA, E_LAD, E_LD, E_LEN, E_PHASE, E_T,
                                      E_TH, E_THD, E_UHIP, E_ULEG, E_X, E_XD, E_Y, E_YD, E_FOOTX, E_FOOTY,
                                      M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y)
 from frankctl.control.horizon import predict_horizon
 from frankctl.estimation import pack
-from frankctl.experiments.arrays import sim_array
+from frankctl.build import sim_array
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_step
 from frankctl.sim import plant as pl

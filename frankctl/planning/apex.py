@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from frankctl.control.layout import (CG_ENERGY_MODE, CG_K_RAIBERT, CG_LA_FLIGHT, CG_LA_MAX,
+from frankctl.layout import (CG_ENERGY_MODE, CG_K_RAIBERT, CG_LA_FLIGHT, CG_LA_MAX,
                                      CG_LA_ACCEL, CG_LA_MIN, CG_LA_SPEED, CG_T_BLEND, CG_TH_MAX, CG_TH_MIN,
                                      CG_THETA0, CG_XDOT_R, ENERGY_MODEL_EXACT,
                                      ENERGY_PAPER_EQ7, ENERGY_PAPER_EQ7_PLUS)
@@ -34,7 +34,7 @@ from frankctl.model import _equations as eq
 from frankctl.model.hybrid import takeoff_map
 from frankctl.params import P_L0, P_M_h, P_W_h, P_c_main, P_g, P_m_l, P_m_s
 from frankctl.planning.flight import STOP_APEX, predict_flight
-from frankctl.planning.reference import (R_LD_TO, R_TAU_TO, move_duration, ref_add_move, ref_bottom_time,
+from frankctl.control.reference import (R_LD_TO, R_TAU_TO, move_duration, ref_add_move, ref_bottom_time,
                                          ref_closed_form, ref_eval, ref_find_takeoff, ref_init,
                                          ref_La, ref_set_blend, ref_start)
 

@@ -10,13 +10,13 @@ this is how early or late touch-downs on uneven ground are absorbed.
 import numpy as np
 from numba import njit
 
-from frankctl.control.layout import CG_LA_FLIGHT, CG_TH_MAX, CG_TH_MIN, E_FOOTX, E_FOOTY, E_T, E_THTD_CMD, E_TTD
+from frankctl.layout import CG_LA_FLIGHT, CG_TH_MAX, CG_TH_MIN, E_FOOTX, E_FOOTY, E_T, E_THTD_CMD, E_TTD
 from frankctl.control.pfl import pfl_terms
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE, touchdown_map
 from frankctl.planning.apex import plan_apex, plan_apex_speed, predicted_apex_state
 from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
-from frankctl.planning.reference import R_TAU_TO
+from frankctl.control.reference import R_TAU_TO
 
 
 # The per-hop planning calls release the GIL (nogil), as the tick loop does: a writer thread

@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numba import njit
 
-from frankctl.control.layout import (CG_HIP_KD, CG_HIP_KP, CG_K_RAIBERT, CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_MAX,
+from frankctl.layout import (CG_HIP_KD, CG_HIP_KP, CG_K_RAIBERT, CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_MAX,
                                      CG_LA_MIN, CG_LA_SPEED, CG_TH_MAX, CG_TH_MIN, CG_THETA0,
                                      CG_UMAX, CG_XDOT_R)
 from frankctl.control.touchdown import theta_td_raibert
@@ -33,8 +33,8 @@ from frankctl.model.hybrid import takeoff_map
 from frankctl.params import (P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_main, P_d_l, P_g,
                              P_k, P_m_l)
 from frankctl.planning.apex import LA_SPRING_MARGIN
-from frankctl.planning.reference import R_LEN
-from frankctl.planning.reference import move_duration
+from frankctl.control.reference import R_LEN
+from frankctl.control.reference import move_duration
 from frankctl.planning.slip import (HS_LEN, HS_TS, NO_REFCOUNT, PF_LEN, REFCOUNT, SLIP_NODES, SLIP_ORDER,
                                     SLIP_T_SUB, STANCE_NO_ROOM, STANCE_OK, WK_USER, new_workspace, slip_prefix,
                                     slip_profile, slip_stance, slip_stance_prefixed, slip_takeoff)

@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 from scipy.optimize import minimize
 
-from frankctl.control.layout import (CG_K_RAIBERT, CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_MAX, CG_LA_MIN,
+from frankctl.layout import (CG_K_RAIBERT, CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_MAX, CG_LA_MIN,
                                      CG_LA_SPEED, CG_LEN, CG_T_BLEND, CG_TH_MAX, CG_TH_MIN,
                                      CG_THETA0, CG_XDOT_R)
 from frankctl.control.touchdown import theta_td_raibert
@@ -35,7 +35,7 @@ from frankctl.planning.reachable import (RG_LA0, RG_LA_LIMIT, RG_LD_TO, RG_LEN, 
                                          RG_T_FLIGHT, RG_TAU_TO, RG_TH_NEXT, RG_TH_TO, RG_THD_TO, RG_TS,
                                          RG_X_FOOT, RG_XD_APEX, RG_XD_TO, RG_Y_APEX, SIGMA_MAX, SIGMA_MIN,
                                          evaluate_policy, la0_bounds, reachable_grid)
-from frankctl.planning.reference import (R_LD_TO, R_LEN, R_TAU_TO, ref_closed_form, ref_set_blend)
+from frankctl.control.reference import (R_LD_TO, R_LEN, R_TAU_TO, ref_closed_form, ref_set_blend)
 from frankctl.planning.slip import (SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, new_workspace, slip_profile)
 
 GRID_SHAPE = (20, 25)        # (L_a0, sigma) points: the paper's "roughly 500"

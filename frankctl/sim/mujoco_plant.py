@@ -277,7 +277,7 @@ class MujocoRobot:
     def __init__(self, p: RobotParams, contact: ContactSpec, sc: np.ndarray, sg: np.ndarray, ground: np.ndarray,
                  rng: np.random.Generator, timestep_s: float = 2e-4, current_bandwidth_hz: float | None = None,
                  chunk: int = 2048):
-        from frankctl.control.layout import C_LEN, M_LEN
+        from frankctl.layout import C_LEN, M_LEN
 
         self.plant = MujocoPlant(p, contact, float(sg[pl.SG_DT]), timestep_s, current_bandwidth_hz)
         self.p_arr = p.to_array()
@@ -321,7 +321,7 @@ class MujocoRobot:
 
     def advance(self, ctrl, step: int) -> tuple[int, np.ndarray]:
         from frankctl.control.controller import controller_command, controller_estimate
-        from frankctl.control import layout as lay
+        from frankctl import layout as lay
 
         plant, hop, ps, cout, meas = self.plant, self.hop, self.ps, self.cout, self.meas
         noise = self._noise

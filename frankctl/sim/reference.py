@@ -11,7 +11,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from frankctl.control.controller import controller_command, controller_estimate
-from frankctl.control.layout import C_LEN, C_ULEG, C_UHIP
+from frankctl.layout import C_LEN, C_ULEG, C_UHIP
 from frankctl.model.hybrid import FLIGHT, STANCE, rhs, takeoff_map, touchdown_map
 from frankctl.params import P_L0
 from frankctl.sim import plant as pl

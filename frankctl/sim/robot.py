@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from frankctl.control.layout import M_LEN
+from frankctl.layout import M_LEN
 from frankctl.sim import plant as pl
 
 

@@ -25,9 +25,9 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from frankctl.config import PlantCfg, SensorsCfg, StrictModel as _Strict
-from frankctl.control.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
+from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.estimation import rk4_step
-from frankctl.experiments.arrays import sensor_array
+from frankctl.build import sensor_array
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf
 from frankctl.params import RobotParams
 from frankctl.sim import plant as pl
@@ -155,7 +155,7 @@ class Profile:
     """One episode's excitation currents from the measurements: the servos, chirps and steps.
 
     The same object drives the simulation (:func:`run_excitation`) and the robot over the
-    serial link (``frankctl.hardware.excite_link``). ``phases`` are the episode's four chirp
+    serial link (``frankctl.experiments.excite_link``). ``phases`` are the episode's four chirp
     phases; ``rng`` draws the bench's random current steps when they fall due; ``t_td`` is the
     predicted first touch-down of a drop (inf on the bench). ``command`` is called once per
     tick, in order, with ``tau`` the time since the episode started.

@@ -72,7 +72,7 @@ def test_none_is_the_identity_and_nan_is_not_learnt():
 
 def test_estimator_gains_come_from_the_datasheet_never_from_the_plants_noise():
     from frankctl.config import DATASHEET_MEAS_STD
-    from frankctl.experiments.arrays import estimator_gains
+    from frankctl.build import estimator_gains
     from tests.conftest import load
 
     # the plant's noise doubled and zeroed: the estimator's gains do not move

@@ -2,9 +2,9 @@
 import numpy as np
 import pytest
 
-from frankctl.control import layout as lay
+from frankctl import layout as lay
 from frankctl.control.gains import pfl_gains
-from frankctl.experiments.arrays import controller_array
+from frankctl.build import controller_array
 from tests.conftest import load
 
 

@@ -4,12 +4,12 @@ where the predicted motion crosses the guard biases the post-impact velocities).
 import numpy as np
 import pytest
 
-from frankctl.control.layout import (E_LAD, E_LD, E_LEN, E_PHASE, E_THD, E_UHIP, E_ULEG, E_XD, E_YD,
+from frankctl.layout import (E_LAD, E_LD, E_LEN, E_PHASE, E_THD, E_UHIP, E_ULEG, E_XD, E_YD,
                                      M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y)
 from frankctl.estimation import estimator_init, estimator_update
-from frankctl.experiments.arrays import controller_array
+from frankctl.build import controller_array
 from frankctl.experiments.loop import MemorySink, run_hops
-from frankctl.experiments.simulate import make_sim_robot, warm_up
+from frankctl.build import make_sim_robot, warm_up
 from frankctl.model.hybrid import STANCE
 from frankctl.sim.plant import TRACE_COLUMNS
 from tests.conftest import load

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from frankctl.experiments.loop import Controller, NullSink, run_hops
-from frankctl.experiments.simulate import make_sim_robot
+from frankctl.build import make_sim_robot
 from frankctl.sim.robot import SimRobot
 from tests.conftest import load
 

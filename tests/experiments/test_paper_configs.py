@@ -1,8 +1,8 @@
 """configs/paper/*: the paper's method as printed, not frankctl's improvements."""
 import pytest
 
-from frankctl.control.layout import CG_FF, CG_VARIANT, ENERGY_PAPER_EQ7, CG_ENERGY_MODE, VARIANT_REDUCED_PRINTED
-from frankctl.experiments.arrays import controller_array
+from frankctl.layout import CG_FF, CG_VARIANT, ENERGY_PAPER_EQ7, CG_ENERGY_MODE, VARIANT_REDUCED_PRINTED
+from frankctl.build import controller_array
 from tests.conftest import CONFIGS, load
 
 PAPER = ("fig2_vertical", "fig2_forward", "fig4_fig5", "fig7")

@@ -9,9 +9,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from frankctl.experiments.arrays import ground_heights, measured_flight_state
+from frankctl.build import ground_heights, measured_flight_state
 from frankctl.experiments.loop import MemorySink, run_hops
-from frankctl.experiments.simulate import make_sim_robot
+from frankctl.build import make_sim_robot
 from frankctl.experiments.summary import SETTLED_APEX_HOP, SETTLED_SPEED_HOP, summarize
 from frankctl.model.hybrid import STANCE
 from frankctl.sim.plant import TRACE_COLUMNS

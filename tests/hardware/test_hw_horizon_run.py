@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from frankctl.hardware.robot import HardwareRobot
-from frankctl.control.layout import E_PHASE
+from frankctl.layout import E_PHASE
 
 from .test_hw_run import hw, hw_config, patient, rows
 

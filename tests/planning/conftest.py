@@ -4,13 +4,13 @@ import math
 import numpy as np
 import pytest
 
-from frankctl.control.layout import CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_SPEED
-from frankctl.experiments.arrays import controller_array
+from frankctl.layout import CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_SPEED
+from frankctl.build import controller_array
 from frankctl.model.hybrid import touchdown_map
 from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
 from frankctl.planning.reachable import (RG_LA0, RG_LA_LIMIT, RG_LEN, RG_OK, RG_TS, la0_bounds,
                                          reachable_grid_default)
-from frankctl.planning.reference import new_ref
+from frankctl.control.reference import new_ref
 from frankctl.planning.slip import integrate_template, slip_profile
 from frankctl.planning.step_length import GRID_SHAPE
 from tests.conftest import load

@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from frankctl.control.layout import CG_ENERGY_MODE, ENERGY_PAPER_EQ7, ENERGY_PAPER_EQ7_PLUS
-from frankctl.experiments.arrays import controller_array
+from frankctl.layout import CG_ENERGY_MODE, ENERGY_PAPER_EQ7, ENERGY_PAPER_EQ7_PLUS
+from frankctl.build import controller_array
 from frankctl.planning.apex import ld_to_paper_eq7, ld_to_paper_eq7_signed, ld_to_symmetry, plan_apex
-from frankctl.planning.reference import R_LD_TO, new_ref
+from frankctl.control.reference import R_LD_TO, new_ref
 from tests.conftest import load
 
 

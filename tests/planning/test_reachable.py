@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from frankctl.control.layout import CG_LA_FLIGHT, CG_XDOT_R
+from frankctl.layout import CG_LA_FLIGHT, CG_XDOT_R
 from frankctl.model.hybrid import takeoff_map, touchdown_map
 from frankctl.params import P_L0
 from frankctl.planning.flight import STOP_APEX, STOP_TOUCHDOWN, predict_flight
@@ -14,7 +14,7 @@ from frankctl.planning.reachable import (PT_NO_ROOM, PT_OK, RG_LA0, RG_LD_TO, RG
                                          SIGMA_MAX, SIGMA_MIN, _servo_response, evaluate_policy,
                                          flight_servo_constants, integrate_flight, reachable_grid,
                                          servo_saturates)
-from frankctl.planning.reference import new_ref
+from frankctl.control.reference import new_ref
 from frankctl.planning.slip import SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, new_workspace
 from frankctl.planning.step_length import GRID_SHAPE
 from tests.planning.conftest import Scenario

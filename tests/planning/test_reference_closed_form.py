@@ -5,7 +5,7 @@ from scipy.integrate import solve_ivp
 
 from frankctl.params import RobotParams
 from frankctl.planning.apex import add_move
-from frankctl.planning.reference import (new_ref, ref_closed_form, ref_eval, ref_find_takeoff, ref_init,
+from frankctl.control.reference import (new_ref, ref_closed_form, ref_eval, ref_find_takeoff, ref_init,
                                          ref_La, ref_set_blend, ref_start, ref_bottom_time)
 
 

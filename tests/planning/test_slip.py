@@ -9,11 +9,11 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from frankctl.control.layout import CG_LA_ACCEL, CG_LA_SPEED
+from frankctl.layout import CG_LA_ACCEL, CG_LA_SPEED
 from frankctl.params import P_J_l, P_L0, P_M_h, P_W_h, P_b3, P_c_main, P_d_l, P_g, P_k, P_m_l
 from frankctl.planning.reachable import (RG_LA0, RG_LA_LIMIT, RG_LD_TO, RG_OK, RG_TAU_TO, RG_TH_TO, RG_THD_TO,
                                          RG_TS)
-from frankctl.planning.reference import MAX_SEG, R_NSEG, new_ref, ref_closed_form, ref_La, ref_push_segment
+from frankctl.control.reference import MAX_SEG, R_NSEG, new_ref, ref_closed_form, ref_La, ref_push_segment
 from frankctl.planning.slip import (HS_LEN, HS_TS, SLIP_NODES, SLIP_T_SUB, STANCE_NO_TAKEOFF, STANCE_OK, _coeffs,
                                     _series, _series_low, integrate_template, new_prefix, new_workspace,
                                     slip_prefix, slip_profile, slip_stance, slip_stance_prefixed, template_rhs)

@@ -4,11 +4,11 @@ import math
 import numpy as np
 import pytest
 
-from frankctl.control.layout import CG_K_RAIBERT, CG_LEN, CG_TH_MAX, CG_TH_MIN, CG_THETA0, CG_XDOT_R
+from frankctl.layout import CG_K_RAIBERT, CG_LEN, CG_TH_MAX, CG_TH_MIN, CG_THETA0, CG_XDOT_R
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.model.hybrid import takeoff_map
 from frankctl.params import P_L0
-from frankctl.planning.reference import R_LD_TO, R_TAU_TO, R_TBLEND, new_ref, ref_closed_form, ref_eval, ref_La
+from frankctl.control.reference import R_LD_TO, R_TAU_TO, R_TBLEND, new_ref, ref_closed_form, ref_eval, ref_La
 from frankctl.planning.reachable import integrate_flight
 from frankctl.planning.slip import integrate_template, slip_takeoff
 from frankctl.planning.step_length import S_TOL, StepPlan, plan_step_length, touchdown_prediction

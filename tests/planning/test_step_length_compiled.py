@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from frankctl.planning.reference import new_ref
+from frankctl.control.reference import new_ref
 from frankctl.planning.step_length import plan_step_length
 
 WALL = ("grid_ms", "refine_ms")

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from frankctl.experiments.loop import NullSink, run_hops
-from frankctl.experiments.simulate import make_sim_robot, warm_up
+from frankctl.build import make_sim_robot, warm_up
 from frankctl.sim.reference import ReferenceRobot
 from tests.conftest import load
 

@@ -5,7 +5,7 @@ with a scripted plant state."""
 import numpy as np
 import pytest
 
-from frankctl.control.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
+from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.model.hybrid import FLIGHT, STANCE
 from frankctl.params import RobotParams
 from frankctl.sim import plant as pl

@@ -152,7 +152,7 @@ def test_set_overrides_every_point_and_is_recorded(tmp_path):
 def test_robustness_sweep_draws_plant_noise_the_estimator_is_not_told():
     """Each point's sensors draw their own noise; the estimator's noise model (its Kalman gains)
     is the same datasheet figure at every point, as on a robot that knows only its datasheet."""
-    from frankctl.experiments.arrays import estimator_gains
+    from frankctl.build import estimator_gains
     from tests.conftest import CONFIGS
 
     plan = load_sweep(CONFIGS / "sweep_robustness.yaml")

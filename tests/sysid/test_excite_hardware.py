@@ -10,7 +10,7 @@ import pytest
 
 from frankctl.config import load_experiment
 from frankctl.hardware.emulator import Emulator
-from frankctl.hardware.excite_link import check_hardware_config, run_excite_hardware
+from frankctl.experiments.excite_link import check_hardware_config, run_excite_hardware
 from frankctl.params import load_params
 from frankctl.sysid.errors import SysidError
 from frankctl.sysid.excite import ExciteConfig

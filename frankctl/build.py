@@ -1,4 +1,9 @@
-"""Config -> the flat arrays of the compiled controller and simulator."""
+"""Config -> the flat arrays of the compiled controller and simulator, and the simulated robot.
+
+Below both the experiments and the robots (simulator, emulator, hardware host, sysid): what a
+config needs to become compiled arrays or a plant lives here once, so none of them imports the
+experiment layer (tests/test_layers.py).
+"""
 from __future__ import annotations
 
 import math
@@ -6,10 +11,11 @@ import math
 import numpy as np
 
 from frankctl.config import ExperimentConfig
-from frankctl.control import layout as lay
+from frankctl import layout as lay
 from frankctl.control.gains import pfl_gains
 from frankctl.estimation import kalman_gains
 from frankctl.sim import plant as pl
+from frankctl.sim.robot import SimRobot
 
 
 def controller_array(cfg: ExperimentConfig) -> np.ndarray:
@@ -124,3 +130,19 @@ def measured_flight_state(cfg: ExperimentConfig, meas: np.ndarray) -> np.ndarray
     Xf[0], Xf[1], Xf[2], Xf[3] = meas[lay.M_X], meas[lay.M_Y], meas[lay.M_TH], meas[lay.M_LA]
     Xf[4] = cfg.initial.xdot
     return Xf
+
+
+def make_sim_robot(cfg: ExperimentConfig):
+    """The configured plant engine as a robot of the hop loop (SimRobot, or MujocoRobot)."""
+    # Independent streams for ground and sensor noise: changing the noise never moves the ground.
+    ground_rng, noise_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(cfg.seed).spawn(2))
+    if cfg.plant.engine == "mujoco":
+        from frankctl.sim.mjcf import ContactSpec
+        from frankctl.sim.mujoco_plant import MujocoRobot
+
+        contact = ContactSpec(cfg.ground.stiffness_N_per_m, cfg.ground.damping_Ns_per_m, cfg.plant_params().ground_mu)
+        return MujocoRobot(cfg.plant_params(), contact, sensor_array(cfg), sim_array(cfg),
+                           ground_heights(cfg, ground_rng), noise_rng, cfg.plant.mujoco_timestep_s,
+                           cfg.plant.current_bandwidth_hz)
+    return SimRobot(cfg.plant_params().to_array(), sensor_array(cfg), sim_array(cfg),
+                    ground_heights(cfg, ground_rng), noise_rng)

@@ -40,7 +40,7 @@ from typing import Callable
 
 import numpy as np
 
-from frankctl.control.layout import M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y
+from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y
 from frankctl.experiments.hardware import (COMMAND_COLUMNS, TELEMETRY_COLUMNS, HardwareRecorder, LineFile,
                                            close_and_log, ident_dict, link_stats, shielded, stop_signals,
                                            update_metadata, arm_prompt)
