@@ -46,7 +46,7 @@ import inspect, json, math, shutil, tempfile, time
 from pathlib import Path
 from frankctl.config import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
-from frankctl.experiments.simulate import RunDirSink, make_sim_robot, warm_up
+from frankctl.experiments.simulate import RunDirSink, warm_up
 from frankctl.runs import RunDir
 cfg, _ = load_experiment("configs/apex_height.yaml", ["commands.hops=%(hops)d"])
 warm_up(cfg)

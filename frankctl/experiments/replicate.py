@@ -20,7 +20,8 @@ import numpy as np
 
 from frankctl.config import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
-from frankctl.experiments.simulate import RunResult, make_sim_robot, run_simulation
+from frankctl.build import make_sim_robot
+from frankctl.experiments.simulate import RunResult, run_simulation
 from frankctl.planning.step_length import GRID_SHAPE
 from frankctl.report import make_report
 from frankctl.report.figures import FigureFile
