@@ -19,7 +19,8 @@ from pathlib import Path
 
 from frankctl.config import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
-from frankctl.build import make_sim_robot, warm_up
+from frankctl.build import make_sim_robot
+from frankctl.experiments.simulate import warm_up
 from frankctl.sim.reference import ReferenceRobot
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "apex_height.yaml"

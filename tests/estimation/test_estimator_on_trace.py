@@ -9,7 +9,8 @@ from frankctl.layout import (E_LAD, E_LD, E_LEN, E_PHASE, E_THD, E_UHIP, E_ULEG,
 from frankctl.estimation import estimator_init, estimator_update
 from frankctl.build import controller_array
 from frankctl.experiments.loop import MemorySink, run_hops
-from frankctl.build import make_sim_robot, warm_up
+from frankctl.build import make_sim_robot
+from frankctl.experiments.simulate import warm_up
 from frankctl.model.hybrid import STANCE
 from frankctl.sim.plant import TRACE_COLUMNS
 from tests.conftest import load

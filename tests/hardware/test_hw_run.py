@@ -16,7 +16,8 @@ from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.layout import C_LEN, C_UHIP, C_ULEG, E_UHIP, E_ULEG, M_LEN
 from frankctl.experiments.hardware import run_hardware
 from frankctl.experiments.loop import NullSink, run_hops
-from frankctl.build import make_sim_robot, run_simulation
+from frankctl.build import make_sim_robot
+from frankctl.experiments.simulate import run_simulation
 from frankctl.hardware.device import DeviceConfig
 from frankctl.hardware.link import SafetyLimits
 from frankctl.hardware.protocol import DEFAULT_HORIZON

@@ -11,7 +11,8 @@ landing point by orders of magnitude more than the integrators disagree.
 import numpy as np
 import pytest
 
-from frankctl.build import make_sim_robot, warm_up
+from frankctl.build import make_sim_robot
+from frankctl.experiments.simulate import warm_up
 from frankctl.experiments.loop import MemorySink, run_hops
 from frankctl.params import load_params
 from frankctl.sim.plant import TRACE_COLUMNS

@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from frankctl.experiments.loop import NullSink, run_hops
-from frankctl.build import make_sim_robot, warm_up
+from frankctl.build import make_sim_robot
+from frankctl.experiments.simulate import warm_up
 from frankctl.sim.reference import ReferenceRobot
 from tests.conftest import load
 
