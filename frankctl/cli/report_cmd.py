@@ -23,6 +23,8 @@ from frankctl.userfiles import ConfigError
 def check_out_dir(out_dir: Path) -> None:
     """Before any run is read: ``out_dir`` is a directory, or can be made in its nearest existing
     ancestor (writable, on a writable file system); ReportError naming it otherwise (issue 28)."""
+    from frankctl.report import ReportError  # here, not at module level: --help must stay light
+
     if out_dir.exists() and not out_dir.is_dir():
         raise ReportError(f"--out {out_dir}: is a file, not a directory; the report needs a directory")
     anc = out_dir if out_dir.exists() else next((p for p in out_dir.parents if p.exists()), Path("."))

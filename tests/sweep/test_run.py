@@ -159,7 +159,9 @@ def test_cli_bad_scheduler_address(small_sweep, tmp_path):
     app.callback()(lambda: None)
     res = CliRunner().invoke(app, ["sweep", str(small_sweep), "--out", str(tmp_path / "sw"),
                                    "--scheduler", "no-port-here", "-q"])
-    assert res.exit_code == 2 and "cannot reach the dask scheduler" in res.output
+    # refused before anything is created (issue 28): the address is checked first
+    assert res.exit_code == 2 and "--scheduler no-port-here: not a scheduler address" in res.output
+    assert not (tmp_path / "sw").exists()
 
 
 def test_report_compares_sweeps_side_by_side(client, small_sweep, tmp_path):
