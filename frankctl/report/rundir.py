@@ -102,10 +102,20 @@ class RunDir:
         return None
 
     @property
+    def plant_engine(self) -> str:
+        """The plant the run was simulated on: "frankctl" (its own equations) or "mujoco"."""
+        plant = self.config.get("plant")
+        return str(plant.get("engine", "frankctl")) if isinstance(plant, dict) else "frankctl"
+
+    @property
     def label(self) -> str:
-        # "baseline (baseline)" says nothing twice: the controller only when the name lacks it
+        # "baseline (baseline)" says nothing twice: the controller only when the name lacks it;
+        # a MuJoCo plant is named, as its figures are judged on physics the model does not have
         ck = self.controller_kind
-        return f"{self.name} ({ck})" if ck and ck.lower() not in self.name.lower() else self.name
+        parts = [ck] if ck and ck.lower() not in self.name.lower() else []
+        if self.plant_engine == "mujoco":
+            parts.append("MuJoCo plant")
+        return f"{self.name} ({', '.join(parts)})" if parts else self.name
 
     @property
     def source(self) -> str:
