@@ -106,34 +106,35 @@ def estimator_update(est, meas, cg, p):
     contact = STANCE if meas[M_CONTACT] > 0.5 else FLIGHT
     L_prev = est[E_LMEAS]
     est[E_LMEAS] = meas[M_L]
-    if contact != phase and not _contact_settled(est, meas, phase, contact, L_prev, dt, cg, p):
-        contact = phase
     if contact == phase:
         if phase == FLIGHT:
             est[E_TD_N] = 0.0
         return _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p)
-    est[E_TD_N] = 0.0
+    if contact == FLIGHT and meas[M_L] < p[P_L0] - cg[CG_TO_TOL]:
+        # the contact lost while the leg is still compressed is the foot bouncing: the model's
+        # take-off is the leg reaching its stop
+        return _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p)
     X0 = pack(est, phase)
     X = rk4_step(phase, X0, u_leg, u_hip, dt, p) if dt > 0.0 else X0
-    unpack(est, phase, X)
-    est[E_T] = meas[M_T]
     if contact == STANCE:
         foot_y = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
-        g0 = guard(FLIGHT, X0, GUARD_CONTACT, foot_y, p)
-        g1 = guard(FLIGHT, X, GUARD_CONTACT, foot_y, p)
-        Xs = np.empty(6)
-        if dt > 0.0 and g0 > 0.0 and g1 <= 0.0:
-            m = locate_event(FLIGHT, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, foot_y, p)
-            touchdown_map(rk4_step(FLIGHT, X0, u_leg, u_hip, m, p), p, Xs)
-            Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)
-        else:
-            touchdown_map(X, p, Xs)
+        Xs, crossed = _touchdown_state(X0, X, u_leg, u_hip, dt, foot_y, p)
+        est[E_TD_N] += 1.0
+        if not _foot_stopped(est, meas, L_prev, dt, crossed, Xs, cg, p):
+            est[E_TD_N] = 0.0
+            return _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p)
+        est[E_TD_N] = 0.0
+        unpack(est, phase, X)
+        est[E_T] = meas[M_T]
         est[E_FOOTX] = meas[M_X] - meas[M_L] * math.sin(meas[M_TH])
         est[E_FOOTY] = foot_y
         Xs[0], Xs[1], Xs[2] = meas[M_TH], meas[M_L], meas[M_LA]
         est[E_PHASE] = STANCE
         unpack(est, STANCE, Xs)
     else:
+        est[E_TD_N] = 0.0
+        unpack(est, phase, X)
+        est[E_T] = meas[M_T]
         g0 = guard(STANCE, X0, GUARD_CONTACT, 0.0, p)
         g1 = guard(STANCE, X, GUARD_CONTACT, 0.0, p)
         Xf = np.empty(8)
@@ -152,38 +153,43 @@ def estimator_update(est, meas, cg, p):
 
 
 @njit(cache=True)
-def _contact_settled(est, meas, phase, contact, L_prev, dt, cg, p):
-    """Whether a change of the contact flag is the phase change the model knows.
+def _touchdown_state(X0, X, u_leg, u_hip, dt, foot_y, p):
+    """(Xs, crossed): the pinned-foot model's stance state at the sample time after a touch-down
+    in the period from flight state X0 to X. Where the predicted motion crosses the ground
+    (``crossed``), the impact is placed there and the stance propagated for the rest of the
+    period; else the map is applied at the sample time (a late contact sensor, noise)."""
+    g0 = guard(FLIGHT, X0, GUARD_CONTACT, foot_y, p)
+    g1 = guard(FLIGHT, X, GUARD_CONTACT, foot_y, p)
+    Xs = np.empty(6)
+    if dt > 0.0 and g0 > 0.0 and g1 <= 0.0:
+        m = locate_event(FLIGHT, X0, u_leg, u_hip, dt, g0, g1, GUARD_CONTACT, foot_y, p)
+        touchdown_map(rk4_step(FLIGHT, X0, u_leg, u_hip, m, p), p, Xs)
+        Xs = rk4_step(STANCE, Xs, u_leg, u_hip, dt - m, p)
+        return Xs, True
+    touchdown_map(X, p, Xs)
+    return Xs, False
+
+
+@njit(cache=True)
+def _foot_stopped(est, meas, L_prev, dt, crossed, Xs, cg, p):
+    """Whether a contact the flight estimate has not yet taken is the touch-down the model knows.
 
     The model's touch-down is instantaneous: the foot stops and the leg compresses at the hip's
     closing speed at once. On a compliant ground the foot takes milliseconds to stop, and a
     stance controller started at the first contact tracks a reference that leads the leg by that
     much (the saturation this avoids). So a touch-down is accepted once the leg compresses as
-    the pinned-foot model says: where the predicted motion crosses the ground in this period, the
-    measured compression must reach CG_TD_RATE of the model's compression since the crossing
-    (on a rigid ground they agree, and nothing changes); after that, the measured compression
-    rate must reach CG_TD_RATE of the hip's closing speed along the leg; after CG_TD_MAX ticks of
-    contact it is accepted anyway. A contact lost while the leg is still compressed (more than
-    CG_TO_TOL below its stop) is a bounce of the foot: the model's take-off is the leg on its stop.
+    the pinned-foot model says: where the predicted motion crosses the ground in this period
+    (``crossed``, ``Xs`` the model's state at the sample), the measured compression must reach
+    CG_TD_RATE of the model's compression since the crossing (on a rigid ground they agree, and
+    nothing changes); after that, the measured compression rate must reach CG_TD_RATE of the
+    hip's closing speed along the leg; after CG_TD_MAX ticks of contact (est[E_TD_N]) it is
+    accepted anyway.
     """
-    L0 = p[P_L0]
-    if contact == FLIGHT:
-        return meas[M_L] >= L0 - cg[CG_TO_TOL]
-    est[E_TD_N] += 1.0
     if est[E_TD_N] >= cg[CG_TD_MAX] or dt <= 0.0 or cg[CG_TD_RATE] <= 0.0:
         return True
-    u_l, u_h = est[E_ULEG], est[E_UHIP]  # the currents of the period that ends here
-    X0 = pack(est, FLIGHT)
-    X = rk4_step(FLIGHT, X0, u_l, u_h, dt, p)
-    foot_y = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
-    g0 = guard(FLIGHT, X0, GUARD_CONTACT, foot_y, p)
-    g1 = guard(FLIGHT, X, GUARD_CONTACT, foot_y, p)
-    if g0 > 0.0 and g1 <= 0.0:
-        m = locate_event(FLIGHT, X0, u_l, u_h, dt, g0, g1, GUARD_CONTACT, foot_y, p)
-        Xs = np.empty(6)
-        touchdown_map(rk4_step(FLIGHT, X0, u_l, u_h, m, p), p, Xs)
-        Xp = rk4_step(STANCE, Xs, u_l, u_h, dt - m, p)
-        return L0 - meas[M_L] >= cg[CG_TD_RATE] * (L0 - Xp[1])
+    L0 = p[P_L0]
+    if crossed:
+        return L0 - meas[M_L] >= cg[CG_TD_RATE] * (L0 - Xs[1])
     s, c = math.sin(est[E_TH]), math.cos(est[E_TH])
     closing = -(est[E_XD] * s + est[E_YD] * c)  # > 0 descending
     return (L_prev - meas[M_L]) / dt >= cg[CG_TD_RATE] * closing

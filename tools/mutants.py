@@ -398,7 +398,8 @@ MUTANTS: list[Mutant] = [
       [("frankctl/control/pfl.py", "    if T <= 0.0 or tau >= T:\n        return 1.0", "    if True:\n        return 1.0")],
       ["tests/sim/test_mujoco_plant.py"]),
     M("foot_bounce_is_takeoff", "every contact loss is a take-off, a foot bounce with the leg compressed included",
-      [("frankctl/estimation.py", "        return meas[M_L] >= L0 - cg[CG_TO_TOL]", "        return True")],
+      [("frankctl/estimation.py", "    if contact == FLIGHT and meas[M_L] < p[P_L0] - cg[CG_TO_TOL]:",
+        "    if False:")],
       ["tests/sim/test_mujoco_plant.py"]),
 ]
 

@@ -233,6 +233,20 @@ class SimPlant:
         """One control period under the held currents, as SimRobot's tick loop does it."""
         if not self.released or self.fallen:
             return  # held by the operator, or lying on the floor
+        fall, hop_ended = self._advance()
+        self.steps += 1
+        self._counts = None
+        if fall != pl.FALL_NONE:
+            self.fallen = fall
+            return
+        if hop_ended:
+            self._record_hop()
+            self.hop += 1
+            self.robot.new_hop(self.hop)  # the next foothold's ground height, as in the simulator
+        self.noise.stepped(hop_ended)
+
+    def _advance(self) -> tuple[int, bool]:
+        """The plant one period on under self.u: (fall code, whether the hop's apex was passed)."""
         r = self.robot
         ps, p = r.ps, r.p
         u_leg, u_hip = self.u
@@ -240,17 +254,10 @@ class SimPlant:
             _, grf_n = stance_grf(ps[pl.PS_XS:pl.PS_XS + 6], u_leg, u_hip, p)
             ps[pl.PS_NEG_GRF] = ps[pl.PS_NEG_GRF] + 1 if grf_n < 0.0 else 0.0
         apex = pl.integrate_tick(ps, u_leg, u_hip, r.sg, p, r.hs)
-        self.steps += 1
-        self._counts = None
-        fall = pl.fall_check(ps, r.sg, p)
-        if fall != pl.FALL_NONE:
-            self.fallen = fall
-            return
-        hop_ended = apex == 1 and r.hs[pl.HS_T_TO] == r.hs[pl.HS_T_TO]
-        if hop_ended:
-            self.hop += 1
-            r.new_hop(self.hop)  # the next foothold's ground height, as in the simulator
-        self.noise.stepped(hop_ended)
+        return pl.fall_check(ps, r.sg, p), apex == 1 and r.hs[pl.HS_T_TO] == r.hs[pl.HS_T_TO]
+
+    def _record_hop(self) -> None:
+        """Called with the hop's record complete, before the next hop resets it."""
 
 
 class MujocoSimPlant(SimPlant):
@@ -260,31 +267,22 @@ class MujocoSimPlant(SimPlant):
     def _sample(self, noise_row: np.ndarray) -> None:
         self.robot.sample(noise_row, self.meas)
 
-    def step(self) -> None:
-        if not self.released or self.fallen:
-            return
+    def _advance(self) -> tuple[int, bool]:
         r = self.robot
         u_leg, u_hip = self.u
         prev = r._state
         r.plant.step(u_leg, u_hip)
         r._state = r.plant.state()
         apex = r.hop.after_step(r.plant.t, 0.0, float("nan"), u_leg, prev, r._state)
-        self.steps += 1
-        self._counts = None
-        fall = r.hop.fall(r.plant.t, r._state)
-        if fall != pl.FALL_NONE:
-            self.fallen = fall
-            return
-        hop_ended = apex == 1
-        if hop_ended:
-            # the plant's truth of each hop, for grading a run by what the robot did rather than
-            # by the host's estimate (tools/mujoco_table.py)
-            self.truth_hops.append({"step": self.hop, "h_apex": r.hs[pl.HS_Y_APEX], "xdot_apex": r.hs[pl.HS_XD_APEX],
-                                    "foot_x": r.hs[pl.HS_FOOT_X], "ground_y": r.hs[pl.HS_GROUND_Y],
-                                    **r.step_extras()})
-            self.hop += 1
-            r.new_hop(self.hop)
-        self.noise.stepped(hop_ended)
+        return r.hop.fall(r.plant.t, r._state), apex == 1
+
+    def _record_hop(self) -> None:
+        # the plant's truth of each hop, for grading a run by what the robot did rather than by
+        # the host's estimate (tools/mujoco_table.py)
+        r = self.robot
+        self.truth_hops.append({"step": self.hop, "h_apex": r.hs[pl.HS_Y_APEX], "xdot_apex": r.hs[pl.HS_XD_APEX],
+                                "foot_x": r.hs[pl.HS_FOOT_X], "ground_y": r.hs[pl.HS_GROUND_Y],
+                                **r.step_extras()})
 
     def stage(self) -> None:
         super().stage()

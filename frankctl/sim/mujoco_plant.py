@@ -22,6 +22,7 @@ from frankctl.model.hybrid import FLIGHT, STANCE
 from frankctl.params import RobotParams
 from frankctl.sim import plant as pl
 from frankctl.sim.mjcf import FOOT_RADIUS_M, ContactSpec, mjcf_xml
+from frankctl.sim.robot import reset_hop_record
 
 # the lateral leg servo (theta_perp, paper Fig. 1): holds the leg vertical across the motion in
 # flight (about 20 rad/s with the leg's 0.055 kg m^2), limp in stance so the foot need not slide
@@ -179,11 +180,6 @@ class MujocoPlant:
             d.ctrl[1] = a * d.ctrl[1] + (1.0 - a) * u_hip
             mj.mj_step(m, d)
 
-    @property
-    def current(self) -> tuple[float, float]:
-        """The motor currents now [A] (the setpoints, or the current loop's lagging output)."""
-        return float(self.data.ctrl[0]), float(self.data.ctrl[1])
-
 
 class MujocoHop:
     """The per-hop record (``sim.plant.HS_*``) of a MuJoCo plant, kept tick by tick.
@@ -199,15 +195,10 @@ class MujocoHop:
         self.phase = FLIGHT
         self.phase_t0 = 0.0
         self.ground_y = 0.0
-        self.foot_x_td = math.nan
         self.slide_m = 0.0
         self.penetration_max_m = 0.0
         self.grf_n = self.grf_t = 0.0
         self.ld_last = math.nan
-        self.prev = None
-
-    def stance_now(self) -> bool:
-        return self.phase == STANCE
 
     def after_step(self, t: float, sat: float, L_ref: float, u_leg: float, prev_state, state) -> int:
         """Update the hop's record after a control period; returns 1 when the hop's apex was passed."""
@@ -222,7 +213,6 @@ class MujocoHop:
                 self.phase, self.phase_t0 = STANCE, t
                 hs[pl.HS_T_TD], hs[pl.HS_THETA_TD] = t, th
                 hs[pl.HS_FOOT_X], hs[pl.HS_GROUND_Y] = foot_x, self.ground_y
-                self.foot_x_td = foot_x
                 self.slide_m = 0.0
                 self.penetration_max_m = 0.0
             else:
@@ -280,7 +270,6 @@ class MujocoRobot:
         from frankctl.layout import C_LEN, M_LEN
 
         self.plant = MujocoPlant(p, contact, float(sg[pl.SG_DT]), timestep_s, current_bandwidth_hz)
-        self.p_arr = p.to_array()
         self.sc, self.sg, self.ground, self.rng = sc, sg, ground, rng
         self.ps = np.zeros(pl.PS_LEN)  # only the sensor model's slots: ring count, phase, time
         self.ring = np.zeros((pl.RING, pl.N_CH))
@@ -304,10 +293,7 @@ class MujocoRobot:
         self.new_hop(0)
 
     def new_hop(self, hop: int) -> None:
-        self.hs[:] = np.nan
-        for i in (pl.HS_U_PEAK, pl.HS_N_STANCE, pl.HS_N_SAT, pl.HS_ERR2, pl.HS_SLIP, pl.HS_FALL):
-            self.hs[i] = 0.0
-        self.hs[pl.HS_GRF_MIN] = np.inf
+        reset_hop_record(self.hs)
         g = float(self.ground[min(hop, len(self.ground) - 1)])
         self.hop.ground_y = g
         self.plant.set_ground(g)  # in flight, after the apex: the next foothold's height

@@ -7,6 +7,15 @@ from frankctl.layout import M_LEN
 from frankctl.sim import plant as pl
 
 
+def reset_hop_record(hs: np.ndarray) -> None:
+    """A fresh per-hop record (``sim.plant.HS_*``): events and apex unknown (NaN), counters and
+    flags zero, the minimum normal force not seen yet. Every plant engine starts a hop with it."""
+    hs[:] = np.nan
+    for i in (pl.HS_U_PEAK, pl.HS_N_STANCE, pl.HS_N_SAT, pl.HS_ERR2, pl.HS_SLIP, pl.HS_FALL):
+        hs[i] = 0.0
+    hs[pl.HS_GRF_MIN] = np.inf
+
+
 class SimRobot:
     """FRANK simulated: the plant with its own parameters, sensors and ground.
 
@@ -57,10 +66,7 @@ class SimRobot:
         return meas
 
     def new_hop(self, hop: int) -> None:
-        self.hs[:] = np.nan
-        for i in (pl.HS_U_PEAK, pl.HS_N_STANCE, pl.HS_N_SAT, pl.HS_ERR2, pl.HS_SLIP, pl.HS_FALL):
-            self.hs[i] = 0.0
-        self.hs[pl.HS_GRF_MIN] = np.inf
+        reset_hop_record(self.hs)
         self.ps[pl.PS_GROUND] = self.ground[min(hop, len(self.ground) - 1)]
 
     @property
