@@ -108,7 +108,7 @@ def estimator_update(est, meas, cg, p):
     est[E_LMEAS] = meas[M_L]
     if contact == phase:
         if phase == FLIGHT:
-            est[E_TD_N] = 0.0
+            est[E_TD_N] = 0.0  # the switch opened again: a later contact counts from zero
         return _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p)
     if contact == FLIGHT and meas[M_L] < p[P_L0] - cg[CG_TO_TOL]:
         # the contact lost while the leg is still compressed is the foot bouncing: the model's
@@ -121,7 +121,6 @@ def estimator_update(est, meas, cg, p):
         Xs, crossed = _touchdown_state(X0, X, u_leg, u_hip, dt, foot_y, p)
         est[E_TD_N] += 1.0
         if not _foot_stopped(est, meas, L_prev, dt, crossed, Xs, cg, p):
-            est[E_TD_N] = 0.0
             return _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p)
         est[E_TD_N] = 0.0
         unpack(est, phase, X)
