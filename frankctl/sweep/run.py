@@ -325,6 +325,14 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
         if prev_int is not None:
             signal.signal(signal.SIGINT, prev_int)
     client = Client(cluster)
+    # A terminal's SIGTERM reaches the workers with the client: the cluster's event-loop thread can
+    # see a worker die (and log a CommClosedError traceback through tornado) before the main
+    # thread has run the signal handler. A worker lost for another reason still reaches the user,
+    # as a point's error row or KilledWorker, so these loggers say nothing of their own.
+    quiet = [logging.getLogger(n) for n in ("tornado.application", "distributed.nanny", "distributed.comm")]
+    levels = [q.level for q in quiet]
+    for q in quiet:
+        q.setLevel(logging.CRITICAL)
     try:
         yield client
     except BaseException:
@@ -334,6 +342,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     finally:
         client.close()
         cluster.close()
+        for q, level in zip(quiet, levels):
+            q.setLevel(level)
 
 
 @dataclass

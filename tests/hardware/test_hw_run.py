@@ -341,7 +341,14 @@ def test_corrupted_and_dropped_frames_are_counted_and_survived(emulator, tmp_pat
     assert s["lost_frames"] > 0
     assert s["device_rx_errors"] > 0  # our corrupted commands, dropped by the device
     dev = em.stats()["device"]
-    assert dev["injected_tx_drops"] > 0 and dev["injected_tx_corruptions"] > 0 and dev["injected_rx_corruptions"] > 0
+    # A realtime run on a loaded host may be cut short (limits, fall) after a few hundred frames:
+    # 0.01 of 700 frames is "none" once in a thousand runs (seen in CI). Each count is asserted
+    # where the frames the device sent make "none at all" a < 1e-5 event (expected >= 12).
+    for key, rate in (("injected_tx_drops", 0.01), ("injected_tx_corruptions", 0.01)):
+        if clock == "lockstep" or dev["tx_frames"] * rate >= 12:
+            assert dev[key] > 0, (key, dev["tx_frames"])
+    assert dev["injected_tx_drops"] + dev["injected_tx_corruptions"] > 0
+    assert dev["injected_rx_corruptions"] > 0
     if clock == "lockstep":
         assert s["resends"] > 0  # what keeps a lockstep device going past a lost frame
     else:
