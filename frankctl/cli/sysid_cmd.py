@@ -4,6 +4,10 @@ Registered by the main app as ``app.add_typer(sysid_app, name="sysid")``.
 """
 from __future__ import annotations
 
+import math
+import sys
+import time
+from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Optional
@@ -34,6 +38,30 @@ def report_dir_for(out: Path) -> Path:
     return out.with_name(out.stem + "_report")
 
 
+@contextmanager
+def fit_progress():
+    """A progress callback for sysid.fit: on a terminal a spinner with the stage, evaluations,
+    cost and elapsed time; otherwise a timestamped line at each new stage and every 10 s (logs, CI)."""
+    t0 = time.monotonic()
+    last = {"stage": None, "t": -math.inf}
+
+    def text(stage: str, n: int, cost: float) -> str:
+        tail = f", {n} evaluations, cost {cost:.4g}" if n else ""
+        return f"sysid fit: {stage}{tail} ({time.monotonic() - t0:.0f} s so far)"
+
+    if err.is_terminal:
+        with err.status("sysid fit: reading logs", spinner="dots") as status:
+            yield lambda stage, n, cost: status.update(text(stage, n, cost))
+        return
+
+    def line(stage: str, n: int, cost: float) -> None:
+        now = time.monotonic()
+        if stage != last["stage"] or now - last["t"] >= 10.0:
+            last.update(stage=stage, t=now)
+            print(text(stage, n, cost), file=sys.stderr, flush=True)
+    yield line
+
+
 @sysid_app.command("fit")
 def fit_cmd(
     logs: list[Path] = typer.Argument(..., help="run directories (or their trace.csv) or user CSVs (docs/sysid.md)",
@@ -51,9 +79,13 @@ def fit_cmd(
                                               help="accept logs recorded with other values of the held parameters"),
     truth: Optional[Path] = typer.Option(None, "--truth", help="synthetic studies: a params file, or a simulated "
                                          "run directory (its recorded plant), to compare against in the report"),
-    force: bool = typer.Option(False, "--force", help="overwrite --out and its report directory"),
+    force: bool = typer.Option(False, "--force", help="overwrite --out and its report directory, and write a "
+                               "fit even when its held-out validation is worse than the prior's"),
 ) -> None:
-    """Fit the chosen parameters to logged data; write a params file and a report."""
+    """Fit the chosen parameters to logged data; write a params file and a report.
+
+    A fit whose held-out validation (mean NRMSE over the channels) is worse than the prior's is
+    refused (exit 1, the report still written) unless --force."""
     from frankctl.sysid import fit as F
     from frankctl.sysid import logs as io
     from frankctl.sysid.validate import plot_residuals, plot_validation
@@ -74,8 +106,12 @@ def fit_cmd(
             true_params = io.read_log(truth).plant_params if truth.is_dir() else io.load_params_file(truth)
             if true_params is None:
                 raise SysidError(f"--truth {truth}: the run directory does not record its robot (config.yaml)")
-        opts = F.FitOptions(max_chunk_s=chunk_s, holdout_every=holdout_every, output_error=not no_output_error)
-        res = F.fit([lg.arrays for lg in loaded], prior, names, opts)
+        with fit_progress() as progress:
+            opts = F.FitOptions(max_chunk_s=chunk_s, holdout_every=holdout_every, output_error=not no_output_error,
+                                progress=progress)
+            res = F.fit([lg.arrays for lg in loaded], prior, names, opts)
+        fitted_nrmse, prior_nrmse = res.validation.mean_nrmse()
+        refused = res.validation.worse_than_prior() and not force
         notes = [n for lg in loaded for n in lg.notes] + res.notes
         stamp = datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ")
         # the command line as an equivalent argv, so the params file says how to reproduce it
@@ -89,13 +125,16 @@ def fit_cmd(
                   f"report: {report_dir}"]
         if truth is not None:
             header.append(f"truth for comparison: {truth}")
+        if refused:
+            header.append(f"NOT WRITTEN to {out}: the held-out validation is worse than the prior's")
         md = F.markdown(res, header, true_params)
         figs = {"validation": plot_validation(res.validation),
                 "residuals": plot_residuals(res.dataset, res.oe.chunks, F.fitted_traces(res), res.oe.sigma)
                 if res.oe else None}
         io.write_fit_report(report_dir, F.tables(res, true_params), md, F.summary(res) | {"header": header},
                             {k: v for k, v in figs.items() if v is not None}, force)
-        io.write_text_new(out, io.params_yaml(res.params, header), force=True)
+        if not refused:
+            io.write_text_new(out, io.params_yaml(res.params, header), force=True)
     except (SysidError, ConfigError) as exc:
         _fail("fit", str(exc))
     except OSError as exc:  # ENOSPC, EROFS, ENAMETOOLONG, EISDIR, ENOTDIR: the path, one line
@@ -118,6 +157,15 @@ def fit_cmd(
         console.print(v)
     for w in res.warnings:
         err.print(f"[yellow]warning:[/] {escape(w)}", highlight=False, soft_wrap=True)
+    if refused:
+        # The report is written (it is how to see why); the params file is not, so nothing
+        # downstream picks up a fit that predicts worse than its own starting point. Exit 1: the
+        # input was valid, the result is not one to use.
+        err.print(f"[bold red]frankctl sysid fit:[/] {escape(str(out))} not written: the fit predicts the held-out "
+                  f"chunks worse than the prior (mean NRMSE {fitted_nrmse:.3g} against {prior_nrmse:.3g}); a unit "
+                  f"mistake in a log, or a model that cannot explain it? report: {escape(str(report_dir / 'report.md'))}; "
+                  "--force writes the fit anyway", highlight=False, soft_wrap=True)
+        raise typer.Exit(1)
     console.print(f"params: {out}\nreport: {report_dir / 'report.md'}", highlight=False)
 
 

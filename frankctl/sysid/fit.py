@@ -3,6 +3,7 @@ validation, plus the report's tables and text (pure; logs.py writes them)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,6 +31,9 @@ class FitOptions:
     max_nfev: int = 100
     min_rows_per_param: int = 200   # samples a parameter must act on to be fitted at all
     autocorrelation: bool = True    # inflate errors for autocorrelated residuals
+    # (stage, evaluations, cost) after each residual evaluation of the output-error fit, and once
+    # at the start of each other stage with evaluations 0; the fit itself prints nothing.
+    progress: Callable[[str, int, float], None] | None = None
 
 
 @dataclass
@@ -143,6 +147,8 @@ def fit(logs: list[LogArrays], prior: RobotParams, names: list[str], options: Fi
         use[c.start:c.stop] = True
     warnings: list[str] = []
     notes: list[str] = list(chunking.notes)
+    say = opt.progress or (lambda stage, n, cost: None)
+    say("equation error", 0, math.nan)
     ee = equation_error(ds, use, prior, names)
     if ee.skipped:
         notes.append(f"equation error left {', '.join(ee.skipped)} at the prior (not linear in the "
@@ -157,7 +163,8 @@ def fit(logs: list[LogArrays], prior: RobotParams, names: list[str], options: Fi
     oe = None
     if opt.output_error:
         oe = output_error(ds, fit_chunks, prior, names, start,
-                          OEOptions(substeps=opt.substeps, max_nfev=opt.max_nfev, autocorrelation=opt.autocorrelation))
+                          OEOptions(substeps=opt.substeps, max_nfev=opt.max_nfev, autocorrelation=opt.autocorrelation,
+                                    progress=opt.progress))
         unc, values, method = oe.unc, oe.values, "output error"
         notes += oe.notes
         warnings += [n for n in oe.notes if "Gauss-Newton" in n]
@@ -179,6 +186,7 @@ def fit(logs: list[LogArrays], prior: RobotParams, names: list[str], options: Fi
         rows.append(ParamRow(n, ps.value_of(prior, n), ee.values.get(n, math.nan), values[n], float(unc.se[i]),
                              float(unc.ci_low[i]), float(unc.ci_high[i]), method, w))
     warnings += unc.warnings
+    say("held-out validation", 0, math.nan)
     val = validate(ds, chunking.chunks, fitted, prior, substeps=opt.substeps)
     notes += val.notes
     data = {

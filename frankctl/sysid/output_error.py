@@ -11,6 +11,7 @@ the data; the second by the residuals of the first (the uncertainty is computed 
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -42,6 +43,9 @@ class OEOptions:
     # The trust-region steps come from LSMR; at its default tolerances (1e-6) the steps along
     # the narrow b-f valleys (viscous vs Coulomb friction) are so inexact that TRF crawls.
     tr_options: dict = field(default_factory=lambda: {"atol": 1e-12, "btol": 1e-12, "conlim": 1e14})
+    # Called after every residual evaluation with (stage, evaluations so far, cost 0.5*|r|^2):
+    # a fit of many chunks runs for minutes, and the caller decides how often to say so.
+    progress: Callable[[str, int, float], None] | None = None
 
 
 @dataclass
@@ -184,8 +188,18 @@ def output_error(ds: Dataset, chunks: list[Chunk], prior: RobotParams, names: li
     nfev = 0
     notes: list[str] = []
 
+    calls = [0]
+    stage = ["output error"]
+
+    def residuals(z):
+        r = prob(z)
+        calls[0] += 1
+        if opt.progress is not None:
+            opt.progress(stage[0], calls[0], 0.5 * float(r @ r))
+        return r
+
     def solve(z):
-        res = least_squares(prob, z, jac="2-point", jac_sparsity=S, method="trf", tr_solver="lsmr",
+        res = least_squares(residuals, z, jac="2-point", jac_sparsity=S, method="trf", tr_solver="lsmr",
                             bounds=(lo, upper), x_scale="jac", ftol=1e-10, xtol=1e-10, gtol=1e-10,
                             max_nfev=opt.max_nfev, tr_options=dict(opt.tr_options))
         return res, res.nfev
@@ -205,6 +219,7 @@ def output_error(ds: Dataset, chunks: list[Chunk], prior: RobotParams, names: li
         return r, vals, unc, gn
 
     for k in range(opt.passes):
+        stage[0] = f"output error, pass {k + 1} of {opt.passes}"
         res, n = solve(z)
         z, nfev = res.x, nfev + n
         if k + 1 < opt.passes:
@@ -214,6 +229,7 @@ def output_error(ds: Dataset, chunks: list[Chunk], prior: RobotParams, names: li
     for _ in range(2):
         if not gn > 0.2:
             break
+        stage[0] = "output error, a fresh trust region"
         res, n = solve(z)  # a fresh trust region
         z, nfev = res.x, nfev + n
         r, vals, unc, gn = assess(res)

@@ -12,6 +12,7 @@ parameters, so the report shows what the fit bought. Figures are returned, not s
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -52,6 +53,20 @@ class Validation:
 
     def score(self, label: str) -> ChannelScore | None:
         return next((s for s in self.scores if s.label == label), None)
+
+    def mean_nrmse(self) -> tuple[float, float]:
+        """(fitted, prior) held-out NRMSE, averaged over the channels scored (NaN if none): one
+        figure per parameter set, so no channel's sample count outvotes the others."""
+        finite = [s for s in self.scores if np.isfinite(s.nrmse) and np.isfinite(s.nrmse_prior)]
+        if not finite:
+            return math.nan, math.nan
+        return float(np.mean([s.nrmse for s in finite])), float(np.mean([s.nrmse_prior for s in finite]))
+
+    def worse_than_prior(self) -> bool:
+        """The fit predicts the held-out chunks worse than the parameters it started from: a
+        fit to write only on purpose (a unit mistake in a log, or a model that cannot explain it)."""
+        fitted, prior = self.mean_nrmse()
+        return bool(fitted > prior)
 
 
 def _predict(ds: Dataset, chunks: list[Chunk], params: RobotParams, lead: list[int], substeps: int) -> np.ndarray:

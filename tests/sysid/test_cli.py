@@ -56,6 +56,10 @@ def test_fit_writes_params_and_report(small_case, cli_fit):
         assert f"<h2>{h}</h2>" in page, h
     assert page.count("data:image/png;base64,") == 2
     assert out.read_text().startswith("# fitted by `frankctl sysid fit")
+    # progress off a terminal: a line per stage, so a minutes-long fit is never silent
+    for stage in ("equation error", "output error, pass 1 of 2", "output error, pass 2 of 2", "held-out validation"):
+        assert f"sysid fit: {stage}" in r.output, stage
+    assert "evaluations, cost" in r.output
     # a second fit does not overwrite without --force
     r = invoke("fit", run, "--params", FRANK, "--out", out, "--fit", "k,gamma")
     assert r.exit_code == 2 and "exists; pass --force" in r.output and "Traceback" not in r.output
@@ -127,3 +131,33 @@ def test_excite_errors(tmp_path):
     assert r.exit_code == 2 and "episodes.0" in r.output and "Traceback" not in r.output
     r = invoke("excite", tmp_path / "none.yaml")
     assert r.exit_code == 2 and "file not found" in r.output
+
+
+def test_a_fit_worse_than_its_prior_is_not_written_without_force(small_case, tmp_path, monkeypatch):
+    from frankctl.sysid.validate import Validation
+
+    run, _ = small_case
+    monkeypatch.setattr(Validation, "worse_than_prior", lambda self: True)
+    out = tmp_path / "f.yaml"
+    quick = ["--fit", "k,gamma", "--allow-robot-mismatch"]
+    r = invoke("fit", run, "--params", FRANK, "--out", out, *quick)
+    text = " ".join(r.output.split())
+    assert r.exit_code == 1 and "not written" in text and "--force writes the fit anyway" in text, r.output
+    assert not out.exists() and "NOT WRITTEN" in (tmp_path / "f_report" / "report.md").read_text()
+    assert "Traceback" not in r.output
+    r = invoke("fit", run, "--params", FRANK, "--out", out, *quick, "--force")
+    assert r.exit_code == 0 and out.exists(), r.output
+
+
+def test_worse_than_prior_is_the_mean_nrmse_over_channels():
+    from frankctl.sysid.validate import ChannelScore, Validation
+
+    def v(*pairs):
+        return Validation([ChannelScore(f"c{i}", 100, a, b, 0.0, 0.0) for i, (a, b) in enumerate(pairs)], [])
+
+    assert v((0.1, 0.5), (0.3, 0.2)).mean_nrmse() == pytest.approx((0.2, 0.35))
+    assert not v((0.1, 0.5), (0.3, 0.2)).worse_than_prior()  # one channel worse, the mean better
+    assert v((0.6, 0.5), (0.3, 0.2)).worse_than_prior()
+    assert not v((0.5, 0.5)).worse_than_prior()  # equal is not worse
+    assert not Validation([], []).worse_than_prior()  # nothing held out: nothing to refuse on
+    assert v((float("nan"), 0.1), (0.4, 0.2)).worse_than_prior()  # a NaN channel is left out
