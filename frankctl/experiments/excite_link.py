@@ -41,7 +41,7 @@ from typing import Callable
 import numpy as np
 
 from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y
-from frankctl.experiments.hardware import (COMMAND_COLUMNS, TELEMETRY_COLUMNS, HardwareRecorder, LineFile,
+from frankctl.experiments.hardware import (COMMAND_COLUMNS, TELEMETRY_COLUMNS, HardwareRecorder, LineFile, PortError,
                                            close_and_log, ident_dict, link_stats, shielded, stop_signals,
                                            update_metadata, arm_prompt)
 from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
@@ -106,19 +106,27 @@ def run_excite_hardware(cfg: ExciteConfig, port: str, *, baud: int = DEFAULT_BAU
     from frankctl.sysid.logs import finish_excite_run, start_excite_run
 
     check_hardware_config(cfg, bench_clamped)
-    run = start_excite_run(out, cfg, overrides or [], argv, stem, root)
+    # The port first: a port that cannot be opened is a bad --port (exit 2, nothing created, and
+    # nothing sent, so no claim that zero current went anywhere), as in run-hardware.
+    try:
+        link: HostLink | None = HostLink(port, baud, u_max_A=cfg.robot.u_max)
+    except LinkError as e:
+        raise PortError(port, e) from None
+    try:
+        run = start_excite_run(out, cfg, overrides or [], argv, stem, root)
+    except BaseException:
+        link.close()  # nothing was armed; the port is not left open behind a refused --out
+        raise
     rec = LinkLog(run)
     monitor = SafetyMonitor(limits or SafetyLimits.from_params(cfg.robot))
     hw_meta = {"port": port, "baud": baud, "host_u_max_A": cfg.robot.u_max, "bench_clamped": bench_clamped}
     blocks: list[np.ndarray] = []
     episodes: list[dict] = []
-    link: HostLink | None = None
     status, reason, end = "error", "", "exception"
     disarm_acked: bool | None = None
     counters = {"commands": 0, "device_ticks": 0, "missed_deadlines": 0}
     try:
         with stop_signals():
-            link = HostLink(port, baud, u_max_A=cfg.robot.u_max)
             ident = link.connect(timeout_s=connect_timeout_s)
             hw_meta["device"] = ident_dict(ident)
             hw_meta["u_max_A"] = link.u_max_A

@@ -131,6 +131,13 @@ def test_excite_errors(tmp_path):
     assert r.exit_code == 2 and "episodes.0" in r.output and "Traceback" not in r.output
     r = invoke("excite", tmp_path / "none.yaml")
     assert r.exit_code == 2 and "file not found" in r.output
+    # a port that cannot be opened: refused before the run directory, and no word of a DISARM
+    # that was never sent (issue 28)
+    r = invoke("excite", EXCITE, "--port", str(tmp_path / "no-such-tty"), "--yes", "--bench-clamped",
+               "--out", tmp_path / "z")
+    text = " ".join(r.output.split())
+    assert r.exit_code == 2 and "cannot open it (No such file or directory)" in text, r.output
+    assert not (tmp_path / "z").exists() and "DISARM" not in text and "Traceback" not in text
 
 
 def test_a_fit_worse_than_its_prior_is_not_written_without_force(small_case, tmp_path, monkeypatch):
