@@ -439,6 +439,11 @@ class ExperimentConfig(StrictModel):
         if self.kind == "step_length" and self.commands.xdot:
             raise _KeyedError("commands.xdot", self.commands.xdot,
                               "speed commands are for apex_height runs (step_length uses touchdown.xdot_r)")
+        from frankctl.limits import problem  # the bounds on what reaches the currents, one table
+
+        broken = problem(self)
+        if broken:
+            raise _KeyedError(*broken)
         return self
 
     @property

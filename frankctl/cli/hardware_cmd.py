@@ -273,6 +273,12 @@ def emulate(
         if stats is not None and (stats.is_dir() or not stats.parent.is_dir()):
             err.print(f"[bold red]error:[/] --stats {stats}: must be a file in an existing directory", highlight=False)
             raise typer.Exit(2)
+        if u_max is not None and not 0 < u_max <= cfg.robot.u_max:
+            # The device's clamp stands for the robot's drivers: a clamp above the robot's own
+            # limit would let the emulated device pass currents the robot cannot (docs/limits.md).
+            err.print(f"[bold red]error:[/] --u-max {u_max:g}: must be in (0, robot.u_max = {cfg.robot.u_max:g}] A",
+                      highlight=False)
+            raise typer.Exit(2)
         umax = min(u_max if u_max is not None else cfg.robot.u_max, 32.767)
         try:
             device = DeviceConfig(firmware=fw, watchdog_ms=watchdog_ms, u_max_A=umax,
@@ -314,7 +320,7 @@ def emulate(
                                   wall_watchdog_ms=lockstep_watchdog_ms, device_kind=device_kind,
                                   on_serving=on_serving)
         except FaultSpecError as e:
-            err.print(f"[bold red]error:[/] {e}", highlight=False)
+            err.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
             raise typer.Exit(2)
         except OSError as e:
             err.print(f"[bold red]error:[/] {e}", highlight=False)

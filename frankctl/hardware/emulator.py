@@ -82,6 +82,11 @@ class FaultSpecError(ValueError):
     pass
 
 
+# The host gives up on a device silent for link.no_answer_s (0.25 s by default): a frame delayed
+# past a second tests nothing a shorter one does not.
+MAX_FAULT_DELAY_MS = 1000.0
+
+
 @dataclass
 class EmulatorFaults:
     """Parsed ``--fault`` options: per-frame rates for the device, scheduled events for us."""
@@ -117,6 +122,9 @@ class EmulatorFaults:
                 setattr(out.rates, rate_fields[kind], vals[0])
             elif kind == "delay":
                 need(1)
+                if vals[0] > MAX_FAULT_DELAY_MS:
+                    raise FaultSpecError(f"--fault {spec!r}: a delay is at most {MAX_FAULT_DELAY_MS:g} ms (the "
+                                         "host gives up on a device silent for link.no_answer_s, 0.25 s by default)")
                 out.rates.delay_tx_us = int(round(vals[0] * 1000))
             elif kind == "stall":
                 need(2)

@@ -119,6 +119,15 @@ class ExciteConfig(_Strict):
         for i, ep in enumerate(self.episodes):
             if isinstance(ep, DropEpisode) and ep.height[0] <= self.robot.L0:
                 raise ValueError(f"episodes.{i}.height {ep.height} must start above L0 = {self.robot.L0} m")
+            # A chirp is open loop: what it asks for is what goes to the motor. Above u_max it is
+            # clipped into a square wave (not the chirp the fit assumes), and on a bench rig it
+            # drives the current limit for the whole episode (docs/limits.md).
+            u = self.robot.u_max
+            for name in ("sea_chirp", "sea_chirp_flight", "sea_chirp_stance", "hip_chirp_flight", "hip_chirp_stance"):
+                c = getattr(ep, name, None)
+                if c is not None and c.amplitude_A + getattr(ep, "sea_steps_A", 0.0) * (name == "sea_chirp") > u:
+                    raise ValueError(f"episodes.{i}.{name}.amplitude_A = {c.amplitude_A:g}: a chirp (with "
+                                     f"sea_steps_A) must stay within robot.u_max = {u:g} A")
         return self
 
     def plant_params(self) -> RobotParams:

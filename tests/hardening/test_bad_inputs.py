@@ -224,6 +224,13 @@ def test_sweep_size_limits(scratch, spec, needle):
     ("robot=[1, 2]", "robot"), ("a: &a [1]", "--set"),
     ("sensors={contact_delay_ticks: 20, contact_debounce_ticks: 20}", "sensors.contact_debounce_ticks"),
     ("sensors.contact_debounce_ticks=-1", "sensors.contact_debounce_ticks"),
+    # issue 28: absurd values that reached the currents (frankctl/limits.py)
+    ("controller.poles.p4=1e300", "controller.poles.p4"), ("controller.poles.p3=1e300", "controller.poles.p3"),
+    ("controller.poles.omega_n=1e300", "omega_n: 1e+300"), ("controller.poles.zeta=1e300", "zeta: 1e+300"),
+    ("touchdown.K=1e300", "touchdown.K"), ("controller.t_blend_s=1e300", "controller.t_blend_s"),
+    ("touchdown.theta0_deg=1e300", "touchdown.theta0_deg"), ("sensors.L.noise_std=1e300", "sensors.L.noise_std"),
+    ("controller.rate_hz=0.001", "controller.rate_hz"), ("controller.La_flight=1e300", "controller.La_flight"),
+    ("controller.sea_kp=1e300", "controller.sea_kp"),
 ])
 @pytest.mark.parametrize("command", [c_simulate, c_run_hardware, c_emulate], ids=lambda c: c.__name__[2:])
 def test_bad_override_is_a_clean_error(scratch, command, override, needle):
@@ -275,6 +282,8 @@ def test_unwritable_out_is_a_clean_error(scratch):
     (["--watchdog-ms", "0"], "--watchdog-ms"), (["--u-max", "nan"], "u_max"), (["--firmware", "1.2.999"], "--firmware"),
     (["--lockstep-watchdog-ms", "0"], "--lockstep-watchdog-ms"), (["--stats", "/"], "--stats"),
     (["--stats", "/nonexistent/dir/s.json"], "--stats"), (["--device", "rust"], "--device"),
+    (["--u-max", "1e300"], "--u-max 1e+300: must be in (0, robot.u_max = 15] A"), (["--u-max", "15.5"], "--u-max"),
+    (["--fault", "delay:1e300"], "a delay is at most 1000 ms"),
 ])
 def test_emulate_options_out_of_range(scratch, args, needle):
     cwd, files, _ = scratch
