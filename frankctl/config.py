@@ -619,9 +619,38 @@ def did_you_mean(name: str, candidates: list[str]) -> str:
     return f"; did you mean '{close[0]}'?" if close else ""
 
 
+def _union_tag(part: Any) -> bool:
+    """A loc element pydantic adds for a union member ('list[int]', 'SeedRange'), not a key."""
+    return isinstance(part, str) and ("[" in part or part[:1].isupper())
+
+
+def _prune_union_branches(errors: list[dict]) -> list[dict]:
+    """Of a union's failed members, keep the one the user meant: a member that failed only on
+    the input's type (a list member given a mapping) did not match at all, so its message
+    ("Input should be a valid list") is noise beside the member that did."""
+    by_base: dict[tuple, list[dict]] = {}
+    for e in errors:
+        loc = tuple(e["loc"])
+        i = next((k for k, part in enumerate(loc) if _union_tag(part)), None)
+        by_base.setdefault(loc[:i] if i is not None else loc, []).append(e)
+    out = []
+    for group in by_base.values():
+        tagged = [e for e in group if any(_union_tag(p) for p in e["loc"])]
+        meant = [e for e in tagged if not e["type"].endswith("_type")] if tagged else []
+        for e in group:
+            if tagged and meant and e in tagged and e not in meant:
+                continue
+            out.append({**e, "loc": tuple(p for p in e["loc"] if not _union_tag(p))})
+    return out
+
+
 def format_validation_error(exc: ValidationError, data: dict, model: type[BaseModel] | None = None) -> list[str]:
-    lines = []
-    for err in exc.errors():
+    """One line for the user: the first problem (key, value, rule), and how many more there are.
+    Unknown keys are named without their values (a wrong file named as ``robot:`` must not
+    have its contents echoed), and several under one parent are one problem."""
+    lines: list[str] = []
+    unknown: dict[str, list[str]] = {}
+    for err in _prune_union_branches(exc.errors()):
         ctx_err = (err.get("ctx") or {}).get("error")
         if isinstance(ctx_err, _KeyedError):
             lines.append(f"{ctx_err.key} = {shorten(ctx_err.value)}: {ctx_err.rule}")
@@ -630,9 +659,12 @@ def format_validation_error(exc: ValidationError, data: dict, model: type[BaseMo
         value = err.get("input")
         rule = err["msg"]
         if err["type"] == "extra_forbidden":
-            rule = "unknown key"
-            if model is not None and err["loc"]:
-                rule += did_you_mean(str(err["loc"][-1]), known_keys(model, tuple(err["loc"][:-1])))
+            parent = ".".join(str(x) for x in err["loc"][:-1])
+            if parent not in unknown:
+                unknown[parent] = []
+                lines.append(("unknown", parent))  # placeholder: filled once every key is known
+            unknown[parent].append(str(err["loc"][-1]))
+            continue
         elif err["type"] == "missing":
             lines.append(f"{key}: required key is missing")
             continue
@@ -640,7 +672,26 @@ def format_validation_error(exc: ValidationError, data: dict, model: type[BaseMo
             rule = rule[len("Value error, "):]
         shown = "{...}" if isinstance(value, dict) and len(repr(value)) > 80 else shorten(value)
         lines.append(f"{key} = {shown}: {rule}")
-    return lines
+    text = []
+    for line in lines:
+        if isinstance(line, tuple):
+            parent = line[1]
+            keys = unknown[parent]
+            where = f"{parent}." if parent else ""
+            if len(keys) == 1:
+                hint = ""
+                if model is not None:
+                    hint = did_you_mean(keys[0], known_keys(model, tuple(parent.split(".")) if parent else ()))
+                text.append(f"{where}{keys[0]}: unknown key{hint}")
+            else:
+                shown = ", ".join(keys[:6]) + (", ..." if len(keys) > 6 else "")
+                text.append(f"{parent or '(top level)'}: {len(keys)} unknown keys ({shown}); "
+                            f"is this the file you meant?")
+        else:
+            text.append(line)
+    if len(text) > 1:
+        return [f"{text[0]} (and {len(text) - 1} more problem{'s' if len(text) > 2 else ''})"]
+    return text
 
 
 def validate(data: dict, model: type[BaseModel] = None) -> BaseModel:

@@ -592,3 +592,32 @@ def test_sysid_fit_out_is_checked_before_the_fit(scratch, read_only, short_run, 
     check_clean_error(runner.invoke(app, args + [str(files / "od"), "--force"]), "is a directory", cwd, None)
     _write(files / "x_report", "")
     check_clean_error(runner.invoke(app, args + [str(files / "x.yaml"), "--force"]), "x_report", cwd, files / "x.yaml")
+
+
+# ---------------------------------------------------------------- messages (issue 28)
+
+def test_a_union_names_the_member_the_user_meant(scratch):
+    # seeds: a list of ints or {count, start}; a mapping with a bad count is about seeds.count,
+    # not "seeds.list[int]: Input should be a valid list"
+    cwd, files, out = scratch
+    p = _write(files / "s.yaml", f"name: s\nbase: {CONFIGS / 'apex_height.yaml'}\nseeds: {{count: -1}}\n")
+    r = runner.invoke(app, ["sweep", str(p), "--dry-run"])
+    check_clean_error(r, "seeds.count = -1: Input should be greater than or equal to 1", cwd, None)
+    assert "list" not in r.stderr and "SeedRange" not in r.stderr
+
+
+def test_an_unrelated_robot_file_is_not_echoed(scratch):
+    cwd, files, out = scratch
+    _write(files / "other.yaml", "password: hunter2-SECRET\nuser: me\n")
+    cfg = _write(files / "c.yaml", (CONFIGS / "apex_height.yaml").read_text().replace("robot: frank.yaml",
+                                                                                        "robot: other.yaml"))
+    r = runner.invoke(app, c_simulate(cfg, out))
+    check_clean_error(r, "robot: 2 unknown keys (password, user)", cwd, out)
+    assert "hunter2" not in r.output
+
+
+def test_several_problems_are_one_line_with_a_count(scratch):
+    cwd, files, out = scratch
+    r = runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", out) + [
+        "--set", "robot.k=-1", "--set", "robot.m_s=-1", "--set", "controller.zeta_x=1"])
+    check_clean_error(r, "(and 2 more problems)", cwd, out)

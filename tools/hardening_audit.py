@@ -1,0 +1,284 @@
+"""Re-run issue 28's failing cases (bad inputs and file-system faults) and print a table.
+
+    python tools/hardening_audit.py [--markdown]
+
+Each case runs the installed `frankctl` in a scratch directory and is *clean* when it exits 2
+(or, for a run that is not a user error, the exit code stated), prints one error line on stderr
+(warnings aside) without a traceback, and leaves nothing it should not (no run directory for a
+refused command, no file outside its --out). Cases that need root (a tmpfs for the disk-full
+case) are marked skipped without it. The table-driven test (tests/hardening/test_bad_inputs.py)
+holds most of these in the suite; this script is the audit as a tester would run it, end to end.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CFG = ROOT / "configs" / "apex_height.yaml"
+EXC = ROOT / "configs" / "sysid_excite.yaml"
+# the console script installed beside this interpreter (pip install -e .), else the one on PATH
+_script = Path(sys.executable).parent / "frankctl"
+FRANKCTL = [str(_script) if _script.exists() else (shutil.which("frankctl") or "frankctl")]
+
+
+@dataclass
+class Outcome:
+    case: str
+    rc: int | None
+    err_lines: int
+    traceback: bool
+    left: str           # what was left behind that should not be ("" = nothing)
+    expect_rc: int = 2
+    note: str = ""
+
+    @property
+    def clean(self) -> bool:
+        if self.rc is None:
+            return False
+        return self.rc == self.expect_rc and not self.traceback and self.err_lines <= 1 and not self.left
+
+
+def run(args: list[str], cwd: Path, timeout: float = 120, stdin: str | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, COLUMNS="200", NO_COLOR="1")
+    return subprocess.run(FRANKCTL + args, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env,
+                          input=stdin)
+
+
+def error_lines(stderr: str) -> int:
+    return sum(1 for ln in stderr.splitlines() if ln.strip() and not ln.startswith("warning:"))
+
+
+def outcome(case: str, p: subprocess.CompletedProcess, left: str = "", expect_rc: int = 2, note: str = "") -> Outcome:
+    tb = "Traceback" in p.stderr or "Traceback" in p.stdout
+    return Outcome(case, p.returncode, error_lines(p.stderr), tb, left, expect_rc, note)
+
+
+def entries(d: Path) -> str:
+    return ", ".join(sorted(x.name for x in d.iterdir())) if d.exists() else ""
+
+
+def cases(tmp: Path):
+    def scratch(name: str) -> Path:
+        d = tmp / name
+        d.mkdir()
+        return d
+
+    # -- absurd values (13)
+    for s in ["controller.poles.p4=1e300", "controller.poles.omega_n=1e300", "controller.poles.zeta=1e300",
+              "controller.poles.p3=1e300", "touchdown.K=1e300", "controller.t_blend_s=1e300",
+              "touchdown.theta0_deg=1e300", "sensors.L.noise_std=1e300", "controller.rate_hz=0.001",
+              "controller.La_flight=1e300"]:
+        d = scratch(s.replace("=", "_"))
+        p = run(["simulate", str(CFG), "--set", s, "--out", "run", "-q"], d)
+        yield outcome(f"simulate --set {s}", p, entries(d))
+    d = scratch("chirp")
+    p = run(["sysid", "excite", str(EXC), "--set", "episodes.0.sea_chirp.amplitude_A=1e300", "--out", "x"], d)
+    yield outcome("sysid excite sea_chirp.amplitude_A=1e300", p, entries(d))
+    d = scratch("umax")
+    p = run(["emulate", str(CFG), "--u-max", "1e300", "--quiet"], d)
+    yield outcome("emulate --u-max 1e300", p, entries(d))
+    d = scratch("delay")
+    p = run(["emulate", str(CFG), "--fault", "delay:1e300", "--quiet"], d)
+    yield outcome("emulate --fault delay:1e300", p, entries(d))
+
+    # -- file-system errors
+    d = scratch("long")
+    p = run(["simulate", str(CFG), "--out", "x" * 300, "-q", "--set", "commands.hops=1"], d)
+    yield outcome("simulate --out <300 characters>", p, entries(d))
+    yield from disk_full(tmp)
+    d = scratch("fit_ro")
+    ro = d / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    p = run(["sysid", "fit", str(d / "nolog"), "--out", str(ro / "f.yaml")], d)
+    ro.chmod(0o700)
+    yield outcome("sysid fit --out on a read-only path", p, entries(ro),
+                  note="refused before the fit" if "f.yaml" in p.stderr or "ro" in p.stderr else "")
+    d = scratch("fit_dir")
+    (d / "od").mkdir()
+    p = run(["sysid", "fit", str(d / "nolog"), "--out", "od", "--force"], d)
+    yield outcome("sysid fit --out DIR --force", p, "od.tmp" if (d / "od.tmp").exists() else "")
+    d = scratch("fit_report_file")
+    (d / "f_report").write_text("x")
+    p = run(["sysid", "fit", str(d / "nolog"), "--out", "f.yaml", "--force"], d)
+    yield outcome("sysid fit --force, <stem>_report a file", p)
+    d = scratch("report_ro")
+    sim = d / "sim"
+    q = run(["simulate", str(CFG), "--out", str(sim), "-q", "--no-trace", "--set", "commands.hops=2"], d)
+    ro = d / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    p = run(["report", str(sim), "--out", str(ro / "rep"), "--no-animation"], d)
+    ro.chmod(0o700)
+    yield outcome("report --out read-only", p, entries(ro), note="" if q.returncode == 0 else "simulate failed")
+    (d / "afile").write_text("x")
+    p = run(["report", str(sim), "--out", "afile", "--no-animation"], d)
+    yield outcome("report --out a file", p)
+
+    # -- FIFO config
+    d = scratch("fifo")
+    os.mkfifo(d / "cfg.yaml")
+    try:
+        p = run(["simulate", "cfg.yaml", "--out", "run"], d, timeout=30)
+        yield outcome("simulate FIFO config", p, ", ".join(x for x in entries(d).split(", ") if x != "cfg.yaml"))
+    except subprocess.TimeoutExpired:
+        yield Outcome("simulate FIFO config", None, 0, False, "blocked 30 s")
+
+    # -- created before validated (4)
+    d = scratch("empty_out")
+    p = run(["simulate", str(CFG), "--out", "", "-q"], d)
+    yield outcome('simulate --out ""', p, entries(d))
+    for url in ("tcp://127.0.0.1:1", "garbage://x"):
+        d = scratch("sched" + str(len(url)))
+        spec = d / "s.yaml"
+        spec.write_text(f"name: s\nbase: {CFG}\nseeds: {{count: 2}}\n")
+        p = run(["sweep", str(spec), "--scheduler", url, "--out", "sw", "-q"], d, timeout=90)
+        yield outcome(f"sweep --scheduler {url}", p, entries(d / "sw"))
+    d = scratch("port")
+    p = run(["sysid", "excite", str(EXC), "--port", "/dev/nonexistent", "--yes", "--bench-clamped", "--out", "x"], d)
+    yield outcome("sysid excite --port /dev/nonexistent", p, entries(d),
+                  note="claims a DISARM" if "DISARM" in p.stderr else "")
+
+    # -- types and duplicates (3)
+    d = scratch("hops_true")
+    p = run(["simulate", str(CFG), "--set", "commands.hops=true", "--out", "run", "-q"], d)
+    yield outcome("commands.hops: true", p, entries(d))
+    base = CFG.read_text()
+    d = scratch("dup_seed")
+    (d / "c.yaml").write_text(f"seed: 1\n{base.replace('robot: frank.yaml', f'robot: {ROOT}/configs/frank.yaml')}\nseed: 2\n")
+    p = run(["simulate", "c.yaml", "--out", "run", "-q"], d)
+    yield outcome("duplicate seed:", p, ", ".join(x for x in entries(d).split(", ") if x != "c.yaml"))
+    d = scratch("dup_kind")
+    (d / "c.yaml").write_text(base.replace("robot: frank.yaml", f"robot: {ROOT}/configs/frank.yaml") + "\nkind: step_length\n")
+    p = run(["simulate", "c.yaml", "--out", "run", "-q"], d)
+    yield outcome("duplicate kind:", p, ", ".join(x for x in entries(d).split(", ") if x != "c.yaml"),
+                  note="" if "kind" in p.stderr.split(":")[0] or "'kind'" in p.stderr or "kind" in p.stderr else "message")
+
+    # -- messages (10)
+    draws = {"uniform [1]": "{uniform: [1]}", "normal std -1": "{normal: [0, -1]}", "uniform [nan, 1]": "{uniform: [.nan, 1]}",
+             "uniform [1, 0]": "{uniform: [1, 0]}", "choice []": "{choice: []}", "integers [5, 1]": "{integers: [5, 1]}"}
+    for label, draw in draws.items():
+        d = scratch("draw" + str(abs(hash(label)) % 10**6))
+        (d / "s.yaml").write_text(f"name: s\nbase: {CFG}\nrandom:\n  samples: 2\n  draw:\n    robot.k: {draw}\n")
+        p = run(["sweep", "s.yaml", "--dry-run"], d)
+        yield outcome(f"sweep draw {label}", p, entries(d).replace("s.yaml", "").strip(", "))
+    d = scratch("seeds_neg")
+    (d / "s.yaml").write_text(f"name: s\nbase: {CFG}\nseeds: {{count: -1}}\n")
+    p = run(["sweep", "s.yaml", "--dry-run"], d)
+    yield outcome("sweep seeds.count: -1", p, note="" if "seeds.count" in p.stderr else "names the wrong key")
+    d = scratch("perturb_neg")
+    (d / "s.yaml").write_text(f"name: s\nbase: {CFG}\nrandom: {{samples: 2, perturb: {{k: -10}}}}\n")
+    p = run(["sweep", "s.yaml", "--dry-run"], d)
+    yield outcome("sweep perturb {k: -10}", p, note="" if "perturb.k" in p.stderr else "names the wrong key")
+    d = scratch("robot_secret")
+    (d / "other.yaml").write_text("password: hunter2-SECRET\nuser: me\n")
+    (d / "c.yaml").write_text(base.replace("robot: frank.yaml", "robot: other.yaml"))
+    p = run(["simulate", "c.yaml", "--out", "run", "-q"], d)
+    yield outcome("robot: an unrelated YAML", p, entries(d / "run"), note="echoes a value" if "hunter2" in p.stderr else "")
+    d = scratch("trace_cols")
+    sim2 = d / "sim"
+    run(["simulate", str(CFG), "--out", str(sim2), "-q", "--set", "commands.hops=2"], d)
+    tr = (sim2 / "trace.csv").read_text().splitlines()
+    (sim2 / "trace.csv").write_text("\n".join([tr[0] + ",bogus_col"] + [r + ",0" for r in tr[1:]]) + "\n")
+    p = run(["report", str(sim2), "--no-animation", "--out", str(d / "rep")], d)
+    warned = "bogus_col" in p.stderr
+    yield Outcome("report over trace.csv with unknown columns", p.returncode, 0, "Traceback" in p.stderr,
+                  "" if warned else "no warning", expect_rc=0, note="warns, names the column" if warned else "")
+    d = scratch("zero_steps")
+    sim3 = d / "sim"
+    run(["simulate", str(CFG), "--out", str(sim3), "-q", "--set", "commands.hops=2"], d)
+    lines = (sim3 / "steps.csv").read_text().splitlines()
+    (sim3 / "steps.csv").write_text(lines[0] + "\n")
+    p = run(["report", str(sim3), "--no-animation", "--out", str(d / "rep")], d)
+    yield outcome("report over a run with 0 usable steps", p, "", expect_rc=p.returncode if p.returncode in (1, 2) else 2)
+
+    # -- link (3)
+    d = scratch("delay_lockstep")
+    p = run(["emulate", str(CFG), "--fault", "delay:5", "--clock", "lockstep", "--quiet"], d, timeout=30)
+    yield outcome("emulate --fault delay --clock lockstep", p, entries(d))
+    yield kill9(scratch("kill9"))
+    yield sigint_startup(scratch("sigint"))
+
+
+def disk_full(tmp: Path):
+    mnt = tmp / "small"
+    mnt.mkdir()
+    if os.geteuid() != 0 or shutil.which("mount") is None:
+        yield Outcome("simulate on a full disk (200 kB tmpfs)", None, 0, False, "", note="skipped: needs root")
+        return
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=200k", "tmpfs", str(mnt)], capture_output=True)
+    if r.returncode:
+        yield Outcome("simulate on a full disk (200 kB tmpfs)", None, 0, False, "", note="skipped: mount failed")
+        return
+    try:
+        p = run(["simulate", str(CFG), "--out", str(mnt / "run"), "-q", "--set", "commands.hops=30"], tmp)
+        status = (mnt / "run" / "status.json").read_text() if (mnt / "run" / "status.json").exists() else ""
+        left = "status.json says running" if '"running"' in status else ""
+        left += " status.json.tmp left" if (mnt / "run" / "status.json.tmp").exists() else ""
+        yield outcome("simulate on a full disk (200 kB tmpfs)", p, left.strip())
+    finally:
+        subprocess.run(["umount", str(mnt)], capture_output=True)
+
+
+def kill9(d: Path) -> Outcome:
+    env = dict(os.environ, COLUMNS="200")
+    proc = subprocess.Popen(FRANKCTL + ["simulate", str(CFG), "--out", "run", "-q", "--set", "commands.hops=2000"],
+                            cwd=d, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not (d / "run" / "steps.csv").exists():
+        time.sleep(0.2)
+    time.sleep(1.0)
+    proc.kill()
+    proc.wait()
+    p = run(["status", "run"], d)
+    said = "ended without a word" in p.stdout + p.stderr
+    return Outcome("status after kill -9 of simulate", p.returncode, 0, "Traceback" in p.stderr,
+                   "" if said else "says running", expect_rc=1, note="ended without a word" if said else "")
+
+
+def sigint_startup(d: Path) -> Outcome:
+    env = dict(os.environ, COLUMNS="200")
+    proc = subprocess.Popen(FRANKCTL + ["simulate", str(CFG), "--out", "run", "-q"], cwd=d, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    return Outcome("SIGINT during start-up", proc.returncode, error_lines(err), "Traceback" in err or "KeyboardInterrupt" in err,
+                   "", expect_rc=130)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--markdown", action="store_true", help="print a Markdown table")
+    a = ap.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="frankctl-audit-") as t:
+        for o in cases(Path(t)):
+            rows.append(o)
+            mark = "clean" if o.clean else ("skipped" if o.rc is None and "skipped" in o.note else "NOT CLEAN")
+            if not a.markdown:
+                print(f"{mark:9s} {o.case:45s} rc={o.rc} (want {o.expect_rc}) err_lines={o.err_lines} "
+                      f"traceback={o.traceback} left={o.left or '-'} {o.note}", flush=True)
+    if a.markdown:
+        print("| case | exit (expected) | stderr lines | traceback | left behind | verdict |")
+        print("|---|---|---|---|---|---|")
+        for o in rows:
+            v = "clean" if o.clean else ("skipped" if o.rc is None and "skipped" in o.note else "**not clean**")
+            print(f"| {o.case} | {o.rc} ({o.expect_rc}) | {o.err_lines} | {'yes' if o.traceback else 'no'} | "
+                  f"{o.left or '–'} | {v}{(' – ' + o.note) if o.note else ''} |")
+    bad = [o for o in rows if not o.clean and not (o.rc is None and "skipped" in o.note)]
+    print(f"{len(rows) - len(bad)} of {len(rows)} clean or skipped", file=sys.stderr)
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
