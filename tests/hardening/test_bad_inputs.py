@@ -284,6 +284,7 @@ def test_unwritable_out_is_a_clean_error(scratch):
     (["--stats", "/nonexistent/dir/s.json"], "--stats"), (["--device", "rust"], "--device"),
     (["--u-max", "1e300"], "--u-max 1e+300: must be in (0, robot.u_max = 15] A"), (["--u-max", "15.5"], "--u-max"),
     (["--fault", "delay:1e300"], "a delay is at most 1000 ms"),
+    (["--fault", "delay:5", "--clock", "lockstep"], "--fault delay: needs --clock realtime"),
 ])
 def test_emulate_options_out_of_range(scratch, args, needle):
     cwd, files, _ = scratch
