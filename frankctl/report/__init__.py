@@ -63,10 +63,22 @@ def make_report(
     say = progress or (lambda stage: None)
     say(f"reading {len(run_dirs)} run director{'y' if len(run_dirs) == 1 else 'ies'}")
     runs = load_runs([Path(p) for p in run_dirs])
+    if all(r.steps is None or r.steps.n_rows == 0 for r in runs):
+        # A report of nothing is not a report: say so before any file is written.
+        raise ReportError(f"{', '.join(str(r.path) for r in runs)}: no steps to report (steps.csv has no rows"
+                          f"{'' if len(runs) == 1 else ' in any run'}); nothing was written")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 
     warnings: list[str] = []
+    from frankctl.sim.plant import TRACE_COLUMNS  # the writer's own list (docs/run-format.md)
+
+    known = set(TRACE_COLUMNS) | {"held"}  # sysid excite logs add the bench flag
+    for run in runs:
+        unknown = [c for c in (run.trace.columns if run.trace is not None else ()) if c not in known]
+        if unknown:
+            warnings.append(f"{run.name}: trace.csv has columns frankctl does not write "
+                            f"({', '.join(unknown[:5])}{', ...' if len(unknown) > 5 else ''}); they are ignored")
     for run in runs:
         if run.incomplete:
             warnings.append(f"{run.name} is incomplete: {'; '.join(run.problems)}")

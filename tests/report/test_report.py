@@ -274,3 +274,28 @@ def test_unknown_hops_warn_and_are_left_out(make_run):
     assert len(warnings) == 1 and "40" in warnings[0]
     assert default_hops(list(range(10))) == [1, 5, 9]  # spread, skipping the set-up hop 0
     assert default_hops([0, 1]) == [0, 1]
+
+
+def test_a_run_without_steps_is_refused_before_anything_is_written(make_run, tmp_path):
+    from frankctl.report import ReportError
+
+    run = make_run("empty", hops=3)
+    header = (run / "steps.csv").read_text().splitlines()[0]
+    (run / "steps.csv").write_text(header + "\n")
+    with pytest.raises(ReportError, match="no steps to report"):
+        make_report([run], tmp_path / "out", animate=False)
+    assert not (tmp_path / "out").exists()
+    # beside a run that has steps, the empty one is reported as incomplete, not refused
+    other = make_run("full", hops=3)
+    result = make_report([run, other], tmp_path / "both", animate=False)
+    assert any("empty" in w for w in result.warnings)
+
+
+def test_unknown_trace_columns_are_named_in_a_warning(make_run, tmp_path):
+    run = make_run("extra", hops=3)
+    lines = (run / "trace.csv").read_text().splitlines()
+    (run / "trace.csv").write_text("\n".join([lines[0] + ",bogus_col"] + [ln + ",0" for ln in lines[1:]]) + "\n")
+    result = make_report([run], tmp_path / "out", animate=False)
+    assert any("bogus_col" in w and "ignored" in w for w in result.warnings), result.warnings
+    clean = make_report([make_run("plain", hops=3)], tmp_path / "out2", animate=False)
+    assert not any("does not write" in w for w in clean.warnings)
