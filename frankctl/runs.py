@@ -348,6 +348,11 @@ class BackgroundCsvStream:
 _NEW_FLAGS = os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
 
 
+# status.json's size on disk (spaces after the JSON): the room an in-place rewrite has when the
+# disk is full (RunDir.write_status).
+STATUS_RESERVE = 4096
+
+
 def open_new_fd(path: Path, mode: int = 0o644) -> int:
     """A file descriptor of a new file at ``path``; FileExistsError (naming the path and the
     rule) when anything, a symlink included, already has that name."""
@@ -554,9 +559,10 @@ class RunDir:
         self.write_json("metadata.json", meta)
         self.write_status("running", "", 0)
 
-    def write_json(self, name: str, obj: Any) -> None:
+    def write_json(self, name: str, obj: Any, pad_to: int = 0) -> None:
         tmp = self.path / (name + ".tmp")
         text = json.dumps(obj, indent=2, default=_json_default) + "\n"
+        text += " " * max(0, pad_to - len(text.encode()))
         try:
             fh = open_new(tmp, text=True)
         except FileExistsError:  # left by a write that failed (a full disk): ours, in our directory
@@ -573,7 +579,41 @@ class RunDir:
         tmp.replace(self.path / name)  # a rename replaces a link planted at `name`, never writes through it
 
     def write_status(self, status: str, reason: str, hops: int) -> None:
-        self.write_json("status.json", {"status": status, "reason": reason, "hops": hops})
+        """status.json, replaced atomically; padded with spaces (valid JSON) to STATUS_RESERVE
+        bytes so that on a full disk, where the atomic write has no room for its new file, the
+        status is rewritten in place over blocks the file already owns: a run that fails for
+        want of space still says so, instead of "running" forever."""
+        obj = {"status": status, "reason": reason, "hops": hops}
+        try:
+            self.write_json("status.json", obj, pad_to=STATUS_RESERVE)
+        except OSError as exc:
+            if exc.errno not in (errno.ENOSPC, errno.EDQUOT) or not self._status_in_place(obj):
+                raise
+
+    def _status_in_place(self, obj: dict) -> bool:
+        """Overwrite status.json's reserved bytes (never growing it); False if it cannot."""
+        path = self.path / "status.json"
+        try:
+            fd = os.open(path, os.O_WRONLY | getattr(os, "O_NOFOLLOW", 0))
+        except OSError:
+            return False
+        try:
+            size = os.fstat(fd).st_size
+            text = json.dumps(obj, indent=2, default=_json_default) + "\n"
+            if len(text.encode()) > size:  # a long reason: cut it to fit the reserve
+                room = size - len(json.dumps({**obj, "reason": ""}, indent=2).encode()) - 8
+                obj = {**obj, "reason": str(obj["reason"])[:max(0, room // 4)] + "..."}
+                text = json.dumps(obj, indent=2, default=_json_default) + "\n"
+            data = text.encode().ljust(size, b" ")
+            if len(data) > size:
+                return False
+            os.lseek(fd, 0, os.SEEK_SET)
+            _write_all(fd, data)
+            return True
+        except OSError:
+            return False
+        finally:
+            os.close(fd)
 
     def stream_arrow(self, name: str, columns: Iterable[str]):
         """An Arrow IPC stream in the run directory (frankctl/traceio.py), closed with the run."""

@@ -166,15 +166,19 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
     if memory is not None:
         sink = TeeSink(sink, memory)
     res: LoopResult | None = None
+    failure = "exception during the run"
     try:
         with stop_signals() as stop:  # SIGTERM like Ctrl-C: run_hops ends the run as interrupted
             res = run_hops(cfg, robot, sink, on_hop)
         if res.status == "interrupted":  # the loop cannot tell Ctrl-C from SIGTERM; stop can
             res.reason = res.reason.replace("by the user", f"by {stop.what}", 1)
+    except OSError as exc:  # a full disk or a vanished directory mid-run: the status says which
+        failure = f"writing the run directory failed: {exc}"
+        raise
     finally:
         if run is not None:
             if res is None:
-                run.write_status("error", "exception during the run", 0)
+                run.write_status("error", failure, 0)
             try:
                 run.close()  # the trace's writer thread finishes here, and may report a failed write
             except Exception as exc:
