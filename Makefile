@@ -8,10 +8,10 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,mujoco]'
+	$(PY) -m pip install --quiet -e '.[test,dev,mujoco]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare paper robustness clean-cache browser mutants figures \
+.PHONY: setup demo test test-fast lint format-check bench compare paper robustness clean-cache browser mutants figures \
 	firmware firmware-posix firmware-cortexm firmware-deps fuzz
 setup: $(STAMP)
 
@@ -23,6 +23,19 @@ test: $(STAMP)
 
 test-fast: $(STAMP)
 	$(PY) -m pytest -q -m "not slow"
+
+# ruff (pyflakes + pycodestyle's error classes), mypy over every module outside its baseline
+# list and the import-layer contract, all configured in pyproject.toml (docs/testing.md, "Lint
+# and type check"); .ci/run calls it before the tests
+lint: $(STAMP)
+	$(VENV)/bin/ruff check frankctl tests tools benchmarks examples firmware
+	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports
+
+# The formatter's verdict, not yet in CI: the tree gets one `ruff format` after the parallel
+# branches have merged, then this joins `make lint`
+format-check: $(STAMP)
+	$(VENV)/bin/ruff format --check frankctl tests tools benchmarks examples
 
 # Headless Chromium for the report page check (tests/report/test_page.py), a host package, so
 # an explicit step: `make test` never installs anything. .ci/run calls this before `make test`;

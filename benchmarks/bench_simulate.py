@@ -134,8 +134,6 @@ def writer_only(hops: int, repeat: int) -> None:
     CsvStream.write_array did before frankctl/gformat.py) against the compiled formatter."""
     import tempfile
 
-    import numpy as np
-
     from frankctl import gformat
     from frankctl.experiments.loop import MemorySink
     from frankctl.runs import BackgroundCsvStream

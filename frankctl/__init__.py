@@ -41,7 +41,7 @@ def _point_numba_at_the_cache() -> None:
 
     config = sys.modules.get("numba.core.config")
     if config is not None:
-        config.CACHE_DIR = _os.environ["NUMBA_CACHE_DIR"]
+        setattr(config, "CACHE_DIR", _os.environ["NUMBA_CACHE_DIR"])  # a module attribute numba reads
 
 
 _point_numba_at_the_cache()

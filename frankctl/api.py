@@ -38,7 +38,7 @@ def report_run(res: RunResult, name: str = "run") -> RunDir:
     figure functions (``figures.apex_tracking(run)``, ``figures.stance_tracking(run, hops)``...)
     take. Needs the trace in memory for the stance figures (``write=False`` keeps it)."""
     steps = res.steps_array()
-    trace = None if res.trace is None else _table({c: res.trace[c] for c in res.trace.dtype.names})
+    trace = None if res.trace is None else _table({c: res.trace[c] for c in res.trace.dtype.names or ()})
     config: dict[str, Any] = res.config.model_dump(mode="json")
     summary = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in res.summary.items()}
     return RunDir(path=Path(res.run_dir or f"<memory:{name}>"), name=name, config=config,
@@ -46,4 +46,4 @@ def report_run(res: RunResult, name: str = "run") -> RunDir:
                   status={"status": res.summary.get("status"), "reason": res.summary.get("reason", ""),
                           "hops": len(res.steps)},
                   summary=summary, overrides=None,
-                  steps=_table({c: steps[c] for c in steps.dtype.names}), trace=trace)
+                  steps=_table({c: steps[c] for c in steps.dtype.names or ()}), trace=trace)

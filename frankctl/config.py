@@ -338,10 +338,17 @@ class PlantCfg(StrictModel):
         return v
 
 
+# The plant-stepping keys a simulated run and an excitation run share (``sim:`` of either
+# config); each states its own default and meaning, the rules live here once.
+Substeps = Annotated[int, Field(ge=1, le=100)]
+HipMin_m = Annotated[float, Field(**_fin)]
+ThetaMax_deg = Annotated[float, Field(**_pos)]
+
+
 class SimCfg(StrictModel):
-    substeps: int = Field(2, description="plant RK4 steps per control tick", ge=1, le=100)
-    y_min: float = Field(0.3, description="fall: hip below this [m]", **_fin)
-    theta_max_deg: float = Field(45.0, description="fall: |theta| above this [deg]", **_pos)
+    substeps: Substeps = Field(2, description="plant RK4 steps per control tick")
+    y_min: HipMin_m = Field(0.3, description="fall: hip below this [m]")
+    theta_max_deg: ThetaMax_deg = Field(45.0, description="fall: |theta| above this [deg]")
     stance_max_s: float = Field(1.0, le=3600, **_pos)
     flight_max_s: float = Field(3.0, le=3600, **_pos)
 

@@ -9,13 +9,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import types
 import typing
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 if TYPE_CHECKING:
@@ -31,6 +29,11 @@ P_NAMES = (
 P = {name: i for i, name in enumerate(P_NAMES)}
 globals().update({f"P_{name}": i for name, i in P.items()})
 N_PARAMS = len(P_NAMES)
+
+if TYPE_CHECKING:
+    # The P_* slots made above, as the type checker sees them (it cannot run globals().update);
+    # never defined at run time, so a mistyped name is still an ImportError there.
+    def __getattr__(name: str) -> int: ...
 
 _pos = dict(gt=0, allow_inf_nan=False)
 _nonneg = dict(ge=0, allow_inf_nan=False)
@@ -209,8 +212,3 @@ def load_params(path: str | Path) -> RobotParams:
 
     data: Any = read_yaml_mapping(path, what="robot parameter file")
     return RobotParams.model_validate(data)
-
-
-def spring_stance_time(p: RobotParams) -> float:
-    """Half period of the passive spring-mass stance, pi*sqrt(M_h/k) [s]."""
-    return math.pi * math.sqrt(p.M_h / p.k)

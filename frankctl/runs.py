@@ -6,7 +6,6 @@ Rows are flushed as they are written, so a run that is interrupted keeps every r
 from __future__ import annotations
 
 import contextlib
-import csv
 import errno
 import datetime as _dt
 import json
@@ -21,7 +20,7 @@ import sys
 import threading
 import time
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any, Callable, Iterable
 
 import numpy as np
 import yaml
@@ -146,7 +145,7 @@ def _fmt_any(v: Any) -> str:
 
 # fmt() by exact type first: the isinstance chain costs about 1 us a value, the most of a
 # steps.csv row's cost (tests/runs/test_fmt.py holds both paths to the same text)
-_FMT_BY_TYPE = {float: _fmt_float, np.float64: _fmt_float, int: str, str: str,
+_FMT_BY_TYPE: dict[type, Callable[[Any], str]] = {float: _fmt_float, np.float64: _fmt_float, int: str, str: str,
                 bool: lambda v: "1" if v else "0", np.bool_: lambda v: "1" if v else "0",
                 np.int64: lambda v: str(int(v)), type(None): lambda v: ""}
 

@@ -47,6 +47,7 @@ def print_outcome(summary: dict, out: Console = err) -> None:
 
 
 def hardware_table(summary: dict, run_dir: Path | None) -> Table:
+    """The console table `frankctl run-hardware` prints from a run's summary.json."""
     t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
     t.add_column("metric")
     t.add_column("value", justify="right")

@@ -84,6 +84,7 @@ def parse_hops(text: str | None) -> list[int] | None:
 
 
 def default_out_dir(run_dirs: list[Path], now: datetime | None = None) -> Path:
+    """Where `frankctl report` writes without --out: RUN/report for one run, else results/report_<UTC stamp>."""
     if len(run_dirs) == 1:
         return run_dirs[0] / "report"
     stamp = (now or datetime.now(timezone.utc)).strftime("%Y%m%dT%H%M%SZ")

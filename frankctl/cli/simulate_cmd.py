@@ -17,6 +17,7 @@ console = Console()
 
 
 def summary_table(summary: dict, run_dir: Path | None) -> Table:
+    """The console table `frankctl simulate` prints from a run's summary.json."""
     t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
     t.add_column("metric")
     t.add_column("value", justify="right")

@@ -18,6 +18,7 @@ console = Console()
 
 
 def default_out(plan) -> Path:
+    """results/sweeps/<sweep name>: where `frankctl sweep` writes without --out."""
     # Fixed, not timestamped: running the same command again finds the sweep to --resume.
     return Path("results") / "sweeps" / plan.name
 
@@ -43,6 +44,7 @@ def _f(v: float, fmt: str = "{:.3f}") -> str:
 
 
 def result_tables(plan, rows: list[dict[str, str]], sweep_dir: Path) -> list[Table]:
+    """The console tables of a finished sweep: point counts by status, metric statistics."""
     counts: dict[str, int] = {}
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1

@@ -10,15 +10,15 @@ used: this is what PFL is compared against.
 from numba import njit
 
 from frankctl.layout import CG_LA_FLIGHT, CG_SEA_KD, CG_SEA_KP, CG_UMAX
-from frankctl.control.servos import clip
-from frankctl.params import P_L0, P_c_main, P_c_tension, P_gamma, P_k, P_k_p
+from frankctl.control.servos import clip, sea_spring_ff
+from frankctl.params import P_L0
 
 
 @njit(cache=True)
 def baseline_current(L, La, Ld, Lad, thrust_A, cg, p):
     """u_leg [A] in stance: hold the SEA, plus thrust_A while the leg extends."""
     La_f = cg[CG_LA_FLIGHT]
-    ff = (p[P_k] * (La_f - L + p[P_L0] + p[P_c_main]) + p[P_k_p] * (La_f + p[P_c_tension])) / p[P_gamma]
+    ff = sea_spring_ff(La_f - L + p[P_L0], La_f, p)
     u = ff + cg[CG_SEA_KP] * (La_f - La) - cg[CG_SEA_KD] * Lad
     if Ld > 0.0:
         u += thrust_A

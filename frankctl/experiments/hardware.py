@@ -38,7 +38,7 @@ from frankctl.experiments.simulate import warm_up
 from frankctl.experiments.summary import summarize
 from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
                                     TelemetrySample)
-from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, CommandFlags, fault_names
+from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, fault_names
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event
 from frankctl.model.hybrid import STANCE, stance_grf

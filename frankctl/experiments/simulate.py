@@ -16,7 +16,6 @@ from frankctl.experiments.loop import LoopResult, MemorySink, NullSink, run_hops
 from frankctl.experiments.summary import summarize
 from frankctl.runs import RunDir, clean_json, stop_signals
 from frankctl.sim.plant import TRACE_COLUMNS
-from frankctl.sim.robot import SimRobot
 from frankctl.traceio import TRACE_FORMATS, trace_file
 
 
@@ -57,6 +56,8 @@ def as_structured(rows: np.ndarray, columns: tuple[str, ...]) -> np.ndarray:
 
 
 def steps_array(steps: list[dict]) -> np.ndarray:
+    """steps.csv's rows (dicts) as a structured array: float columns, NaN where a row lacks the key
+    or its value is not a number."""
     names = list(dict.fromkeys(k for row in steps for k in row))
 
     def num(v) -> float:

@@ -127,13 +127,6 @@ def ld_to_paper_eq7_signed(h_cmd, thetad_td, foot_y, sign, p):
 
 
 @njit(cache=True)
-def predicted_apex(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
-    """Model-exact apex height [m] and the take-off (theta, thetad) for the current reference."""
-    y_apex, _, th_to, thd_to = predicted_apex_state(ref, Xs_td, foot_x, foot_y, tau_to, cg, p)
-    return y_apex, th_to, thd_to
-
-
-@njit(cache=True)
 def predicted_apex_state(ref, Xs_td, foot_x, foot_y, tau_to, cg, p):
     """Model-exact apex height [m], apex forward speed [m/s] and take-off (theta, thetad)."""
     th_to, thd_to = theta_along_ref(ref, Xs_td[0], Xs_td[3], tau_to, 4e-3, p)

@@ -32,8 +32,8 @@ from numba import njit
 
 from frankctl.model import _equations as eq
 from frankctl.params import (P_J_l, P_L0, P_M_h, P_W_h, P_b3, P_c_main, P_d_l, P_g, P_k, P_m_l)
-from frankctl.control.reference import (MAX_SEG, R_C, R_LEN, R_NSEG, R_OMEGA, R_SEG0, SEG_W, _seg_eval,
-                                         _set_segment, move_duration, ref_add_move, ref_init, ref_La)
+from frankctl.control.reference import (R_C, R_LEN, R_NSEG, R_OMEGA, R_SEG0, SEG_W, _seg_eval,
+                                         _set_segment, ref_add_move, ref_init, ref_La)
 
 # Chosen by measurement (docs/slip.md, "Choosing the order"): order 2 is where the take-off
 # angle error stops falling (order 3 changes it by < 10 %, order 1 is 4-25x worse); 40 ms

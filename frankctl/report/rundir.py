@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
 import numpy as np
-import yaml
 
 from frankctl.runs import COMPLETED_STATUSES, FINAL_STATUSES  # noqa: F401  (re-exported for report modules)
 from frankctl.userfiles import UserFileError, read_json_object, read_yaml
@@ -208,10 +206,6 @@ def parse_csv_text(text: str, codes: dict[str, dict[str, float]] | None = None) 
         data = np.asarray(rows, dtype=float).reshape(len(rows), n_cols)
     columns = {h: np.ascontiguousarray(data[:, j]) for j, h in enumerate(header)}
     return Table(columns=columns, n_rows=data.shape[0], truncated=truncated, bad_rows=bad)
-
-
-def read_csv(path: Path) -> Table:
-    return parse_csv_text(path.read_text(encoding="utf-8", errors="replace"))
 
 
 def _read_json(path: Path, problems: list[str]) -> dict | None:

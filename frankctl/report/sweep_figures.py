@@ -8,7 +8,6 @@ from __future__ import annotations
 import io
 import csv
 import itertools
-import json
 import math
 import re
 from pathlib import Path

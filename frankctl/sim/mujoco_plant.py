@@ -318,7 +318,7 @@ class MujocoRobot:
         from frankctl.control.controller import controller_command, controller_estimate
         from frankctl import layout as lay
 
-        plant, hop, ps, cout, meas = self.plant, self.hop, self.ps, self.cout, self.meas
+        plant, hop, cout, meas = self.plant, self.hop, self.cout, self.meas
         noise = self._noise
         if self._noisy:
             pl.fill_standard_normal(self.rng, noise)

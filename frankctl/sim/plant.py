@@ -15,8 +15,7 @@ from numba import njit
 
 from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LEN,
-                                     C_LREF, C_SAT, C_UHIP, C_ULEG, M_CONTACT, M_L, M_LA, M_LEN,
-                                     M_T, M_TH, M_X, M_Y)
+                                     C_LREF, C_SAT, C_UHIP, C_ULEG, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_to
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf, stance_hip, takeoff_map, touchdown_map
 from frankctl.params import P_L0

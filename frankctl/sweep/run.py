@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
-import numpy as np
 
 from frankctl.config import ConfigError, ExperimentConfig, dump_config
 from frankctl.runs import claim_dir, release_claim, write_new
@@ -62,7 +61,7 @@ def _one_line(exc: BaseException) -> str:
     return text[:ERROR_MAX_CHARS]
 
 
-def summary_row(point: int, summary: dict | None, run_dir: str = "", error: str = "") -> dict:
+def point_row(point: int, summary: dict | None, run_dir: str = "", error: str = "") -> dict:
     """The result part of a points.csv row from a run's summary (or an error)."""
     if summary is None:
         row = {"point": point, "status": "error", "reason": "", "hops": 0}
@@ -88,9 +87,9 @@ def run_point(task: PointTask) -> dict:
         res = run_simulation(task.cfg, out=out, write=out is not None, trace=False, keep_trace=False,
                              overrides=list(task.overrides), stem=f"point{task.point}",
                              argv=["frankctl", "sweep", f"point={task.point}"])
-        return summary_row(task.point, res.summary, task.run_dir_rel if out is not None else "")
+        return point_row(task.point, res.summary, task.run_dir_rel if out is not None else "")
     except Exception as exc:  # noqa: BLE001 - a failing point is data, not a reason to stop
-        return summary_row(task.point, None, "", _one_line(exc))
+        return point_row(task.point, None, "", _one_line(exc))
 
 
 def run_batch(tasks: list[PointTask], runner: Callable[[PointTask], dict] | None = None) -> list[dict]:
@@ -101,7 +100,7 @@ def run_batch(tasks: list[PointTask], runner: Callable[[PointTask], dict] | None
         try:
             rows.append((runner or run_point)(task))
         except Exception as exc:  # noqa: BLE001 - an injected runner's failure is that point's alone
-            rows.append(summary_row(task.point, None, "", _one_line(exc)))
+            rows.append(point_row(task.point, None, "", _one_line(exc)))
     return rows
 
 
@@ -123,7 +122,7 @@ def _warm(cfg: ExperimentConfig) -> bool:
 
 # --------------------------------------------------------------------------- points.csv
 
-def fmt(v: Any) -> str:
+def points_cell(v: Any) -> str:
     """CSV text of a value (frankctl.runs.fmt), with axis values that are lists or mappings as YAML."""
     if isinstance(v, (list, dict)):
         return yaml_value(v)
@@ -135,12 +134,12 @@ def format_rows(cols: list[str], rows: list[dict]) -> str:
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
     for row in rows:
-        w.writerow([fmt(row.get(c, math.nan)) for c in cols])
+        w.writerow([points_cell(row.get(c, math.nan)) for c in cols])
     return buf.getvalue()
 
 
 def points_csv_text(plan: SweepPlan, results: list[dict]) -> str:
-    """points.csv of a finished sweep from result rows (summary_row): what run_sweep writes."""
+    """points.csv of a finished sweep from result rows (point_row): what run_sweep writes."""
     by_point = {r["point"]: r for r in results}
     rows = [{**by_point[p.index], **p.values} for p in plan.points if p.index in by_point]
     return format_rows(columns(plan), rows)
@@ -194,7 +193,7 @@ class PointsFile:
         self._writer = csv.writer(self._fh, lineterminator="\n")
 
     def append(self, row: dict) -> dict[str, str]:
-        text = {c: fmt(row.get(c, math.nan)) for c in self.cols}
+        text = {c: points_cell(row.get(c, math.nan)) for c in self.cols}
         self._writer.writerow([text[c] for c in self.cols])
         self._fh.flush()
         return text
@@ -437,7 +436,7 @@ def run_sweep(plan: SweepPlan, sweep_dir: Path, *, client: Any = None, scheduler
                     rows = out
                 else:
                     exc = out[1] if isinstance(out, tuple) else out
-                    rows = [summary_row(pt, None, "", _one_line(exc) if exc else f"task {fut.status}")
+                    rows = [point_row(pt, None, "", _one_line(exc) if exc else f"task {fut.status}")
                             for pt in points]
                 fut.release()
                 for point, res in zip(points, rows):

@@ -24,7 +24,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from frankctl.config import PlantCfg, SensorsCfg, StrictModel as _Strict
+from frankctl.config import HipMin_m, PlantCfg, SensorsCfg, StrictModel as _Strict, Substeps, ThetaMax_deg
 from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.estimation import rk4_step
 from frankctl.build import sensor_array
@@ -97,9 +97,9 @@ class DropEpisode(_Strict):
 
 
 class ExciteSim(_Strict):
-    substeps: int = Field(4, description="plant RK4 steps per tick", ge=1, le=100)
-    y_min: float = Field(0.3, description="an episode ends early (the robot is caught) below this hip height [m]", **_fin)
-    theta_max_deg: float = Field(25.0, description="... or beyond this leg angle [deg]", **_pos)
+    substeps: Substeps = Field(4, description="plant RK4 steps per tick")
+    y_min: HipMin_m = Field(0.3, description="an episode ends early (the robot is caught) below this hip height [m]")
+    theta_max_deg: ThetaMax_deg = Field(25.0, description="... or beyond this leg angle [deg]")
     gap_s: float = Field(1.0, description="time between episodes in the log [s] (the operator resets the robot)", **_pos)
 
 

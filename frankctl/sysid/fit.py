@@ -20,6 +20,8 @@ from frankctl.sysid.validate import Validation, validate
 
 @dataclass
 class FitOptions:
+    """How the logs are cut and fitted; the defaults are the ones docs/sysid.md measures."""
+
     max_chunk_s: float = 0.5        # longest chunk simulated from one initial state [s]
     min_chunk_rows: int = 30        # shorter single-phase segments are left out
     holdout_every: int = 5          # every 5th chunk of each kind is held out (0: none)
@@ -34,6 +36,8 @@ class FitOptions:
 
 @dataclass
 class ParamRow:
+    """One fitted parameter: prior, equation-error and final estimate, standard error, interval."""
+
     name: str
     prior: float
     ee: float                # equation-error estimate (NaN if that step left it at the prior)
@@ -51,6 +55,8 @@ class ParamRow:
 
 @dataclass
 class FitResult:
+    """A finished fit: the fitted RobotParams and everything the report shows about them."""
+
     params: RobotParams
     prior: RobotParams
     names: list[str]
@@ -70,6 +76,7 @@ class FitResult:
 
 
 def parse_fit_names(text: str | list[str]) -> list[str]:
+    """The parameters to fit, from "k,b1" or a list, repeats dropped; DataError for none or an unknown name."""
     items = text.split(",") if isinstance(text, str) else list(text)
     names: list[str] = []
     for raw in items:
@@ -129,6 +136,10 @@ def _check_data(ds: Dataset, chunking: Chunking, prior: RobotParams, names: list
 
 
 def fit(logs: list[LogArrays], prior: RobotParams, names: list[str], options: FitOptions | None = None) -> FitResult:
+    """Fit ``names`` of ``prior`` to the logs: single-phase chunks, an equation-error estimate,
+    then (``options.output_error``) output error on the simulated chunks, the uncertainty of
+    the estimate and a validation on the held-out chunks (docs/sysid.md). DataError when the
+    logs cannot identify what is asked."""
     opt = options or FitOptions()
     names = parse_fit_names(names)
     ds = build_dataset(logs)
@@ -214,6 +225,7 @@ def _g(v: float, digits: int = 5) -> str:
 
 
 def tables(res: FitResult, truth: RobotParams | None = None) -> dict[str, tuple[list[str], list[dict]]]:
+    """The report's CSV tables (estimates, correlation, validation): name -> (columns, rows)."""
     est_cols = ["name", "prior", "ee_estimate", "estimate", "se", "rel_se", "ci95_low", "ci95_high", "method", "warnings"]
     est = [{"name": r.name, "prior": r.prior, "ee_estimate": r.ee, "estimate": r.estimate, "se": r.se,
             "rel_se": r.rel_se, "ci95_low": r.ci_low, "ci95_high": r.ci_high, "method": r.method,
@@ -234,6 +246,7 @@ def tables(res: FitResult, truth: RobotParams | None = None) -> dict[str, tuple[
 
 
 def summary(res: FitResult) -> dict:
+    """fit.json's content: estimates, correlation, conditioning, residuals, validation, hashes."""
     u = res.unc
     return {
         "fitted": {r.name: r.estimate for r in res.table},
@@ -258,6 +271,7 @@ def summary(res: FitResult) -> dict:
 
 
 def markdown(res: FitResult, header: list[str], truth: RobotParams | None = None) -> str:
+    """report.md: ``header`` lines, then the estimates, correlations and validation as Markdown."""
     u = res.unc
     L: list[str] = ["# frankctl sysid fit", ""]
     L += [f"- {h}" for h in header]

@@ -16,7 +16,6 @@ OVERRIDES to keep the old behaviour under test, or re-measure and update MEASURE
 and read summary.json (apex_error_pct_mean/max, L_rms_mm_mean, step_length_error_mean,
 step_length_abs_error_max). Measured on 2026-12-16, commit 67e7c53.
 """
-import numpy as np
 import pytest
 
 from frankctl.experiments.simulate import run_simulation

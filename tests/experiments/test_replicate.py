@@ -1,7 +1,6 @@
 """`frankctl replicate` end to end on reduced hops: every run made, the table filled from them."""
 import csv
 import json
-import math
 
 import pytest
 from typer.testing import CliRunner

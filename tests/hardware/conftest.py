@@ -2,10 +2,15 @@
 from __future__ import annotations
 
 import errno
+import json
 import os
 import select
+import signal
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
@@ -168,12 +173,6 @@ def pty_device(device_kind):
 
 # ---------------------------------------------------------------------------------------------
 # run-hardware and the emulator: the simulated FRANK behind a real pty (no mock port)
-
-import json
-import signal
-import subprocess
-import sys
-from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 CLI = [sys.executable, "-m", "frankctl.cli.hardware_cmd"]

@@ -13,7 +13,7 @@ from frankctl.cli.sweep_cmd import sweep_command
 from frankctl.config import ConfigError
 from frankctl.experiments.simulate import run_simulation
 from frankctl.sweep.run import (PointTask, points_csv_text, read_points, run_point, run_sweep,
-                                summary_row)
+                                point_row)
 from frankctl.sweep.spec import load_sweep
 
 from .conftest import SMALL, write_sweep
@@ -27,7 +27,7 @@ def reference(tmp_path_factory):
     """points.csv of the small sweep computed one point at a time, in this process."""
     path = write_sweep(tmp_path_factory.mktemp("ref"), **SMALL)
     plan = load_sweep(path)
-    rows = [summary_row(p.index, run_simulation(cfg, write=False).summary)
+    rows = [point_row(p.index, run_simulation(cfg, write=False).summary)
             for p, cfg in zip(plan.points, plan.configs)]
     return points_csv_text(plan, rows)
 
