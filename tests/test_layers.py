@@ -33,13 +33,9 @@ LAYER = {
 }
 
 # Back-imports still there, each with the reason it is not yet gone. This list only shrinks: a
-# new entry is a new back-import.
-KNOWN = {
-    # replicate composes its runs' report page; the composition belongs at the CLI level
-    ("experiments/replicate.py", "report"),
-    # a sysid log's markdown page uses the report's page helper
-    ("sysid/logs.py", "report"),
-}
+# new entry is a new back-import. Empty since the replicate page and the sysid fit report moved
+# into report/ (report/replicate.py, report/fitpage.py).
+KNOWN: set[tuple[str, str]] = set()
 
 
 def _room(path: Path) -> str:

@@ -22,7 +22,7 @@ def replicate_command(
 ) -> None:
     """Run every paper config (configs/paper/) and the matching improved config, then write one
     report: the paper's figures regenerated and a paper → paper method → improved method table."""
-    from frankctl.experiments.replicate import replicate
+    from frankctl.report.replicate import replicate
 
     with user_errors():
         res = replicate(out, hops, log=lambda s: console.print(escape(s), highlight=False))

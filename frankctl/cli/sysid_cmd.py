@@ -57,6 +57,7 @@ def fit_cmd(
     from frankctl.sysid import fit as F
     from frankctl.sysid import logs as io
     from frankctl.sysid.validate import plot_residuals, plot_validation
+    from frankctl.report.fitpage import write_fit_report
 
     report_dir = report_dir_for(out)
     notes: list[str] = []
@@ -93,7 +94,7 @@ def fit_cmd(
         figs = {"validation": plot_validation(res.validation),
                 "residuals": plot_residuals(res.dataset, res.oe.chunks, F.fitted_traces(res), res.oe.sigma)
                 if res.oe else None}
-        io.write_fit_report(report_dir, F.tables(res, true_params), md, F.summary(res) | {"header": header},
+        write_fit_report(report_dir, F.tables(res, true_params), md, F.summary(res) | {"header": header},
                             {k: v for k, v in figs.items() if v is not None}, force)
         io.write_text_new(out, io.params_yaml(res.params, header), force=True)
     except (SysidError, ConfigError) as exc:

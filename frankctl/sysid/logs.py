@@ -11,7 +11,6 @@ when present. Leading ``# key: value`` lines may carry ``plant_params_hash``.
 from __future__ import annotations
 
 import errno
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -347,53 +346,3 @@ def finish_excite_run(run, cfg: ExciteConfig, result: ExciteResult, status: str 
     if status == "completed" and not reason and caught:
         reason = f"{len(caught)} episode(s) ended early"
     run.write_status(status, reason, len(result.episodes))
-
-
-# --------------------------------------------------------------------------- fit reports
-
-def _csv(path: Path, columns: list[str], rows: list[dict]) -> None:
-    def fmt(v: Any) -> str:
-        if isinstance(v, float):
-            return "nan" if math.isnan(v) else repr(v)
-        return str(v).replace(",", ";")
-    path.write_text(",".join(columns) + "\n" + "".join(",".join(fmt(r.get(c, "")) for c in columns) + "\n"
-                                                        for r in rows))
-
-
-def write_fit_report(report_dir: Path, tables: dict[str, tuple[list[str], list[dict]]], markdown: str,
-                     summary: dict, figures: dict[str, Any], force: bool) -> None:
-    """tables -> <name>.csv, markdown -> report.md and report.html, summary -> fit.json,
-    figures -> <name>.png."""
-    if report_dir.exists() and any(report_dir.iterdir()) and not force:
-        raise FileExistsError(f"{report_dir} exists and is not empty; pass --force to overwrite it")
-    report_dir.mkdir(parents=True, exist_ok=True)
-    for name, (cols, rows) in tables.items():
-        _csv(report_dir / f"{name}.csv", cols, rows)
-    (report_dir / "report.md").write_text(markdown)
-    (report_dir / "fit.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    for name, fig in figures.items():
-        fig.savefig(report_dir / f"{name}.png", dpi=110)
-    # report.html: the same Markdown and figures as one page, like `frankctl report`'s
-    from frankctl.report.mdpage import markdown_page
-
-    (report_dir / "report.html").write_text(
-        markdown_page(markdown, [report_dir / f"{n}.png" for n in figures], "frankctl sysid fit"),
-        encoding="utf-8")
-
-
-def _jsonable(o: Any) -> Any:
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, (np.floating, float)):
-        f = float(o)
-        return f if math.isfinite(f) else None
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, Path):
-        return str(o)
-    return o
-
