@@ -47,7 +47,7 @@ from pathlib import Path
 from frankctl.config import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.experiments.simulate import RunDirSink, warm_up
-from frankctl.runs import RunDir
+from frankctl.runs.rundir import RunWriter
 cfg, _ = load_experiment("configs/apex_height.yaml", ["commands.hops=%(hops)d"])
 warm_up(cfg)
 arrow = "trace_format" in inspect.signature(RunDirSink).parameters
@@ -61,7 +61,7 @@ for fmt in ("none", "csv", "arrow"):
         run = None
         sink = NullSink()
         if fmt != "none":
-            run = RunDir.create(Path(tmp) / "run", Path(tmp), "bench", cfg.seed)
+            run = RunWriter.create(Path(tmp) / "run", Path(tmp), "bench", cfg.seed)
             sink = RunDirSink(run, cfg, True, fmt) if fmt == "arrow" else RunDirSink(run, cfg, True)
         t0 = time.perf_counter()
         r = run_hops(cfg, make_sim_robot(cfg), sink)
@@ -136,7 +136,7 @@ def writer_only(hops: int, repeat: int) -> None:
 
     from frankctl import gformat
     from frankctl.experiments.loop import MemorySink
-    from frankctl.runs import BackgroundCsvStream
+    from frankctl.runs.writers import BackgroundCsvStream
     from frankctl.sim.plant import TRACE_COLUMNS
 
     mem = MemorySink()

@@ -22,9 +22,13 @@ from frankctl.experiments.simulate import RunResult, run_simulation, simulate  #
 from frankctl.params import RobotParams, load_params  # noqa: F401 - public
 from frankctl.report import figures  # noqa: F401 - public: the report's figure functions
 from frankctl.report import make_report  # noqa: F401 - public
-from frankctl.report.rundir import RunDir, Table, load_run  # noqa: F401 - public
+from frankctl.report.rundir import LoadedRun, Table, load_run  # noqa: F401 - public
 
-__all__ = ["ExperimentConfig", "RobotParams", "RunDir", "RunResult", "dump_config", "figures", "load_experiment",
+# The report's run was called RunDir before it was told apart from the writer (frankctl.runs.rundir.
+# RunWriter); the old name stays here, where notebooks and scripts import it.
+RunDir = LoadedRun
+
+__all__ = ["ExperimentConfig", "LoadedRun", "RobotParams", "RunDir", "RunResult", "dump_config", "figures", "load_experiment",
            "load_params", "load_run", "make_report", "report_run", "run_simulation", "simulate"]
 
 
@@ -33,7 +37,7 @@ def _table(columns: dict[str, np.ndarray]) -> Table:
     return Table(columns={k: np.asarray(v, dtype=float) for k, v in columns.items()}, n_rows=n)
 
 
-def report_run(res: RunResult, name: str = "run") -> RunDir:
+def report_run(res: RunResult, name: str = "run") -> LoadedRun:
     """A simulated result as the report reads a run directory, without writing one: what the
     figure functions (``figures.apex_tracking(run)``, ``figures.stance_tracking(run, hops)``...)
     take. Needs the trace in memory for the stance figures (``write=False`` keeps it)."""
@@ -41,7 +45,7 @@ def report_run(res: RunResult, name: str = "run") -> RunDir:
     trace = None if res.trace is None else _table({c: res.trace[c] for c in res.trace.dtype.names or ()})
     config: dict[str, Any] = res.config.model_dump(mode="json")
     summary = {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in res.summary.items()}
-    return RunDir(path=Path(res.run_dir or f"<memory:{name}>"), name=name, config=config,
+    return LoadedRun(path=Path(res.run_dir or f"<memory:{name}>"), name=name, config=config,
                   metadata={"kind": res.config.kind, "seed": res.config.seed},
                   status={"status": res.summary.get("status"), "reason": res.summary.get("reason", ""),
                           "hops": len(res.steps)},

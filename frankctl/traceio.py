@@ -45,9 +45,9 @@ class ArrowStream:
         self.max_rows, self.max_wait_s = max_rows, max_wait_s
         self._pa = pa
         self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
-        from frankctl.runs import open_new_fd
+        from frankctl.runs.writers import open_new_fd
 
-        # created new and not through a link (frankctl.runs.open_new_fd); Arrow then opens the
+        # created new and not through a link (frankctl.runs.writers.open_new_fd); Arrow then opens the
         # file it finds there, in a directory only this user can write (runs.claim_dir)
         os.close(open_new_fd(path))
         self._fh = pa.OSFile(str(path), "wb")

@@ -143,8 +143,8 @@ EXIT_DEGRADED = 3
 def interruptible():
     """SIGTERM like Ctrl-C for the whole command, start-up included, and either one ends it with
     128 + the signal's number and a line saying where it stopped. Yields the runs.Stop record
-    the command's run shares (frankctl.runs.stop_signals)."""
-    from frankctl.runs import StartupInterrupted, stop_signals
+    the command's run shares (frankctl.runs.signals.stop_signals)."""
+    from frankctl.runs.signals import StartupInterrupted, stop_signals
 
     with stop_signals() as stop:
         try:

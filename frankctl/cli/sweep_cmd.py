@@ -101,7 +101,7 @@ def sweep_command(
                                                   show_default=False)] = None,
 ) -> None:
     """Run a sweep (grid, Monte Carlo, seeds, ground profiles) of simulate points on Dask."""
-    from frankctl.runs import stop_signals
+    from frankctl.runs.signals import stop_signals
     from frankctl.sweep.run import SchedulerError, check_scheduler, prepare_sweep_dir, run_sweep
     from frankctl.sweep.spec import load_sweep
 

@@ -42,8 +42,10 @@ from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, faul
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event
 from frankctl.model.hybrid import STANCE, stance_grf
-from frankctl.runs import (COMPLETED_STATUSES, RunDir, StartupInterrupted, Stop, clean_json, open_new,
-                           release_claim, stop_signals)
+from frankctl.runs import COMPLETED_STATUSES
+from frankctl.runs.rundir import RunWriter, clean_json, release_claim
+from frankctl.runs.signals import StartupInterrupted, Stop, stop_signals
+from frankctl.runs.writers import open_new
 from frankctl.userfiles import UserFileError
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
 
@@ -77,7 +79,7 @@ class HardwareRecorder:
     flush_every_s = 0.02
     max_age_s = 0.25
 
-    def __init__(self, run: RunDir | None, cfg: ExperimentConfig, trace: bool = True, t0: float | None = None):
+    def __init__(self, run: RunWriter | None, cfg: ExperimentConfig, trace: bool = True, t0: float | None = None):
         self.t0 = time.perf_counter() if t0 is None else t0
         self.steps_rows: list[dict] = []
         self.run = run
@@ -337,7 +339,7 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     run = None
     out_existed = out is not None and Path(out).exists()
     if write:
-        run = RunDir.create(out, root, stem, cfg.seed)
+        run = RunWriter.create(out, root, stem, cfg.seed)
     try:
         link: HostLink | None = HostLink(port, baud, u_max_A=host_u_max, dry_run=dry_run,
                                          expect_device_id=expect_device_id, min_firmware=min_firmware,
@@ -488,7 +490,7 @@ def close_and_log(link: HostLink, rec) -> bool:
     return acked
 
 
-def update_metadata(run: RunDir, hw: dict) -> None:
+def update_metadata(run: RunWriter, hw: dict) -> None:
     import json
 
     meta = json.loads((run.path / "metadata.json").read_text())

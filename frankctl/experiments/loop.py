@@ -21,7 +21,7 @@ from frankctl.experiments.planners import make_planner, plan_status
 from frankctl.model.hybrid import STANCE
 from frankctl.planning.apex import PLAN_CLAMPED
 from frankctl.control.reference import R_LD_TO, R_LEN, R_PEND_FLAG, new_ref, ref_set_pending
-from frankctl.runs import interrupts_deferred
+from frankctl.runs.signals import interrupts_deferred
 from frankctl.sim import plant as pl
 
 # what a MuJoCo plant measures that frankctl's pinned foot cannot (frankctl/sim/mujoco_plant.py)

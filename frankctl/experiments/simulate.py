@@ -14,7 +14,8 @@ from frankctl.config import ExperimentConfig, dump_config, load_experiment
 from frankctl.build import make_sim_robot
 from frankctl.experiments.loop import LoopResult, MemorySink, NullSink, run_hops, step_columns
 from frankctl.experiments.summary import summarize
-from frankctl.runs import RunDir, clean_json, stop_signals
+from frankctl.runs.rundir import RunWriter, clean_json
+from frankctl.runs.signals import stop_signals
 from frankctl.sim.plant import TRACE_COLUMNS
 from frankctl.traceio import TRACE_FORMATS, trace_file
 
@@ -89,7 +90,7 @@ class RunDirSink:
     """Streams steps.csv and the trace (trace.csv, or trace.arrows for ``trace_format="arrow"``)
     into a run directory as the run goes."""
 
-    def __init__(self, run: RunDir, cfg: ExperimentConfig, trace: bool = True, trace_format: str = "csv"):
+    def __init__(self, run: RunWriter, cfg: ExperimentConfig, trace: bool = True, trace_format: str = "csv"):
         self.steps = run.stream("steps.csv", step_columns(cfg))
         self.traces = None
         if trace:
@@ -154,7 +155,7 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
     run = None
     sink = NullSink()
     if write:
-        run = RunDir.create(out, root, stem, cfg.seed)
+        run = RunWriter.create(out, root, stem, cfg.seed)
         run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                         cfg.plant_params().params_hash(), argv)
         try:

@@ -14,7 +14,7 @@ from typing import Any, Callable, Sequence
 
 from .figures import FigureFile, make_figures
 from .html import render_html
-from .rundir import MixedKindsError, NotARunError, ReportError, RunDir, load_runs
+from .rundir import MixedKindsError, NotARunError, ReportError, LoadedRun, load_runs
 from .tables import COLUMNS, ROW_KEYS, format_config_value, run_config_diff, summary_mismatches, summary_row
 
 __all__ = [
@@ -37,7 +37,7 @@ class ReportResult:
     figures: list[FigureFile] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)  # figures the data cannot support
     warnings: list[str] = field(default_factory=list)  # incomplete runs, failures, mismatches
-    runs: list[RunDir] = field(default_factory=list)
+    runs: list[LoadedRun] = field(default_factory=list)
 
     @property
     def incomplete(self) -> list[str]:
@@ -126,7 +126,7 @@ def _write_rows(rows: list[dict[str, Any]], path: Path) -> None:
             writer.writerow([_cell(row.get(k)) for k in ROW_KEYS])
 
 
-def _write_diff(runs: list[RunDir], diff: dict[str, list[Any]], path: Path) -> None:
+def _write_diff(runs: list[LoadedRun], diff: dict[str, list[Any]], path: Path) -> None:
     with path.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(["key"] + [r.name for r in runs])

@@ -25,7 +25,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 from PIL import Image
 
-from .rundir import RunDir, load_run
+from .rundir import LoadedRun, load_run
 from .tables import SAT_REL_TOL, mean_std, stance_mask
 
 PNG_DPI = 110
@@ -171,7 +171,7 @@ def safe_stem(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "_", name).strip("_") or "run"
 
 
-def stance_hops(run: RunDir) -> list[int]:
+def stance_hops(run: LoadedRun) -> list[int]:
     """Hop indices that have stance ticks in trace.csv."""
     stance = stance_mask(run)
     if stance is None or "step" not in run.trace:
@@ -189,7 +189,7 @@ def default_hops(available: list[int], n: int = 3) -> list[int]:
     return sorted({pool[i] for i in idx})
 
 
-def select_hops(run: RunDir, hops: Sequence[int] | None, warnings: list[str], n: int = 3) -> list[int]:
+def select_hops(run: LoadedRun, hops: Sequence[int] | None, warnings: list[str], n: int = 3) -> list[int]:
     available = stance_hops(run)
     if hops is None:
         return default_hops(available, n)
@@ -203,12 +203,12 @@ def select_hops(run: RunDir, hops: Sequence[int] | None, warnings: list[str], n:
     return chosen
 
 
-def _stance_rows(run: RunDir, hop: int) -> np.ndarray:
+def _stance_rows(run: LoadedRun, hop: int) -> np.ndarray:
     stance = stance_mask(run)
     return np.flatnonzero(stance & (run.trace["step"] == hop))
 
 
-def _time_since_td(run: RunDir, hop: int, rows: np.ndarray) -> np.ndarray:
+def _time_since_td(run: LoadedRun, hop: int, rows: np.ndarray) -> np.ndarray:
     t = run.trace["t"][rows]
     t0 = t[0]
     if run.steps is not None and run.steps.has("step", "t_td"):
@@ -250,13 +250,13 @@ def _any_finite(table, name: str, rows: np.ndarray | None = None) -> bool:
     return bool(np.any(np.isfinite(v)))
 
 
-def truth(run: RunDir) -> str:
+def truth(run: LoadedRun) -> str:
     """What trace.csv's L, L̇, L_a are: the simulated plant's state, or on hardware the
     controller's estimate after the tick's sample (docs/hardware.md)."""
     return "the estimate" if run.source == "hardware" else "plant truth"
 
 
-def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
+def stance_tracking(run: LoadedRun, hops: list[int]) -> Figure:
     _require(run.trace, ("t", "step", "phase", "L"), "trace.csv")
     if not hops:
         raise Skip("no hops with stance ticks in trace.csv")
@@ -310,7 +310,7 @@ def stance_tracking(run: RunDir, hops: list[int]) -> Figure:
     return fig
 
 
-def stance_tracking_caption(run: RunDir, hops: Sequence[int]) -> str:
+def stance_tracking_caption(run: LoadedRun, hops: Sequence[int]) -> str:
     tr = run.trace
     if tr is not None and _any_finite(tr, "L_ref"):
         return (f"Leg length L, its rate L̇ (solid: {truth(run)} from trace.csv) against the "
@@ -335,7 +335,7 @@ def _above(ncol: int = 3) -> dict:
     return {**_ABOVE, "ncol": 1 if narrow else ncol}
 
 
-def apex_tracking(run: RunDir) -> Figure:
+def apex_tracking(run: LoadedRun) -> Figure:
     _require(run.steps, ("step", "h_cmd", "h_apex"), "steps.csv")
     st = run.steps
     if not np.any(np.isfinite(st["h_cmd"])):
@@ -396,7 +396,7 @@ ADAPTED = (("h_plan", "h_cmd", r"apex target $-$ $h_{cmd}$", 1e3, "mm"),
            ("step_length_plan", "step_length_cmd", r"step target $-$ $S_{ref}$", 1e3, "mm"))
 
 
-def adaptation(run: RunDir) -> Figure:
+def adaptation(run: LoadedRun) -> Figure:
     st = run.steps
     if st is None:
         raise Skip("no steps.csv")
@@ -448,7 +448,7 @@ def policy_marks(t: np.ndarray, la_ref: np.ndarray) -> tuple[float, float] | Non
     return float(la[end + 1]), float(t[end + 1])  # diff i spans samples i..i+1
 
 
-def actuator_profile(run: RunDir, hops: list[int]) -> Figure:
+def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
     _require(run.trace, ("t", "step", "phase", "La"), "trace.csv")
     if not hops:
         raise Skip("no hops with stance ticks in trace.csv")
@@ -491,7 +491,7 @@ def actuator_profile(run: RunDir, hops: list[int]) -> Figure:
     return fig
 
 
-def actuator_profile_caption(run: RunDir, hops: Sequence[int]) -> str:
+def actuator_profile_caption(run: LoadedRun, hops: Sequence[int]) -> str:
     if run.trace is not None and _any_finite(run.trace, "La_ref"):
         return (f"Planned actuator profile L_lin(t) (La_ref, dotted) against the actual SEA "
                 f"position L_a (solid), hops {_list(hops)}. L_lin is the paper's eq. 8 policy: to "
@@ -506,7 +506,7 @@ def actuator_profile_caption(run: RunDir, hops: Sequence[int]) -> str:
 # --- Fig. 7: step lengths -------------------------------------------------------------------
 
 
-def step_lengths(run: RunDir) -> Figure:
+def step_lengths(run: LoadedRun) -> Figure:
     if run.steps is None or "step_length_cmd" not in run.steps:
         raise Skip("no step_length_cmd column (not a step-length run)")
     _require(run.steps, ("step", "step_length_cmd", "step_length"), "steps.csv")
@@ -561,7 +561,7 @@ VERTICAL_XDOT_M_S = 0.05  # an apex speed command below this is vertical hopping
 LOG_FLOOR_PCT = 1e-3  # apex errors below this sit on the log axis' floor
 
 
-def _xdot_command(run: RunDir) -> float:
+def _xdot_command(run: LoadedRun) -> float:
     st = run.steps
     if "xdot_cmd" in st and np.any(np.isfinite(st["xdot_cmd"])):
         return float(np.nanmedian(st["xdot_cmd"]))
@@ -572,7 +572,7 @@ def _xdot_command(run: RunDir) -> float:
         return math.nan
 
 
-def comparison_title(runs: Sequence[RunDir]) -> str:
+def comparison_title(runs: Sequence[LoadedRun]) -> str:
     """What the compared runs differ in: controllers, sim against hardware, or other settings."""
     controllers = {r.controller_kind for r in runs}
     sources = {r.source for r in runs}
@@ -584,7 +584,7 @@ def comparison_title(runs: Sequence[RunDir]) -> str:
     return f"runs of {what} compared"
 
 
-def apex_comparison(runs: Sequence[RunDir]) -> Figure:
+def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
     usable = [r for r in runs if r.steps is not None and r.steps.has("step", "h_apex")
               and np.any(np.isfinite(r.steps["h_apex"]))]
     if len(usable) < 2:
@@ -652,7 +652,7 @@ def apex_comparison(runs: Sequence[RunDir]) -> Figure:
     return fig
 
 
-def apex_comparison_caption(runs: Sequence[RunDir]) -> str:
+def apex_comparison_caption(runs: Sequence[LoadedRun]) -> str:
     usable = [r for r in runs if r.steps is not None and r.steps.has("step", "h_apex")]
     vertical = any(abs(_xdot_command(r)) < VERTICAL_XDOT_M_S for r in usable)
     note = "" if vertical else (
@@ -667,7 +667,7 @@ def apex_comparison_caption(runs: Sequence[RunDir]) -> str:
 # --- phase portraits ------------------------------------------------------------------------
 
 
-def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
+def phase_portrait(run: LoadedRun, hops: list[int]) -> Figure:
     tr = run.trace
     _require(tr, ("phase",), "trace.csv")
     leg = tr.has("L", "Ld", "step")
@@ -717,7 +717,7 @@ def phase_portrait(run: RunDir, hops: list[int]) -> Figure:
 # --- current use ----------------------------------------------------------------------------
 
 
-def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
+def current_use(run: LoadedRun, hops: Sequence[int] | None = None) -> Figure:
     """Where in stance |u_leg| sits at the limit, and for how long per hop.
 
     Top: |u_leg| against time since touch-down for every stance (grey), ``hops`` in colour,
@@ -795,7 +795,7 @@ def current_use(run: RunDir, hops: Sequence[int] | None = None) -> Figure:
     return fig
 
 
-def _current_use_steps(run: RunDir) -> Figure:
+def _current_use_steps(run: LoadedRun) -> Figure:
     st = run.steps
     has_peak, has_sat = "u_peak" in st, "sat_share" in st
     if not (has_peak or has_sat):
@@ -823,7 +823,7 @@ def _current_use_steps(run: RunDir) -> Figure:
 # --- runs overlaid ---------------------------------------------------------------------------
 
 
-def _overlay_hop(runs: Sequence[RunDir], hops: Sequence[int] | None) -> int | None:
+def _overlay_hop(runs: Sequence[LoadedRun], hops: Sequence[int] | None) -> int | None:
     common = None
     for run in runs:
         have = set(stance_hops(run))
@@ -838,7 +838,7 @@ def _overlay_hop(runs: Sequence[RunDir], hops: Sequence[int] | None) -> int | No
     return ordered[len(ordered) // 2]
 
 
-def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) -> Figure:
+def stance_overlay(runs: Sequence[LoadedRun], hops: Sequence[int] | None = None) -> Figure:
     """One hop of every run on shared axes: L, L_a and |u_leg| against time since touch-down."""
     usable = [r for r in runs if r.trace is not None and r.trace.has("t", "step", "phase", "L")]
     if len(usable) < 2:
@@ -883,13 +883,13 @@ def stance_overlay(runs: Sequence[RunDir], hops: Sequence[int] | None = None) ->
     return fig
 
 
-def overlay_label(run: RunDir) -> str:
+def overlay_label(run: LoadedRun) -> str:
     """Which run a line is, whether it was simulated or on hardware, and what its L is: a sim
     and a hardware run of one config overlaid compare plant truth with an estimate."""
     return f"{run.label}: {'hardware' if run.source == 'hardware' else 'simulated'}, actual: {truth(run)}"
 
 
-def overlay_caption(runs: Sequence[RunDir], hops: Sequence[int] | None) -> str:
+def overlay_caption(runs: Sequence[LoadedRun], hops: Sequence[int] | None) -> str:
     hop = _overlay_hop([r for r in runs if r.trace is not None], hops)
     return (f"Hop {hop} of every run on shared axes: leg length L (dashed: L_ref where the "
             f"controller has one), SEA position L_a and leg current against time since "
@@ -902,59 +902,59 @@ def overlay_caption(runs: Sequence[RunDir], hops: Sequence[int] | None) -> str:
 # --- public API: one call per figure ------------------------------------------------------
 
 
-def _as_run(run: RunDir | Path | str) -> RunDir:
-    return run if isinstance(run, RunDir) else load_run(Path(run))
+def _as_run(run: LoadedRun | Path | str) -> LoadedRun:
+    return run if isinstance(run, LoadedRun) else load_run(Path(run))
 
 
-def _hops_for(run: RunDir, hops: Sequence[int] | None) -> list[int]:
+def _hops_for(run: LoadedRun, hops: Sequence[int] | None) -> list[int]:
     return select_hops(run, hops, [])
 
 
-def fig2_comparison(runs: Sequence[RunDir | Path | str]) -> Figure:
+def fig2_comparison(runs: Sequence[LoadedRun | Path | str]) -> Figure:
     """Fig. 2: apex height and error per step of several runs (vertical / forward columns)."""
     return apex_comparison([_as_run(r) for r in runs])
 
 
-def fig4_stance(run: RunDir | Path | str, hops: Sequence[int] | None = None) -> Figure:
+def fig4_stance(run: LoadedRun | Path | str, hops: Sequence[int] | None = None) -> Figure:
     """Fig. 4: L, L̇, L̈ against their references in stance of ``hops`` (default: three)."""
     run = _as_run(run)
     return stance_tracking(run, _hops_for(run, hops))
 
 
-def fig5_apex(run: RunDir | Path | str) -> Figure:
+def fig5_apex(run: LoadedRun | Path | str) -> Figure:
     """Fig. 5: commanded and achieved apex height, apex error [% of clearance], apex speed."""
     return apex_tracking(_as_run(run))
 
 
-def fig6_actuator(run: RunDir | Path | str, hops: Sequence[int] | None = None) -> Figure:
+def fig6_actuator(run: LoadedRun | Path | str, hops: Sequence[int] | None = None) -> Figure:
     """Fig. 6: planned L_lin(t) with its L_a0 and t_s against the actual L_a."""
     run = _as_run(run)
     return actuator_profile(run, _hops_for(run, hops))
 
 
-def fig7_steps(run: RunDir | Path | str) -> Figure:
+def fig7_steps(run: LoadedRun | Path | str) -> Figure:
     """Fig. 7: commanded, planned and achieved step lengths, and their errors [µm]."""
     return step_lengths(_as_run(run))
 
 
-def current_figure(run: RunDir | Path | str, hops: Sequence[int] | None = None) -> Figure:
+def current_figure(run: LoadedRun | Path | str, hops: Sequence[int] | None = None) -> Figure:
     """Where in stance the leg current saturates, and for how long per hop."""
     run = _as_run(run)
     return current_use(run, _hops_for(run, hops))
 
 
-def phase_figure(run: RunDir | Path | str, hops: Sequence[int] | None = None) -> Figure:
+def phase_figure(run: LoadedRun | Path | str, hops: Sequence[int] | None = None) -> Figure:
     """Leg (L, L̇) in stance and hip (y, ẏ) phase portraits."""
     run = _as_run(run)
     return phase_portrait(run, _hops_for(run, hops))
 
 
-def adaptation_figure(run: RunDir | Path | str) -> Figure:
+def adaptation_figure(run: LoadedRun | Path | str) -> Figure:
     """The planner's targets minus the commands per hop (what the adaptation learnt)."""
     return adaptation(_as_run(run))
 
 
-def overlay_figure(runs: Sequence[RunDir | Path | str], hops: Sequence[int] | None = None) -> Figure:
+def overlay_figure(runs: Sequence[LoadedRun | Path | str], hops: Sequence[int] | None = None) -> Figure:
     """One hop of several runs on shared axes (L, L_a, u_leg)."""
     return stance_overlay([_as_run(r) for r in runs], hops)
 
@@ -975,7 +975,7 @@ class _CanvasPillowWriter(PillowWriter):
         self._frames.append(image.convert("RGB").quantize(64, method=Image.Quantize.FASTOCTREE))
 
 
-def _hop_window(run: RunDir, hop: int) -> np.ndarray:
+def _hop_window(run: LoadedRun, hop: int) -> np.ndarray:
     """Trace rows of hop i: from apex i-1 through touch-down i and stance i to apex i."""
     tr, st = run.trace, run.steps
     t = tr["t"]
@@ -989,7 +989,7 @@ def _hop_window(run: RunDir, hop: int) -> np.ndarray:
     return np.flatnonzero(tr["step"] == hop) if "step" in tr else np.empty(0, dtype=int)
 
 
-def _ground_segments(run: RunDir, x_lo: float, x_hi: float, foot_y: np.ndarray):
+def _ground_segments(run: LoadedRun, x_lo: float, x_hi: float, foot_y: np.ndarray):
     """Ground as (x0, x1, y) pieces: each foothold's height from its touch-down to the next."""
     st = run.steps
     if st is not None and st.has("foot_x", "ground_y"):
@@ -1006,7 +1006,7 @@ def _ground_segments(run: RunDir, x_lo: float, x_hi: float, foot_y: np.ndarray):
     return [(x_lo, x_hi, level)]
 
 
-def animate_hops(run: RunDir, hops: list[int], path: Path) -> float:
+def animate_hops(run: LoadedRun, hops: list[int], path: Path) -> float:
     """Write a GIF of the hops; returns its playback speed as a fraction of real time."""
     tr = run.trace
     _require(tr, ("t", "x", "y", "theta", "L"), "trace.csv")
@@ -1098,7 +1098,7 @@ def animate_hops(run: RunDir, hops: list[int], path: Path) -> float:
 
 
 def make_figures(
-    runs: Sequence[RunDir],
+    runs: Sequence[LoadedRun],
     out_dir: Path,
     hops: Sequence[int] | None = None,
     animate: bool = True,
@@ -1116,10 +1116,10 @@ def make_figures(
     result = FigureSet()
     several = len(runs) > 1
 
-    def stem(base: str, run: RunDir | None) -> str:
+    def stem(base: str, run: LoadedRun | None) -> str:
         return f"{base}_{safe_stem(run.name)}" if (run is not None and several) else base
 
-    def attempt(key: str, title: str, caption: str | Callable[[], str], run: RunDir | None,
+    def attempt(key: str, title: str, caption: str | Callable[[], str], run: LoadedRun | None,
                 build: Callable[[], Figure]) -> None:
         who = f"{run.name}: " if run is not None and several else ""
         say(stem(key, run))
@@ -1184,7 +1184,7 @@ def make_figures(
     return result
 
 
-def _animate(result: FigureSet, run: RunDir, hops: list[int], path: Path, key: str,
+def _animate(result: FigureSet, run: LoadedRun, hops: list[int], path: Path, key: str,
              several: bool) -> None:
     who = f"{run.name}: " if several else ""
     try:
@@ -1220,7 +1220,7 @@ DEADLINE_MS = 1.0  # one tick at FRANK's 1 kHz: an answer later than this misses
 U32 = 1 << 32  # TELEMETRY t_us wraps (docs/protocol.md §5)
 
 
-def horizon_coverage(run: RunDir) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def horizon_coverage(run: LoadedRun) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per TELEMETRY row: run time [s], missed deadline (0/1), and covered by the horizon (0/1).
 
     The host's own accounting (hardware/robot.py ``_count_horizon``) redone from the raw logs:
@@ -1263,7 +1263,7 @@ def horizon_coverage(run: RunDir) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t_s, late, covered
 
 
-def link_figure(run: RunDir) -> Figure:
+def link_figure(run: LoadedRun) -> Figure:
     """Latency histogram, missed deadlines and horizon ticks over time, current sent vs measured."""
     if run.source != "hardware":
         raise Skip("a simulated run has no link")
@@ -1332,7 +1332,7 @@ def link_figure(run: RunDir) -> Figure:
     return fig
 
 
-def link_caption(run: RunDir) -> str:
+def link_caption(run: LoadedRun) -> str:
     s = run.summary or {}
     dev = (run.metadata.get("hardware") or {}).get("device") or {}
     return (f"Hardware link of {run.label} (device {dev.get('device_id', '?')}, firmware "
@@ -1345,6 +1345,6 @@ def link_caption(run: RunDir) -> str:
             f"current the device measured.")
 
 
-def link_figure_for(run: RunDir | Path | str) -> Figure:
+def link_figure_for(run: LoadedRun | Path | str) -> Figure:
     """The hardware link of a run-hardware run (Skip for simulated runs)."""
     return link_figure(_as_run(run))

@@ -15,7 +15,7 @@ from typing import Any, Sequence
 import yaml
 
 from .figures import LINK_KEY, FigureFile, FigureSet
-from .rundir import RunDir
+from .rundir import LoadedRun
 from .tables import COLUMNS, format_cell, format_config_value
 
 MIME = {".png": "image/png", ".gif": "image/gif", ".svg": "image/svg+xml", ".jpg": "image/jpeg"}
@@ -74,7 +74,7 @@ def _summary_table(rows: Sequence[dict[str, Any]]) -> str:
     return f'<div class="scroll"><table id="summary"><tr>{head}</tr>{"".join(body)}</table></div>'
 
 
-def _diff_table(runs: Sequence[RunDir], diff: dict[str, list[Any]]) -> str:
+def _diff_table(runs: Sequence[LoadedRun], diff: dict[str, list[Any]]) -> str:
     if len(runs) < 2:
         return '<p class="note">One run: nothing to compare.</p>'
     if not diff:
@@ -101,7 +101,7 @@ def _figure(fig: FigureFile, out_dir: Path) -> str:
     )
 
 
-def _side_by_side(runs: Sequence[RunDir], figs: Sequence[FigureFile], out_dir: Path) -> str:
+def _side_by_side(runs: Sequence[LoadedRun], figs: Sequence[FigureFile], out_dir: Path) -> str:
     """One row per figure kind, one column per run: compared runs meet at the same height."""
     kinds = list(dict.fromkeys(f.base or f.key for f in figs))
     head = "".join(f"<th>{_e(r.label)}</th>" for r in runs)
@@ -145,7 +145,7 @@ def _kv_table(mapping: dict[str, Any]) -> str:
     return f"<table>{rows}</table>"
 
 
-def _run_section(run: RunDir, out_dir: Path) -> str:
+def _run_section(run: LoadedRun, out_dir: Path) -> str:
     parts = [f'<h3 id="run-{_e(run.name)}">{_e(run.label)}</h3>',
              f"<p><code>{_e(_rel(run.path, out_dir))}</code></p>"]
     status = f"{run.status_name}" + (f" — {run.status.get('reason')}" if run.status.get("reason") else "")
@@ -167,7 +167,7 @@ def _run_section(run: RunDir, out_dir: Path) -> str:
 
 def render_html(
     *,
-    runs: Sequence[RunDir],
+    runs: Sequence[LoadedRun],
     rows: Sequence[dict[str, Any]],
     diff: dict[str, list[Any]],
     figures: FigureSet,

@@ -65,7 +65,11 @@ class Table:
 
 
 @dataclass
-class RunDir:
+class LoadedRun:
+    """A run directory as the report reads it (:func:`load_run`): its JSON and YAML files, and
+    steps.csv and trace.csv as column tables; ``problems`` says what was cut or unusable. The
+    writing side is frankctl.runs.rundir.RunWriter."""
+
     path: Path
     name: str
     config: dict[str, Any]
@@ -232,7 +236,7 @@ def _looks_like_run(path: Path) -> bool:
     return any((path / f).is_file() for f in START_FILES)
 
 
-def load_run(path: Path | str) -> RunDir:
+def load_run(path: Path | str) -> LoadedRun:
     """Load a run directory; raises :class:`NotARunError` if ``path`` is not one."""
     path = Path(path)
     if not path.exists():
@@ -290,7 +294,7 @@ def load_run(path: Path | str) -> RunDir:
         if hops != steps.n_rows:
             problems.append(f"status.json says {hops} hops but steps.csv has {steps.n_rows} rows")
 
-    return RunDir(
+    return LoadedRun(
         path=path,
         name=path.resolve().name,
         config=config,
@@ -344,7 +348,7 @@ def _load_table(path: Path, problems: list[str],
     return table
 
 
-def load_runs(paths: Iterable[Path | str]) -> list[RunDir]:
+def load_runs(paths: Iterable[Path | str]) -> list[LoadedRun]:
     """Load several runs, requiring one experiment kind; names are made unique for labels."""
     runs = [load_run(p) for p in paths]
     if not runs:
@@ -361,7 +365,7 @@ def load_runs(paths: Iterable[Path | str]) -> list[RunDir]:
     return runs
 
 
-def check_kinds(runs: list[RunDir]) -> None:
+def check_kinds(runs: list[LoadedRun]) -> None:
     kinds = {r.kind for r in runs if r.kind is not None}
     if len(kinds) > 1:
         listing = "; ".join(f"{r.path} is {r.kind or 'of unknown kind'}" for r in runs)

@@ -14,7 +14,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .rundir import RunDir
+from .rundir import LoadedRun
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,7 @@ def _percentile(values: np.ndarray | None, q: float) -> float:
     return float(np.percentile(v, q)) if v.size else math.nan
 
 
-def feasible_mask(run: RunDir) -> np.ndarray | None:
+def feasible_mask(run: LoadedRun) -> np.ndarray | None:
     """Steps the step-length planner marked feasible; all steps if the column is absent."""
     if run.steps is None:
         return None
@@ -102,20 +102,20 @@ def feasible_mask(run: RunDir) -> np.ndarray | None:
     return np.isfinite(feasible) & (feasible > 0.5)
 
 
-def step_length_errors(run: RunDir) -> np.ndarray | None:
+def step_length_errors(run: LoadedRun) -> np.ndarray | None:
     """step_length_error [m] of feasible steps, or None for runs without the column."""
     if run.steps is None or "step_length_error" not in run.steps:
         return None
     return run.steps["step_length_error"][feasible_mask(run)]
 
 
-def stance_mask(run: RunDir) -> np.ndarray | None:
+def stance_mask(run: LoadedRun) -> np.ndarray | None:
     if run.trace is None or "phase" not in run.trace:
         return None
     return np.round(run.trace["phase"]) == 1
 
 
-def saturated_share(run: RunDir) -> tuple[float, str]:
+def saturated_share(run: LoadedRun) -> tuple[float, str]:
     """Share of stance ticks at |u_leg| = u_max, and where it came from ("trace" or "steps").
 
     Tick-weighted over the whole run from trace.csv when it has the currents; otherwise the
@@ -138,7 +138,7 @@ def saturated_share(run: RunDir) -> tuple[float, str]:
     return float(np.sum(share[ok] * weight[ok]) / np.sum(weight[ok])), "steps"
 
 
-def peak_current(run: RunDir) -> float:
+def peak_current(run: LoadedRun) -> float:
     """Largest |u_leg| [A] in stance: steps.csv's u_peak, else the trace's stance ticks."""
     if run.steps is not None and "u_peak" in run.steps and _finite(run.steps["u_peak"]).size:
         return _max(run.steps["u_peak"])
@@ -148,7 +148,7 @@ def peak_current(run: RunDir) -> float:
     return math.nan
 
 
-def summary_row(run: RunDir) -> dict[str, Any]:
+def summary_row(run: LoadedRun) -> dict[str, Any]:
     steps = run.steps
     col = (lambda name: steps.get(name)) if steps is not None else (lambda name: None)
     hops = steps.n_rows if steps is not None else int(run.status.get("hops") or 0)
@@ -175,7 +175,7 @@ def summary_row(run: RunDir) -> dict[str, Any]:
     }
 
 
-def summary_mismatches(run: RunDir, row: dict[str, Any]) -> list[str]:
+def summary_mismatches(run: LoadedRun, row: dict[str, Any]) -> list[str]:
     """Where summary.json disagrees with what the CSVs give: a sign the two writers drifted.
 
     sat_share is not compared: the two are weighted differently by design.
@@ -265,7 +265,7 @@ IDENTITY_KEYS = ("source", "transport", "port", "baud", "dry_run", "device_id", 
                  "device_u_max_A", "scheduling")
 
 
-def run_identity(run: RunDir) -> dict[str, Any]:
+def run_identity(run: LoadedRun) -> dict[str, Any]:
     """Where a run ran, from metadata.json: config.yaml alone does not say a run was on hardware
     (its ``link:`` section is there, with defaults, in simulated runs too), nor which device
     answered. Keyed under ``run.`` in the config differences."""
@@ -283,7 +283,7 @@ def run_identity(run: RunDir) -> dict[str, Any]:
     return {k: v for k, v in out.items() if v is not None}
 
 
-def run_config_diff(runs: Sequence[RunDir]) -> dict[str, list[Any]]:
+def run_config_diff(runs: Sequence[LoadedRun]) -> dict[str, list[Any]]:
     """config_diff over each run's config plus its :func:`run_identity` under ``run.``, listed
     first: that a run was on hardware, over what and with which device is the difference that
     explains the rest."""

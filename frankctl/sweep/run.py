@@ -26,8 +26,9 @@ from typing import Any, Callable, Iterator
 
 
 from frankctl.config import ConfigError, ExperimentConfig, dump_config
-from frankctl.runs import claim_dir, release_claim, write_new
-from frankctl.runs import fmt as run_fmt
+from frankctl.runs.rundir import claim_dir, release_claim
+from frankctl.runs.writers import write_new
+from frankctl.runs.writers import fmt as run_fmt
 from frankctl.userfiles import MAX_CSV_BYTES, UserFileError, read_json_object, read_text
 from frankctl.sweep.spec import METRICS, STEP_LENGTH_METRICS, SweepPlan, yaml_value
 
@@ -123,7 +124,7 @@ def _warm(cfg: ExperimentConfig) -> bool:
 # --------------------------------------------------------------------------- points.csv
 
 def points_cell(v: Any) -> str:
-    """CSV text of a value (frankctl.runs.fmt), with axis values that are lists or mappings as YAML."""
+    """CSV text of a value (frankctl.runs.writers.fmt), with axis values that are lists or mappings as YAML."""
     if isinstance(v, (list, dict)):
         return yaml_value(v)
     return run_fmt(v)

@@ -320,9 +320,9 @@ def write_excite_run(out: Path | None, cfg: ExciteConfig, result: ExciteResult, 
 def start_excite_run(out: Path | None, cfg: ExciteConfig, overrides: list[str], argv: list[str] | None,
                      stem: str = "sysid_excite", root: Path = Path("results")):
     """Create the run directory and its start files (config.yaml, overrides, metadata.json)."""
-    from frankctl.runs import RunDir
+    from frankctl.runs.rundir import RunWriter
 
-    run = RunDir.create(out, root, stem, cfg.seed)
+    run = RunWriter.create(out, root, stem, cfg.seed)
     cfg_yaml = yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
     run.write_start(cfg_yaml, overrides, cfg.seed, cfg.kind, cfg.robot.params_hash(),
                     cfg.plant_params().params_hash(), argv)
@@ -332,7 +332,7 @@ def start_excite_run(out: Path | None, cfg: ExciteConfig, overrides: list[str], 
 def finish_excite_run(run, cfg: ExciteConfig, result: ExciteResult, status: str = "completed", reason: str = "",
                       extra_summary: dict | None = None) -> None:
     """trace.csv (the rows of ``result``), summary.json and status.json; closes the run."""
-    from frankctl.runs import clean_json
+    from frankctl.runs.rundir import clean_json
 
     try:
         stream = run.stream("trace.csv", result.columns)

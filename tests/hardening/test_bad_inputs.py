@@ -426,7 +426,7 @@ def test_link_planted_after_the_lock_is_not_written_through(scratch, monkeypatch
     """steps.csv or trace.csv planted as a symlink to a file outside --out right after the run
     claimed it (the race of issue 28, here made certain): the run stops with exit 2 naming the
     file, the file outside is untouched, and the run's status says error."""
-    import frankctl.runs as runs
+    import frankctl.runs.rundir as runs  # where RunWriter.write_start calls release_claim
 
     cwd, files, _ = scratch
     victim = _write(files / "victim.txt", "precious\n")

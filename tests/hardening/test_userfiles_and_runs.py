@@ -62,11 +62,11 @@ def test_error_names_file_and_rule(tmp_path):
 # ------------------------------------------------------------------ the run-directory claim
 
 def _claim(path: str, barrier, results) -> None:
-    from frankctl.runs import RunDir
+    from frankctl.runs.rundir import RunWriter
 
     barrier.wait()
     try:
-        run = RunDir.create(Path(path), Path("unused"), "x", 0)
+        run = RunWriter.create(Path(path), Path("unused"), "x", 0)
         run.write_start("a: 1\n", [], 0, "apex_height", "h", "h", ["test"])
         results.put("ok")
     except FileExistsError as e:
@@ -97,11 +97,11 @@ def test_exactly_one_of_many_racing_runs_gets_the_directory(tmp_path, pre_existi
 
 
 def test_claim_refuses_a_directory_with_files(tmp_path):
-    from frankctl.runs import RunDir
+    from frankctl.runs.rundir import RunWriter
 
     (tmp_path / "keep.txt").write_text("x")
     with pytest.raises(FileExistsError, match="not empty"):
-        RunDir.create(tmp_path, Path("unused"), "x", 0)
+        RunWriter.create(tmp_path, Path("unused"), "x", 0)
 
 
 # ------------------------------------------------------------------ parameter bounds

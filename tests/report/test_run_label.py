@@ -1,11 +1,11 @@
 """A report names the plant a run was judged on (docs/mujoco.md): figures of a MuJoCo run say so."""
 from pathlib import Path
 
-from frankctl.report.rundir import RunDir
+from frankctl.report.rundir import LoadedRun
 
 
 def _run(name, config):
-    return RunDir(path=Path("/nonexistent"), name=name, config=config, metadata={}, status={}, summary=None,
+    return LoadedRun(path=Path("/nonexistent"), name=name, config=config, metadata={}, status={}, summary=None,
                   overrides=None, steps=None, trace=None)
 
 

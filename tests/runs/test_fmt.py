@@ -1,10 +1,10 @@
-"""steps.csv's value text (frankctl.runs.fmt): the by-type fast path says what the general one
+"""steps.csv's value text (frankctl.runs.writers.fmt): the by-type fast path says what the general one
 says, for every type a row holds."""
 from __future__ import annotations
 
 import numpy as np
 
-from frankctl.runs import _fmt_any, fmt
+from frankctl.runs.writers import _fmt_any, fmt
 
 
 def test_fast_path_matches_the_general_one():

@@ -4,7 +4,7 @@ import subprocess
 
 import pytest
 
-from frankctl.runs import git_state
+from frankctl.runs.provenance import git_state
 
 pytestmark = pytest.mark.skipif(shutil.which("git") is None, reason="git not installed")
 

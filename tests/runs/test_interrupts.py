@@ -1,4 +1,4 @@
-"""Ctrl-C / SIGTERM held back over a hop's bookkeeping (frankctl.runs.interrupts_deferred).
+"""Ctrl-C / SIGTERM held back over a hop's bookkeeping (frankctl.runs.signals.interrupts_deferred).
 
 Without it, an interrupt landing between "the hop is counted" and "the hop is in steps.csv"
 left status.json saying one hop more than steps.csv holds (seen once in
@@ -8,7 +8,7 @@ import signal
 
 import pytest
 
-from frankctl.runs import interrupts_deferred, stop_signals
+from frankctl.runs.signals import interrupts_deferred, stop_signals
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

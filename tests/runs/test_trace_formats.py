@@ -15,7 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 from frankctl.cli.main import app
-from frankctl.runs import CsvStream
+from frankctl.runs.writers import CsvStream
 from frankctl.traceio import ArrowStream, read_arrow_trace
 from tests.conftest import CONFIGS
 

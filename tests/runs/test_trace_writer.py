@@ -1,4 +1,4 @@
-"""trace.csv's writer thread (frankctl.runs.BackgroundCsvStream): savetxt's bytes in order, rows
+"""trace.csv's writer thread (frankctl.runs.writers.BackgroundCsvStream): savetxt's bytes in order, rows
 on disk while the run goes, a bound on what a kill can lose, everything kept on Ctrl-C/SIGTERM,
 and the thread's errors raised where the run can see them. No wall-clock assertions: the thread
 is held at a gate, and the stream's clock is a fake."""
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from frankctl.runs import BackgroundCsvStream
+from frankctl.runs.writers import BackgroundCsvStream
 from tests.conftest import CONFIGS
 
 HANG = 60.0  # s: only a guard against a hung test, never a figure under test
@@ -239,9 +239,9 @@ def test_an_interrupted_simulation_keeps_every_row_it_handed_over(tmp_path):
 def test_a_run_directory_streams_the_trace_as_documented(tmp_path):
     """docs/run-format.md "How the trace is written": ring 16384 rows, a batch 4096 rows or
     50 ms, a kill loses at most 0.25 s of rows."""
-    from frankctl.runs import RunDir
+    from frankctl.runs.rundir import RunWriter
 
-    run = RunDir.create(tmp_path / "run", tmp_path, "t", 0)
+    run = RunWriter.create(tmp_path / "run", tmp_path, "t", 0)
     s = run.stream_floats("trace.csv", ["a"])
     assert isinstance(s, BackgroundCsvStream)
     assert (len(s._ring), s.batch_rows, s.batch_wait_s, s.max_wait_s) == (16384, 4096, 0.05, 0.25)
@@ -255,7 +255,7 @@ def test_a_write_that_fails_at_close_leaves_the_run_marked_error(tmp_path, monke
 
     from frankctl.config import load_experiment
     from frankctl.experiments.simulate import run_simulation
-    from frankctl.runs import BackgroundCsvStream
+    from frankctl.runs.writers import BackgroundCsvStream
 
     real_close = BackgroundCsvStream.close
 
