@@ -17,7 +17,7 @@ import argparse
 import time
 from pathlib import Path
 
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.build import make_sim_robot
 from frankctl.experiments.simulate import warm_up

@@ -38,7 +38,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from frankctl.config import load_experiment  # noqa: E402
+from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments.hardware import run_hardware, warm_host  # noqa: E402
 from frankctl.hardware.link import SafetyLimits  # noqa: E402
 

@@ -39,7 +39,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _baseline  # noqa: E402
 
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.layout import CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_SPEED
 from frankctl.build import controller_array
 from frankctl.model.hybrid import takeoff_map, touchdown_map
@@ -144,7 +144,7 @@ def accuracy_tables(n_La, n_sig):
 TARGETS = r'''
 import json, math, time
 import numpy as np
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl import layout as lay
 from frankctl.control.pfl import pfl_terms
 from frankctl.build import controller_array

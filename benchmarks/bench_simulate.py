@@ -31,7 +31,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _baseline  # noqa: E402
 
-from frankctl.config import load_experiment  # noqa: E402
+from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments.loop import NullSink, run_hops  # noqa: E402
 from frankctl.build import make_sim_robot  # noqa: E402
 from frankctl.sim import plant as pl  # noqa: E402
@@ -44,7 +44,7 @@ CONFIG = ROOT / "configs" / "apex_height.yaml"
 TIMING = r'''
 import inspect, json, math, shutil, tempfile, time
 from pathlib import Path
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.experiments.simulate import RunDirSink, warm_up
 from frankctl.runs.rundir import RunWriter

@@ -17,7 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig, dump_config, load_experiment  # noqa: F401 - public
+from frankctl.config.load import dump_config, load_experiment  # noqa: F401 - public
+from frankctl.config.schema import ExperimentConfig
 from frankctl.experiments.simulate import RunResult, run_simulation, simulate  # noqa: F401 - public
 from frankctl.params import RobotParams, load_params  # noqa: F401 - public
 from frankctl.report import figures  # noqa: F401 - public: the report's figure functions

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig
 from frankctl import layout as lay
 from frankctl.control.gains import pfl_gains
 from frankctl.estimation import kalman_gains

@@ -1,7 +1,7 @@
 """Values a config accepts but the physics hardly allows: warnings, not errors, naming the likely
 unit mistake (issue 26 item 3).
 
-Validation (frankctl/config.py) refuses what cannot run; these rules catch what runs and is
+Validation (frankctl/config/schema.py) refuses what cannot run; these rules catch what runs and is
 probably not what was meant, such as angle noise typed in degrees into a radians key (the run
 goes ahead with an apex error of several percent and says nothing). A value can be deliberate
 (a robustness study), so the run is not stopped: the warning says what was read and what the

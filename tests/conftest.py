@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from frankctl.config import ControllerCfg
+from frankctl.config.schema import ControllerCfg
 from frankctl.params import RobotParams
 
 

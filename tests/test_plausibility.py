@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 from typer.testing import CliRunner
 
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.plausibility import RULES, plausibility_warnings
 from tests.conftest import CONFIGS
 
@@ -58,7 +58,7 @@ def test_every_rule_matches_a_key_of_the_schema():
     from fnmatch import fnmatchcase
 
     from frankctl.cli.config_cmd import schema_rows
-    from frankctl.config import ExperimentConfig
+    from frankctl.config.schema import ExperimentConfig
 
     keys = [r[0] for r in schema_rows(ExperimentConfig)]
     for rule in RULES:

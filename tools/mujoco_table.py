@@ -22,7 +22,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from frankctl.config import load_experiment  # noqa: E402
+from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments.simulate import run_simulation  # noqa: E402
 
 CONFIGS = ("apex_height.yaml", "step_length.yaml", "step_length_realistic.yaml")

@@ -102,7 +102,8 @@ STEPLEN = "frankctl/planning/step_length.py"
 SLIP = "frankctl/planning/slip.py"
 SWEEPRUN = "frankctl/sweep/run.py"
 ROBUST = "tests/experiments/test_robustness.py"
-CONFIG = "frankctl/config.py"
+CONFIG = "frankctl/config/schema.py"
+CONFIG_LOAD = "frankctl/config/load.py"
 HW_CLI = "frankctl/cli/hardware_cmd.py"
 HW_RUN = "frankctl/experiments/hardware.py"
 
@@ -304,7 +305,7 @@ MUTANTS: list[Mutant] = [
         "tick_us)\n                covered[i] = 1 <= j <= h")], ["tests/report/test_hardware_report.py"]),
     # --- user-facing rules (issue 13) ------------------------------------------------------------
     M("robot_file_after_overrides", "--robot/--set robot=FILE applied in command-line order, after robot.KEY",
-      [(CONFIG, "        if parts == [\"robot\"] and isinstance(value, str) and value:",
+      [(CONFIG_LOAD, "        if parts == [\"robot\"] and isinstance(value, str) and value:",
         "        if False:")], ["tests/cli/test_config_cli.py"]),
     M("arm_prompt_eof_is_no", "EOF at the arm prompt read as a plain 'no' (status: not confirmed)",
       [(HW_CLI, "    if not line:\n", "    if False:\n")], ["tests/cli/test_hardware_cli.py"]),

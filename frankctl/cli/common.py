@@ -72,7 +72,7 @@ ROBOT_HELP = ("robot parameter file (e.g. a `sysid fit` result) replacing the co
 
 def with_robot(set_: list[str], robot) -> list[str]:
     """`--robot FILE` as the override it stands for, ahead of the --set values."""
-    from frankctl.config import robot_override
+    from frankctl.config.load import robot_override
 
     return ([robot_override(robot)] if robot is not None else []) + list(set_)
 

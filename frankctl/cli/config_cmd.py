@@ -51,7 +51,7 @@ def schema_rows(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str,
     """(dotted key, type, unit, default, description) for every leaf of ``model``, in order."""
     from pydantic_core import PydanticUndefined
 
-    from frankctl.config import _submodel
+    from frankctl.config.load import _submodel
 
     for name, field in model.model_fields.items():
         key = f"{prefix}{name}"
@@ -74,7 +74,7 @@ def keys_cmd(
     grep: Optional[str] = typer.Argument(None, help="only keys containing this text, e.g. poles", show_default=False),
 ) -> None:
     """List every config key with its type, unit, default and meaning (from the schema)."""
-    from frankctl.config import ExperimentConfig
+    from frankctl.config.schema import ExperimentConfig
 
     rows = [r for r in schema_rows(ExperimentConfig) if grep is None or grep.lower() in r[0].lower()]
     if not rows:
@@ -100,7 +100,7 @@ def show_cmd(
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed"),
 ) -> None:
     """Print the config as a run would use it: robot file read, overrides applied, every default explicit."""
-    from frankctl.config import dump_config, load_experiment
+    from frankctl.config.load import dump_config, load_experiment
 
     with user_errors():
         cfg, _ = load_experiment(config, with_robot(set_, robot), seed)

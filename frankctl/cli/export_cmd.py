@@ -21,7 +21,7 @@ def mjcf_cmd(
     force: bool = typer.Option(False, "--force", help="overwrite an existing file"),
 ) -> None:
     """Write the MJCF that `plant.engine: mujoco` simulates; `python -m mujoco.viewer --mjcf FILE` shows it."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.params import load_params
     from frankctl.sim.mjcf import ContactSpec, mjcf_xml
     from frankctl.userfiles import read_yaml_mapping

@@ -125,7 +125,7 @@ def run_hardware(
                               "current, link latency, missed deadlines (refreshed 4 times a second)"),
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.experiments.hardware import run_hardware as _run
     from frankctl.experiments.loop import clamp_warning
     from frankctl.hardware.link import SafetyLimits
@@ -240,7 +240,7 @@ def emulate(
                               "commands, watchdog trips, events (instead of the event log)"),
 ) -> None:
     """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.hardware.cdevice import DEVICE_KINDS, FirmwareBuildError, load_library
     from frankctl.hardware.device import DeviceConfig
     from frankctl.hardware.emulator import CLOCKS, FINE_SCALING, FaultSpecError, run_emulator

@@ -67,7 +67,7 @@ def simulate(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
 ) -> None:
     """Run an apex-height or step-length experiment in simulation."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.experiments.loop import clamp_warning
     from frankctl.experiments.simulate import COMPILE_NOTE, run_simulation
     from frankctl.runs import FINAL_STATUSES

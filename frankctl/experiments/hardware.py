@@ -27,7 +27,8 @@ from typing import Callable
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig, dump_config, load_experiment
+from frankctl.config.load import dump_config, load_experiment
+from frankctl.config.schema import ExperimentConfig
 from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.control.horizon import predict_horizon
 from frankctl.layout import C_LEN, M_LEN

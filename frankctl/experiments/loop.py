@@ -13,7 +13,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig
 from frankctl import layout as lay
 from frankctl.estimation import estimator_init
 from frankctl.build import controller_array, initial_flight_state, measured_flight_state

@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.build import make_sim_robot
 from frankctl.experiments.simulate import RunResult, run_simulation

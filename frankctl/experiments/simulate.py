@@ -10,7 +10,8 @@ import os
 import numpy as np
 
 from frankctl import gformat
-from frankctl.config import ExperimentConfig, dump_config, load_experiment
+from frankctl.config.load import dump_config, load_experiment
+from frankctl.config.schema import ExperimentConfig
 from frankctl.build import make_sim_robot
 from frankctl.experiments.loop import LoopResult, MemorySink, NullSink, run_hops, step_columns
 from frankctl.experiments.summary import summarize

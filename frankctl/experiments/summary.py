@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig
 
 
 def _stats(values: list[float]) -> tuple[float, float, float]:

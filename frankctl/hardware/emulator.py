@@ -59,7 +59,7 @@ from typing import Callable
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig
 from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.build import initial_flight_state
 from frankctl.build import make_sim_robot

@@ -43,7 +43,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig
 from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LEN, C_LREF,
                                      C_SAT, C_UHIP, C_ULEG, E_L, E_LA, E_LAD, E_LD, E_LEN, E_PHASE, E_T,

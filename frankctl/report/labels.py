@@ -61,7 +61,7 @@ _FIXED: dict[str, Quantity] = {
 
 def _schema_field(key: str) -> Any | None:
     """The pydantic FieldInfo of a dotted config key, or None."""
-    from frankctl.config import ExperimentConfig
+    from frankctl.config.schema import ExperimentConfig
 
     model: Any = ExperimentConfig
     info = None

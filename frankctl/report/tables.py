@@ -287,7 +287,7 @@ def run_config_diff(runs: Sequence[LoadedRun]) -> dict[str, list[Any]]:
     """config_diff over each run's config plus its :func:`run_identity` under ``run.``, listed
     first: that a run was on hardware, over what and with which device is the difference that
     explains the rest."""
-    # "run" is no config section (configs/*.yaml, frankctl/config.py), so it cannot clash.
+    # "run" is no config section (configs/*.yaml, frankctl/config/schema.py), so it cannot clash.
     trees = [{**(r.config or {}), "run": run_identity(r)} for r in runs]
     diff = config_diff(trees)
     order = {k: i for i, k in enumerate(IDENTITY_KEYS)}

@@ -25,7 +25,9 @@ from pathlib import Path
 from typing import Any, Callable, Iterator
 
 
-from frankctl.config import ConfigError, ExperimentConfig, dump_config
+from frankctl.config.load import dump_config
+from frankctl.config.schema import ExperimentConfig
+from frankctl.userfiles import ConfigError
 from frankctl.runs.rundir import claim_dir, release_claim
 from frankctl.runs.writers import write_new
 from frankctl.runs.writers import fmt as run_fmt

@@ -24,8 +24,9 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from frankctl.userfiles import parse_yaml, read_text
-from frankctl.config import (ConfigError, ExperimentConfig, apply_override, format_validation_error,
-                             load_experiment, parse_override, validate)
+from frankctl.config.load import apply_override, format_validation_error, load_experiment, parse_override, validate
+from frankctl.config.schema import ExperimentConfig
+from frankctl.userfiles import ConfigError
 from frankctl.params import RobotParams
 
 # Deterministic per-point metrics written to points.csv (summary.json keys, docs/run-format.md).

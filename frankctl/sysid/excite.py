@@ -24,7 +24,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from frankctl.config import HipMin_m, PlantCfg, SensorsCfg, StrictModel as _Strict, Substeps, ThetaMax_deg
+from frankctl.config.schema import HipMin_m, PlantCfg, SensorsCfg, StrictModel as _Strict, Substeps, ThetaMax_deg
 from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.estimation import rk4_step
 from frankctl.build import sensor_array

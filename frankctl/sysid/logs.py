@@ -22,7 +22,7 @@ import yaml
 from pydantic import ValidationError
 
 from frankctl.userfiles import MAX_CSV_BYTES, UserFileError, read_json_object, read_text, read_yaml_mapping
-from frankctl.config import format_validation_error, load_config
+from frankctl.config.load import format_validation_error, load_config
 from frankctl.params import RobotParams
 from frankctl.sysid.errors import LogError, SysidError
 from frankctl.sysid.excite import ExciteConfig, ExciteResult

@@ -20,7 +20,7 @@ APEX = str(CONFIGS / "apex_height.yaml")
 @pytest.fixture()
 def emulator():
     """A lockstep emulator in this process, on a pty another process can open."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.experiments.hardware import warm_host
     from frankctl.hardware.emulator import Emulator, warm_plant
 

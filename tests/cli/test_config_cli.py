@@ -117,7 +117,8 @@ def test_config_keys_lists_the_schema_with_units_and_defaults():
     assert rows["controller.poles.omega_n"][1:4] == ["float", "rad/s", "40.0"]
     assert rows["robot.k"][1:4] == ["float", "N/m", "2389.0"]
     assert rows["controller.kind"][1:3] == ["pfl|baseline", "'pfl'"]
-    from frankctl.config import ExperimentConfig, known_keys
+    from frankctl.config.load import known_keys
+    from frankctl.config.schema import ExperimentConfig
 
     assert {k.split(".")[0] for k in rows} == set(known_keys(ExperimentConfig, ()))
     one_error_line(invoke("config", "keys", "nosuchkey"), "nosuchkey")

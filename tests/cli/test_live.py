@@ -42,7 +42,7 @@ def test_run_hardware_live_renders_and_updates(emulator, tmp_path):
 
 
 def test_emulate_live_renders_and_updates(tmp_path):
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.experiments.hardware import run_hardware
     from frankctl.hardware.link import SafetyLimits
 

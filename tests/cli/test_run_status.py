@@ -49,7 +49,7 @@ def test_status_and_reason_read_as_one_phrase():
 
 
 def _fake_result(tmp_path, status, reason, advice):
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
 
     cfg, _ = load_experiment(APEX, ["commands.hops=2"])
     summary = {"status": status, "reason": reason, "advice": advice, "hops": 2, "hops_requested": 2,

@@ -71,7 +71,7 @@ def test_none_is_the_identity_and_nan_is_not_learnt():
 
 
 def test_estimator_gains_come_from_the_datasheet_never_from_the_plants_noise():
-    from frankctl.config import DATASHEET_MEAS_STD
+    from frankctl.config.schema import DATASHEET_MEAS_STD
     from frankctl.build import estimator_gains
     from tests.conftest import load
 
@@ -93,6 +93,6 @@ def test_estimator_gains_come_from_the_datasheet_never_from_the_plants_noise():
     # hand-set gains everywhere with alpha_beta; refused with kalman
     ab = load("apex_height_realistic.yaml", "estimator={kind: alpha_beta, alpha: 0.5, beta: 0.08}")
     assert estimator_gains(ab) == ([0.5] * 5, [0.08] * 5)
-    from frankctl.config import ConfigError
+    from frankctl.userfiles import ConfigError
     with pytest.raises(ConfigError, match="estimator.alpha"):
         load("apex_height_realistic.yaml", "estimator.alpha=0.5")

@@ -1,7 +1,7 @@
 """The Fig. 2 baseline: same experiment as apex_height.yaml, only the controller differs."""
 import yaml
 
-from frankctl.config import dump_config
+from frankctl.config.load import dump_config
 from frankctl.experiments.simulate import run_simulation
 from tests.conftest import load
 

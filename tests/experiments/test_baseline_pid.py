@@ -2,7 +2,8 @@
 import numpy as np
 import pytest
 
-from frankctl.config import BaselineCfg, ConfigError
+from frankctl.config.schema import BaselineCfg
+from frankctl.userfiles import ConfigError
 from frankctl.experiments.planners import BaselineTuner
 from frankctl.experiments.simulate import run_simulation
 from tests.conftest import load

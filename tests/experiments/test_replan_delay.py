@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from frankctl.config import ConfigError
+from frankctl.userfiles import ConfigError
 from frankctl.experiments.simulate import run_simulation
 from tests.conftest import load
 

@@ -107,7 +107,8 @@ def test_claim_refuses_a_directory_with_files(tmp_path):
 # ------------------------------------------------------------------ parameter bounds
 
 def test_huge_parameter_names_key_value_and_range():
-    from frankctl.config import ConfigError, load_experiment
+    from frankctl.config.load import load_experiment
+    from frankctl.userfiles import ConfigError
 
     with pytest.raises(ConfigError) as e:
         load_experiment(ROOT / "configs" / "apex_height.yaml", ["robot.k=1e300"])

@@ -179,7 +179,7 @@ CLI = [sys.executable, "-m", "frankctl.cli.hardware_cmd"]
 
 
 def hw_config(*overrides: str, name: str = "apex_height.yaml"):
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
 
     cfg, _ = load_experiment(ROOT / "configs" / name, list(overrides))
     return cfg

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.experiments.hardware import run_hardware
 from frankctl.hardware.emulator import EmulatorFaults, FaultSpecError, SimPlant
 from frankctl.hardware.link import HostLink

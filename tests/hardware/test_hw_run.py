@@ -31,7 +31,7 @@ RUN_FILES = {"config.yaml", "overrides.yaml", "metadata.json", "status.json", "s
 
 
 def hw_config(*overrides: str, name: str = "apex_height.yaml"):
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
 
     cfg, _ = load_experiment(ROOT / "configs" / name, list(overrides))
     return cfg

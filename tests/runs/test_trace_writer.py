@@ -253,7 +253,7 @@ def test_a_write_that_fails_at_close_leaves_the_run_marked_error(tmp_path, monke
     the run then says so in status.json instead of staying "running"."""
     import json
 
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.experiments.simulate import run_simulation
     from frankctl.runs.writers import BackgroundCsvStream
 

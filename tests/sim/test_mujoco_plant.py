@@ -15,7 +15,7 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from frankctl.config import load_experiment  # noqa: E402
+from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments.simulate import run_simulation  # noqa: E402
 from frankctl.params import load_params  # noqa: E402
 from frankctl.sim import plant as pl  # noqa: E402

@@ -10,7 +10,7 @@ import typer
 from typer.testing import CliRunner
 
 from frankctl.cli.sweep_cmd import sweep_command
-from frankctl.config import ConfigError
+from frankctl.userfiles import ConfigError
 from frankctl.experiments.simulate import run_simulation
 from frankctl.sweep.run import (PointTask, points_csv_text, read_points, run_point, run_sweep,
                                 point_row)

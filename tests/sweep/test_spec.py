@@ -6,7 +6,8 @@ import typer
 from typer.testing import CliRunner
 
 from frankctl.cli.sweep_cmd import sweep_command
-from frankctl.config import ConfigError, parse_override
+from frankctl.config.load import parse_override
+from frankctl.userfiles import ConfigError
 from frankctl.sweep.spec import load_sweep, yaml_value
 
 from .conftest import SMALL, write_sweep

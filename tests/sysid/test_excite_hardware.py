@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.hardware.emulator import Emulator
 from frankctl.experiments.excite_link import check_hardware_config, run_excite_hardware
 from frankctl.params import load_params

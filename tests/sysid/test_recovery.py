@@ -1,7 +1,7 @@
 """Synthetic recovery: known parameters back from noisy, quantised logs, with honest intervals."""
 import pytest
 
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.experiments.simulate import run_simulation
 from frankctl.sysid import paramspace as ps
 from frankctl.sysid.fit import FitOptions, fit

@@ -1,22 +1,17 @@
-"""Experiment configs: one pydantic schema, `--set` overrides, and validation messages.
-
-A config names its robot parameter file (``robot: frank.yaml``, relative to the config) or
-inlines the parameters; the file is read first, so ``--set robot.k=2400`` overrides a value in
-it. Unknown keys are rejected everywhere. Errors carry the dotted key, the value and the rule.
+"""The experiment config's schema: every section as a pydantic model, with its limits and the
+cross-field rules (each raised as a KeyedError that names its dotted key). Reading a file,
+``--set`` overrides and the messages users see are frankctl.config.load's.
 """
 from __future__ import annotations
 
-import copy
 import math
 import re
-from pathlib import Path
-from typing import Annotated, Any, Callable, Literal
+from typing import Annotated, Any, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from frankctl.params import RobotParams, no_bool_for_number, range_problem
-from frankctl.userfiles import ConfigError, UserFileError, parse_yaml, read_yaml_mapping, shorten  # noqa: F401 - re-exported
+from frankctl.userfiles import shorten
 
 
 class StrictModel(BaseModel):
@@ -71,7 +66,7 @@ class BaselineCfg(StrictModel):
     @model_validator(mode="after")
     def _kd_needs_pid(self) -> "BaselineCfg":
         if self.Kd != 0.0 and self.law != "pid":
-            raise _KeyedError("controller.baseline.Kd", self.Kd, "a D term needs controller.baseline.law: pid")
+            raise KeyedError("controller.baseline.Kd", self.Kd, "a D term needs controller.baseline.law: pid")
         return self
 
 
@@ -178,7 +173,7 @@ class CommandsCfg(StrictModel):
     def _hop_limit(self) -> "CommandsCfg":
         n = self.hops or len(self.h_apex or self.step_length or []) * self.hold_hops
         if n > MAX_HOPS:
-            raise _KeyedError("commands.hold_hops", self.hold_hops,
+            raise KeyedError("commands.hold_hops", self.hold_hops,
                               f"every command once makes {n} hops; at most {MAX_HOPS} hops per run")
         return self
 
@@ -215,7 +210,7 @@ class SensorsCfg(StrictModel):
     def _contact_fits_the_ring(self) -> "SensorsCfg":
         # the simulated switch keeps the last 32 samples (sim.plant.RING)
         if self.contact_delay_ticks + self.contact_debounce_ticks > 31:
-            raise _KeyedError("sensors.contact_debounce_ticks", self.contact_debounce_ticks,
+            raise KeyedError("sensors.contact_debounce_ticks", self.contact_debounce_ticks,
                               f"contact_delay_ticks + contact_debounce_ticks must be at most 31 "
                               f"(contact_delay_ticks = {self.contact_delay_ticks})")
         return self
@@ -286,7 +281,7 @@ class EstimatorCfg(StrictModel):
         hand = {"alpha", "beta"} & self.model_fields_set
         if self.kind == "kalman" and hand:
             name = sorted(hand)[0]
-            raise _KeyedError(f"estimator.{name}", getattr(self, name),
+            raise KeyedError(f"estimator.{name}", getattr(self, name),
                               "hand-set gains need estimator.kind: alpha_beta (kalman computes its own)")
         return self
 
@@ -416,35 +411,35 @@ class ExperimentConfig(StrictModel):
     def _physical(self) -> "ExperimentConfig":
         L0 = self.robot.L0
         if self.kind == "apex_height" and not self.commands.h_apex:
-            raise _KeyedError("commands.h_apex", None, "an apex_height experiment needs apex commands")
+            raise KeyedError("commands.h_apex", None, "an apex_height experiment needs apex commands")
         if self.kind == "step_length" and not self.commands.step_length:
-            raise _KeyedError("commands.step_length", None, "a step_length experiment needs step-length commands")
+            raise KeyedError("commands.step_length", None, "a step_length experiment needs step-length commands")
         for i, h in enumerate(self.commands.h_apex or []):
             if h <= L0:
-                raise _KeyedError(f"commands.h_apex.{i}", h, f"apex command must be above L0 = {L0} m")
+                raise KeyedError(f"commands.h_apex.{i}", h, f"apex command must be above L0 = {L0} m")
         for i, s in enumerate(self.commands.step_length or []):
             if s <= 0:
-                raise _KeyedError(f"commands.step_length.{i}", s, "step length must be positive (forward hopping)")
+                raise KeyedError(f"commands.step_length.{i}", s, "step length must be positive (forward hopping)")
         if self.planner.replan_delay_ticks and not self.planner.replan_at_touchdown:
-            raise _KeyedError("planner.replan_delay_ticks", self.planner.replan_delay_ticks,
+            raise KeyedError("planner.replan_delay_ticks", self.planner.replan_delay_ticks,
                               "a re-planning delay needs planner.replan_at_touchdown: true")
         for name, f in self.plant.scale.items():
             scaled = f * (self.robot.d_l_value if name == "d_l" else getattr(self.robot, name))
             problem = range_problem(name, scaled)
             if problem:
-                raise _KeyedError(f"plant.scale.{name}", f, f"makes the plant's {name} {scaled:g}: {problem}")
+                raise KeyedError(f"plant.scale.{name}", f, f"makes the plant's {name} {scaled:g}: {problem}")
         if self.initial.y_apex <= L0:
-            raise _KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
+            raise KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
         if self.touchdown.kind == "model" and self.kind != "apex_height":
-            raise _KeyedError("touchdown.kind", "model", "the model-based law is for apex_height runs; "
+            raise KeyedError("touchdown.kind", "model", "the model-based law is for apex_height runs; "
                               "the step-length planner chooses the apex speed itself (use raibert)")
         if self.touchdown.kind == "model" and self.controller.kind == "baseline":
-            raise _KeyedError("touchdown.kind", "model", "the model-based law needs the PFL planner (use raibert)")
+            raise KeyedError("touchdown.kind", "model", "the model-based law needs the PFL planner (use raibert)")
         if self.adaptation.kind != "none" and self.controller.kind == "baseline":
-            raise _KeyedError("adaptation.kind", self.adaptation.kind,
+            raise KeyedError("adaptation.kind", self.adaptation.kind,
                               "the baseline has its own integral action; adaptation is for the PFL planners")
         if self.kind == "step_length" and self.commands.xdot:
-            raise _KeyedError("commands.xdot", self.commands.xdot,
+            raise KeyedError("commands.xdot", self.commands.xdot,
                               "speed commands are for apex_height runs (step_length uses touchdown.xdot_r)")
         return self
 
@@ -485,202 +480,9 @@ class ExperimentConfig(StrictModel):
         return self.robot.scaled(self.plant.scale)
 
 
-class _KeyedError(ValueError):
+class KeyedError(ValueError):
     """A cross-field rule that knows which dotted key it is about."""
 
     def __init__(self, key: str, value: Any, rule: str):
         self.key, self.value, self.rule = key, value, rule
         super().__init__(f"{key} = {shorten(value)}: {rule}")
-
-
-# --------------------------------------------------------------------------- loading
-
-def _read_yaml(path: Path, what: str = "config file") -> dict:
-    """A user YAML file as a mapping (frankctl.userfiles: size, encoding, alias and type rules)."""
-    return read_yaml_mapping(path, what=what)
-
-
-def parse_override(text: str) -> tuple[list[str], Any]:
-    """'a.b.2=value' -> (['a', 'b', '2'], parsed value); the value is read as YAML."""
-    if "=" not in text:
-        raise ConfigError([f"--set {text!r}: expected dotted.key=value"])
-    key, raw = text.split("=", 1)
-    key = key.strip()
-    if not key or any(not part for part in key.split(".")):
-        raise ConfigError([f"--set {text!r}: empty key"])
-    value = parse_yaml(raw, f"--set {key}") if raw.strip() else ""
-    return key.split("."), value
-
-
-def apply_override(data: dict, parts: list[str], value: Any) -> None:
-    node: Any = data
-    for i, part in enumerate(parts[:-1]):
-        nxt = node[int(part)] if isinstance(node, list) and part.isdigit() and int(part) < len(node) else (
-            node.get(part) if isinstance(node, dict) else None)
-        if nxt is None:
-            if not isinstance(node, dict):
-                raise ConfigError([f"--set {'.'.join(parts)}: '{'.'.join(parts[:i + 1])}' is not a mapping"])
-            nxt = node[part] = {}
-        node = nxt
-    last = parts[-1]
-    if isinstance(node, list):
-        if not last.isdigit() or int(last) >= len(node):
-            raise ConfigError([f"--set {'.'.join(parts)}: index {last} out of range (list has {len(node)} items)"])
-        node[int(last)] = value
-    elif isinstance(node, dict):
-        node[last] = value
-    else:
-        raise ConfigError([f"--set {'.'.join(parts)}: parent is not a mapping"])
-
-
-# The robot files shipped with frankctl (configs/frank.yaml): where a copied config's
-# ``robot: frank.yaml`` is looked up when there is no such file next to the copy.
-SHIPPED_CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-
-
-def _default_note(text: str) -> None:
-    import sys
-
-    print(f"note: {text}", file=sys.stderr, flush=True)
-
-
-def resolve_robot_file(name: str, base: Path, config: Path | None,
-                       on_note: Callable[[str], None] | None = None) -> Path:
-    """The robot parameter file that ``robot: NAME`` in a config in folder ``base`` means.
-
-    A relative name resolves next to the config. A config copied elsewhere without its robot
-    file (``robot: frank.yaml``) falls back to the shipped configs/ file of that name, with a
-    note saying so; anything else that does not exist is an error with a hint (docs/sysid.md)."""
-    path = Path(name).expanduser()
-    here = (base / path).resolve()
-    if here.exists() or path.is_absolute():
-        return here
-    shipped = (SHIPPED_CONFIGS / path).resolve()
-    if shipped.is_file():
-        (on_note or _default_note)(f"robot file {name} is not next to {config or base}; "
-                                   f"using the shipped {shipped}")
-        return shipped
-    raise UserFileError(here, f"robot parameter file not found (robot: {name} in {config or base} is read "
-                              "relative to that config's folder); give its path, or pass --robot FILE")
-
-
-def _resolve_robot(data: dict, base: Path, config: Path | None = None,
-                   on_note: Callable[[str], None] | None = None) -> None:
-    robot = data.get("robot")
-    if isinstance(robot, str):
-        data["robot"] = _read_yaml(resolve_robot_file(robot, base, config, on_note), "robot parameter file")
-
-
-def robot_override(path: str | Path) -> str:
-    """The `--set` text for ``--robot FILE``: robot=<absolute path>, so it reads the same anywhere."""
-    return f"robot={Path(path).expanduser().resolve()}"
-
-
-def _split_robot_files(overrides: list[str]) -> tuple[list[Any], list[tuple[list[str], Any]]]:
-    """`--set robot=FILE` (a whole robot file) apart from the dotted overrides.
-
-    The files are read first and the dotted overrides applied on top whatever the order on the
-    command line, so ``--robot fitted.yaml --set robot.k=2400`` and the reverse mean the same."""
-    files, dotted = [], []
-    for text in overrides:
-        parts, value = parse_override(text)
-        if parts == ["robot"] and isinstance(value, str) and value:
-            files.append(value)
-        else:
-            dotted.append((parts, value))
-    return files, dotted
-
-
-def _submodel(annotation: Any) -> type[BaseModel] | None:
-    """The pydantic model inside an annotation (``X``, ``X | None``), or None."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in getattr(annotation, "__args__", ()) or ():
-        found = _submodel(arg)
-        if found is not None:
-            return found
-    return None
-
-
-def known_keys(model: type[BaseModel], parents: tuple) -> list[str]:
-    """The keys allowed at the mapping ``parents`` (a pydantic error loc) below ``model``."""
-    node: type[BaseModel] | None = model
-    for part in parents:
-        field = node.model_fields.get(str(part)) if node is not None else None
-        node = _submodel(field.annotation) if field is not None else None
-        if node is None:
-            return []
-    return list(node.model_fields)
-
-
-def did_you_mean(name: str, candidates: list[str]) -> str:
-    """'; did you mean 'x'?' for the closest candidate (difflib), or ''."""
-    import difflib
-
-    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)
-    return f"; did you mean '{close[0]}'?" if close else ""
-
-
-def format_validation_error(exc: ValidationError, data: dict, model: type[BaseModel] | None = None) -> list[str]:
-    lines = []
-    for err in exc.errors():
-        ctx_err = (err.get("ctx") or {}).get("error")
-        if isinstance(ctx_err, _KeyedError):
-            lines.append(f"{ctx_err.key} = {shorten(ctx_err.value)}: {ctx_err.rule}")
-            continue
-        key = ".".join(str(x) for x in err["loc"]) or "(top level)"
-        value = err.get("input")
-        rule = err["msg"]
-        if err["type"] == "extra_forbidden":
-            rule = "unknown key"
-            if model is not None and err["loc"]:
-                rule += did_you_mean(str(err["loc"][-1]), known_keys(model, tuple(err["loc"][:-1])))
-        elif err["type"] == "missing":
-            lines.append(f"{key}: required key is missing")
-            continue
-        if rule.startswith("Value error, "):
-            rule = rule[len("Value error, "):]
-        shown = "{...}" if isinstance(value, dict) and len(repr(value)) > 80 else shorten(value)
-        lines.append(f"{key} = {shown}: {rule}")
-    return lines
-
-
-def validate(data: dict, model: type[BaseModel] = None) -> BaseModel:
-    """Validate a config dict with ``model`` (default ExperimentConfig), phrasing errors for users."""
-    model = model or ExperimentConfig
-    try:
-        return model.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, data, model)) from None
-
-
-def load_config(path: str | Path, model: type[BaseModel], overrides: list[str] | None = None,
-                seed: int | None = None, on_note: Callable[[str], None] | None = None) -> tuple[BaseModel, dict]:
-    """Read a YAML config whose ``robot:`` may name a parameter file (relative to it), apply
-    ``--set`` overrides (``robot=FILE`` first) and the seed, validate with ``model``; returns
-    (config, raw dict). ``on_note`` gets notes such as a robot file fallback (default: stderr)."""
-    path = Path(path)
-    data = _read_yaml(path)
-    robot_files, dotted = _split_robot_files(overrides or [])
-    if not robot_files:  # a robot file given on the command line replaces the config's unread
-        _resolve_robot(data, path.parent, path, on_note)
-    data = copy.deepcopy(data)
-    for name in robot_files:
-        # relative to where the command runs: the user typed it
-        data["robot"] = _read_yaml(Path(name).expanduser().resolve(), "robot parameter file")
-    for parts, value in dotted:
-        apply_override(data, parts, value)
-    if seed is not None:
-        data["seed"] = seed
-    return validate(data, model), data
-
-
-def load_experiment(path: str | Path, overrides: list[str] | None = None, seed: int | None = None,
-                    on_note: Callable[[str], None] | None = None) -> tuple[ExperimentConfig, dict]:
-    """Read, resolve, override and validate an experiment config; returns (config, raw dict)."""
-    return load_config(path, ExperimentConfig, overrides, seed, on_note)
-
-
-def dump_config(cfg: ExperimentConfig) -> str:
-    """The resolved config as YAML (every default made explicit)."""
-    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
