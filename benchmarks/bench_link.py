@@ -40,7 +40,7 @@ sys.path.insert(0, str(ROOT))
 
 from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments.hardware import run_hardware, warm_host  # noqa: E402
-from frankctl.hardware.link import SafetyLimits  # noqa: E402
+from frankctl.hardware.safety import SafetyLimits  # noqa: E402
 
 CONFIG = ROOT / "configs" / "apex_height.yaml"
 HOP_S = 0.455  # one hop of configs/apex_height.yaml in simulated (= wall) time

@@ -128,7 +128,7 @@ def run_hardware(
     from frankctl.config.load import load_experiment
     from frankctl.experiments.hardware import run_hardware as _run
     from frankctl.experiments.loop import clamp_warning
-    from frankctl.hardware.link import SafetyLimits
+    from frankctl.hardware.safety import SafetyLimits
     from frankctl.runs import FINAL_STATUSES
 
     with user_errors(), interruptible() as stop:

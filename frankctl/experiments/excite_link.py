@@ -44,8 +44,9 @@ from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y
 from frankctl.experiments.hardware import (COMMAND_COLUMNS, TELEMETRY_COLUMNS, HardwareRecorder, LineFile,
                                            close_and_log, ident_dict, link_stats, shielded, stop_signals,
                                            update_metadata, arm_prompt)
-from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
-                                    SafetyMonitor, TelemetrySample, UnsafeCommand)
+from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, TelemetrySample,
+                                    UnsafeCommand)
+from frankctl.hardware.safety import SafetyLimits, SafetyMonitor
 from frankctl.hardware.protocol import AckStatus, Command, fault_names
 from frankctl.hardware.robot import RunAborted
 from frankctl.sysid.errors import SysidError

@@ -37,8 +37,8 @@ from frankctl.build import initial_flight_state
 from frankctl.experiments.loop import Controller, LoopResult, run_hops, step_columns
 from frankctl.experiments.simulate import warm_up
 from frankctl.experiments.summary import summarize
-from frankctl.hardware.link import (DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, SafetyLimits,
-                                    TelemetrySample)
+from frankctl.hardware.link import DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, TelemetrySample
+from frankctl.hardware.safety import SafetyLimits
 from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, fault_names
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event

@@ -68,7 +68,7 @@ from frankctl.sim import plant as pl
 
 from .cdevice import make_device
 from .device import DeviceConfig, FaultConfig, RawSample
-from .link import open_raw_pty
+from .pty import open_raw_pty
 from .protocol import ChannelScale, EncoderScaling, amps_to_mA, fault_names, si_to_counts
 
 # 1e8 counts per metre / radian: 10 nm and 10 nrad steps keep the wire's quantisation far below

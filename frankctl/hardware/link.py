@@ -1,21 +1,20 @@
-"""Host side of the FRANK serial link: transport, handshake, arming, commands, safety limits.
+"""Host side of the FRANK serial link: transport, handshake, arming, commands (the session).
 
 Any pyserial URL works as the port (``/dev/ttyACM0``, a pty path, ``socket://host:port``,
 ``loop://``), so the same code drives the robot and the emulator. The host trusts nothing
 the device says about safety: it clamps every current to u_max before it leaves the host,
-refuses NaN, and checks position bounds and deadline misses itself (:class:`SafetyMonitor`).
+refuses NaN, and checks position bounds and deadline misses itself
+(frankctl.hardware.safety.SafetyMonitor, the policy; the emulator's pty is frankctl.hardware.pty).
 """
 from __future__ import annotations
 
 import math
-import os
 import random
 import select
 import socket
 import time
-import tty
 from collections import deque
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -53,7 +52,7 @@ from .protocol import (
 )
 
 if TYPE_CHECKING:
-    from frankctl.params import RobotParams
+    pass
 
 # 43 bytes of telemetry per ms is ~430 kbit/s on an 8N1 UART; USB CDC and ptys ignore the rate.
 DEFAULT_BAUD = 921_600
@@ -567,101 +566,3 @@ class HostLink:
                 self._t_base_us = 0  # device clock went back: it rebooted
         self._t_last_us = t_us
         return self._t_base_us + t_us
-
-
-def open_raw_pty() -> tuple[int, int, str]:
-    """A pseudo-terminal for the emulator: ``(master_fd, slave_fd, slave_path)``.
-
-    The slave is put in raw mode at once: until the host opens it, a cooked line discipline
-    would echo the device's frames back to it and rewrite 0x0D bytes. Keep ``slave_fd`` open
-    for the emulator's lifetime (reads on the master fail with EIO while no slave is open).
-    """
-    master, slave = os.openpty()
-    tty.setraw(slave)
-    return master, slave, os.ttyname(slave)
-
-
-# ---------------------------------------------------------------------------------------------
-# Host-side safety limits
-
-
-@dataclass(frozen=True)
-class SafetyLimits:
-    """Bounds the host enforces on the measured state, whatever the device reports."""
-
-    L_min_m: float
-    L_max_m: float
-    La_min_m: float
-    La_max_m: float
-    theta_max_rad: float           # |theta| bound
-    max_missed_deadlines: int = 10  # consecutive control ticks without a timely command
-
-    @classmethod
-    def from_params(cls, p: "RobotParams", *, L_min_frac: float = 0.55, L_margin_m: float = 0.01,
-                    La_margin_m: float = 0.005, theta_max_rad: float = 0.7,
-                    max_missed_deadlines: int = 10) -> "SafetyLimits":
-        """Limits from :class:`frankctl.params.RobotParams`: the leg cannot extend past its
-        hard stop L0 (plus encoder/structure slack) and is not meant to compress below
-        ``L_min_frac * L0``; the SEA stays within its travel plus a margin."""
-        return cls(L_min_frac * p.L0, p.L0 + L_margin_m, p.La_min - La_margin_m, p.La_max + La_margin_m,
-                   theta_max_rad, max_missed_deadlines)
-
-
-@dataclass(frozen=True)
-class SafetyTrip:
-    kind: str     # leg_length | sea | angle | missed_deadlines | device_fault | device_reset | device_disarmed
-    message: str
-
-
-@dataclass
-class SafetyMonitor:
-    """Pure checker for the run-hardware loop; the first trip is kept in :attr:`trip`."""
-
-    limits: SafetyLimits
-    missed_in_row: int = 0
-    missed_total: int = 0
-    trip: SafetyTrip | None = field(default=None)
-
-    def _trip(self, kind: str, message: str) -> SafetyTrip:
-        t = SafetyTrip(kind, message)
-        if self.trip is None:
-            self.trip = t
-        return t
-
-    def check_state(self, L: float, La: float, theta: float) -> SafetyTrip | None:
-        lim = self.limits
-        if not (math.isfinite(L) and lim.L_min_m <= L <= lim.L_max_m):
-            return self._trip("leg_length", f"leg length L={L:.4f} m outside [{lim.L_min_m:.4f}, {lim.L_max_m:.4f}] m")
-        if not (math.isfinite(La) and lim.La_min_m <= La <= lim.La_max_m):
-            return self._trip("sea", f"SEA position La={La:.4f} m outside [{lim.La_min_m:.4f}, {lim.La_max_m:.4f}] m")
-        if not (math.isfinite(theta) and abs(theta) <= lim.theta_max_rad):
-            return self._trip("angle", f"hip angle theta={theta:.4f} rad beyond +-{lim.theta_max_rad:.4f} rad")
-        return None
-
-    def check_device(self, faults: int, armed: bool, expect_armed: bool) -> SafetyTrip | None:
-        """Use once the run has started: before CLEAR_FAULT a fresh device still reports RESET."""
-        if faults & Fault.RESET:
-            return self._trip("device_reset", "device reset (RESET fault reported)")
-        if faults:
-            return self._trip("device_fault", f"device fault {'|'.join(fault_names(faults))}")
-        if expect_armed and not armed:
-            return self._trip("device_disarmed", "device disarmed itself")
-        return None
-
-    def check_telemetry(self, sample: TelemetrySample, expect_armed: bool) -> SafetyTrip | None:
-        """Device faults and arm state first (they explain out-of-bounds readings), then bounds."""
-        return (self.check_device(sample.faults, sample.armed, expect_armed)
-                or self.check_state(sample.si.L, sample.si.La, sample.si.theta))
-
-    def record_deadline(self, missed: bool) -> SafetyTrip | None:
-        """``missed``: a tick the device ran on a stale setpoint. With a command horizon the
-        caller passes only misses past the horizon's end (docs/protocol.md §11)."""
-        if not missed:
-            self.missed_in_row = 0
-            return None
-        self.missed_in_row += 1
-        self.missed_total += 1
-        if self.missed_in_row >= self.limits.max_missed_deadlines:
-            return self._trip("missed_deadlines",
-                              f"{self.missed_in_row} consecutive missed deadlines (limit {self.limits.max_missed_deadlines})")
-        return None

@@ -56,8 +56,8 @@ from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_step
 from frankctl.sim import plant as pl
 
-from .link import (HostLink, LinkDisconnected, LinkError, LinkTimeout, SafetyLimits, SafetyMonitor,
-                   TelemetrySample, UnsafeCommand, ArmRefused)
+from .link import ArmRefused, HostLink, LinkDisconnected, LinkError, LinkTimeout, TelemetrySample, UnsafeCommand
+from .safety import SafetyLimits, SafetyMonitor
 from .protocol import Command, Fault
 
 U32 = 1 << 32

@@ -44,7 +44,7 @@ def test_run_hardware_live_renders_and_updates(emulator, tmp_path):
 def test_emulate_live_renders_and_updates(tmp_path):
     from frankctl.config.load import load_experiment
     from frankctl.experiments.hardware import run_hardware
-    from frankctl.hardware.link import SafetyLimits
+    from frankctl.hardware.safety import SafetyLimits
 
     term = Terminal(CLI + ["emulate", APEX, "--clock", "lockstep", "--live"])
     first = term.read(until=b"\n", timeout_s=60)

@@ -16,7 +16,7 @@ import pytest
 
 from frankctl.hardware.cdevice import DEVICE_KINDS, make_device
 from frankctl.hardware.device import DeviceConfig, FaultConfig, RawSample
-from frankctl.hardware.link import open_raw_pty
+from frankctl.hardware.pty import open_raw_pty
 from frankctl.hardware.protocol import EncoderScaling
 
 

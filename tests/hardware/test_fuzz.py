@@ -79,7 +79,7 @@ def test_forged_corruption_end_to_end(emulator, tmp_path):
     run ends with zero current and the device disarmed; and at this rate over a few seeds the
     plausibility checks do catch some (docs/protocol.md §3)."""
     from frankctl.experiments.hardware import run_hardware
-    from frankctl.hardware.link import SafetyLimits
+    from frankctl.hardware.safety import SafetyLimits
 
     from .conftest import hw_config
 

@@ -173,7 +173,7 @@ def test_c_and_python_devices_give_the_same_steps_in_lockstep(compiled, tmp_path
     nothing beyond the wire (whole mA, 1e8 counts per unit)."""
     from frankctl.experiments.hardware import run_hardware
     from frankctl.hardware.emulator import Emulator
-    from frankctl.hardware.link import SafetyLimits
+    from frankctl.hardware.safety import SafetyLimits
 
     from .conftest import hw_config
 

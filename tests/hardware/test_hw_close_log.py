@@ -6,7 +6,7 @@ import csv
 
 from frankctl.experiments.hardware import run_hardware
 from frankctl.hardware.device import DeviceConfig
-from frankctl.hardware.link import SafetyLimits
+from frankctl.hardware.safety import SafetyLimits
 
 from .conftest import hw_config
 

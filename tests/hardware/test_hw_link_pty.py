@@ -8,15 +8,8 @@ import pytest
 from cobs import cobs
 
 from frankctl.hardware.device import DeviceConfig, FaultConfig
-from frankctl.hardware.link import (
-    ArmRefused,
-    HostLink,
-    LinkDisconnected,
-    ProtocolMismatch,
-    SafetyLimits,
-    SafetyMonitor,
-    UnsafeCommand,
-)
+from frankctl.hardware.link import ArmRefused, HostLink, LinkDisconnected, ProtocolMismatch, UnsafeCommand
+from frankctl.hardware.safety import SafetyLimits, SafetyMonitor
 from frankctl.hardware.protocol import AckStatus, Fault, PROTOCOL_MAJOR
 from frankctl.params import RobotParams
 

@@ -19,7 +19,7 @@ from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.build import make_sim_robot
 from frankctl.experiments.simulate import run_simulation
 from frankctl.hardware.device import DeviceConfig
-from frankctl.hardware.link import SafetyLimits
+from frankctl.hardware.safety import SafetyLimits
 from frankctl.hardware.protocol import DEFAULT_HORIZON
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.sim import plant as pl

@@ -8,7 +8,8 @@ import threading
 import pytest
 
 from frankctl.hardware.device import DeviceConfig, DeviceProtocol
-from frankctl.hardware.link import HostLink, LinkTimeout, SafetyLimits, SafetyMonitor
+from frankctl.hardware.link import HostLink, LinkTimeout
+from frankctl.hardware.safety import SafetyLimits, SafetyMonitor
 from frankctl.hardware.protocol import Fault
 from frankctl.params import RobotParams
 
