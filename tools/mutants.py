@@ -118,7 +118,8 @@ METRICS_TEST = "tests/experiments/test_step_metrics.py"
 TRUTH_TEST = "tests/experiments/test_no_plant_truth.py"
 
 E2E = "tests/experiments/test_bounds.py"
-FIGS = "frankctl/report/figures.py"
+PAPER_FIGS = "frankctl/report/paper_figures.py"
+LINK_FIGS = "frankctl/report/link_figures.py"
 TABLES = "frankctl/report/tables.py"
 SWEEPFIG = "frankctl/report/sweep_figures.py"
 FIGS_TEST = "tests/report/test_figures.py"
@@ -291,9 +292,9 @@ MUTANTS: list[Mutant] = [
         'self.adapt.record("h", self.cfg.h_cmd(hop), est[lay.E_APEX_Y], prev["h_plan"])')], [ROBUST]),
     # --- report figures (issue 13): what a reader of the figures would be misled by -----------
     M("fig6_first_hold", "Fig. 6 marks t_s at the first hold of L_lin instead of the one before the thrust",
-      [(FIGS, "    end = last_hold[-1]\n", "    end = last_hold[0]\n")], [FIGS_TEST]),
+      [(PAPER_FIGS, "    end = last_hold[-1]\n", "    end = last_hold[0]\n")], [FIGS_TEST]),
     M("fig4_error_panel_on_baseline", "Fig. 4 draws the L - L_ref panel for a run with no reference",
-      [(FIGS, "    if has_ref:\n        # PFL tracks", "    if True:\n        # PFL tracks")], [FIGS_TEST]),
+      [(PAPER_FIGS, "    if has_ref:\n        # PFL tracks", "    if True:\n        # PFL tracks")], [FIGS_TEST]),
     M("sat_share_fraction_in_table", "the page and terminal show sat_share as a fraction under a % header",
       [(TABLES, '"saturated share [%]", ".2f", 100.0, "_frac"', '"saturated share [%]", ".2f", 1.0, "_frac"')],
       [FIGS_TEST]),
@@ -301,7 +302,7 @@ MUTANTS: list[Mutant] = [
       [(SWEEPFIG, "BINNED_MIN_POINTS = 40\n", "BINNED_MIN_POINTS = 10\n")], [FIGS_TEST]),
     M("link_horizon_entry_off_by_one", "the Link figure counts a missed tick as played from horizon entry j+1 "
       "(the tick since the answered TELEMETRY, not the entry after the main setpoint)",
-      [(FIGS, "tick_us) - 1\n                covered[i] = 1 <= j <= h",
+      [(LINK_FIGS, "tick_us) - 1\n                covered[i] = 1 <= j <= h",
         "tick_us)\n                covered[i] = 1 <= j <= h")], ["tests/report/test_hardware_report.py"]),
     # --- user-facing rules (issue 13) ------------------------------------------------------------
     M("robot_file_after_overrides", "--robot/--set robot=FILE applied in command-line order, after robot.KEY",

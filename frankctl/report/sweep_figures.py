@@ -1,7 +1,7 @@
 """Figures of a sweep directory (docs/sweep.md): each metric against each axis, heat maps of
 two-axis grids, and metric histograms. Reads only points.csv and sweep.json, so it works on a
-sweep that is still running or was interrupted (it shows the points done so far). Agg canvases
-on bare Figures, as in figures.py: no pyplot state, safe next to other report code.
+sweep that is still running or was interrupted (it shows the points done so far). Drawn on the
+report's canvas (report/canvas.py) as the run figures are: no pyplot state.
 """
 from __future__ import annotations
 
@@ -15,17 +15,17 @@ from typing import Sequence
 
 import matplotlib
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from frankctl.userfiles import MAX_CSV_BYTES, read_json_object, read_text
+from frankctl.report.canvas import PNG_DPI, STYLE as RUN_STYLE, agg_figure
 from frankctl.report.labels import axis_label, quantity
 from frankctl.report.rundir import ReportError
 from frankctl.runs import COMPLETED_STATUSES
 
-PNG_DPI = 110
-STYLE = {"font.size": 8, "axes.grid": True, "grid.alpha": 0.3, "legend.fontsize": 7}
+# the run figures' style (report/canvas.py), a point smaller: a sweep page shows many figures
+STYLE = {**RUN_STYLE, "font.size": 8, "legend.fontsize": 7}
 STATUS_COLORS = {"completed": "tab:blue", "fell": "tab:orange"}
 DISCRETE_KINDS = ("grid", "ground", "seed")
 MAX_DISCRETE = 16  # distinct values up to which an axis is drawn per value rather than as a cloud
@@ -67,8 +67,7 @@ def load_sweep_dir(sweep_dir: Path) -> tuple[dict, list[dict[str, str]]]:
 
 
 def _new(nrows: int, ncols: int, size: tuple[float, float]):
-    fig = Figure(figsize=size, layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = agg_figure(size)
     return fig, fig.subplots(nrows, ncols, squeeze=False)
 
 
