@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from frankctl.config.load import load_experiment  # noqa: E402
-from frankctl.experiments.hardware import run_hardware, warm_host  # noqa: E402
+from frankctl.experiments.hardware import HardwareOptions, run_hardware, warm_host  # noqa: E402
 from frankctl.hardware.safety import SafetyLimits  # noqa: E402
 
 CONFIG = ROOT / "configs" / "apex_height.yaml"
@@ -102,8 +102,9 @@ def bench(mode: str, seconds: float, pin: bool, watchdog_ms: int, max_missed: in
 
         hooks = {"on_start": on_start, "on_hop": view.on_hop}
     try:
-        res = run_hardware(cfg, url, assume_yes=True, out=tmp / "run", rt_priority=prio + 10 if prio else 0,
-                           limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed), **hooks)
+        res = run_hardware(cfg, cfg.link.with_port(url), HardwareOptions(
+            assume_yes=True, out=tmp / "run", rt_priority=prio + 10 if prio else 0,
+            limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed), **hooks))
     finally:
         if view is not None:
             view.__exit__(None, None, None)
@@ -162,7 +163,7 @@ def bench_load(seconds: float, stressed: bool, horizon: int) -> dict:
         if stressed:
             stress = start_stress(seconds * 3 + 60)
             time.sleep(1.0)  # let the workers take the CPUs before the run starts
-        res = run_hardware(cfg, url, assume_yes=True, out=tmp / "run", horizon=horizon)
+        res = run_hardware(cfg, cfg.link.with_port(url), HardwareOptions(assume_yes=True, out=tmp / "run", horizon=horizon))
     finally:
         load1 = os.getloadavg()
         if stress is not None:

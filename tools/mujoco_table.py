@@ -62,12 +62,12 @@ def simulate_row(config: str, sets: list[str]) -> dict:
 
 def lockstep_row(config: str, sets: list[str]) -> dict:
     """run-hardware against an in-process lockstep emulator of the same config."""
-    from frankctl.experiments.hardware import run_hardware
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware
     from frankctl.hardware.emulator import Emulator
 
     cfg, _ = load_experiment(ROOT / "configs" / config, sets)
     with Emulator(cfg, clock="lockstep") as em:
-        res = run_hardware(cfg, em.url, assume_yes=True, write=False)
+        res = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, write=False))
         truth = list(em.plant.truth_hops)
     return _metrics(cfg, truth, res.steps, res.status)
 

@@ -126,7 +126,7 @@ def run_hardware(
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
     from frankctl.config.load import load_experiment
-    from frankctl.experiments.hardware import run_hardware as _run
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware as _run
     from frankctl.experiments.loop import clamp_warning
     from frankctl.hardware.safety import SafetyLimits
     from frankctl.runs import FINAL_STATUSES
@@ -191,12 +191,11 @@ def run_hardware(
         if compile_cache_cold():  # the host loop is the simulator's compiled controller
             err.print(f"{COMPILE_NOTE} ...", highlight=False)
         try:
-            res = _run(cfg, port, baud=cfg.link.baud, connect_timeout_s=cfg.link.timeout_s,
-                       expect_device_id=cfg.link.device_id_int, min_firmware=cfg.link.min_firmware_tuple,
-                       dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
-                       overrides=overrides, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
-                       on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
-                       rt_priority=rt_priority, horizon=horizon, on_start=on_start)
+            res = _run(cfg, cfg.link, HardwareOptions(
+                dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out, overrides=overrides, stem=config.stem,
+                argv=argv, trace=not no_trace, on_hop=on_hop, on_connect=on_connect,
+                limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
+                rt_priority=rt_priority, horizon=horizon, on_start=on_start))
         finally:
             if view is not None:
                 view.__exit__(None, None, None) if "robot" in holder else view.close()

@@ -359,6 +359,10 @@ class LinkCfg(StrictModel):
     device_id: str | None = Field(None, description="expected device id, e.g. 0x4B4E5246; another device is refused")
     min_firmware: str | None = Field(None, description="oldest accepted firmware, MAJOR.MINOR.PATCH")
 
+    def with_port(self, port: str) -> "LinkCfg":
+        """This link at ``port`` (a test's emulator, a notebook's device)."""
+        return self.model_copy(update={"port": port})
+
     @field_validator("device_id", mode="before")
     @classmethod
     def _hex_id(cls, v: Any) -> str | None:

@@ -28,7 +28,7 @@ from typing import Callable
 import numpy as np
 
 from frankctl.config.load import dump_config, load_experiment
-from frankctl.config.schema import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig, LinkCfg
 from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.control.horizon import predict_horizon
 from frankctl.layout import C_LEN, M_LEN
@@ -37,7 +37,7 @@ from frankctl.build import initial_flight_state
 from frankctl.experiments.loop import Controller, LoopResult, run_hops, step_columns
 from frankctl.experiments.simulate import warm_up
 from frankctl.experiments.summary import summarize
-from frankctl.hardware.link import DEFAULT_BAUD, HostLink, LinkError, ProtocolMismatch, TelemetrySample
+from frankctl.hardware.link import HostLink, LinkError, ProtocolMismatch, TelemetrySample
 from frankctl.hardware.safety import SafetyLimits
 from frankctl.hardware.protocol import DEFAULT_HORIZON, AckStatus, Command, fault_names
 from frankctl.hardware.robot import HardwareRobot, RunAborted, realtime_scheduling
@@ -311,18 +311,10 @@ def arm_prompt(ident, port: str, u_max_A: float, dry_run: bool) -> str:
             f"{ident.proto_major}.{ident.proto_minor}) at {port}? {what}")
 
 
-def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, dry_run: bool = False,
-                 assume_yes: bool = False, confirm: Callable[[str], bool] | None = None,
-                 out: Path | None = None, root: Path = Path("results"), write: bool = True, trace: bool = True,
-                 overrides: list[str] | None = None, stem: str = "run", argv: list[str] | None = None,
-                 on_hop: Callable[[int, dict], None] | None = None, u_max_A: float | None = None,
-                 expect_device_id: int | None = None, min_firmware: tuple[int, int, int] | None = None,
-                 limits: SafetyLimits | None = None, connect_timeout_s: float = 2.0,
-                 robot_options: dict | None = None, rt_priority: int = 0,
-                 on_connect: Callable[[dict], None] | None = None,
-                 horizon: int = DEFAULT_HORIZON,
-                 on_start: Callable[[HardwareRobot], None] | None = None) -> HardwareRunResult:
-    """Run one experiment on FRANK (or the emulator) at ``port``, any pyserial URL.
+@dataclass(frozen=True)
+class HardwareOptions:
+    """How one run-hardware run goes, beyond its config and its link (the command line's options;
+    frankctl.cli.hardware_cmd fills it).
 
     ``confirm(prompt) -> bool`` is asked before arming unless ``assume_yes``; without either the
     run stops before anything is armed. ``on_start(robot)`` is called once the robot exists,
@@ -331,6 +323,41 @@ def run_hardware(cfg: ExperimentConfig, port: str, *, baud: int = DEFAULT_BAUD, 
     predicted ticks per COMMAND (protocol 1.1, docs/protocol.md §5a; 0 = 1.0 behaviour), cut to
     what the device stores.
     """
+
+    dry_run: bool = False  # the whole loop with every current forced to zero
+    assume_yes: bool = False
+    confirm: Callable[[str], bool] | None = None
+    out: Path | None = None  # the run directory (--out), else a fresh one under root
+    root: Path = Path("results")
+    write: bool = True
+    trace: bool = True
+    overrides: list[str] | None = None  # recorded in overrides.yaml
+    stem: str = "run"
+    argv: list[str] | None = None  # recorded in metadata.json
+    on_hop: Callable[[int, dict], None] | None = None
+    u_max_A: float | None = None
+    limits: SafetyLimits | None = None
+    robot_options: dict | None = None  # HardwareRobot's keyword arguments
+    rt_priority: int = 0
+    on_connect: Callable[[dict], None] | None = None
+    horizon: int = DEFAULT_HORIZON
+    on_start: Callable[[HardwareRobot], None] | None = None
+
+
+def run_hardware(cfg: ExperimentConfig, link_cfg: LinkCfg, options: HardwareOptions | None = None
+                 ) -> HardwareRunResult:
+    """Run one experiment on FRANK (or the emulator) over ``link_cfg`` (``cfg.link`` with the
+    command line's port and link options: any pyserial URL), as ``options`` say."""
+    if link_cfg.port is None:
+        raise ValueError("run_hardware: link.port is None (pass --port URL or set link.port)")
+    port, baud, connect_timeout_s = link_cfg.port, link_cfg.baud, link_cfg.timeout_s
+    expect_device_id, min_firmware = link_cfg.device_id_int, link_cfg.min_firmware_tuple
+    o = options or HardwareOptions()
+    dry_run, assume_yes, confirm, out, root, write, trace = (o.dry_run, o.assume_yes, o.confirm, o.out, o.root,
+                                                             o.write, o.trace)
+    overrides, stem, argv, on_hop, u_max_A, limits = o.overrides, o.stem, o.argv, o.on_hop, o.u_max_A, o.limits
+    robot_options, rt_priority, on_connect, horizon, on_start = (o.robot_options, o.rt_priority, o.on_connect,
+                                                                 o.horizon, o.on_start)
     host_u_max = cfg.robot.u_max if u_max_A is None else min(u_max_A, cfg.robot.u_max)
     # A mistyped port is a user error (one line, exit 2), not an aborted run with a directory
     # and a metrics table: the port is opened before anything is written, and the run
@@ -527,4 +554,5 @@ def run_hardware_config(config_path: str | Path, port: str, overrides: list[str]
                         seed: int | None = None, **kwargs) -> HardwareRunResult:
     """Load a config file (with `--set`-style overrides) and run it on hardware: the notebook entry point."""
     cfg, _ = load_experiment(config_path, overrides, seed)
-    return run_hardware(cfg, port, overrides=overrides, stem=Path(config_path).stem, **kwargs)
+    return run_hardware(cfg, cfg.link.with_port(port),
+                        HardwareOptions(overrides=overrides, stem=Path(config_path).stem, **kwargs))

@@ -43,7 +43,7 @@ def test_run_hardware_live_renders_and_updates(emulator, tmp_path):
 
 def test_emulate_live_renders_and_updates(tmp_path):
     from frankctl.config.load import load_experiment
-    from frankctl.experiments.hardware import run_hardware
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware
     from frankctl.hardware.safety import SafetyLimits
 
     term = Terminal(CLI + ["emulate", APEX, "--clock", "lockstep", "--live"])
@@ -53,9 +53,10 @@ def test_emulate_live_renders_and_updates(tmp_path):
     before = term.read(until=b"commands received", timeout_s=30)
     assert "FRANK emulator (lockstep clock, apex_height.yaml)" in before
     cfg, _ = load_experiment(APEX, ["commands.hops=1"])
-    run_hardware(cfg, url, assume_yes=True, out=tmp_path / "run", trace=False,
-                 robot_options={"resend_after_s": 10.0, "no_answer_s": 60.0},
-                 limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=10**9))
+    run_hardware(cfg, cfg.link.with_port(url), HardwareOptions(
+        assume_yes=True, out=tmp_path / "run", trace=False,
+        robot_options={"resend_after_s": 10.0, "no_answer_s": 60.0},
+        limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=10**9)))
     text = plain(term.read(timeout_s=2))  # a few refreshes after the run
     code = term.close()
     assert "Traceback" not in text

@@ -78,7 +78,7 @@ def test_forged_corruption_end_to_end(emulator, tmp_path):
     (its plausibility checks trip, the controller is misled into a fall, or nothing shows), the
     run ends with zero current and the device disarmed; and at this rate over a few seeds the
     plausibility checks do catch some (docs/protocol.md §3)."""
-    from frankctl.experiments.hardware import run_hardware
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware
     from frankctl.hardware.safety import SafetyLimits
 
     from .conftest import hw_config
@@ -87,8 +87,9 @@ def test_forged_corruption_end_to_end(emulator, tmp_path):
     for seed in range(4):
         cfg = hw_config("commands.hops=10", f"seed={seed}")
         em = emulator(cfg, clock="lockstep", faults=["forge:0.003"])
-        res = run_hardware(cfg, em.url, assume_yes=True, out=tmp_path / f"s{seed}",
-                           limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=10**6))
+        res = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(
+            assume_yes=True, out=tmp_path / f"s{seed}",
+            limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=10**6)))
         st = em.stats()
         assert st["device"]["injected_tx_forgeries"] > 0
         assert not st["armed"] and st["plant_current_A"] == [0.0, 0.0]

@@ -171,7 +171,7 @@ def test_c_and_python_devices_give_the_same_steps_in_lockstep(compiled, tmp_path
     """The issue's equivalence: the same lockstep run-hardware against either device writes the
     same steps.csv (every column but wall-clock timings), byte for byte: both devices quantise
     nothing beyond the wire (whole mA, 1e8 counts per unit)."""
-    from frankctl.experiments.hardware import run_hardware
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware
     from frankctl.hardware.emulator import Emulator
     from frankctl.hardware.safety import SafetyLimits
 
@@ -181,9 +181,9 @@ def test_c_and_python_devices_give_the_same_steps_in_lockstep(compiled, tmp_path
     out = {}
     for kind in ("python", "c"):
         with Emulator(cfg, clock="lockstep", device_kind=kind) as em:
-            res = run_hardware(cfg, em.url, out=tmp_path / kind, assume_yes=True,
-                               robot_options={"resend_after_s": 10.0, "no_answer_s": 60.0},
-                               limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=10**9))
+            res = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(
+                out=tmp_path / kind, assume_yes=True, robot_options={"resend_after_s": 10.0, "no_answer_s": 60.0},
+                limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=10**9)))
             assert res.status == "completed"
             out[kind] = (_steps(tmp_path / kind / "steps.csv"), em.stats())
     (a, sa), (b, sb) = out["python"], out["c"]

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from frankctl.config.load import load_experiment
-from frankctl.experiments.hardware import run_hardware
+from frankctl.experiments.hardware import HardwareOptions, run_hardware
 from frankctl.hardware.emulator import EmulatorFaults, FaultSpecError, SimPlant
 from frankctl.hardware.link import HostLink
 from frankctl.hardware.protocol import AckStatus
@@ -53,7 +53,7 @@ def test_tcp_transport_on_loopback(emulator, tmp_path):
     cfg = cfg_of("commands.hops=1")
     em = emulator(cfg, clock="lockstep", tcp_port=0)
     assert em.url.startswith("socket://127.0.0.1:")
-    res = run_hardware(cfg, em.url, assume_yes=True, out=tmp_path / "run")
+    res = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, out=tmp_path / "run"))
     assert res.status == "completed" and res.summary["disarm_acked"] is True
     # one host at a time: a second connection is refused while the first holds the robot
     with HostLink(em.url, u_max_A=15.0) as a:
@@ -67,8 +67,8 @@ def test_tcp_transport_on_loopback(emulator, tmp_path):
 def test_a_new_session_restages_the_robot(emulator, tmp_path):
     cfg = cfg_of("commands.hops=1")
     em = emulator(cfg, clock="lockstep")
-    first = run_hardware(cfg, em.url, assume_yes=True, out=tmp_path / "a")
-    again = run_hardware(cfg, em.url, assume_yes=True, out=tmp_path / "b")
+    first = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, out=tmp_path / "a"))
+    again = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, out=tmp_path / "b"))
     assert first.status == again.status == "completed"
     # the same hop again; not to the last bit: on a loaded machine a tick may play the command
     # horizon's entry (the host's own prediction, equal to ~1e-14 m) instead of the fresh command

@@ -45,13 +45,13 @@ def test_lockstep_device_trips_when_its_host_goes_silent(emulator):
 
 
 def test_lockstep_run_whose_host_stalls_ends_with_the_device_safe(emulator, tmp_path):
-    from frankctl.experiments.hardware import run_hardware
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware
 
     cfg = hw_config("commands.hops=3")
     em = emulator(cfg, clock="lockstep", wall_watchdog_ms=200)
     # the host stalls 3 s after the first hop: 15x the wall-clock watchdog
-    res = run_hardware(cfg, em.url, assume_yes=True, out=tmp_path / "run",
-                       on_hop=lambda i, row: time.sleep(3.0) if i == 0 else None)
+    res = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(
+        assume_yes=True, out=tmp_path / "run", on_hop=lambda i, row: time.sleep(3.0) if i == 0 else None))
     st = em.stats()
     assert "WATCHDOG" in st["faults"] and not st["armed"] and st["plant_current_A"] == [0.0, 0.0]
     assert res.status == "aborted" and "WATCHDOG" in res.reason, res.reason

@@ -14,7 +14,7 @@ import pytest
 
 from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.layout import C_LEN, C_UHIP, C_ULEG, E_UHIP, E_ULEG, M_LEN
-from frankctl.experiments.hardware import run_hardware
+from frankctl.experiments.hardware import HardwareOptions, run_hardware
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.build import make_sim_robot
 from frankctl.experiments.simulate import run_simulation
@@ -91,7 +91,7 @@ def patient(cfg) -> dict:
 
 def hw(cfg, url, out: Path, **kw):
     kw.setdefault("assume_yes", True)
-    return run_hardware(cfg, url, out=out, **kw)
+    return run_hardware(cfg, cfg.link.with_port(url), HardwareOptions(out=out, **kw))
 
 
 def assert_rows_kept(run_dir: Path) -> None:

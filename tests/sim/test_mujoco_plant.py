@@ -172,12 +172,12 @@ def test_a_lightly_damped_ground_is_what_costs_precision():
 def test_run_hardware_drives_the_mujoco_plant_through_emulate_in_lockstep():
     """The same experiment over the wire: the host's hop records and the plant's own truth agree
     (the host's estimate is what run-hardware reports; the emulator keeps the truth)."""
-    from frankctl.experiments.hardware import run_hardware
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware
     from frankctl.hardware.emulator import Emulator
 
     cfg, _ = load_experiment(ROOT / "configs" / "apex_height.yaml", ["plant.engine=mujoco", "commands.hops=4"])
     with Emulator(cfg, clock="lockstep") as em:
-        res = run_hardware(cfg, em.url, assume_yes=True, write=False)
+        res = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, write=False))
         truth = list(em.plant.truth_hops)
     assert res.status == "completed" and len(res.steps) == 4
     assert [t["step"] for t in truth] == [0, 1, 2, 3]
