@@ -50,3 +50,22 @@ def test_import_contract_is_the_layer_table():
     for a in table:
         for b in table:
             assert (table[a] < table[b]) == (by_contract[a] < by_contract[b]), (a, b)
+
+
+def test_architecture_page_shows_the_layer_table():
+    """docs/architecture.md's layer table is tests/test_layers.py's LAYER, room for room."""
+    text = (ROOT / "docs" / "architecture.md").read_text()
+    shown = {}
+    for line in text.split("<!-- layers:", 1)[1].splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 3 and cells[0].isdigit():
+            for room in cells[1].replace("`", "").split(","):
+                shown[room.strip()] = int(cells[0])
+    assert shown == {room: layer for room, layer in LAYER.items() if room != "__init__"}
+
+
+def test_docs_index_links_every_page():
+    index = (ROOT / "docs" / "index.md").read_text()
+    pages = [p.relative_to(ROOT / "docs").as_posix() for p in (ROOT / "docs").rglob("*.md") if p.name != "index.md"]
+    missing = [p for p in pages if f"({p})" not in index]
+    assert not missing, f"docs/index.md does not link {missing}"

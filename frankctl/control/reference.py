@@ -13,7 +13,7 @@ the planners evaluate it without Python objects.
 A touch-down state generally does not match the closed form beyond L and Ld (theta terms,
 friction, actuator speed), so a 7th-order blend polynomial over the first ``T_blend`` seconds
 absorbs the initial mismatch in Ldd and Lddd: the PFL error starts at zero and the current does
-not spike at touch-down (../shared/spec/model.md warns of exactly that saturation).
+not spike at touch-down (docs/spec/model.md warns of exactly that saturation).
 """
 from __future__ import annotations
 

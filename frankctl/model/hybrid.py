@@ -5,7 +5,7 @@ States (SI, radians):
 - flight ``Xf = [x, y, theta, La, xd, yd, thetad, Lad]`` (hip position), leg on its stop, L = L0.
 
 The vector fields come from the generated ``_equations`` module; the impact maps are the
-closed forms of ../shared/spec/model.md (derivations in docs/model.md).
+closed forms of docs/spec/model.md (derivations in docs/model.md).
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The simulated motion obeys the spec's equations of motion, written out here by hand.
 
 Independent of frankctl/model/derive.py and its generated module: the stance equations are the
-spec's own "cross-check" equations (../shared/spec/model.md, Stance), the flight equations are
+spec's own "cross-check" equations (docs/spec/model.md, Stance), the flight equations are
 Lagrange's equations of the spec's flight T and V worked out on paper (below). A trace of a
 closed-loop run gives, per control tick, the state at the tick start and the currents held over
 the tick; integrating the hand-written equations over that tick (RK4, 40 substeps, all ticks at

@@ -1,6 +1,6 @@
 """The boom's effective mass and weight at the hip, against the numbers of the spec.
 
-../shared/spec/model.md, "Boom": M_h = m_s + m_B/3, W_h = (m_s + m_B/2)*g; with the boom off,
+docs/spec/model.md, "Boom": M_h = m_s + m_B/3, W_h = (m_s + m_B/2)*g; with the boom off,
 M_h = m_s and W_h = m_s*g. Table I: m_s = 7.59 kg, m_B = 1.15 kg; g = 9.81 m/s^2. The values
 are typed out here so that a wrong factor in params.py cannot also be in the expectation.
 """

@@ -4,7 +4,7 @@ With the symmetry assumption (theta_TO = -theta_TD, thetad_TO = thetad_TD) the p
 take-off leg speed whose ballistic flight peaks at h_cmd. Hip and leg share the radial speed
 after take-off, v_r = M_h*Ld/(M_h + m_l); the hip then rises at ydot = v_r cos(th) - L0 thd sin(th),
 and the hip-plus-leg system falls at g_eff = (W_h + m_l g)/(M_h + m_l), the boom's effective
-gravity (../shared/spec/model.md, Boom). Numbers from Table I, typed out here.
+gravity (docs/spec/model.md, Boom). Numbers from Table I, typed out here.
 """
 import math
 
