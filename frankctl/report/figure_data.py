@@ -11,7 +11,7 @@ from matplotlib.lines import Line2D
 
 from .rundir import LoadedRun
 from .tables import stance_mask
-from .canvas import Skip
+from .canvas import COLORS, Skip
 
 
 # --- helpers --------------------------------------------------------------------------------
@@ -76,6 +76,16 @@ def _time_since_td(run: LoadedRun, hop: int, rows: np.ndarray) -> np.ndarray:
         if match.size and np.isfinite(run.steps["t_td"][match[0]]):
             t0 = run.steps["t_td"][match[0]]
     return t - t0
+
+
+def hop_stances(run: LoadedRun, hops: Sequence[int]):
+    """(hop, its trace rows in stance, time since its touch-down [s], its colour) of each hop in
+    ``hops`` that has stance rows; the colour is the hop's place in ``hops``, as in every figure."""
+    for k, hop in enumerate(hops):
+        rows = _stance_rows(run, hop)
+        if rows.size == 0:
+            continue
+        yield hop, rows, _time_since_td(run, hop, rows), COLORS[k % len(COLORS)]
 
 
 def _style_legend(ax, extra: list[Line2D] | None = None, **kw) -> None:

@@ -12,7 +12,7 @@ from matplotlib.lines import Line2D
 from .rundir import LoadedRun
 from .tables import mean_std
 from .canvas import COLORS, Skip, _ms, _new_figure, _preset
-from .figure_data import _REF_STYLE, _list, _require, _stance_rows, _style_legend, _time_since_td
+from .figure_data import _REF_STYLE, _list, hop_stances, _require, _stance_rows, _style_legend
 
 
 # --- Fig. 4: stance tracking ----------------------------------------------------------------
@@ -53,12 +53,7 @@ def stance_tracking(run: LoadedRun, hops: list[int]) -> Figure:
     if _any_finite(tr, "La", stance_rows):
         panels.append(("La", None, r"$L_a$ [m]"))
     fig, axes = _new_figure(len(panels), size=(6.4, 1.7 * len(panels) + 0.6))
-    for k, hop in enumerate(hops):
-        rows = _stance_rows(run, hop)
-        if rows.size == 0:
-            continue
-        t = _time_since_td(run, hop, rows)
-        color = COLORS[k % len(COLORS)]
+    for hop, rows, t, color in hop_stances(run, hops):
         for ax, (actual, ref, _) in zip(axes[:, 0], panels):
             if actual == "L_err_mm":
                 ax.plot(t, 1e3 * (tr["L"][rows] - tr["L_ref"][rows]), color=color, lw=1.2)
@@ -199,12 +194,7 @@ def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
     fig, axes = _new_figure(1, size=(6.4, 3.4))
     ax = axes[0, 0]
     marks = []
-    for k, hop in enumerate(hops):
-        rows = _stance_rows(run, hop)
-        if rows.size == 0:
-            continue
-        t = _time_since_td(run, hop, rows)
-        color = COLORS[k % len(COLORS)]
+    for hop, rows, t, color in hop_stances(run, hops):
         ax.plot(t, run.trace["La"][rows], color=color, lw=1.4, label=f"hop {hop}")
         if has_plan:
             la_ref = run.trace["La_ref"][rows]
