@@ -31,7 +31,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _baseline  # noqa: E402
 
-from frankctl.config import load_experiment  # noqa: E402
+from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments.loop import NullSink, run_hops  # noqa: E402
 from frankctl.build import make_sim_robot  # noqa: E402
 from frankctl.sim import plant as pl  # noqa: E402
@@ -44,10 +44,10 @@ CONFIG = ROOT / "configs" / "apex_height.yaml"
 TIMING = r'''
 import inspect, json, math, shutil, tempfile, time
 from pathlib import Path
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.experiments.simulate import RunDirSink, warm_up
-from frankctl.runs import RunDir
+from frankctl.runs.rundir import RunWriter
 cfg, _ = load_experiment("configs/apex_height.yaml", ["commands.hops=%(hops)d"])
 warm_up(cfg)
 arrow = "trace_format" in inspect.signature(RunDirSink).parameters
@@ -61,7 +61,7 @@ for fmt in ("none", "csv", "arrow"):
         run = None
         sink = NullSink()
         if fmt != "none":
-            run = RunDir.create(Path(tmp) / "run", Path(tmp), "bench", cfg.seed)
+            run = RunWriter.create(Path(tmp) / "run", Path(tmp), "bench", cfg.seed)
             sink = RunDirSink(run, cfg, True, fmt) if fmt == "arrow" else RunDirSink(run, cfg, True)
         t0 = time.perf_counter()
         r = run_hops(cfg, make_sim_robot(cfg), sink)
@@ -134,11 +134,9 @@ def writer_only(hops: int, repeat: int) -> None:
     CsvStream.write_array did before frankctl/gformat.py) against the compiled formatter."""
     import tempfile
 
-    import numpy as np
-
     from frankctl import gformat
     from frankctl.experiments.loop import MemorySink
-    from frankctl.runs import BackgroundCsvStream
+    from frankctl.runs.writers import BackgroundCsvStream
     from frankctl.sim.plant import TRACE_COLUMNS
 
     mem = MemorySink()

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from frankctl import limits
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.userfiles import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -49,17 +49,40 @@ class Outcome:
 
 def run(args: list[str], cwd: Path, timeout: float = 120, stdin: str | None = None) -> subprocess.CompletedProcess:
     env = dict(os.environ, COLUMNS="200", NO_COLOR="1")
-    return subprocess.run(FRANKCTL + args, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env,
-                          input=stdin)
+    try:
+        return subprocess.run(FRANKCTL + args, cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env,
+                              input=stdin)
+    except subprocess.TimeoutExpired as e:  # a command that blocks is not clean: rc None
+        return subprocess.CompletedProcess(e.cmd, None, str(e.stdout or ""), f"blocked for {timeout:g} s")
 
 
 def error_lines(stderr: str) -> int:
-    return sum(1 for ln in stderr.splitlines() if ln.strip() and not ln.startswith("warning:"))
+    # warnings and progress lines ("report: drawing ...", "sysid fit: ...") are not error lines
+    return sum(1 for ln in stderr.splitlines() if ln.strip() and not ln.startswith(("warning:", "note:"))
+               and not (ln.startswith(("report: ", "sysid fit: ")) and ln.rstrip().endswith(" s)")))
 
 
 def outcome(case: str, p: subprocess.CompletedProcess, left: str = "", expect_rc: int = 2, note: str = "") -> Outcome:
     tb = "Traceback" in p.stderr or "Traceback" in p.stdout
     return Outcome(case, p.returncode, error_lines(p.stderr), tb, left, expect_rc, note)
+
+
+def read_only_dir(d: Path) -> Path:
+    """A directory writes into fail: a read-only tmpfs as root (root ignores modes), else chmod."""
+    ro = d / "ro"
+    ro.mkdir()
+    if os.geteuid() == 0:
+        subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=64k", "tmpfs", str(ro)], capture_output=True)
+    else:
+        ro.chmod(0o500)
+    return ro
+
+
+def release(ro: Path) -> None:
+    if os.geteuid() == 0:
+        subprocess.run(["umount", str(ro)], capture_output=True)
+    else:
+        ro.chmod(0o700)
 
 
 def entries(d: Path) -> str:
@@ -96,13 +119,15 @@ def cases(tmp: Path):
     yield outcome("simulate --out <300 characters>", p, entries(d))
     yield from disk_full(tmp)
     d = scratch("fit_ro")
-    ro = d / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    p = run(["sysid", "fit", str(d / "nolog"), "--out", str(ro / "f.yaml")], d)
-    ro.chmod(0o700)
-    yield outcome("sysid fit --out on a read-only path", p, entries(ro),
-                  note="refused before the fit" if "f.yaml" in p.stderr or "ro" in p.stderr else "")
+    sim0 = d / "sim"
+    run(["simulate", str(CFG), "--out", str(sim0), "-q", "--set", "commands.hops=2"], d)
+    ro = read_only_dir(d)
+    t0 = time.monotonic()
+    p = run(["sysid", "fit", str(sim0), "--params", str(ROOT / "configs" / "frank.yaml"), "--out", str(ro / "f.yaml")], d)
+    took = time.monotonic() - t0
+    left = entries(ro)
+    release(ro)
+    yield outcome("sysid fit --out on a read-only path", p, left, note=f"refused in {took:.0f} s")
     d = scratch("fit_dir")
     (d / "od").mkdir()
     p = run(["sysid", "fit", str(d / "nolog"), "--out", "od", "--force"], d)
@@ -114,12 +139,11 @@ def cases(tmp: Path):
     d = scratch("report_ro")
     sim = d / "sim"
     q = run(["simulate", str(CFG), "--out", str(sim), "-q", "--no-trace", "--set", "commands.hops=2"], d)
-    ro = d / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
+    ro = read_only_dir(d)
     p = run(["report", str(sim), "--out", str(ro / "rep"), "--no-animation"], d)
-    ro.chmod(0o700)
-    yield outcome("report --out read-only", p, entries(ro), note="" if q.returncode == 0 else "simulate failed")
+    left = entries(ro)
+    release(ro)
+    yield outcome("report --out read-only", p, left, note="" if q.returncode == 0 else "simulate failed")
     (d / "afile").write_text("x")
     p = run(["report", str(sim), "--out", "afile", "--no-animation"], d)
     yield outcome("report --out a file", p)
@@ -161,7 +185,7 @@ def cases(tmp: Path):
     (d / "c.yaml").write_text(base.replace("robot: frank.yaml", f"robot: {ROOT}/configs/frank.yaml") + "\nkind: step_length\n")
     p = run(["simulate", "c.yaml", "--out", "run", "-q"], d)
     yield outcome("duplicate kind:", p, ", ".join(x for x in entries(d).split(", ") if x != "c.yaml"),
-                  note="" if "kind" in p.stderr.split(":")[0] or "'kind'" in p.stderr or "kind" in p.stderr else "message")
+                  note="" if "kind" in p.stderr else "does not name kind")
 
     # -- messages (10)
     draws = {"uniform [1]": "{uniform: [1]}", "normal std -1": "{normal: [0, -1]}", "uniform [nan, 1]": "{uniform: [.nan, 1]}",
@@ -186,7 +210,9 @@ def cases(tmp: Path):
     yield outcome("robot: an unrelated YAML", p, entries(d / "run"), note="echoes a value" if "hunter2" in p.stderr else "")
     d = scratch("trace_cols")
     sim2 = d / "sim"
-    run(["simulate", str(CFG), "--out", str(sim2), "-q", "--set", "commands.hops=2"], d)
+    q = run(["simulate", str(CFG), "--out", str(sim2), "-q", "--set", "commands.hops=2"], d)
+    if q.returncode != 0:
+        raise SystemExit(f"audit set-up: simulate failed: {q.stderr.strip()}")
     tr = (sim2 / "trace.csv").read_text().splitlines()
     (sim2 / "trace.csv").write_text("\n".join([tr[0] + ",bogus_col"] + [r + ",0" for r in tr[1:]]) + "\n")
     p = run(["report", str(sim2), "--no-animation", "--out", str(d / "rep")], d)
@@ -199,7 +225,7 @@ def cases(tmp: Path):
     lines = (sim3 / "steps.csv").read_text().splitlines()
     (sim3 / "steps.csv").write_text(lines[0] + "\n")
     p = run(["report", str(sim3), "--no-animation", "--out", str(d / "rep")], d)
-    yield outcome("report over a run with 0 usable steps", p, "", expect_rc=p.returncode if p.returncode in (1, 2) else 2)
+    yield outcome("report over a run with 0 usable steps", p, entries(d / "rep"))
 
     # -- link (3)
     d = scratch("delay_lockstep")

@@ -72,7 +72,7 @@ ROBOT_HELP = ("robot parameter file (e.g. a `sysid fit` result) replacing the co
 
 def with_robot(set_: list[str], robot) -> list[str]:
     """`--robot FILE` as the override it stands for, ahead of the --set values."""
-    from frankctl.config import robot_override
+    from frankctl.config.load import robot_override
 
     return ([robot_override(robot)] if robot is not None else []) + list(set_)
 
@@ -143,8 +143,8 @@ EXIT_DEGRADED = 3
 def interruptible():
     """SIGTERM like Ctrl-C for the whole command, start-up included, and either one ends it with
     128 + the signal's number and a line saying where it stopped. Yields the runs.Stop record
-    the command's run shares (frankctl.runs.stop_signals)."""
-    from frankctl.runs import StartupInterrupted, stop_signals
+    the command's run shares (frankctl.runs.signals.stop_signals)."""
+    from frankctl.runs.signals import StartupInterrupted, stop_signals
 
     with stop_signals() as stop:
         try:

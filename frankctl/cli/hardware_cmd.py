@@ -47,6 +47,7 @@ def print_outcome(summary: dict, out: Console = err) -> None:
 
 
 def hardware_table(summary: dict, run_dir: Path | None) -> Table:
+    """The console table `frankctl run-hardware` prints from a run's summary.json."""
     t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
     t.add_column("metric")
     t.add_column("value", justify="right")
@@ -124,10 +125,10 @@ def run_hardware(
                               "current, link latency, missed deadlines (refreshed 4 times a second)"),
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
-    from frankctl.config import load_experiment
-    from frankctl.experiments.hardware import run_hardware as _run
+    from frankctl.config.load import load_experiment
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware as _run
     from frankctl.experiments.loop import clamp_warning
-    from frankctl.hardware.link import SafetyLimits
+    from frankctl.hardware.safety import SafetyLimits
     from frankctl.runs import FINAL_STATUSES
 
     with user_errors(), interruptible() as stop:
@@ -190,12 +191,11 @@ def run_hardware(
         if compile_cache_cold():  # the host loop is the simulator's compiled controller
             err.print(f"{COMPILE_NOTE} ...", highlight=False)
         try:
-            res = _run(cfg, port, baud=cfg.link.baud, connect_timeout_s=cfg.link.timeout_s,
-                       expect_device_id=cfg.link.device_id_int, min_firmware=cfg.link.min_firmware_tuple,
-                       dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
-                       overrides=overrides, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
-                       on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
-                       rt_priority=rt_priority, horizon=horizon, on_start=on_start)
+            res = _run(cfg, cfg.link, HardwareOptions(
+                dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out, overrides=overrides, stem=config.stem,
+                argv=argv, trace=not no_trace, on_hop=on_hop, on_connect=on_connect,
+                limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
+                rt_priority=rt_priority, horizon=horizon, on_start=on_start))
         finally:
             if view is not None:
                 view.__exit__(None, None, None) if "robot" in holder else view.close()
@@ -239,7 +239,7 @@ def emulate(
                               "commands, watchdog trips, events (instead of the event log)"),
 ) -> None:
     """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.hardware.cdevice import DEVICE_KINDS, FirmwareBuildError, load_library
     from frankctl.hardware.device import DeviceConfig
     from frankctl.hardware.emulator import CLOCKS, FINE_SCALING, FaultSpecError, run_emulator

@@ -17,6 +17,7 @@ console = Console()
 
 
 def summary_table(summary: dict, run_dir: Path | None) -> Table:
+    """The console table `frankctl simulate` prints from a run's summary.json."""
     t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
     t.add_column("metric")
     t.add_column("value", justify="right")
@@ -66,7 +67,7 @@ def simulate(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="no progress bar"),
 ) -> None:
     """Run an apex-height or step-length experiment in simulation."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.experiments.loop import clamp_warning
     from frankctl.experiments.simulate import COMPILE_NOTE, run_simulation
     from frankctl.runs import FINAL_STATUSES

@@ -10,13 +10,14 @@ import os
 import numpy as np
 
 from frankctl import gformat
-from frankctl.config import ExperimentConfig, dump_config, load_experiment
+from frankctl.config.load import dump_config, load_experiment
+from frankctl.config.schema import ExperimentConfig
 from frankctl.build import make_sim_robot
 from frankctl.experiments.loop import LoopResult, MemorySink, NullSink, run_hops, step_columns
 from frankctl.experiments.summary import summarize
-from frankctl.runs import RunDir, clean_json, stop_signals
+from frankctl.runs.rundir import RunWriter, clean_json
+from frankctl.runs.signals import stop_signals
 from frankctl.sim.plant import TRACE_COLUMNS
-from frankctl.sim.robot import SimRobot
 from frankctl.traceio import TRACE_FORMATS, trace_file
 
 
@@ -57,6 +58,8 @@ def as_structured(rows: np.ndarray, columns: tuple[str, ...]) -> np.ndarray:
 
 
 def steps_array(steps: list[dict]) -> np.ndarray:
+    """steps.csv's rows (dicts) as a structured array: float columns, NaN where a row lacks the key
+    or its value is not a number."""
     names = list(dict.fromkeys(k for row in steps for k in row))
 
     def num(v) -> float:
@@ -88,7 +91,7 @@ class RunDirSink:
     """Streams steps.csv and the trace (trace.csv, or trace.arrows for ``trace_format="arrow"``)
     into a run directory as the run goes."""
 
-    def __init__(self, run: RunDir, cfg: ExperimentConfig, trace: bool = True, trace_format: str = "csv"):
+    def __init__(self, run: RunWriter, cfg: ExperimentConfig, trace: bool = True, trace_format: str = "csv"):
         self.steps = run.stream("steps.csv", step_columns(cfg))
         self.traces = None
         if trace:
@@ -153,7 +156,7 @@ def run_simulation(cfg: ExperimentConfig, *, out: Path | None = None, root: Path
     run = None
     sink = NullSink()
     if write:
-        run = RunDir.create(out, root, stem, cfg.seed)
+        run = RunWriter.create(out, root, stem, cfg.seed)
         run.write_start(dump_config(cfg), overrides or [], cfg.seed, cfg.kind, cfg.robot.params_hash(),
                         cfg.plant_params().params_hash(), argv)
         try:

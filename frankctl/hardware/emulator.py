@@ -59,7 +59,7 @@ from typing import Callable
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig
 from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.build import initial_flight_state
 from frankctl.build import make_sim_robot
@@ -68,7 +68,7 @@ from frankctl.sim import plant as pl
 
 from .cdevice import make_device
 from .device import DeviceConfig, FaultConfig, RawSample
-from .link import open_raw_pty
+from .pty import open_raw_pty
 from .protocol import ChannelScale, EncoderScaling, amps_to_mA, fault_names, si_to_counts
 
 # 1e8 counts per metre / radian: 10 nm and 10 nrad steps keep the wire's quantisation far below

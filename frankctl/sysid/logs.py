@@ -11,7 +11,6 @@ when present. Leading ``# key: value`` lines may carry ``plant_params_hash``.
 from __future__ import annotations
 
 import errno
-import json
 import math
 import os
 from dataclasses import dataclass, field
@@ -23,7 +22,7 @@ import yaml
 from pydantic import ValidationError
 
 from frankctl.userfiles import MAX_CSV_BYTES, UserFileError, read_json_object, read_text, read_yaml_mapping
-from frankctl.config import format_validation_error, load_config
+from frankctl.config.load import format_validation_error, load_config
 from frankctl.params import RobotParams
 from frankctl.sysid.errors import LogError, SysidError
 from frankctl.sysid.excite import ExciteConfig, ExciteResult
@@ -321,9 +320,9 @@ def write_excite_run(out: Path | None, cfg: ExciteConfig, result: ExciteResult, 
 def start_excite_run(out: Path | None, cfg: ExciteConfig, overrides: list[str], argv: list[str] | None,
                      stem: str = "sysid_excite", root: Path = Path("results")):
     """Create the run directory and its start files (config.yaml, overrides, metadata.json)."""
-    from frankctl.runs import RunDir
+    from frankctl.runs.rundir import RunWriter
 
-    run = RunDir.create(out, root, stem, cfg.seed)
+    run = RunWriter.create(out, root, stem, cfg.seed)
     cfg_yaml = yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
     run.write_start(cfg_yaml, overrides, cfg.seed, cfg.kind, cfg.robot.params_hash(),
                     cfg.plant_params().params_hash(), argv)
@@ -333,7 +332,7 @@ def start_excite_run(out: Path | None, cfg: ExciteConfig, overrides: list[str], 
 def finish_excite_run(run, cfg: ExciteConfig, result: ExciteResult, status: str = "completed", reason: str = "",
                       extra_summary: dict | None = None) -> None:
     """trace.csv (the rows of ``result``), summary.json and status.json; closes the run."""
-    from frankctl.runs import clean_json
+    from frankctl.runs.rundir import clean_json
 
     try:
         stream = run.stream("trace.csv", result.columns)
@@ -347,53 +346,3 @@ def finish_excite_run(run, cfg: ExciteConfig, result: ExciteResult, status: str 
     if status == "completed" and not reason and caught:
         reason = f"{len(caught)} episode(s) ended early"
     run.write_status(status, reason, len(result.episodes))
-
-
-# --------------------------------------------------------------------------- fit reports
-
-def _csv(path: Path, columns: list[str], rows: list[dict]) -> None:
-    def fmt(v: Any) -> str:
-        if isinstance(v, float):
-            return "nan" if math.isnan(v) else repr(v)
-        return str(v).replace(",", ";")
-    path.write_text(",".join(columns) + "\n" + "".join(",".join(fmt(r.get(c, "")) for c in columns) + "\n"
-                                                        for r in rows))
-
-
-def write_fit_report(report_dir: Path, tables: dict[str, tuple[list[str], list[dict]]], markdown: str,
-                     summary: dict, figures: dict[str, Any], force: bool) -> None:
-    """tables -> <name>.csv, markdown -> report.md and report.html, summary -> fit.json,
-    figures -> <name>.png."""
-    if report_dir.exists() and any(report_dir.iterdir()) and not force:
-        raise FileExistsError(f"{report_dir} exists and is not empty; pass --force to overwrite it")
-    report_dir.mkdir(parents=True, exist_ok=True)
-    for name, (cols, rows) in tables.items():
-        _csv(report_dir / f"{name}.csv", cols, rows)
-    (report_dir / "report.md").write_text(markdown)
-    (report_dir / "fit.json").write_text(json.dumps(_jsonable(summary), indent=2) + "\n")
-    for name, fig in figures.items():
-        fig.savefig(report_dir / f"{name}.png", dpi=110)
-    # report.html: the same Markdown and figures as one page, like `frankctl report`'s
-    from frankctl.report.mdpage import markdown_page
-
-    (report_dir / "report.html").write_text(
-        markdown_page(markdown, [report_dir / f"{n}.png" for n in figures], "frankctl sysid fit"),
-        encoding="utf-8")
-
-
-def _jsonable(o: Any) -> Any:
-    if isinstance(o, dict):
-        return {str(k): _jsonable(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_jsonable(v) for v in o]
-    if isinstance(o, (np.floating, float)):
-        f = float(o)
-        return f if math.isfinite(f) else None
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, np.ndarray):
-        return _jsonable(o.tolist())
-    if isinstance(o, Path):
-        return str(o)
-    return o
-

@@ -2,16 +2,21 @@
 from __future__ import annotations
 
 import errno
+import json
 import os
 import select
+import signal
+import subprocess
+import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 
 from frankctl.hardware.cdevice import DEVICE_KINDS, make_device
 from frankctl.hardware.device import DeviceConfig, FaultConfig, RawSample
-from frankctl.hardware.link import open_raw_pty
+from frankctl.hardware.pty import open_raw_pty
 from frankctl.hardware.protocol import EncoderScaling
 
 
@@ -169,18 +174,12 @@ def pty_device(device_kind):
 # ---------------------------------------------------------------------------------------------
 # run-hardware and the emulator: the simulated FRANK behind a real pty (no mock port)
 
-import json
-import signal
-import subprocess
-import sys
-from pathlib import Path
-
 ROOT = Path(__file__).resolve().parents[2]
 CLI = [sys.executable, "-m", "frankctl.cli.hardware_cmd"]
 
 
 def hw_config(*overrides: str, name: str = "apex_height.yaml"):
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
 
     cfg, _ = load_experiment(ROOT / "configs" / name, list(overrides))
     return cfg

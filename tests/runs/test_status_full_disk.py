@@ -11,14 +11,14 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from frankctl import runs
+from frankctl.runs import rundir as runs
 from frankctl.cli.main import app
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
 
 def test_status_is_rewritten_in_place_when_no_new_file_fits(tmp_path, monkeypatch):
-    run = runs.RunDir.create(tmp_path / "r", None, "x", 0)
+    run = runs.RunWriter.create(tmp_path / "r", None, "x", 0)
     run.write_status("running", "", 0)
     assert (run.path / "status.json").stat().st_size == runs.STATUS_RESERVE
     real = runs.open_new
