@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet -e '.[test,mujoco]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare paper robustness clean-cache browser mutants figures \
+.PHONY: setup demo test test-fast bench compare paper robustness clean-cache browser mutants figures docs-tables \
 	firmware firmware-posix firmware-cortexm firmware-deps fuzz
 setup: $(STAMP)
 
@@ -77,6 +77,14 @@ paper: $(STAMP)
 # The README's measured figures, regenerated (tests/test_readme_figures.py checks they match)
 figures: $(STAMP)
 	$(PY) tools/figures.py --write
+
+# docs/paper.md's and docs/robustness.md's tables and figures, regenerated from replicate's runs,
+# make robustness's six sweeps (their points kept in docs/data/robustness_points.csv) and the
+# single-config runs (tests/test_docs_tables.py checks they match); DOCS_TABLES=--from-points
+# re-renders robustness.md from the committed points without re-running the sweeps
+DOCS_TABLES ?=
+docs-tables: $(STAMP)
+	$(PY) tools/docs_tables.py --write $(DOCS_TABLES)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py
