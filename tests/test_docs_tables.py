@@ -46,8 +46,10 @@ def test_robustness_sweep_tables_are_the_committed_points():
     mb, mi = t.mujoco_figures(mrows)
     blocks.update(mb)
     inline.update(mi)
-    assert t.fill(shipped, blocks, inline, strict=False) == shipped, \
+    assert t.fill(shipped, blocks, inline, strict=False, require_all=False) == shipped, \
         _stale("docs/robustness.md", "make docs-tables DOCS_TABLES=--from-points")
+    texts = [p.read_text(encoding="utf-8") for p in (t.ROBUSTNESS_DOC, *t.REPEATING_DOCS)]
+    assert not t.unmarked(texts, blocks, inline)
     for path in t.REPEATING_DOCS:
         text = path.read_text(encoding="utf-8")
         assert t.fill(text, {}, t.readme_figures(inline, text), strict=False) == text, \
@@ -110,7 +112,9 @@ def test_paper_doc_is_current():
     t = _tool()
     blocks, inline = t.paper()
     shipped = t.PAPER_DOC.read_text(encoding="utf-8")
-    assert t.stable(t.fill(shipped, blocks, inline)) == t.stable(shipped), _stale("docs/paper.md", "make docs-tables")
+    assert t.stable(t.fill(shipped, blocks, inline, require_all=False)) == t.stable(shipped), \
+        _stale("docs/paper.md", "make docs-tables")
+    assert not t.unmarked([p.read_text(encoding="utf-8") for p in (t.PAPER_DOC, *t.REPEATING_DOCS)], blocks, inline)
     for path in t.REPEATING_DOCS:
         text = path.read_text(encoding="utf-8")
         assert {k for k in t.readme_keys(text) if k.startswith(("paper.", "wall.paper."))} <= set(inline), path.name
@@ -124,8 +128,9 @@ def test_robustness_single_runs_are_current():
     blocks, inline = t.singles()
     inline.update(t.seeds())
     shipped = t.ROBUSTNESS_DOC.read_text(encoding="utf-8")
-    assert t.stable(t.fill(shipped, blocks, inline, strict=False)) == t.stable(shipped), \
+    assert t.stable(t.fill(shipped, blocks, inline, strict=False, require_all=False)) == t.stable(shipped), \
         _stale("docs/robustness.md", "make docs-tables")
+    assert not t.unmarked([p.read_text(encoding="utf-8") for p in (t.ROBUSTNESS_DOC, *t.REPEATING_DOCS)], blocks, inline)
     sweep_keys = set(t.sweep_figures(t.read_points())[1]) | set(t.mujoco_figures(t.read_csv(t.MUJOCO_CSV))[1])
     for path in t.REPEATING_DOCS:
         text = path.read_text(encoding="utf-8")

@@ -200,9 +200,14 @@ def run_points(names=None, points=None, jobs: int = 2) -> list[dict[str, str]]:
         if names is None or name in names:
             n = len(sweep_plan(name).configs)
             todo += [(name, i) for i in (range(n) if points is None else points)]
+    return [point_text(r) for r in _map(_point, todo, jobs, 8)]
+
+
+def _map(fn, todo, jobs: int, chunk: int) -> list:
+    if jobs <= 1:
+        return [fn(t) for t in todo]
     with ProcessPoolExecutor(max_workers=jobs) as ex:
-        rows = list(ex.map(_point, todo, chunksize=8))
-    return [point_text(r) for r in rows]
+        return list(ex.map(fn, todo, chunksize=chunk))
 
 
 def read_points(path: Path = POINTS_CSV) -> list[dict[str, str]]:
@@ -439,8 +444,7 @@ def _mujoco_point(args: tuple[str, int]) -> dict[str, str]:
 def run_mujoco_points(points=None, jobs: int = 2) -> list[dict[str, str]]:
     todo = [(name, i) for name, _ in MUJOCO_SWEEPS
             for i in (range(len(mujoco_plan(name).configs)) if points is None else points)]
-    with ProcessPoolExecutor(max_workers=jobs) as ex:
-        return list(ex.map(_mujoco_point, todo, chunksize=4))
+    return _map(_mujoco_point, todo, jobs, 4)
 
 
 def mujoco_figures(rows) -> tuple[dict[str, str], dict[str, str]]:
@@ -514,10 +518,11 @@ def robustness(from_points: bool = False, jobs: int = 2) -> tuple[dict[str, str]
 
 # --------------------------------------------------------------------------- filling the docs
 
-def fill(text: str, blocks: dict[str, str], inline: dict[str, str], strict: bool = True) -> str:
+def fill(text: str, blocks: dict[str, str], inline: dict[str, str], strict: bool = True,
+         require_all: bool = True) -> str:
     """``text`` with its marked blocks and inline figures replaced; ``strict``: a marker without a
-    value (or a value without a marker) is an error, so the docs and this script stay in step;
-    otherwise markers without a value are left as they are (a test filling part of a doc)."""
+    value is an error, otherwise left as it is (a test filling part of a doc); ``require_all``: so
+    is a value without a marker (main checks that over all the docs at once: `unmarked`)."""
     seen_b, seen_i = set(), set()
 
     def blk(m):
@@ -538,10 +543,17 @@ def fill(text: str, blocks: dict[str, str], inline: dict[str, str], strict: bool
 
     out = INLINE_RE.sub(inl, BLOCK_RE.sub(blk, text))
     missing = (set(blocks) - seen_b) | (set(inline) - seen_i)
-    if missing:
+    if require_all and missing:
         if missing:
             raise KeyError(f"generated but not marked in the doc: {sorted(missing)}")
     return out
+
+
+def unmarked(texts, blocks: dict[str, str], inline: dict[str, str]) -> set[str]:
+    """Generated blocks and figures that none of ``texts`` marks (a figure generated for nothing)."""
+    text = "\n".join(texts)
+    return ({k for k in blocks if f"<!-- docs:{k}:begin -->" not in text}
+            | {k for k in inline if f"<!-- n:{k} -->" not in text})
 
 
 def readme_figures(inline: dict[str, str], text: str) -> dict[str, str]:
@@ -581,8 +593,13 @@ def main() -> int:
         for key, value in inline.items():
             print(f"{path.name}: {key} = {value}")
         if a.write:
-            path.write_text(fill(path.read_text(encoding="utf-8"), blocks, inline), encoding="utf-8")
+            path.write_text(fill(path.read_text(encoding="utf-8"), blocks, inline, require_all=False), encoding="utf-8")
             print(f"wrote {path}", file=sys.stderr)
+    texts = [p.read_text(encoding="utf-8") for p in (PAPER_DOC, ROBUSTNESS_DOC, *REPEATING_DOCS)]
+    for path, blocks, inline in docs:
+        if unmarked(texts, blocks, inline):
+            print(f"error: generated but marked in no doc: {sorted(unmarked(texts, blocks, inline))}", file=sys.stderr)
+            return 1
     if a.write:
         generated = {k: v for _, _, inline in docs for k, v in inline.items()}
         for path in REPEATING_DOCS:

@@ -66,7 +66,8 @@ def mismatched():
 
 
 def test_rls_adaptation_learns_a_ten_percent_model_error(mismatched):
-    # measured (k +10 %, m_s -10 %): hops 6+ mean 0.19 % with rls, 8.5 % without
+    # measured (k +10 %, m_s -10 %): hops 6+ mean 0.19 % with rls, 9.3 % without (re-measured by
+    # `make docs-tables`, docs/robustness.md; 8.5 % before issue 22's rules)
     none, rls = mismatched["none"], mismatched["rls"]
     assert _mean_from(none.steps, "apex_error_pct", 6) > 3.0
     assert _mean_from(rls.steps, "apex_error_pct", 6) < 0.5
@@ -77,7 +78,7 @@ def test_rls_adaptation_learns_a_ten_percent_model_error(mismatched):
 
 
 def test_integral_adaptation_learns_it_too_and_rls_does_better(mismatched):
-    # measured hops 6+: integral 2.95 %, rls 0.19 %, none 8.5 %
+    # measured hops 6+: integral 2.95 %, rls 0.19 %, none 9.3 %
     integral, rls, none = mismatched["integral"], mismatched["rls"], mismatched["none"]
     e_int = _mean_from(integral.steps, "apex_error_pct", 6)
     assert e_int < 0.5 * _mean_from(none.steps, "apex_error_pct", 6)
@@ -85,7 +86,7 @@ def test_integral_adaptation_learns_it_too_and_rls_does_better(mismatched):
 
 
 def test_realistic_config_meets_the_precision_goal():
-    # measured at the shipped seed (1): hops 3+ 0.44 %, speed within 2.50 % from hop 5 (the
+    # measured at the shipped seed (1): hops 3+ 0.52 %, speed within 2.40 % from hop 5 (the
     # issue's goals: 0.8 %, 3 %); one realisation of the noise and the ground: the next test
     # says how typical it is
     res = run_simulation(load("apex_height_realistic.yaml"), write=False)
@@ -95,10 +96,10 @@ def test_realistic_config_meets_the_precision_goal():
 
 
 def test_realistic_precision_over_sixteen_realisations():
-    # measured (configs/sweep_seeds_realistic.yaml, experiment seeds 0-15; issue 23): apex error
-    # hops 3+ 0.41-0.72 % (the 0.8 % goal on every one); largest speed error from hop 5 median
-    # 2.82 %, within the 3 % goal on 9 of 16, worst 4.33 %; mean speed error from hop 5 at most
-    # 1.35 % (docs/robustness.md)
+    # measured (configs/sweep_seeds_realistic.yaml, experiment seeds 0-15; `make docs-tables`):
+    # apex error hops 3+ 0.48-0.65 % (the 0.8 % goal on every one); largest speed error from hop 5
+    # median 2.93 %, within the 3 % goal on 9 of 16, worst 4.66 %; mean speed error from hop 5 at
+    # most 1.36 % (docs/robustness.md)
     from frankctl.sweep.run import PointTask, run_point
     from frankctl.sweep.spec import load_sweep
 
@@ -116,7 +117,7 @@ def test_realistic_precision_over_sixteen_realisations():
 
 
 def test_step_length_realistic_config_stays_within_five_millimetres():
-    # measured: mean |S - S_ref| 3.6 mm over 32 feasible steps (10.2 mm without adaptation)
+    # measured: mean |S - S_ref| 3.6 mm over 32 feasible steps (10.0 mm without adaptation)
     res = run_simulation(load("step_length_realistic.yaml"), write=False)
     feas = [s for s in res.steps if s["feasible"] == 1]
     assert len(feas) >= 30
