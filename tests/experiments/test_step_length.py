@@ -20,8 +20,9 @@ def test_fig7_scenario_lands_feasible_steps_within_3x_of_measured(tmp_path):
     assert len(feas) >= 0.9 * (len(res.steps) - 1)
     err = np.array([s["step_length"] - s["step_length_cmd"] for s in feas])
     np.testing.assert_allclose(err, [s["step_length_error"] for s in feas])
-    # measured 0.056 mm (`frankctl simulate configs/step_length.yaml` prints it; issue 23)
-    assert np.mean(np.abs(err)) < 1.7e-4, np.mean(np.abs(err))
+    # measured 0.041 mm (`frankctl simulate configs/step_length.yaml` prints it; docs/paper.md's
+    # table, `make docs-tables`; this comment said 0.056 mm before issue 23 item 13 re-measured it)
+    assert np.mean(np.abs(err)) < 1.2e-4, np.mean(np.abs(err))
     # the planner's own prediction meets its target (the command, adapted by the RLS step
     # channel) wherever it was reachable: measured 1.0 um at most (this test); README says
     # "within 3 um", which this bound pins
