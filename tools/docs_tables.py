@@ -120,6 +120,10 @@ def paper() -> tuple[dict[str, str], dict[str, str]]:
     # zero PID gains (a constant thrust amplitude) on the Fig. 2 vertical config's Fig. 5 commands
     zero = _sim("paper/fig2_vertical.yaml", "controller.baseline.Kp=0", "controller.baseline.Ki=0",
                 "controller.baseline.Kd=0")
+    # the PID's tuning commands (held 8 hops), at the shipped gains and at K_d = 0, K_p = 100
+    tuning = ("commands.h_apex=[0.68, 0.74, 0.70, 0.72]", "commands.hold_hops=8")
+    pid = _sim("paper/fig2_vertical.yaml", *tuning)
+    pid_no_d = _sim("paper/fig2_vertical.yaml", *tuning, "controller.baseline.Kp=100", "controller.baseline.Kd=0")
     # the improved configs' theta0 with eq. 6 (no model law, no adaptation): its forward speed
     eq6 = _sim("apex_height.yaml", "touchdown.kind=raibert", "adaptation.kind=none")
     inline = {
@@ -136,6 +140,8 @@ def paper() -> tuple[dict[str, str], dict[str, str]]:
         "paper.xdot_paper": f"{xd(P):.2f}",
         "paper.xdot_eq6_improved_theta0": f"{xd(eq6):.2f}",
         "paper.xdot_improved": f"{xd(I):.3f}",
+        "paper.pid_tuned": f"{pid.summary['apex_error_pct_mean']:.2f}",
+        "paper.pid_no_d": f"{pid_no_d.summary['apex_error_pct_mean']:.2f}",
         "paper.pid_zero_gains": f"{zero.summary['apex_error_pct_mean']:.1f}",
         "paper.grid_points": f"{GRID_SHAPE[0] * GRID_SHAPE[1]}",
         "paper.fig7_improved": f"{1e3 * runs['improved_fig7'].summary['step_length_abs_error_mean']:.3f}",
