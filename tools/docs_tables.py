@@ -4,7 +4,7 @@ produce them (issue 23, item 13).
     python tools/docs_tables.py                      # print every block and inline figure
     python tools/docs_tables.py --write              # and fill them into the docs (make docs-tables)
     python tools/docs_tables.py --only paper         # one doc: paper or robustness
-    python tools/docs_tables.py --write --from-points  # robustness.md from the committed sweep points
+    python tools/docs_tables.py --write --from-points  # the sweep figures from the committed points
 
 Two kinds of marked text, filled by this script and nothing else:
 
@@ -21,10 +21,14 @@ Where the numbers come from:
   README's own table is tools/figures.py's, `make figures`).
 - docs/robustness.md: the six sweeps of `make robustness` (the same specs and --set options),
   each point simulated as `frankctl sweep` does (``sweep.run.run_point``), and the single-config
-  runs of `frankctl simulate`. Every sweep point's figures go to docs/data/robustness_points.csv,
-  and the sweep tables are computed from that file: tests/test_docs_tables.py (slow) re-renders
-  the docs from it and re-simulates a few of its points, so the docs, the file and the code are
-  checked against each other without re-running 1440 points.
+  runs of `frankctl simulate`; its MuJoCo section from the two sweeps it names
+  (configs/sweep_mujoco_physics*.yaml). Every sweep point's figures go to
+  docs/data/robustness_points.csv (docs/data/mujoco_physics_points.csv), and the sweep tables
+  are computed from those files: tests/test_docs_tables.py re-renders the docs from them (fast)
+  and re-simulates a few of their points (slow), so the docs, the files and the code are checked
+  against each other without re-running 1520 points. --from-points skips the sweeps (the other
+  runs take a minute or two); without it this is the longest make target, every point of
+  `make robustness` and of the MuJoCo sweeps.
 
 Figures that are wall-clock times (plan and grid times) are regenerated like the others but vary
 with the machine's load; their keys start with ``wall.`` and their table cells are listed in
