@@ -26,8 +26,8 @@ Where the numbers come from:
   docs/data/robustness_points.csv (docs/data/mujoco_physics_points.csv), and the sweep tables
   are computed from those files: tests/test_docs_tables.py re-renders the docs from them (fast)
   and re-simulates a few of their points (slow), so the docs, the files and the code are checked
-  against each other without re-running 1520 points. --from-points skips the sweeps (the other
-  runs take a minute or two); without it this is the longest make target, every point of
+  against each other without re-running 1520 points. --from-points skips the sweeps (what is left
+  is a few dozen single runs); without it this is the longest make target, every point of
   `make robustness` and of the MuJoCo sweeps.
 
 Figures that are wall-clock times (plan and grid times) are regenerated like the others but vary
