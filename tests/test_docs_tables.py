@@ -32,6 +32,13 @@ def _stale(doc: str, cmd: str) -> str:
     return f"{doc} is stale: run `{cmd}` and commit it"
 
 
+def _unchanged(t, blocks, inline, families, cmd):
+    """Every doc is what the generators' output makes of it (wall-clock figures aside)."""
+    texts = {p: p.read_text(encoding="utf-8") for p in t.ALL_DOCS}
+    for path, text in t.fill_all(texts, blocks, inline, families).items():
+        assert t.stable(text) == t.stable(texts[path]), _stale(str(path.relative_to(ROOT)), cmd)
+
+
 def test_robustness_sweep_tables_are_the_committed_points():
     t = _tool()
     rows = t.read_points()
@@ -41,28 +48,21 @@ def test_robustness_sweep_tables_are_the_committed_points():
     mrows = t.read_csv(t.MUJOCO_CSV)
     assert sorted((r["sweep"], int(r["point"])) for r in mrows) == sorted(
         (name, i) for name, _ in t.MUJOCO_SWEEPS for i in range(len(t.mujoco_plan(name).configs)))
-    shipped = t.ROBUSTNESS_DOC.read_text(encoding="utf-8")
     blocks, inline = t.sweep_figures(rows)
     mb, mi = t.mujoco_figures(mrows)
     blocks.update(mb)
     inline.update(mi)
-    assert t.fill(shipped, blocks, inline, strict=False, require_all=False) == shipped, \
-        _stale("docs/robustness.md", "make docs-tables DOCS_TABLES=--from-points")
-    texts = [p.read_text(encoding="utf-8") for p in (t.ROBUSTNESS_DOC, *t.REPEATING_DOCS)]
-    assert not t.unmarked(texts, blocks, inline)
-    for path in t.REPEATING_DOCS:
-        text = path.read_text(encoding="utf-8")
-        assert t.fill(text, {}, t.readme_figures(inline, text), strict=False) == text, \
-            _stale(path.name, "make docs-tables DOCS_TABLES=--from-points")
+    # no family: the single-config figures share the prefix and come from the slow test below
+    _unchanged(t, blocks, inline, (), "make docs-tables DOCS_TABLES=--from-points")
 
 
-def test_every_repeated_figure_names_its_generator():
-    # the slow tests below check each prefix's keys against what its generator produced
+def test_every_marker_belongs_to_a_generator():
+    # the slow tests below check each family's markers against what its generator produced
     t = _tool()
-    for path in t.REPEATING_DOCS:
-        for key in t.readme_keys(path.read_text(encoding="utf-8")):
-            assert key.split(".")[0] in ("paper", "rb", "mj") or key.split(".")[:2] in (["wall", "paper"], ["wall", "rb"]), \
-                (path.name, key)
+    prefixes = tuple(p for f in t.FAMILIES.values() for p in f)
+    for path in t.ALL_DOCS:
+        for key in t.markers(path.read_text(encoding="utf-8")):
+            assert key.startswith(prefixes), (path.name, key)
 
 
 def test_the_generator_finds_what_it_fills():
@@ -111,30 +111,13 @@ def test_committed_mujoco_points_are_what_the_code_simulates():
 def test_paper_doc_is_current():
     t = _tool()
     blocks, inline = t.paper()
-    shipped = t.PAPER_DOC.read_text(encoding="utf-8")
-    assert t.stable(t.fill(shipped, blocks, inline, require_all=False)) == t.stable(shipped), \
-        _stale("docs/paper.md", "make docs-tables")
-    assert not t.unmarked([p.read_text(encoding="utf-8") for p in (t.PAPER_DOC, *t.REPEATING_DOCS)], blocks, inline)
-    for path in t.REPEATING_DOCS:
-        text = path.read_text(encoding="utf-8")
-        assert {k for k in t.readme_keys(text) if k.startswith(("paper.", "wall.paper."))} <= set(inline), path.name
-        assert t.stable(t.fill(text, {}, t.readme_figures(inline, text), strict=False)) == t.stable(text), \
-            _stale(path.name, "make docs-tables")
+    _unchanged(t, blocks, inline, ("paper",), "make docs-tables")
 
 
 @pytest.mark.slow
-def test_robustness_single_runs_are_current():
+def test_robustness_doc_is_current():
+    # the sweep figures from the committed points (checked against the code above), the single
+    # runs and the seed sweep afresh
     t = _tool()
-    blocks, inline = t.singles()
-    inline.update(t.seeds())
-    shipped = t.ROBUSTNESS_DOC.read_text(encoding="utf-8")
-    assert t.stable(t.fill(shipped, blocks, inline, strict=False, require_all=False)) == t.stable(shipped), \
-        _stale("docs/robustness.md", "make docs-tables")
-    assert not t.unmarked([p.read_text(encoding="utf-8") for p in (t.ROBUSTNESS_DOC, *t.REPEATING_DOCS)], blocks, inline)
-    sweep_keys = set(t.sweep_figures(t.read_points())[1]) | set(t.mujoco_figures(t.read_csv(t.MUJOCO_CSV))[1])
-    for path in t.REPEATING_DOCS:
-        text = path.read_text(encoding="utf-8")
-        assert {k for k in t.readme_keys(text) if k.startswith(("rb.", "mj.", "wall.rb."))} <= set(inline) | sweep_keys, \
-            path.name
-        assert t.stable(t.fill(text, {}, t.readme_figures(inline, text), strict=False)) == t.stable(text), \
-            _stale(path.name, "make docs-tables")
+    blocks, inline = t.robustness(from_points=True)
+    _unchanged(t, blocks, inline, ("robustness",), "make docs-tables")

@@ -584,37 +584,59 @@ def stable(text: str) -> str:
                      for line in text.split("\n"))
 
 
+# Which generator owns a marker: by the prefix of its key or block name
+FAMILIES = {"paper": ("paper.", "wall.paper.", "paper-"), "robustness": ("rb.", "mj.", "wall.rb.", "robustness-")}
+
+
+def markers(text: str) -> set[str]:
+    """Every block name and inline key ``text`` marks."""
+    return {m["name"] for m in BLOCK_RE.finditer(text)} | readme_keys(text)
+
+
+def fill_all(texts: dict[Path, str], blocks: dict[str, str], inline: dict[str, str],
+             families: tuple[str, ...]) -> dict[Path, str]:
+    """Every doc of ``texts`` with what the generators of ``families`` produced filled in. A marker
+    of one of those families that they did not produce, or a figure they produced that no doc
+    marks, is an error (KeyError): the docs and this script stay in step."""
+    own = tuple(p for f in families for p in FAMILIES[f])
+    for path, text in texts.items():
+        stray = {k for k in markers(text) if k.startswith(own)} - set(blocks) - set(inline)
+        if stray:
+            raise KeyError(f"{path.name} marks {sorted(stray)}, which no generator produced")
+    left = unmarked(list(texts.values()), blocks, inline)
+    if left:
+        raise KeyError(f"generated but marked in no doc: {sorted(left)}")
+    return {path: fill(text, blocks, inline, strict=False, require_all=False) for path, text in texts.items()}
+
+
+ALL_DOCS = (PAPER_DOC, ROBUSTNESS_DOC, *REPEATING_DOCS)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--write", action="store_true", help="fill the blocks and figures into the docs")
-    ap.add_argument("--only", choices=("paper", "robustness"), help="one doc only")
+    ap.add_argument("--only", choices=tuple(FAMILIES), help="one doc's generators only")
     ap.add_argument("--from-points", action="store_true",
-                    help="robustness.md's sweep figures from docs/data/robustness_points.csv (no sweep runs)")
+                    help="the sweep figures from docs/data/*_points.csv (no sweep runs)")
     ap.add_argument("--jobs", type=int, default=2, help="processes for the sweep points (default 2)")
     a = ap.parse_args()
-    docs = []
-    if a.only in (None, "paper"):
-        docs.append((PAPER_DOC, *paper()))
-    if a.only in (None, "robustness"):
-        docs.append((ROBUSTNESS_DOC, *robustness(a.from_points, a.jobs)))
-    for path, blocks, inline in docs:
-        for name, body in blocks.items():
-            print(f"<!-- {path.name}: {name} -->\n{body}\n")
-        for key, value in inline.items():
-            print(f"{path.name}: {key} = {value}")
-        if a.write:
-            path.write_text(fill(path.read_text(encoding="utf-8"), blocks, inline, require_all=False), encoding="utf-8")
-            print(f"wrote {path}", file=sys.stderr)
-    texts = [p.read_text(encoding="utf-8") for p in (PAPER_DOC, ROBUSTNESS_DOC, *REPEATING_DOCS)]
-    for path, blocks, inline in docs:
-        if unmarked(texts, blocks, inline):
-            print(f"error: generated but marked in no doc: {sorted(unmarked(texts, blocks, inline))}", file=sys.stderr)
-            return 1
+    blocks, inline, families = {}, {}, tuple(f for f in FAMILIES if a.only in (None, f))
+    for family in families:
+        b, i = paper() if family == "paper" else robustness(a.from_points, a.jobs)
+        blocks.update(b)
+        inline.update(i)
+    for name, body in blocks.items():
+        print(f"<!-- {name} -->\n{body}\n")
+    for key, value in inline.items():
+        print(f"{key} = {value}")
+    try:
+        filled = fill_all({p: p.read_text(encoding="utf-8") for p in ALL_DOCS}, blocks, inline, families)
+    except KeyError as exc:
+        print(f"error: {exc.args[0]}", file=sys.stderr)
+        return 1
     if a.write:
-        generated = {k: v for _, _, inline in docs for k, v in inline.items()}
-        for path in REPEATING_DOCS:
-            text = path.read_text(encoding="utf-8")
-            path.write_text(fill(text, {}, readme_figures(generated, text), strict=False), encoding="utf-8")
+        for path, text in filled.items():
+            path.write_text(text, encoding="utf-8")
             print(f"wrote {path}", file=sys.stderr)
     return 0
 
