@@ -10,7 +10,7 @@ and line. The layers, bottom to top:
 3. control (the compiled controller, its references and gains)
 4. planning (the planners, above the controller they plan for)
 5. sim (the plants; they run the controller's compiled tick)
-6. config, plausibility, runs and traceio (the schema and its warnings; the run directory and
+6. config, plausibility, limits, runs and traceio (the schema and its warnings; the run directory and
    its files)
 7. build (config -> arrays and the simulated robot)
 8. hardware and sysid (robots and fits over the link and logs)
@@ -28,7 +28,7 @@ PKG = Path(__file__).resolve().parents[1] / "frankctl"
 LAYER = {
     "__init__": 0, "params": 0, "layout": 0, "userfiles": 0, "gformat": 0,
     "model": 1, "estimation": 2, "control": 3, "planning": 4, "sim": 5,
-    "config": 6, "plausibility": 6, "runs": 6, "traceio": 6, "build": 7, "hardware": 8, "sysid": 8,
+    "config": 6, "plausibility": 6, "limits": 6, "runs": 6, "traceio": 6, "build": 7, "hardware": 8, "sysid": 8,
     "experiments": 9, "sweep": 9, "report": 10, "cli": 11, "api": 11,
 }
 
