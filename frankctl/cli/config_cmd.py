@@ -71,16 +71,20 @@ def schema_rows(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str,
 
 @config_app.command("keys")
 def keys_cmd(
-    grep: Optional[str] = typer.Argument(None, help="only keys containing this text, e.g. poles", show_default=False),
+    grep: Optional[str] = typer.Argument(None, help="only keys whose name or meaning contains this text, e.g. poles, spring", show_default=False),
 ) -> None:
-    """List every config key with its type, unit, default and meaning (from the schema)."""
+    """List every config key with its type, unit, default and meaning (from the schema).
+
+    TEXT matches the key or its meaning: `config keys spring` finds the robot's spring
+    constants, `config keys noise` every noise setting."""
     from frankctl.config.schema import ExperimentConfig
 
-    rows = [r for r in schema_rows(ExperimentConfig) if grep is None or grep.lower() in r[0].lower()]
+    g = (grep or "").lower()
+    rows = [r for r in schema_rows(ExperimentConfig) if g in r[0].lower() or g in r[4].lower()]
     if not rows:
         from frankctl.cli.common import error_line
 
-        error_line(f"no config key contains {grep!r} (frankctl config keys lists them all)")
+        error_line(f"no config key or meaning contains {grep!r} (frankctl config keys lists them all)")
         raise typer.Exit(2)
     # Plain aligned columns, not a rich table: one key per line stays greppable and pipeable.
     head = ("key", "type", "unit", "default")

@@ -101,11 +101,11 @@ class TouchdownCfg(StrictModel):
     """
 
     kind: Literal["model", "raibert"] | None = Field(None, description="touch-down law; default by experiment kind")
-    theta0_deg: float = Field(-4.2, **_fin)
+    theta0_deg: float = Field(-4.2, description="raibert: eq. 6's neutral touch-down angle theta0 [deg]", **_fin)
     K: float = Field(0.3, description="[rad per m/s]", **_fin)
     xdot_r: float = Field(0.42, description="forward speed reference [m/s]", **_fin)
-    theta_min_deg: float = Field(-25.0, **_fin)
-    theta_max_deg: float = Field(25.0, **_fin)
+    theta_min_deg: float = Field(-25.0, description="touch-down angles are clipped to at least this [deg]", **_fin)
+    theta_max_deg: float = Field(25.0, description="touch-down angles are clipped to at most this [deg]", **_fin)
 
 
 class PlannerCfg(StrictModel):
@@ -135,8 +135,8 @@ class AdaptationCfg(StrictModel):
     """
 
     kind: Literal["none", "integral", "rls"] = Field("none", description="how the correction is learnt")
-    gain: float = Field(0.6, description="integral: share of the last error added each hop", gt=0, le=1.5)
-    forgetting: float = Field(0.9, description="rls: forgetting factor per hop", gt=0, le=1)
+    gain: float = Field(0.6, description="integral: share of the last error added each hop [-]", gt=0, le=1.5)
+    forgetting: float = Field(0.9, description="rls: forgetting factor per hop [-]", gt=0, le=1)
     max_correction_pct: float = Field(30.0, description="corrections are clipped to this share of the command's "
                                       "clearance (apex) or value (speed, step length) [%]", gt=0, le=100)
     speed: bool = Field(True, description="also correct the apex-speed target (apex-height runs)")
@@ -155,8 +155,8 @@ class CommandsCfg(StrictModel):
     xdot: list[float] | None = Field(None, description="apex forward-speed commands [m/s] per hop, held and "
                                      "cycled like the others; default touchdown.xdot_r", min_length=1,
                                      max_length=MAX_COMMANDS)
-    hold_hops: int = Field(1, description="hops each command is held for", gt=0, le=MAX_HOPS)
-    hops: int | None = Field(None, description="number of hops; default: every command once", gt=0, le=MAX_HOPS)
+    hold_hops: int = Field(1, description="hops each command is held for [hops]", gt=0, le=MAX_HOPS)
+    hops: int | None = Field(None, description="number of hops; default: every command once [hops]", gt=0, le=MAX_HOPS)
 
     @field_validator("h_apex", "step_length", "xdot")
     @classmethod
@@ -225,11 +225,11 @@ class AccelStd(StrictModel):
     """Std of the model's acceleration error per channel [rad/s^2 for theta, m/s^2 for the rest];
     defaults: a 10 % error in k or gamma at full spring force."""
 
-    theta: float = Field(2.0, le=MAX_EST_VALUE, **_nonneg)
-    L: float = Field(3.0, le=MAX_EST_VALUE, **_nonneg)
-    La: float = Field(10.0, le=MAX_EST_VALUE, **_nonneg)
-    x: float = Field(1.0, le=MAX_EST_VALUE, **_nonneg)
-    y: float = Field(1.0, le=MAX_EST_VALUE, **_nonneg)
+    theta: float = Field(2.0, description="kalman: std of the model\'s theta acceleration error [rad/s^2]", le=MAX_EST_VALUE, **_nonneg)
+    L: float = Field(3.0, description="kalman: std of the model\'s L acceleration error [m/s^2]", le=MAX_EST_VALUE, **_nonneg)
+    La: float = Field(10.0, description="kalman: std of the model\'s La acceleration error [m/s^2]", le=MAX_EST_VALUE, **_nonneg)
+    x: float = Field(1.0, description="kalman: std of the model\'s x acceleration error [m/s^2]", le=MAX_EST_VALUE, **_nonneg)
+    y: float = Field(1.0, description="kalman: std of the model\'s y acceleration error [m/s^2]", le=MAX_EST_VALUE, **_nonneg)
 
 
 # The estimator's noise model by default: FRANK's encoder figures (the sensors of
@@ -245,11 +245,11 @@ class MeasStd(StrictModel):
     ``null`` takes the channel's simulated sensor noise and quantisation (sensors.*): an
     estimator told the plant's true noise, for studies of a perfectly characterised sensor."""
 
-    theta: float | None = Field(DATASHEET_MEAS_STD["theta"], le=MAX_EST_VALUE, **_nonneg)
-    L: float | None = Field(DATASHEET_MEAS_STD["L"], le=MAX_EST_VALUE, **_nonneg)
-    La: float | None = Field(DATASHEET_MEAS_STD["La"], le=MAX_EST_VALUE, **_nonneg)
-    x: float | None = Field(DATASHEET_MEAS_STD["x"], le=MAX_EST_VALUE, **_nonneg)
-    y: float | None = Field(DATASHEET_MEAS_STD["y"], le=MAX_EST_VALUE, **_nonneg)
+    theta: float | None = Field(DATASHEET_MEAS_STD["theta"], description="kalman: theta measurement noise std the estimator assumes [rad]", le=MAX_EST_VALUE, **_nonneg)
+    L: float | None = Field(DATASHEET_MEAS_STD["L"], description="kalman: L measurement noise std the estimator assumes [m]", le=MAX_EST_VALUE, **_nonneg)
+    La: float | None = Field(DATASHEET_MEAS_STD["La"], description="kalman: La measurement noise std the estimator assumes [m]", le=MAX_EST_VALUE, **_nonneg)
+    x: float | None = Field(DATASHEET_MEAS_STD["x"], description="kalman: x measurement noise std the estimator assumes [m]", le=MAX_EST_VALUE, **_nonneg)
+    y: float | None = Field(DATASHEET_MEAS_STD["y"], description="kalman: y measurement noise std the estimator assumes [m]", le=MAX_EST_VALUE, **_nonneg)
 
 
 class EstimatorCfg(StrictModel):
@@ -262,14 +262,14 @@ class EstimatorCfg(StrictModel):
     """
 
     kind: Literal["kalman", "alpha_beta"] = Field("kalman", description="how the correction gains are chosen")
-    alpha: float = Field(1.0, description="alpha_beta: position correction gain (0, 1]", gt=0, le=1)
-    beta: float = Field(1.0, description="alpha_beta: velocity correction gain (0, 2)", gt=0, lt=2)
+    alpha: float = Field(1.0, description="alpha_beta: position correction gain in (0, 1] [-]", gt=0, le=1)
+    beta: float = Field(1.0, description="alpha_beta: velocity correction gain in (0, 2) [-]", gt=0, lt=2)
     accel_std: AccelStd = Field(AccelStd(), description="kalman: std of the model's acceleration error")
     meas_std: MeasStd = Field(MeasStd(), description="kalman: measurement noise std; default FRANK's encoder "
                               "figures, null per channel = the simulated sensor's")
     touchdown_rate: float = Field(
         0.5, description="a touch-down is accepted once the leg compresses at this share of the hip's closing "
-        "speed (the foot has stopped; on compliant ground that takes milliseconds; 0 = at the first contact)",
+        "speed (the foot has stopped; on compliant ground that takes milliseconds; 0 = at the first contact) [-]",
         ge=0, le=1)
     touchdown_max_ticks: int = Field(5, description="... or after this many ticks of contact", ge=1, le=50)
     takeoff_tol_m: float = Field(
@@ -287,7 +287,7 @@ class EstimatorCfg(StrictModel):
 
 
 class GroundCfg(StrictModel):
-    kind: Literal["flat", "steps", "random"] = "flat"
+    kind: Literal["flat", "steps", "random"] = Field("flat", description="ground height per hop: flat, the list ground.heights, or random (ground.std, ground.max_abs); the controller is not told")
     heights: list[Annotated[float, Field(ge=-1, le=1, allow_inf_nan=False)]] = Field(
         default_factory=list, description="steps: per-foothold heights [m], cycled", max_length=MAX_COMMANDS)
     std: float = Field(0.0, description="random: height std [m]", le=1, **_nonneg)
@@ -319,7 +319,7 @@ class PlantCfg(StrictModel):
     current_bandwidth_hz: float | None = Field(
         None, description="mujoco plant: first-order current loop bandwidth [Hz] (null: the current "
         "follows its setpoint at once)", ge=1.0, le=1e5, allow_inf_nan=False)
-    scale: dict[str, float] = Field(default_factory=dict)
+    scale: dict[str, float] = Field(default_factory=dict, description="factors on robot parameters for the plant only (the controller keeps robot.*): a robot that differs from its model, e.g. {k: 1.1} [-]")
 
     @field_validator("scale")
     @classmethod
@@ -341,11 +341,11 @@ ThetaMax_deg = Annotated[float, Field(**_pos)]
 
 
 class SimCfg(StrictModel):
-    substeps: Substeps = Field(2, description="plant RK4 steps per control tick")
+    substeps: Substeps = Field(2, description="plant RK4 steps per control tick [-]")
     y_min: HipMin_m = Field(0.3, description="fall: hip below this [m]")
     theta_max_deg: ThetaMax_deg = Field(45.0, description="fall: |theta| above this [deg]")
-    stance_max_s: float = Field(1.0, le=3600, **_pos)
-    flight_max_s: float = Field(3.0, le=3600, **_pos)
+    stance_max_s: float = Field(1.0, description="fall: a stance longer than this [s]", le=3600, **_pos)
+    flight_max_s: float = Field(3.0, description="fall: a flight longer than this [s]", le=3600, **_pos)
 
 
 class LinkCfg(StrictModel):
@@ -353,7 +353,7 @@ class LinkCfg(StrictModel):
     Command-line options override each value; the run records what it used."""
 
     port: str | None = Field(None, description="pyserial URL: /dev/ttyACM0, a pty path, socket://127.0.0.1:PORT")
-    baud: int = Field(921_600, description="UART baud rate (ignored by USB CDC, ptys and sockets)", gt=0, le=20_000_000)
+    baud: int = Field(921_600, description="UART baud rate (ignored by USB CDC, ptys and sockets) [bit/s]", gt=0, le=20_000_000)
     timeout_s: float = Field(2.0, description="how long to wait for the device's IDENT at connect [s]",
                              gt=0, le=600, allow_inf_nan=False)
     device_id: str | None = Field(None, description="expected device id, e.g. 0x4B4E5246; another device is refused")
@@ -395,8 +395,8 @@ class LinkCfg(StrictModel):
 
 
 class ExperimentConfig(StrictModel):
-    kind: Literal["apex_height", "step_length"] = "apex_height"
-    seed: int = Field(0, ge=0)
+    kind: Literal["apex_height", "step_length"] = Field("apex_height", description="the experiment: regulate apex height (Fig. 5) or step length (Fig. 7)")
+    seed: int = Field(0, description="random seed: sensor noise, random ground, the estimator's start [-]", ge=0)
     robot: RobotParams
     plant: PlantCfg = PlantCfg()
     controller: ControllerCfg = ControllerCfg()

@@ -124,6 +124,22 @@ def test_config_keys_lists_the_schema_with_units_and_defaults():
     one_error_line(invoke("config", "keys", "nosuchkey"), "nosuchkey")
 
 
+def test_every_key_says_what_it_means_and_config_keys_searches_it():
+    from frankctl.cli.config_cmd import schema_rows
+    from frankctl.config.schema import ExperimentConfig
+
+    rows = list(schema_rows(ExperimentConfig))
+    assert not [r[0] for r in rows if not r[4]], "keys without a description"
+    numeric = ("float", "int", "float | None", "int | None")
+    assert not [r[0] for r in rows if r[1] in numeric and not r[2]], "numbers without a unit ([-] if none)"
+    # the meaning is searched, not only the name (issue 26: "no config key contains 'spring'")
+    r = invoke("config", "keys", "spring")
+    keys = [ln.split()[0] for ln in r.output.splitlines()[1:]]
+    assert r.exit_code == 0 and {"robot.k", "robot.k_p", "robot.c_main"} <= set(keys), r.output
+    r = invoke("config", "keys", "plant only")
+    assert [ln.split()[0] for ln in r.output.splitlines()[1:]] == ["plant.scale"], r.output
+
+
 def test_version_and_help_text():
     from importlib.metadata import version
 
@@ -153,3 +169,13 @@ def test_a_cold_compile_cache_is_announced_once(monkeypatch, tmp_path):
     assert not sim.compile_cache_cold(), os.environ.get("NUMBA_CACHE_DIR")
     r = invoke("simulate", APEX, "--set", "commands.hops=1", "--out", tmp_path / "run2", "-q", "--no-trace")
     assert "compiling" not in r.output
+
+
+def test_readme_robot_versus_plant_recipe():
+    # README "My robot differs from my model": robot.* moves model and plant, plant.scale the plant only
+    from frankctl.config.load import load_experiment
+
+    c, _ = load_experiment(APEX, ["plant.scale={k: 1.1}"])
+    assert c.robot.k == 2389.0 and round(c.plant_params().k) == 2628
+    c, _ = load_experiment(APEX, ["robot.k=2600"])
+    assert c.robot.k == c.plant_params().k == 2600.0
