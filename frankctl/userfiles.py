@@ -69,7 +69,7 @@ def read_bytes(path: str | Path, *, what: str = "file", max_bytes: int = MAX_FIL
                 raise UserFileError(path, f"is not a regular file (a FIFO, socket or device); a {what} must be a file")
             data = fh.read(max_bytes + 1)
     except FileNotFoundError:
-        raise UserFileError(path, f"{what} not found") from None
+        raise UserFileError(path, f"{what} not found{_similar_file(path)}") from None
     except NotADirectoryError:
         raise UserFileError(path, f"{what} not found (a parent is not a directory)") from None
     except PermissionError:
@@ -237,3 +237,16 @@ def read_json_object(path: str | Path, *, what: str = "JSON file") -> dict:
     if not isinstance(data, dict):
         raise UserFileError(path, f"top level must be a JSON object, got {type(data).__name__}")
     return data
+
+
+def _similar_file(path: Path) -> str:
+    """'; did you mean DIR/NAME?' for the closest name beside a missing file, or ''."""
+    import difflib
+
+    try:
+        parent = path.parent if str(path.parent) else Path(".")
+        names = [p.name for p in parent.iterdir() if p.is_file()] if parent.is_dir() else []
+    except OSError:
+        return ""
+    close = difflib.get_close_matches(path.name, names, n=1, cutoff=0.75)
+    return f"; did you mean {parent / close[0] if str(path.parent) not in ('', '.') else close[0]}?" if close else ""

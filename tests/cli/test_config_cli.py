@@ -179,3 +179,11 @@ def test_readme_robot_versus_plant_recipe():
     assert c.robot.k == 2389.0 and round(c.plant_params().k) == 2628
     c, _ = load_experiment(APEX, ["robot.k=2600"])
     assert c.robot.k == c.plant_params().k == 2600.0
+
+
+def test_a_missing_config_gets_a_did_you_mean():
+    typo = str(CONFIGS / "apex_heigt.yaml")
+    one_error_line(invoke("simulate", typo, "-q"), "config file not found; did you mean",
+                   str(CONFIGS / "apex_height.yaml"))
+    r = invoke("simulate", str(CONFIGS / "zzzz_nothing.yaml"), "-q")
+    assert "did you mean" not in r.output
