@@ -198,11 +198,11 @@ def cases(tmp: Path):
     d = scratch("seeds_neg")
     (d / "s.yaml").write_text(f"name: s\nbase: {CFG}\nseeds: {{count: -1}}\n")
     p = run(["sweep", "s.yaml", "--dry-run"], d)
-    yield outcome("sweep seeds.count: -1", p, note="" if "seeds.count" in p.stderr else "names the wrong key")
+    yield outcome("sweep seeds.count: -1", p, "" if "seeds.count" in p.stderr else "names the wrong key")
     d = scratch("perturb_neg")
     (d / "s.yaml").write_text(f"name: s\nbase: {CFG}\nrandom: {{samples: 2, perturb: {{k: -10}}}}\n")
     p = run(["sweep", "s.yaml", "--dry-run"], d)
-    yield outcome("sweep perturb {k: -10}", p, note="" if "perturb.k" in p.stderr else "names the wrong key")
+    yield outcome("sweep perturb {k: -10}", p, "" if "perturb.k" in p.stderr else "names the wrong key")
     d = scratch("robot_secret")
     (d / "other.yaml").write_text("password: hunter2-SECRET\nuser: me\n")
     (d / "c.yaml").write_text(base.replace("robot: frank.yaml", "robot: other.yaml"))
@@ -273,9 +273,12 @@ def kill9(d: Path) -> Outcome:
 
 def sigint_startup(d: Path) -> Outcome:
     env = dict(os.environ, COLUMNS="200")
+    # SIGINT back to its default in the child: a shell's background job (nohup ... &) ignores it,
+    # and Python then never installs its handler, which is not what a terminal user has.
     proc = subprocess.Popen(FRANKCTL + ["simulate", str(CFG), "--out", "run", "-q"], cwd=d, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    time.sleep(1.0)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    time.sleep(0.4)  # inside the imports and config loading, before the first hop
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     return Outcome("SIGINT during start-up", proc.returncode, error_lines(err), "Traceback" in err or "KeyboardInterrupt" in err,

@@ -25,7 +25,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from frankctl.userfiles import parse_yaml, read_text
 from frankctl.config.load import apply_override, format_validation_error, load_experiment, parse_override, validate
-from frankctl.config.schema import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig, KeyedError
 from frankctl.userfiles import ConfigError
 from frankctl.params import RobotParams
 
@@ -145,6 +145,10 @@ class RandomAxis(_Strict):
         for name, p in v.items():
             if name not in NUMERIC_PARAMS:
                 raise ValueError(f"'{name}' is not a numeric robot parameter (one of {', '.join(NUMERIC_PARAMS)})")
+            if isinstance(p, (int, float)) and not 0 < p < 100:
+                # named as the user wrote it (random.perturb.k), not as the Perturb it becomes
+                raise KeyedError(f"random.perturb.{name}", p, "a perturbation is a percentage of the value, "
+                                 "in (0, 100)")
             out[name] = Perturb(pct=p) if isinstance(p, (int, float)) else p
         return out
 

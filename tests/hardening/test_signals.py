@@ -68,3 +68,35 @@ def test_sweep_interrupted_keeps_points_and_prints_no_tracebacks(tmp_path, sig):
     meta = json.loads((out / "sweep.json").read_text())
     assert meta["sessions"][-1]["end"] == "interrupted" and meta["sessions"][-1]["complete"] is False
     assert len((out / "points.csv").read_text().splitlines()) >= 2
+
+
+def _mapped(pid: int, lib: str) -> bool:
+    try:
+        return lib in Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/maps").exists(), reason="needs /proc to see the imports progress")
+@pytest.mark.parametrize("marker", ["_multiarray_umath", "llvmlite"])
+def test_ctrl_c_while_starting_says_so_and_exits_130(tmp_path, marker):
+    # The console script's entry (frankctl.cli.entry), which the terminal runs, signalled once
+    # the process has loaded numpy (the CLI's first imports) or llvmlite (a command's own
+    # imports): event-driven, past the interpreter's own start-up, whatever the machine's load.
+    # Wherever the Ctrl-C then lands the contract is the same: 130, no traceback, a line.
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-c", "from frankctl.cli.entry import run; run()", "simulate",
+           "configs/apex_height.yaml", "-q", "--no-trace", "--set", "commands.hops=100000", "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    t_end = time.monotonic() + 120
+    while not _mapped(proc.pid, marker) and proc.poll() is None and time.monotonic() < t_end:
+        time.sleep(0.005)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert lines and "interrupted" in lines[-1], err
+    if not out.exists():
+        assert "nothing was" in lines[-1] or "no run directory" in lines[-1], err
