@@ -37,6 +37,7 @@ def controller_array(cfg: ExperimentConfig) -> np.ndarray:
     cg[lay.CG_EST_A:lay.CG_EST_A + 5], cg[lay.CG_EST_B:lay.CG_EST_B + 5] = estimator_gains(cfg)
     cg[lay.CG_T_BLEND] = c.t_blend_s
     cg[lay.CG_FB_RAMP] = c.feedback_ramp_s
+    cg[lay.CG_SETTLE] = cfg.planner.replan_settled_s if cfg.kind == "apex_height" else 0.0
     cg[lay.CG_LA_SPEED] = cfg.planner.La_speed or r.La_speed_max
     cg[lay.CG_LA_ACCEL] = cfg.planner.La_accel
     cg[lay.CG_ENERGY_MODE] = {"model_exact": lay.ENERGY_MODEL_EXACT, "symmetry": lay.ENERGY_SYMMETRY,

@@ -121,6 +121,11 @@ class PlannerCfg(StrictModel):
         "printed formula with its thetad term's sign flipped, the text's 'slightly higher' L'_TO: frankctl's "
         "reading)")
     replan_at_touchdown: bool = Field(True, description="re-plan from the measured touch-down state")
+    replan_settled_s: float = Field(
+        0.0, description="apex-height runs: re-solve the thrust this long after touch-down with the foot "
+        "height measured then [s] (frankctl's, for a compliant ground: the foot sinks and rebounds through "
+        "the touch-down, so the height read at the contact is not where the foot leaves; 0 = off, the paper)",
+        ge=0, le=0.1)
     replan_delay_ticks: int = Field(
         0, description="planning latency: controller ticks after touch-down before the re-plan applies "
         "(the flight's plan runs until then; 0 = at once)", ge=0, le=1000)

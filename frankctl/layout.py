@@ -18,7 +18,11 @@ CG_EST_A, CG_EST_B = 25, 30
 CG_TD_RATE, CG_TD_MAX, CG_TO_TOL = 35, 36, 37
 # stance feedback ramp time [s] (controller.feedback_ramp_s; 0 = full feedback from touch-down)
 CG_FB_RAMP = 38
-CG_LEN = 39
+# the settled-foot re-plan (planner.replan_settled_s; 0 = off): on a compliant ground the foot
+# height read at the touch-down is mid-transient, so the thrust is re-solved this long after it
+# with the foot height measured then
+CG_SETTLE = 39
+CG_LEN = 40
 KIND_PFL, KIND_BASELINE = 0, 1
 VARIANT_FULL, VARIANT_REDUCED = 0, 1
 ENERGY_SYMMETRY, ENERGY_MODEL_EXACT, ENERGY_PAPER_EQ7, ENERGY_PAPER_EQ7_PLUS = 0, 1, 2, 3
@@ -30,8 +34,11 @@ VARIANT_REDUCED_PRINTED = 2
  # the estimate's last apex (peak of its parabola): time, height, forward speed
  E_APEX_T, E_APEX_Y, E_APEX_XD,
  # ticks the contact flag has said "stance" while the estimate is in flight; the last L sample
- E_TD_N, E_LMEAS) = range(25)
-E_LEN = 25
+ E_TD_N, E_LMEAS,
+ # the settled-foot re-plan: 0 before it in a stance, 1 when due (the robot returns for it),
+ # 2 once done; the foot height [m] measured then
+ E_SETTLED, E_FOOTY_SETTLED) = range(27)
+E_LEN = 27
 
 # meas: one sensor sample (SI units after encoder scaling)
 M_T, M_TH, M_L, M_LA, M_X, M_Y, M_CONTACT = range(7)

@@ -4,6 +4,8 @@ The simulator calls these from its compiled loop, the hardware robot from its se
 both run the same control code. A contact change returns to the caller before any command is
 computed, so the experiment can re-plan on the fresh estimate first.
 """
+import math
+
 import numpy as np
 from numba import njit
 
@@ -11,7 +13,8 @@ from frankctl.control.baseline import baseline_current
 from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LREF,
                                      C_SAT, C_UHIP, C_ULEG, CG_KIND, CG_LA_FLIGHT, CG_UMAX, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_THRUST_A, E_THTD_CMD,
-                                     E_TTD, E_UHIP, E_ULEG, KIND_BASELINE)
+                                     E_TTD, E_UHIP, E_ULEG, KIND_BASELINE, CG_SETTLE, E_SETTLED,
+                                     E_FOOTY_SETTLED, M_L, M_TH, M_Y)
 from frankctl.control.pfl import feedback_share, pfl_current
 from frankctl.control.servos import flight_currents
 from frankctl.estimation import estimator_update
@@ -52,5 +55,18 @@ def controller_command(est, ref, cg, p, cout):
 
 @njit(cache=True, inline="always")
 def controller_estimate(est, meas, cg, p):
-    """Fold in a sensor sample; 1 if the contact state changed (caller re-plans), else 0."""
-    return estimator_update(est, meas, cg, p)
+    """Fold in a sensor sample; 1 if the contact state changed (caller re-plans), else 0.
+
+    Also 1, once a stance, when the settled-foot re-plan is due (cg[CG_SETTLE] > 0 seconds after
+    the touch-down, est[E_SETTLED] set to 1): the foot height measured then, where the foot has
+    stopped sinking and rebounding, goes to est[E_FOOTY_SETTLED] for the planner.
+    """
+    if estimator_update(est, meas, cg, p) == 1:
+        est[E_SETTLED] = 0.0
+        return 1
+    T = cg[CG_SETTLE]
+    if T > 0.0 and est[E_SETTLED] == 0.0 and int(est[E_PHASE]) == STANCE and est[E_T] - est[E_TTD] >= T - 1e-9:
+        est[E_SETTLED] = 1.0
+        est[E_FOOTY_SETTLED] = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
+        return 1
+    return 0

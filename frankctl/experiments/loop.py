@@ -87,8 +87,16 @@ class Controller:
         return info
 
     def plan_touchdown(self, hop: int, plan: dict) -> dict:
-        """Re-plan stance ``hop`` from the estimated state at its detected touch-down."""
+        """Re-plan stance ``hop`` from the estimated state at its detected touch-down (or, once the
+        foot has settled, from the foot height measured then: planner.replan_settled_s)."""
         t0 = time.perf_counter()
+        if self.est[lay.E_SETTLED] == 1.0:
+            self.est[lay.E_SETTLED] = 2.0
+            settled = getattr(self.planner, "plan_settled", None)
+            info = settled(self, hop, plan) if settled else {}
+            if info:
+                info.update(ld_to_des=self.ref[R_LD_TO], settle_ms=1e3 * (time.perf_counter() - t0))
+            return info
         if self.replan_delay:
             flight_plan = self.ref[:R_LEN].copy()
         info = self.planner.plan_touchdown(self, hop, plan)

@@ -17,7 +17,7 @@ from frankctl.control.pfl import pfl_terms
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE
-from frankctl.planning.apex import PLAN_CLAMPED
+from frankctl.planning.apex import PLAN_CLAMPED, plan_apex
 from frankctl.control.reference import R_LEN
 from frankctl.planning.hop import plan_at_takeoff_speed, plan_at_touchdown, plan_for_theta
 from frankctl.planning.step_length import plan_step_length, touchdown_prediction
@@ -120,9 +120,35 @@ class ApexHeightPlanner:
             est[lay.E_TTD] = est[lay.E_T]
             return {}
         h_plan = self.adapt.target("h", self.cfg.h_cmd(hop))
+        # what the settled-foot re-plan needs of the touch-down plan (the reference keeps its start)
+        Xs = pack(est, STANCE)
+        self.td = (Xs, est[lay.E_FOOTX], h_plan)
         ctrl.dLa, status, ctrl.slope = plan_at_touchdown(est, ctrl.ref, ctrl.cg, ctrl.p, h_plan, ctrl.dLa,
                                                          ctrl.slope)
         return dict(status_td=int(status), h_plan=h_plan)
+
+    def plan_settled(self, ctrl, hop: int, plan: dict) -> dict:
+        """The thrust re-solved from the same touch-down state, on the foot height measured once the
+        foot has settled (planner.replan_settled_s).
+
+        On a compliant ground the foot sinks and rebounds for milliseconds after the contact, so
+        the height the touch-down read (the foot's at the contact sample) is not where it leaves
+        the ground: on the MuJoCo plant 2.1 +- 0.3 mm under the surface against 1.0 +- 0.1 mm at
+        take-off, and the planned take-off height errs by the difference (docs/mujoco.md). The
+        reference keeps its start, time base and blend (the same touch-down state), so its past is
+        unchanged and only the thrust, centred on the compression bottom, moves.
+        """
+        td = getattr(self, "td", None)
+        if td is None or not self.cfg.planner.replan_at_touchdown:
+            return {}
+        Xs, foot_x, h_plan = td
+        est = ctrl.est
+        foot_y = est[lay.E_FOOTY_SETTLED]
+        _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], ctrl.cg, ctrl.p)
+        ctrl.dLa, status, ctrl.slope = plan_apex(ctrl.ref, Xs, foot_x, foot_y, h_plan, ctrl.dLa, ctrl.slope,
+                                                 Ldd, Lddd, ctrl.cg, ctrl.p)
+        est[lay.E_FOOTY] = foot_y
+        return dict(status_td=int(status), foot_y_settled=foot_y)
 
     def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
         pass
