@@ -3,7 +3,8 @@
 # L''''_ref feed-forward in v_L, planner.energy model_exact instead of eq. 7, re-planning at the
 # measured touch-down, a 0.1 s reference start blend, theta0 = -4.2 deg (spec); and for an
 # imperfect robot (docs/robustness.md) the model-based touch-down law for the commanded speed,
-# RLS adaptation of the planner's targets, and the Kalman-gain estimator (the default).
+# RLS adaptation of the planner's targets, and the Kalman-gain estimator (the default); and for a
+# compliant ground (docs/mujoco.md) the settled-foot re-plan.
 # Fig. 5 of the paper in simulation: apex-height tracking during forward hopping at 0.42 m/s.
 # configs/apex_height_baseline.yaml is this file with the Fig. 2 baseline controller.
 kind: apex_height
@@ -26,6 +27,9 @@ planner:
   energy: model_exact           # frankctl's; symmetry: frankctl's derivation from eq. 7's assumptions;
                                 # paper_eq7: the paper's printed formula
   replan_at_touchdown: true
+  replan_settled_s: 0.03        # frankctl's: re-solve the thrust 30 ms after touch-down on the foot
+                                # height measured 15-30 ms (a compliant ground's foot sinks and
+                                # rebounds first); nothing changes on a rigid ground; 0 = off
 initial: {y_apex: 0.62, xdot: 0.42}
 commands:
   # apex commands that change from step to step, 0.60-0.66 m (hip height, ground at 0)

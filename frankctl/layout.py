@@ -36,9 +36,9 @@ VARIANT_REDUCED_PRINTED = 2
  # ticks the contact flag has said "stance" while the estimate is in flight; the last L sample
  E_TD_N, E_LMEAS,
  # the settled-foot re-plan: 0 before it in a stance, 1 when due (the robot returns for it),
- # 2 once done; the foot height [m] measured then
- E_SETTLED, E_FOOTY_SETTLED) = range(27)
-E_LEN = 27
+ # 2 once done; the mean foot height [m] measured over its window and the samples in that mean
+ E_SETTLED, E_FOOTY_SETTLED, E_FOOTY_N) = range(28)
+E_LEN = 28
 
 # meas: one sensor sample (SI units after encoder scaling)
 M_T, M_TH, M_L, M_LA, M_X, M_Y, M_CONTACT = range(7)

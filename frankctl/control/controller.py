@@ -14,7 +14,7 @@ from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDRE
                                      C_SAT, C_UHIP, C_ULEG, CG_KIND, CG_LA_FLIGHT, CG_UMAX, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_THRUST_A, E_THTD_CMD,
                                      E_TTD, E_UHIP, E_ULEG, KIND_BASELINE, CG_SETTLE, E_SETTLED,
-                                     E_FOOTY_SETTLED, M_L, M_TH, M_Y)
+                                     E_FOOTY_SETTLED, E_FOOTY_N, M_L, M_TH, M_Y)
 from frankctl.control.pfl import feedback_share, pfl_current
 from frankctl.control.servos import flight_currents
 from frankctl.estimation import estimator_update
@@ -57,16 +57,24 @@ def controller_command(est, ref, cg, p, cout):
 def controller_estimate(est, meas, cg, p):
     """Fold in a sensor sample; 1 if the contact state changed (caller re-plans), else 0.
 
-    Also 1, once a stance, when the settled-foot re-plan is due (cg[CG_SETTLE] > 0 seconds after
-    the touch-down, est[E_SETTLED] set to 1): the foot height measured then, where the foot has
-    stopped sinking and rebounding, goes to est[E_FOOTY_SETTLED] for the planner.
+    Also 1, once a stance, when the settled-foot re-plan is due (cg[CG_SETTLE] = T > 0 seconds
+    after the touch-down, est[E_SETTLED] set to 1): the foot height measured from T/2 to T, once
+    the foot has stopped sinking and rebounding, is averaged (the foot still rings a little on
+    the ground, and the sensors are noisy) into est[E_FOOTY_SETTLED] for the planner.
     """
     if estimator_update(est, meas, cg, p) == 1:
         est[E_SETTLED] = 0.0
+        est[E_FOOTY_N] = 0.0
         return 1
     T = cg[CG_SETTLE]
-    if T > 0.0 and est[E_SETTLED] == 0.0 and int(est[E_PHASE]) == STANCE and est[E_T] - est[E_TTD] >= T - 1e-9:
-        est[E_SETTLED] = 1.0
-        est[E_FOOTY_SETTLED] = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
-        return 1
+    if T > 0.0 and est[E_SETTLED] == 0.0 and int(est[E_PHASE]) == STANCE:
+        tau = est[E_T] - est[E_TTD]
+        if tau >= 0.5 * T - 1e-9:
+            n = est[E_FOOTY_N]
+            foot_y = meas[M_Y] - meas[M_L] * math.cos(meas[M_TH])
+            est[E_FOOTY_SETTLED] = foot_y if n == 0.0 else est[E_FOOTY_SETTLED] + (foot_y - est[E_FOOTY_SETTLED]) / (n + 1.0)
+            est[E_FOOTY_N] = n + 1.0
+        if tau >= T - 1e-9:
+            est[E_SETTLED] = 1.0
+            return 1
     return 0
