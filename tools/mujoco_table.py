@@ -7,8 +7,9 @@ the contact-transient rules (issue 22). Every figure is graded by the plant's tr
     python tools/mujoco_table.py --quick    # 8 hops a run, simulate only (a smoke test)
 
 "before" is today's rules switched off: the first contact is the touch-down, every contact loss
-a take-off, full PFL feedback from touch-down (estimator.touchdown_rate=0,
-estimator.takeoff_tol_m=0.1, controller.feedback_ramp_s=0).
+a take-off, full PFL feedback from touch-down, no settled-foot re-plan
+(estimator.touchdown_rate=0, estimator.takeoff_tol_m=0.1, controller.feedback_ramp_s=0,
+planner.replan_settled_s=0).
 """
 from __future__ import annotations
 
@@ -26,7 +27,8 @@ from frankctl.config import load_experiment  # noqa: E402
 from frankctl.experiments.simulate import run_simulation  # noqa: E402
 
 CONFIGS = ("apex_height.yaml", "step_length.yaml", "step_length_realistic.yaml")
-BEFORE = ["estimator.touchdown_rate=0", "estimator.takeoff_tol_m=0.1", "controller.feedback_ramp_s=0"]
+BEFORE = ["estimator.touchdown_rate=0", "estimator.takeoff_tol_m=0.1", "controller.feedback_ramp_s=0",
+          "planner.replan_settled_s=0"]
 DOC = ROOT / "docs" / "mujoco.md"
 BEGIN, END = "<!-- mujoco-table:begin -->", "<!-- mujoco-table:end -->"
 

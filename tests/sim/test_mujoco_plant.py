@@ -127,11 +127,12 @@ def _mj_run(config: str, hops: int, *extra: str):
 
 
 def test_apex_height_on_mujoco_within_three_times_measured():
-    """Measured (8 hops, defaults): apex error hops 3+ 0.46 %, forward speed 0.417-0.426 m/s."""
+    """Measured (8 hops, defaults): apex error hops 3+ 0.33 % (0.46 % without the settled-foot
+    re-plan), forward speed 0.417-0.426 m/s."""
     res = _mj_run("apex_height.yaml", 8)
     assert res.summary["status"] == "completed"
     err = np.array([s["apex_error_pct"] for s in res.steps])
-    assert err[3:].mean() < 1.4
+    assert err[3:].mean() < 1.0
     xd = np.array([s["xdot_apex"] for s in res.steps])[3:]
     assert np.all(np.abs(xd - 0.42) < 0.42 * 0.03)
     assert {"foot_slide_mm", "penetration_mm"} <= set(res.steps[0])
@@ -184,3 +185,35 @@ def test_run_hardware_drives_the_mujoco_plant_through_emulate_in_lockstep():
     for host, plant in zip(res.steps, truth):
         # measured: the host's estimated apex 0.014-0.026 mm below the plant's (bound 0.08 mm)
         assert abs(host["h_apex"] - plant["h_apex"]) < 8e-5
+
+
+def test_settled_foot_height_is_where_the_foot_leaves(monkeypatch):
+    """The settled-foot re-plan's premise (planner.replan_settled_s, docs/mujoco.md): the foot
+    height read at the touch-down is mid-transient, the one averaged 15-30 ms later is where the
+    foot leaves the ground. Measured (6 hops, apex_height.yaml): |read - at take-off| 1.10 mm at
+    the touch-down, 0.16 mm settled."""
+    from frankctl import layout as lay
+    from frankctl.experiments import planners
+
+    rec = {}
+    orig = planners.ApexHeightPlanner.plan_settled
+
+    def spy(self, ctrl, hop, plan):
+        y_td = ctrl.est[lay.E_FOOTY]
+        info = orig(self, ctrl, hop, plan)
+        rec[hop] = (y_td, ctrl.est[lay.E_FOOTY])
+        return info
+
+    monkeypatch.setattr(planners.ApexHeightPlanner, "plan_settled", spy)
+    cfg, _ = load_experiment(ROOT / "configs" / "apex_height.yaml", ["plant.engine=mujoco", "commands.hops=6"])
+    tr = run_simulation(cfg, write=False, keep_trace=True).trace
+    assert sorted(rec) == list(range(6))
+    e_td, e_settled = [], []
+    for hop, (y_td, y_settled) in rec.items():
+        j = np.where((tr["step"] == hop) & (tr["phase"] == 1))[0][-1]
+        y_to = tr["y"][j] - tr["L"][j] * np.cos(tr["theta"][j])
+        e_td.append(abs(y_td - y_to))
+        e_settled.append(abs(y_settled - y_to))
+    assert np.mean(e_td) > 0.4e-3          # the transient is there to correct (1.10 mm measured)
+    assert np.mean(e_settled) < 0.5e-3     # 0.16 mm measured
+    assert np.mean(e_settled) < 0.4 * np.mean(e_td)
