@@ -223,7 +223,9 @@ class HardwareRobot:
                     self._fill_meas(s)
                     self._prev[:] = est
                     if controller_estimate(est, self.meas, cg, p) == 1:
-                        self._contact_change(est)
+                        # 1 is also the settled-foot re-plan (planner.replan_settled_s), no contact change
+                        if int(est[E_PHASE]) != int(self._prev[E_PHASE]):
+                            self._contact_change(est)
                         self._resume = True
                         return pl.EXIT_CONTACT, tr_buf[:rows]
                     apex = self._apex_seen(est)

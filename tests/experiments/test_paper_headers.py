@@ -55,9 +55,10 @@ CLAIMS = {
         "touchdown.theta0_deg: 0, touchdown.xdot_r: 0, initial.xdot: 0",
         lambda c: c.touchdown.theta0_deg == 0 and c.touchdown.xdot_r == 0 and c.initial.xdot == 0),
     "no adaptation": ("adaptation.kind: none", lambda c: c.adaptation.kind == "none"),
-    "contact-transient rules off": ("estimator.touchdown_rate: 0, estimator.takeoff_tol_m: 0.1 and, for PFL, "
-                                    "controller.feedback_ramp_s: 0",
+    "contact-transient rules off": ("estimator.touchdown_rate: 0, estimator.takeoff_tol_m: 0.1, "
+                                    "planner.replan_settled_s: 0 and, for PFL, controller.feedback_ramp_s: 0",
                                     lambda c: c.estimator.touchdown_rate == 0 and c.estimator.takeoff_tol_m >= 0.1
+                                    and c.planner.replan_settled_s == 0
                                     and (c.controller.kind != "pfl" or c.controller.feedback_ramp_s == 0)),
 }
 REQUIRED = ("the paper's method as printed", "contact-transient rules off")
@@ -83,6 +84,7 @@ def test_paper_configs_use_no_frankctl_extension(name):
     assert cfg.planner.replan_at_touchdown is False
     assert cfg.controller.rate_hz == 1000
     assert cfg.estimator.touchdown_rate == 0 and cfg.estimator.takeoff_tol_m >= 0.1  # docs/mujoco.md
+    assert cfg.planner.replan_settled_s == 0
     if cfg.controller.kind == "pfl":
         assert cfg.controller.feedforward is False and cfg.controller.t_blend_s == 0
         assert cfg.controller.feedback_ramp_s == 0
