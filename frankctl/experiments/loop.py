@@ -93,9 +93,16 @@ class Controller:
         if self.est[lay.E_SETTLED] == 1.0:
             self.est[lay.E_SETTLED] = 2.0
             settled = getattr(self.planner, "plan_settled", None)
+            running = self.ref[:R_LEN].copy()
             info = settled(self, hop, plan) if settled else {}
             if info:
                 info.update(ld_to_des=self.ref[R_LD_TO], settle_ms=1e3 * (time.perf_counter() - t0))
+                if self.replan_delay:
+                    # the same planning latency as the touch-down re-plan's, counted from now
+                    new_plan = self.ref[:R_LEN].copy()
+                    self.ref[:R_LEN] = running
+                    tau = self.est[lay.E_T] - self.est[lay.E_TTD]
+                    ref_set_pending(self.ref, new_plan, tau + (self.replan_delay - 0.5) * self.cg[lay.CG_DT])
             return info
         if self.replan_delay:
             flight_plan = self.ref[:R_LEN].copy()
