@@ -16,6 +16,7 @@ from frankctl.control.gains import pfl_gains
 from frankctl.estimation import kalman_gains
 from frankctl.sim import plant as pl
 from frankctl.sim.robot import SimRobot
+from frankctl.terrain import segments_array
 
 
 def controller_array(cfg: ExperimentConfig) -> np.ndarray:
@@ -93,6 +94,8 @@ def sim_array(cfg: ExperimentConfig) -> np.ndarray:
     sg[pl.SG_TH_MAX] = math.radians(s.theta_max_deg)
     sg[pl.SG_STANCE_MAX], sg[pl.SG_FLIGHT_MAX] = s.stance_max_s, s.flight_max_s
     sg[pl.SG_GROUND_MU] = cfg.robot.ground_mu
+    if cfg.terrain is not None:
+        sg = np.concatenate((sg, segments_array(cfg.terrain.segments(cfg.robot.L0, cfg.seed))))
     return sg
 
 

@@ -16,6 +16,7 @@ import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from frankctl.params import RobotParams, no_bool_for_number, range_problem
+from frankctl.terrain import TerrainCfg, load_terrain_file
 from frankctl.userfiles import ConfigError, UserFileError, parse_yaml, read_yaml_mapping, shorten  # noqa: F401 - re-exported
 
 
@@ -126,6 +127,12 @@ class PlannerCfg(StrictModel):
         "(the flight's plan runs until then; 0 = at once)", ge=0, le=1000)
     La_speed: float | None = Field(None, description="actuator speed of the profile [m/s]; default robot.La_speed_max", gt=0)
     La_accel: float = Field(20.0, description="actuator acceleration rounding the profile's corners [m/s^2]", gt=0)
+    horizon: Literal[1, 2] = Field(1, description="foothold runs: 1 aims each apex speed at touchdown.xdot_r (the "
+                                   "paper's rule); 2 at the speed the step after next asks for (frankctl's, "
+                                   "experiments/foothold.py)")
+    terrain: Literal["sighted", "blind"] = Field(
+        "sighted", description="foothold runs: sighted plans each flight down to the target's ground height; "
+        "blind assumes the ground it stands on (the paper's planner)")
 
 
 class AdaptationCfg(StrictModel):
@@ -160,10 +167,16 @@ class CommandsCfg(StrictModel):
     xdot: list[float] | None = Field(None, description="apex forward-speed commands [m/s] per hop, held and "
                                      "cycled like the others; default touchdown.xdot_r", min_length=1,
                                      max_length=MAX_COMMANDS)
+    footholds: list[float] | None = Field(None, description="foothold runs: target foot x [m] of footholds 1, 2, ...; "
+                                          "default the centre of every stone (experiments/foothold.py)",
+                                          min_length=1, max_length=MAX_COMMANDS)
+    foothold_step: float | None = Field(None, description="foothold runs without footholds: the nominal step [m] "
+                                        "of the rule that picks stones (experiments/foothold.py); none: every "
+                                        "stone", gt=0, le=MAX_LENGTH_M, allow_inf_nan=False)
     hold_hops: int = Field(1, description="hops each command is held for", gt=0, le=MAX_HOPS)
     hops: int | None = Field(None, description="number of hops; default: every command once", gt=0, le=MAX_HOPS)
 
-    @field_validator("h_apex", "step_length", "xdot")
+    @field_validator("h_apex", "step_length", "xdot", "footholds")
     @classmethod
     def _finite(cls, v: list[float] | None, info) -> list[float] | None:
         limit, unit = (MAX_SPEED_M_S, "m/s") if info.field_name == "xdot" else (MAX_LENGTH_M, "m")
@@ -389,7 +402,7 @@ class LinkCfg(StrictModel):
 
 
 class ExperimentConfig(StrictModel):
-    kind: Literal["apex_height", "step_length"] = "apex_height"
+    kind: Literal["apex_height", "step_length", "foothold"] = "apex_height"
     seed: int = Field(0, ge=0)
     robot: RobotParams
     plant: PlantCfg = PlantCfg()
@@ -402,6 +415,8 @@ class ExperimentConfig(StrictModel):
     sensors: SensorsCfg = SensorsCfg()
     estimator: EstimatorCfg = EstimatorCfg()
     ground: GroundCfg = GroundCfg()
+    terrain: TerrainCfg | None = Field(None, description="the ground as data (frankctl/terrain.py), inline or "
+                                       "a file name relative to the config; none: ground.*")
     sim: SimCfg = SimCfg()
     link: LinkCfg = LinkCfg()
 
@@ -436,6 +451,17 @@ class ExperimentConfig(StrictModel):
         if self.adaptation.kind != "none" and self.controller.kind == "baseline":
             raise _KeyedError("adaptation.kind", self.adaptation.kind,
                               "the baseline has its own integral action; adaptation is for the PFL planners")
+        if self.kind == "foothold" and self.terrain is None:
+            raise _KeyedError("terrain", None, "a foothold experiment needs a terrain: section")
+        if self.kind == "foothold" and self.controller.kind != "pfl":
+            raise _KeyedError("controller.kind", self.controller.kind, "the foothold task plans with PFL (use pfl)")
+        if self.terrain is not None:
+            if self.ground.kind != "flat":
+                raise _KeyedError("ground.kind", self.ground.kind, "a terrain: section is the ground; "
+                                  "ground.kind must stay flat")
+            if self.plant.engine != "frankctl":
+                raise _KeyedError("plant.engine", self.plant.engine, "terrain: is simulated by the frankctl plant only")
+            self.terrain.segments(L0, self.seed)  # a generated course that breaks a limit fails here
         if self.kind == "step_length" and self.commands.xdot:
             raise _KeyedError("commands.xdot", self.commands.xdot,
                               "speed commands are for apex_height runs (step_length uses touchdown.xdot_r)")
@@ -459,6 +485,11 @@ class ExperimentConfig(StrictModel):
 
     @property
     def n_hops(self) -> int:
+        if self.kind == "foothold" and not self.commands.hops:
+            from frankctl.terrain import foothold_targets
+
+            # the release's landing, then one hop per foothold
+            return len(foothold_targets(self)) + 1
         return self.commands.hops or len(self._command_list) * self.commands.hold_hops
 
     def _command(self, values: list[float] | None, hop: int) -> float:
@@ -564,6 +595,12 @@ def _resolve_robot(data: dict, base: Path, config: Path | None = None,
         data["robot"] = _read_yaml(resolve_robot_file(robot, base, config, on_note), "robot parameter file")
 
 
+def _resolve_terrain(data: dict, base: Path) -> None:
+    terrain = data.get("terrain")
+    if isinstance(terrain, str):
+        data["terrain"] = load_terrain_file((base / Path(terrain).expanduser()).resolve())
+
+
 def robot_override(path: str | Path) -> str:
     """The `--set` text for ``--robot FILE``: robot=<absolute path>, so it reads the same anywhere."""
     return f"robot={Path(path).expanduser().resolve()}"
@@ -618,7 +655,8 @@ def format_validation_error(exc: ValidationError, data: dict, model: type[BaseMo
     lines = []
     for err in exc.errors():
         ctx_err = (err.get("ctx") or {}).get("error")
-        if isinstance(ctx_err, _KeyedError):
+        # terrain.py's rules carry key, value, rule the same way (it sits below config)
+        if isinstance(ctx_err, ValueError) and all(hasattr(ctx_err, a) for a in ("key", "value", "rule")):
             lines.append(f"{ctx_err.key} = {shorten(ctx_err.value)}: {ctx_err.rule}")
             continue
         key = ".".join(str(x) for x in err["loc"]) or "(top level)"
@@ -657,12 +695,14 @@ def load_config(path: str | Path, model: type[BaseModel], overrides: list[str] |
     robot_files, dotted = _split_robot_files(overrides or [])
     if not robot_files:  # a robot file given on the command line replaces the config's unread
         _resolve_robot(data, path.parent, path, on_note)
+    _resolve_terrain(data, path.parent)
     data = copy.deepcopy(data)
     for name in robot_files:
         # relative to where the command runs: the user typed it
         data["robot"] = _read_yaml(Path(name).expanduser().resolve(), "robot parameter file")
     for parts, value in dotted:
         apply_override(data, parts, value)
+    _resolve_terrain(data, Path.cwd())  # --set terrain=FILE: relative to where the command runs
     if seed is not None:
         data["seed"] = seed
     return validate(data, model), data

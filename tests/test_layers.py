@@ -26,7 +26,7 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "frankctl"
 
 LAYER = {
-    "__init__": 0, "params": 0, "layout": 0, "userfiles": 0, "gformat": 0,
+    "__init__": 0, "params": 0, "layout": 0, "userfiles": 0, "gformat": 0, "terrain": 0,
     "model": 1, "estimation": 2, "control": 3, "planning": 4, "sim": 5,
     "config": 6, "plausibility": 6, "runs": 6, "traceio": 6, "build": 7, "hardware": 8, "sysid": 8,
     "experiments": 9, "sweep": 9, "report": 10, "cli": 11, "api": 11,

@@ -33,11 +33,15 @@ STEP_COLUMNS = ("step", "h_cmd", "h_apex", "apex_error_pct", "apex_error_height_
                 "plan_ms", "replan_ms")
 STEP_LENGTH_COLUMNS = ("step_length_cmd", "step_length_plan", "step_length_pred", "step_length_error", "feasible",
                        "infeasible_dist", "grid_ms", "refine_ms")
+# foothold runs (experiments/foothold.py): the target of this foothold [m], the foot's miss [m],
+# whether the foot is on the target's stone
+FOOTHOLD_COLUMNS = ("foothold_x", "foothold_error", "on_stone")
 
 
 def step_columns(cfg: ExperimentConfig) -> tuple[str, ...]:
     engine = MUJOCO_STEP_COLUMNS if cfg.plant.engine == "mujoco" else ()
-    return STEP_COLUMNS + (STEP_LENGTH_COLUMNS if cfg.kind == "step_length" else ()) + engine
+    extra = {"step_length": STEP_LENGTH_COLUMNS, "foothold": STEP_LENGTH_COLUMNS + FOOTHOLD_COLUMNS}.get(cfg.kind, ())
+    return STEP_COLUMNS + extra + engine
 
 
 class Robot(Protocol):
@@ -197,10 +201,10 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
         "plan_ms": plan.get("plan_ms", math.nan),
         "replan_ms": plan.get("replan_ms", math.nan),
     }
-    if cfg.kind == "step_length":
+    if cfg.kind in ("step_length", "foothold"):
         # The step into this foothold was planned for the previous stance.
         sp = prev_plan.get("sl_plan")
-        cmd = cfg.step_length_cmd(hop)
+        cmd = cfg.step_length_cmd(hop) if cfg.kind == "step_length" else prev_plan.get("S_cmd", math.nan)
         row.update(step_length_cmd=cmd, step_length_error=row["step_length"] - cmd,
                    step_length_plan=prev_plan.get("S_plan", math.nan),
                    clamped=int(sp is not None and not sp.feasible),
@@ -278,6 +282,8 @@ def run_hops(cfg: ExperimentConfig, robot: Robot, sink: Sink,
             elif code == pl.EXIT_FELL:
                 res.status = "fell"
                 res.reason = f"hop {hop}: {pl.FALL_REASONS.get(int(robot.hs[pl.HS_FALL]), 'fell')}"
+                if int(robot.hs[pl.HS_FALL]) in (pl.FALL_GAP, pl.FALL_EDGE):
+                    res.reason += f" at x = {robot.hs[pl.HS_FOOT_X]:.3f} m"
                 break
     except KeyboardInterrupt:
         res.status, res.reason = "interrupted", f"interrupted by the user during hop {hop}"

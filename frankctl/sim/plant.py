@@ -20,6 +20,7 @@ from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDRE
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_to
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf, stance_hip, takeoff_map, touchdown_map
 from frankctl.params import P_L0
+from frankctl.sim.terrain_contact import TERRAIN_EDGE, TERRAIN_GAP, flight_ground
 
 # plant state ps
 PS_PHASE, PS_T, PS_FOOTX, PS_FOOTY, PS_GROUND, PS_RING, PS_NEG_GRF, PS_PHASE_T0 = range(8)
@@ -41,6 +42,8 @@ assert (M_TH, M_L, M_LA, M_X, M_Y, M_CONTACT) == tuple(range(M_TH, M_TH + N_CH))
 # simulation settings sg
 SG_DT, SG_SUBSTEPS, SG_Y_MIN, SG_TH_MAX, SG_STANCE_MAX, SG_FLIGHT_MAX, SG_GROUND_MU = range(7)
 SG_LEN = 7
+# a terrain (frankctl/terrain.py, segments_array's form) follows the settings when sg is longer
+SG_TERRAIN = SG_LEN
 
 # per-hop record hs (filled as the hop goes)
 (HS_T_TD, HS_THETA_TD, HS_FOOT_X, HS_GROUND_Y, HS_T_TO, HS_LD_TO, HS_THETA_TO, HS_T_APEX,
@@ -50,9 +53,11 @@ HS_LEN = 17
 
 EXIT_CONTACT, EXIT_APEX, EXIT_FELL, EXIT_BUFFER = 1, 2, 3, 4
 FALL_NONE, FALL_HIP_LOW, FALL_ANGLE, FALL_UNLOADED, FALL_STANCE_TIMEOUT, FALL_FLIGHT_TIMEOUT = 0, 1, 2, 3, 4, 5
+FALL_GAP, FALL_EDGE = 6, 7
 FALL_REASONS = {
     FALL_HIP_LOW: "hip too low", FALL_ANGLE: "leg angle out of range", FALL_UNLOADED: "foot unloaded",
     FALL_STANCE_TIMEOUT: "stance did not end", FALL_FLIGHT_TIMEOUT: "flight did not end",
+    FALL_GAP: "foot went down a gap between stones", FALL_EDGE: "foot struck the side of a stone",
 }
 
 # trace columns (docs/run-format.md)
@@ -156,6 +161,12 @@ def integrate_tick_ws(ps, u_leg, u_hip, sg, p, hs, wk):
         n = X.shape[0]
         Xn = wk[:n]
         rk4_to(phase, X, u_leg, u_hip, h, p, Xn)
+        if phase == FLIGHT and sg.shape[0] > SG_TERRAIN:
+            ground, verdict, fx = flight_ground(X, Xn, sg, SG_TERRAIN, p[P_L0])
+            ps[PS_GROUND] = ground
+            if verdict != 0 and hs[HS_FALL] == 0.0:
+                hs[HS_FALL] = FALL_GAP if verdict == TERRAIN_GAP else FALL_EDGE
+                hs[HS_FOOT_X] = fx
         g0 = guard(phase, X, GUARD_CONTACT, ps[PS_GROUND], p)
         g1 = guard(phase, Xn, GUARD_CONTACT, ps[PS_GROUND], p)
         contact = False
@@ -289,6 +300,8 @@ def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace,
         apex = integrate_tick_ws(ps, u_leg, u_hip, sg, p_plant, hs, wk)
         outs = true_outputs(ps, p_plant)
         fall = fall_check_at(ps, sg, outs[0], outs[4])
+        if fall == FALL_NONE:
+            fall = int(hs[HS_FALL])  # the terrain's verdict (a gap, a stone's side), if any
         if fall != FALL_NONE:
             hs[HS_FALL] = fall
             return EXIT_FELL, row, 0

@@ -1,0 +1,251 @@
+"""Terrain as data (issue 25): stepping stones, height profiles and seeded generators.
+
+Numbers in, numbers out. A terrain is a sorted list of *segments* ``[x0, x1, y0, y1]`` [m]: the
+ground over x0 <= x <= x1 runs linearly from y0 to y1; where no segment is there is a gap (no
+ground: a foot that goes down there falls). Stones are segments with y0 = y1, a profile is a
+chain of touching segments, and a riser of stairs is two touching segments of different heights
+(a wall at the shared x). The plant reads the compiled array form (:func:`segments_array`)
+through :func:`segment_at` and :func:`height_on`.
+
+Heights may be given as a fraction of L0 (``units: L0``); :meth:`TerrainCfg.segments` turns them
+into metres. Generators draw from ``numpy.random.default_rng(seed)``, so a seed names a course.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from numba import njit
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+# The start and end platforms of generated courses reach this far [m]: any run ends first.
+FAR_M = 1.0e3
+MAX_SEGMENTS = 10_000
+MAX_HEIGHT_M = 1.0   # |terrain height| [m], as config.GroundCfg.heights
+
+
+class TerrainCfg(BaseModel):
+    """The ground as data. ``kind``:
+
+    - ``stones``: ``stones: [[x0, x1, height], ...]`` [m]; gaps between them.
+    - ``profile``: ``points: [[x, y], ...]``, linear between points, x increasing; no ground
+      outside [first x, last x].
+    - ``random_stones``: ``n`` stones ``width_m`` wide, gaps drawn uniformly in
+      [gap_min_m, gap_max_m], heights uniformly in +-``height`` (after a start platform up to
+      ``start_m`` at height 0, and an end platform).
+    - ``stairs``: a start platform up to ``start_m``, then ``n`` treads ``width_m`` long, each
+      ``height`` above the last (negative: down), then the last tread goes on.
+    - ``random_heights``: as ``random_stones`` without gaps (touching treads of random height).
+
+    ``units: L0`` reads every height (stones, points' y, ``height``) as a fraction of the robot's
+    leg length L0; x is always in metres. ``file:`` names a YAML file with these keys instead
+    (relative to the config), read and checked like the config itself.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: Literal["stones", "profile", "random_stones", "stairs", "random_heights"]
+    units: Literal["m", "L0"] = Field("m", description="heights in metres, or as a fraction of L0")
+    stones: list[tuple[float, float, float]] = Field(default_factory=list, max_length=MAX_SEGMENTS,
+                                                     description="stones: [x0, x1, height] each [m, m, units]")
+    points: list[tuple[float, float]] = Field(default_factory=list, max_length=MAX_SEGMENTS + 1,
+                                              description="profile: [x, y] points [m, units]")
+    seed: int | None = Field(None, ge=0, description="generators: course seed; default the run's seed")
+    n: int = Field(20, ge=1, le=MAX_SEGMENTS - 2, description="generators: number of stones or treads")
+    start_m: float = Field(0.4, ge=-10, le=10, allow_inf_nan=False,
+                           description="generators: the start platform ends here [m]")
+    width_m: float = Field(0.06, gt=0, le=10, allow_inf_nan=False, description="generators: stone/tread width [m]")
+    gap_min_m: float = Field(0.05, ge=0, le=10, allow_inf_nan=False, description="random_stones: smallest gap [m]")
+    gap_max_m: float = Field(0.20, ge=0, le=10, allow_inf_nan=False, description="random_stones: largest gap [m]")
+    height: float = Field(0.0, ge=-1, le=1, allow_inf_nan=False,
+                          description="random_*: heights uniform in +-height; stairs: rise per tread [units]")
+
+    @field_validator("stones", "points")
+    @classmethod
+    def _finite(cls, v, info):
+        for i, row in enumerate(v):
+            if not all(math.isfinite(c) for c in row):
+                raise ValueError(f"item {i} = {list(row)} must be finite")
+            if any(abs(c) > 100.0 for c in row):
+                raise ValueError(f"item {i} = {list(row)} must be within +-100")
+        return v
+
+    @model_validator(mode="after")
+    def _shape(self) -> "TerrainCfg":
+        if self.kind == "stones":
+            if not self.stones:
+                raise _Keyed("stones", self.stones, "kind 'stones' needs a non-empty list of [x0, x1, height]")
+            for i, (x0, x1, _) in enumerate(self.stones):
+                if not x1 > x0:
+                    raise _Keyed(f"stones.{i}", list(self.stones[i]), "a stone needs x1 > x0")
+                if i and x0 < self.stones[i - 1][1]:
+                    raise _Keyed(f"stones.{i}", list(self.stones[i]),
+                                 f"stones must be sorted and must not overlap (the last one ends at "
+                                 f"x = {self.stones[i - 1][1]:g})")
+        if self.kind == "profile":
+            if len(self.points) < 2:
+                raise _Keyed("points", self.points, "kind 'profile' needs at least 2 [x, y] points")
+            for i in range(1, len(self.points)):
+                if not self.points[i][0] > self.points[i - 1][0]:
+                    raise _Keyed(f"points.{i}", list(self.points[i]), "x must increase from point to point")
+        if self.kind == "random_stones" and self.gap_max_m < self.gap_min_m:
+            raise _Keyed("gap_max_m", self.gap_max_m, f"must be at least gap_min_m = {self.gap_min_m:g}")
+        return self
+
+    def segments(self, L0: float, seed: int = 0) -> np.ndarray:
+        """The terrain as an (n, 4) array of segments [x0, x1, y0, y1] in metres (see module doc)."""
+        scale = L0 if self.units == "L0" else 1.0
+        rng = np.random.default_rng(self.seed if self.seed is not None else seed)
+        rows: list[tuple[float, float, float, float]] = []
+        if self.kind == "stones":
+            rows = [(x0, x1, h * scale, h * scale) for x0, x1, h in self.stones]
+        elif self.kind == "profile":
+            pts = self.points
+            rows = [(pts[i][0], pts[i + 1][0], pts[i][1] * scale, pts[i + 1][1] * scale)
+                    for i in range(len(pts) - 1)]
+        else:
+            rows = [(-FAR_M, self.start_m, 0.0, 0.0)]
+            x, y = self.start_m, 0.0
+            for _ in range(self.n):
+                if self.kind == "random_stones":
+                    x += rng.uniform(self.gap_min_m, self.gap_max_m)
+                if self.kind == "stairs":
+                    y += self.height * scale
+                else:
+                    y = rng.uniform(-1.0, 1.0) * self.height * scale
+                rows.append((x, x + self.width_m, y, y))
+                x += self.width_m
+            if self.kind == "stairs":
+                rows[-1] = (rows[-1][0], FAR_M, y, y)  # the top (or bottom) goes on
+            else:
+                x += rng.uniform(self.gap_min_m, self.gap_max_m) if self.kind == "random_stones" else 0.0
+                rows.append((x, FAR_M, 0.0, 0.0))
+        seg = np.array(rows, dtype=float)
+        too_high = np.abs(seg[:, 2:]).max()
+        if too_high > MAX_HEIGHT_M:
+            raise _Keyed("height" if self.kind not in ("stones", "profile") else self.kind, too_high,
+                         f"makes a ground height of {too_high:g} m; terrain heights must be within "
+                         f"+-{MAX_HEIGHT_M:g} m")
+        return seg
+
+
+class _Keyed(ValueError):
+    """A terrain rule that knows its key below ``terrain.`` (config.format_validation_error reads
+    ``key``, ``value`` and ``rule`` of any such error)."""
+
+    def __init__(self, key: str, value, rule: str):
+        self.key, self.value, self.rule = f"terrain.{key}", value, rule
+        super().__init__(f"{self.key} = {value!r}: {rule}")
+
+
+def load_terrain_file(path: str | Path) -> dict:
+    """A terrain file's mapping (frankctl.userfiles: size, encoding and YAML rules)."""
+    from frankctl.userfiles import read_yaml_mapping
+
+    return read_yaml_mapping(Path(path), what="terrain file")
+
+
+# --------------------------------------------------------------------------- lookups
+
+def segments_array(seg: np.ndarray) -> np.ndarray:
+    """The flat form the compiled plant carries: [n, x0, x1, y0, y1, x0, ...]."""
+    seg = np.asarray(seg, dtype=float).reshape(-1, 4)
+    return np.concatenate(([float(seg.shape[0])], seg.ravel()))
+
+
+@njit(cache=True)
+def segment_at(tr, base, x):
+    """Index of the segment over x in the flat form ``tr[base:]``, or -1 over a gap.
+
+    Segments are sorted and do not overlap; at a shared end (a riser, or a profile's vertex) the
+    later segment wins, so a foot reaching a riser from below meets the higher tread."""
+    n = int(tr[base])
+    lo, hi = 0, n - 1
+    found = -1
+    while lo <= hi:  # the last segment with x0 <= x
+        mid = (lo + hi) // 2
+        if tr[base + 1 + 4 * mid] <= x:
+            found = mid
+            lo = mid + 1
+        else:
+            hi = mid - 1
+    if found >= 0 and x <= tr[base + 2 + 4 * found]:
+        return found
+    return -1
+
+
+@njit(cache=True)
+def height_on(tr, base, i, x):
+    """Ground height [m] of segment i at x (linear between its ends)."""
+    o = base + 1 + 4 * i
+    x0, x1, y0, y1 = tr[o], tr[o + 1], tr[o + 2], tr[o + 3]
+    if y0 == y1 or x1 <= x0:
+        return y0
+    return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+
+
+@njit(cache=True)
+def gap_floor(tr, base, x):
+    """Over a gap at x: the lower of the two edges around it [m] (a foot below both can land on
+    neither); -inf with no ground on either side."""
+    n = int(tr[base])
+    left, right = -math.inf, -math.inf
+    for i in range(n):
+        o = base + 1 + 4 * i
+        if tr[o + 1] < x:
+            left = tr[o + 3]
+        elif tr[o] > x:
+            right = tr[o + 2]
+            break
+    if left == -math.inf:
+        return right
+    if right == -math.inf:
+        return left
+    return min(left, right)
+
+
+def height(seg: np.ndarray, x: float) -> float:
+    """Ground height at x [m], NaN over a gap (for planners and figures)."""
+    tr = segments_array(seg)
+    i = segment_at(tr, 0, float(x))
+    return math.nan if i < 0 else float(height_on(tr, 0, i, float(x)))
+
+
+def stone_centres(seg: np.ndarray, x_from: float = -math.inf) -> np.ndarray:
+    """(x, height) of the middle of every flat segment shorter than 1 m that starts after
+    ``x_from`` [m]: the footholds of the default rule (aim at each stone's centre, in order)."""
+    seg = np.asarray(seg, dtype=float).reshape(-1, 4)
+    keep = (seg[:, 1] - seg[:, 0] < 1.0) & (seg[:, 0] > x_from) & (seg[:, 2] == seg[:, 3])
+    s = seg[keep]
+    return np.column_stack((0.5 * (s[:, 0] + s[:, 1]), s[:, 2]))
+
+
+def pick_stones(centres: np.ndarray, step_m: float, x_from: float) -> np.ndarray:
+    """The foothold rule with a nominal step: from x_from, the stone whose centre is nearest to
+    one nominal step ahead (and ahead of the last pick), again and again to the last stone."""
+    out, x = [], x_from
+    while True:
+        ahead = centres[centres[:, 0] > x + 1e-9]
+        if not len(ahead):
+            break
+        k = int(np.argmin(np.abs(ahead[:, 0] - (x + step_m))))
+        out.append(ahead[k])
+        x = ahead[k, 0]
+    return np.array(out).reshape(-1, 2)
+
+
+def foothold_targets(cfg) -> np.ndarray:
+    """(x, ground height) of the foothold task's targets: foothold k + 1 is row k (foothold 0 is
+    the release's landing). ``commands.footholds`` if given; else every stone's centre, or with
+    ``commands.foothold_step`` the stones :func:`pick_stones` picks from x = 0 (the release)."""
+    seg = cfg.terrain.segments(cfg.robot.L0, cfg.seed)
+    c = cfg.commands
+    if c.footholds:
+        xs = np.asarray(c.footholds, dtype=float)
+        return np.column_stack((xs, [height(seg, x) for x in xs]))
+    centres = stone_centres(seg)
+    if c.foothold_step:
+        return pick_stones(centres, c.foothold_step, 0.0)
+    return centres
