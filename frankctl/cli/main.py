@@ -12,6 +12,7 @@ from frankctl.cli.report_cmd import report_command
 from frankctl.cli.simulate_cmd import simulate
 from frankctl.cli.sweep_cmd import sweep_command
 from frankctl.cli.sysid_cmd import sysid_app
+from frankctl.cli.viability_cmd import viability_command
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Simulate, run, identify and report 4th-order PFL control of the FRANK hopper.")
@@ -22,6 +23,7 @@ app.command("report")(report_command)
 app.command("sweep")(sweep_command)
 app.command("replicate")(replicate_command)
 app.command("status")(status_command)
+app.command("viability")(viability_command)
 app.add_typer(sysid_app, name="sysid", help="Identify the robot's parameters from logged data.")
 app.add_typer(export_app, name="export", help="Write the robot in another tool's format (export mjcf: MuJoCo).")
 app.add_typer(config_app, name="config", help="Show a config as resolved (config show), list valid keys (config keys).")
