@@ -5,7 +5,8 @@ ground over x0 <= x <= x1 runs linearly from y0 to y1; where no segment is there
 ground: a foot that goes down there falls). Stones are segments with y0 = y1, a profile is a
 chain of touching segments, and a riser of stairs is two touching segments of different heights
 (a wall at the shared x). The plant reads the compiled array form (:func:`segments_array`)
-through :func:`segment_at` and :func:`height_on`.
+through sim/terrain_contact.py's compiled lookups. numpy is imported where it is used, so that
+the config schema (``frankctl config keys``) loads without it.
 
 Heights may be given as a fraction of L0 (``units: L0``); :meth:`TerrainCfg.segments` turns them
 into metres. Generators draw from ``numpy.random.default_rng(seed)``, so a seed names a course.
@@ -14,10 +15,11 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
-import numpy as np
-from numba import njit
+if TYPE_CHECKING:
+    import numpy as np
+
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 # The start and end platforms of generated courses reach this far [m]: any run ends first.
@@ -94,8 +96,10 @@ class TerrainCfg(BaseModel):
             raise _Keyed("gap_max_m", self.gap_max_m, f"must be at least gap_min_m = {self.gap_min_m:g}")
         return self
 
-    def segments(self, L0: float, seed: int = 0) -> np.ndarray:
+    def segments(self, L0: float, seed: int = 0) -> "np.ndarray":
         """The terrain as an (n, 4) array of segments [x0, x1, y0, y1] in metres (see module doc)."""
+        import numpy as np
+
         scale = L0 if self.units == "L0" else 1.0
         rng = np.random.default_rng(self.seed if self.seed is not None else seed)
         rows: list[tuple[float, float, float, float]] = []
@@ -149,82 +153,43 @@ def load_terrain_file(path: str | Path) -> dict:
 
 # --------------------------------------------------------------------------- lookups
 
-def segments_array(seg: np.ndarray) -> np.ndarray:
+def segments_array(seg: "np.ndarray") -> "np.ndarray":
     """The flat form the compiled plant carries: [n, x0, x1, y0, y1, x0, ...]."""
+    import numpy as np
+
     seg = np.asarray(seg, dtype=float).reshape(-1, 4)
     return np.concatenate(([float(seg.shape[0])], seg.ravel()))
 
 
-@njit(cache=True)
-def segment_at(tr, base, x):
-    """Index of the segment over x in the flat form ``tr[base:]``, or -1 over a gap.
-
-    Segments are sorted and do not overlap; at a shared end (a riser, or a profile's vertex) the
-    later segment wins, so a foot reaching a riser from below meets the higher tread."""
-    n = int(tr[base])
-    lo, hi = 0, n - 1
-    found = -1
-    while lo <= hi:  # the last segment with x0 <= x
-        mid = (lo + hi) // 2
-        if tr[base + 1 + 4 * mid] <= x:
-            found = mid
-            lo = mid + 1
-        else:
-            hi = mid - 1
-    if found >= 0 and x <= tr[base + 2 + 4 * found]:
-        return found
-    return -1
+def height(seg: "np.ndarray", x: float) -> float:
+    """Ground height at x [m], NaN over a gap (for planners and figures); at a shared end the
+    later segment's, as the plant's lookup (sim/terrain_contact.segment_at)."""
+    found = None
+    for x0, x1, y0, y1 in seg:
+        if x0 <= x <= x1:
+            found = (x0, x1, y0, y1)
+    if found is None:
+        return math.nan
+    x0, x1, y0, y1 = (float(v) for v in found)
+    return y0 if y0 == y1 or x1 <= x0 else y0 + (y1 - y0) * (x - x0) / (x1 - x0)
 
 
-@njit(cache=True)
-def height_on(tr, base, i, x):
-    """Ground height [m] of segment i at x (linear between its ends)."""
-    o = base + 1 + 4 * i
-    x0, x1, y0, y1 = tr[o], tr[o + 1], tr[o + 2], tr[o + 3]
-    if y0 == y1 or x1 <= x0:
-        return y0
-    return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
-
-
-@njit(cache=True)
-def gap_floor(tr, base, x):
-    """Over a gap at x: the lower of the two edges around it [m] (a foot below both can land on
-    neither); -inf with no ground on either side."""
-    n = int(tr[base])
-    left, right = -math.inf, -math.inf
-    for i in range(n):
-        o = base + 1 + 4 * i
-        if tr[o + 1] < x:
-            left = tr[o + 3]
-        elif tr[o] > x:
-            right = tr[o + 2]
-            break
-    if left == -math.inf:
-        return right
-    if right == -math.inf:
-        return left
-    return min(left, right)
-
-
-def height(seg: np.ndarray, x: float) -> float:
-    """Ground height at x [m], NaN over a gap (for planners and figures)."""
-    tr = segments_array(seg)
-    i = segment_at(tr, 0, float(x))
-    return math.nan if i < 0 else float(height_on(tr, 0, i, float(x)))
-
-
-def stone_centres(seg: np.ndarray, x_from: float = -math.inf) -> np.ndarray:
+def stone_centres(seg: "np.ndarray", x_from: float = -math.inf) -> "np.ndarray":
     """(x, height) of the middle of every flat segment shorter than 1 m that starts after
     ``x_from`` [m]: the footholds of the default rule (aim at each stone's centre, in order)."""
+    import numpy as np
+
     seg = np.asarray(seg, dtype=float).reshape(-1, 4)
     keep = (seg[:, 1] - seg[:, 0] < 1.0) & (seg[:, 0] > x_from) & (seg[:, 2] == seg[:, 3])
     s = seg[keep]
     return np.column_stack((0.5 * (s[:, 0] + s[:, 1]), s[:, 2]))
 
 
-def pick_stones(centres: np.ndarray, step_m: float, x_from: float) -> np.ndarray:
+def pick_stones(centres: "np.ndarray", step_m: float, x_from: float) -> "np.ndarray":
     """The foothold rule with a nominal step: from x_from, the stone whose centre is nearest to
     one nominal step ahead (and ahead of the last pick), again and again to the last stone."""
+    import numpy as np
+
     out, x = [], x_from
     while True:
         ahead = centres[centres[:, 0] > x + 1e-9]
@@ -236,10 +201,12 @@ def pick_stones(centres: np.ndarray, step_m: float, x_from: float) -> np.ndarray
     return np.array(out).reshape(-1, 2)
 
 
-def foothold_targets(cfg) -> np.ndarray:
+def foothold_targets(cfg) -> "np.ndarray":
     """(x, ground height) of the foothold task's targets: foothold k + 1 is row k (foothold 0 is
     the release's landing). ``commands.footholds`` if given; else every stone's centre, or with
     ``commands.foothold_step`` the stones :func:`pick_stones` picks from x = 0 (the release)."""
+    import numpy as np
+
     seg = cfg.terrain.segments(cfg.robot.L0, cfg.seed)
     c = cfg.commands
     if c.footholds:

@@ -11,11 +11,60 @@ import math
 
 from numba import njit
 
-from frankctl.terrain import gap_floor, height_on, segment_at
-
 # the guard's ground where there is none: no foot reaches it, so no contact is found
 NO_GROUND = -1.0e3
 TERRAIN_OK, TERRAIN_GAP, TERRAIN_EDGE = 0, 1, 2
+
+
+@njit(cache=True)
+def segment_at(tr, base, x):
+    """Index of the segment over x in the flat form ``tr[base:]``, or -1 over a gap.
+
+    Segments are sorted and do not overlap; at a shared end (a riser, or a profile's vertex) the
+    later segment wins, so a foot reaching a riser from below meets the higher tread."""
+    n = int(tr[base])
+    lo, hi = 0, n - 1
+    found = -1
+    while lo <= hi:  # the last segment with x0 <= x
+        mid = (lo + hi) // 2
+        if tr[base + 1 + 4 * mid] <= x:
+            found = mid
+            lo = mid + 1
+        else:
+            hi = mid - 1
+    if found >= 0 and x <= tr[base + 2 + 4 * found]:
+        return found
+    return -1
+
+
+@njit(cache=True)
+def height_on(tr, base, i, x):
+    """Ground height [m] of segment i at x (linear between its ends)."""
+    o = base + 1 + 4 * i
+    x0, x1, y0, y1 = tr[o], tr[o + 1], tr[o + 2], tr[o + 3]
+    if y0 == y1 or x1 <= x0:
+        return y0
+    return y0 + (y1 - y0) * (x - x0) / (x1 - x0)
+
+
+@njit(cache=True)
+def gap_floor(tr, base, x):
+    """Over a gap at x: the lower of the two edges around it [m] (a foot below both can land on
+    neither); -inf with no ground on either side."""
+    n = int(tr[base])
+    left, right = -math.inf, -math.inf
+    for i in range(n):
+        o = base + 1 + 4 * i
+        if tr[o + 1] < x:
+            left = tr[o + 3]
+        elif tr[o] > x:
+            right = tr[o + 2]
+            break
+    if left == -math.inf:
+        return right
+    if right == -math.inf:
+        return left
+    return min(left, right)
 
 
 @njit(cache=True, inline="always")

@@ -7,7 +7,8 @@ import pytest
 from frankctl.config import ConfigError, validate
 from frankctl.params import RobotParams
 from frankctl.sim import plant as pl
-from frankctl.terrain import TerrainCfg, gap_floor, height, segment_at, segments_array, stone_centres
+from frankctl.sim.terrain_contact import gap_floor, segment_at
+from frankctl.terrain import TerrainCfg, height, segments_array, stone_centres
 
 L0 = 0.543
 
