@@ -173,6 +173,9 @@ class CommandsCfg(StrictModel):
     foothold_step: float | None = Field(None, description="foothold runs without footholds: the nominal step [m] "
                                         "of the rule that picks stones (experiments/foothold.py); none: every "
                                         "stone", gt=0, le=MAX_LENGTH_M, allow_inf_nan=False)
+    foothold_step_range: tuple[float, float] = Field(
+        (0.15, 0.30), description="foothold runs with foothold_step: the rule picks among stones this far ahead "
+        "[m] (min, max); none there: the nearest to the range")
     hold_hops: int = Field(1, description="hops each command is held for", gt=0, le=MAX_HOPS)
     hops: int | None = Field(None, description="number of hops; default: every command once", gt=0, le=MAX_HOPS)
 
@@ -186,6 +189,13 @@ class CommandsCfg(StrictModel):
             if abs(h) > limit:
                 raise ValueError(f"item {i} = {h:g} must be within +-{limit:g} {unit}")
         return v
+
+    @model_validator(mode="after")
+    def _step_range(self) -> "CommandsCfg":
+        lo, hi = self.foothold_step_range
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi <= MAX_LENGTH_M):
+            raise _KeyedError("commands.foothold_step_range", [lo, hi], f"must be 0 < min < max <= {MAX_LENGTH_M:g} m")
+        return self
 
     @model_validator(mode="after")
     def _hop_limit(self) -> "CommandsCfg":

@@ -18,7 +18,10 @@ CG_EST_A, CG_EST_B = 25, 30
 CG_TD_RATE, CG_TD_MAX, CG_TO_TOL = 35, 36, 37
 # stance feedback ramp time [s] (controller.feedback_ramp_s; 0 = full feedback from touch-down)
 CG_FB_RAMP = 38
-CG_LEN = 39
+# the planned landing's ground height minus the take-off foothold's [m] (the foothold task's
+# sighted planner, frankctl/experiments/foothold.py; 0 = the same height, the paper's planner)
+CG_LAND_DY = 39
+CG_LEN = 40
 KIND_PFL, KIND_BASELINE = 0, 1
 VARIANT_FULL, VARIANT_REDUCED = 0, 1
 ENERGY_SYMMETRY, ENERGY_MODEL_EXACT, ENERGY_PAPER_EQ7, ENERGY_PAPER_EQ7_PLUS = 0, 1, 2, 3

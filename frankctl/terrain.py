@@ -70,8 +70,8 @@ class TerrainCfg(BaseModel):
         for i, row in enumerate(v):
             if not all(math.isfinite(c) for c in row):
                 raise ValueError(f"item {i} = {list(row)} must be finite")
-            if any(abs(c) > 100.0 for c in row):
-                raise ValueError(f"item {i} = {list(row)} must be within +-100")
+            if any(abs(c) > 10 * FAR_M for c in row):
+                raise ValueError(f"item {i} = {list(row)} must be within +-{10 * FAR_M:g}")
         return v
 
     @model_validator(mode="after")
@@ -185,17 +185,22 @@ def stone_centres(seg: "np.ndarray", x_from: float = -math.inf) -> "np.ndarray":
     return np.column_stack((0.5 * (s[:, 0] + s[:, 1]), s[:, 2]))
 
 
-def pick_stones(centres: "np.ndarray", step_m: float, x_from: float) -> "np.ndarray":
-    """The foothold rule with a nominal step: from x_from, the stone whose centre is nearest to
-    one nominal step ahead (and ahead of the last pick), again and again to the last stone."""
+def pick_stones(centres: "np.ndarray", step_m: float, x_from: float,
+                step_range: tuple[float, float] = (0.0, math.inf)) -> "np.ndarray":
+    """The foothold rule with a nominal step: from x_from, among the stones ahead whose centre is
+    step_range = (min, max) [m] away, the one nearest one nominal step ahead (none in the range:
+    the one nearest to the range), again and again to the last stone."""
     import numpy as np
 
     out, x = [], x_from
+    lo, hi = step_range
     while True:
         ahead = centres[centres[:, 0] > x + 1e-9]
         if not len(ahead):
             break
-        k = int(np.argmin(np.abs(ahead[:, 0] - (x + step_m))))
+        d = ahead[:, 0] - x
+        outside = np.maximum(lo - d, 0.0) + np.maximum(d - hi, 0.0)
+        k = int(np.lexsort((np.abs(d - step_m), outside))[0])
         out.append(ahead[k])
         x = ahead[k, 0]
     return np.array(out).reshape(-1, 2)
@@ -214,5 +219,5 @@ def foothold_targets(cfg) -> "np.ndarray":
         return np.column_stack((xs, [height(seg, x) for x in xs]))
     centres = stone_centres(seg)
     if c.foothold_step:
-        return pick_stones(centres, c.foothold_step, 0.0)
+        return pick_stones(centres, c.foothold_step, 0.0, c.foothold_step_range)
     return centres

@@ -239,6 +239,10 @@ def make_planner(cfg) -> HopPlanner:
         return BaselinePlanner(cfg)
     a = cfg.adaptation
     frac = a.max_correction_pct / 100.0
+    if cfg.kind == "foothold":
+        from frankctl.experiments.foothold import FootholdPlanner
+
+        return FootholdPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, {"S": frac * 0.3}))
     if cfg.kind == "step_length":
         S_max = max(cfg.commands.step_length)
         return StepLengthPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, {"S": frac * S_max}))

@@ -65,7 +65,13 @@ def summarize(cfg: ExperimentConfig, res) -> dict:
         "wall_s": res.wall_s,
         "realtime_factor": res.sim_time_s / res.wall_s if res.wall_s > 0 else math.nan,
     }
-    if cfg.kind == "step_length":
+    if cfg.kind == "foothold":
+        err = [abs(s["foothold_error"]) for s in steps if s.get("foothold_error") == s.get("foothold_error")]
+        on = [s["on_stone"] for s in steps if s.get("on_stone") in (0, 1)]
+        out.update(foothold_abs_error_mean=_stats(err)[0], foothold_abs_error_max=_stats(err)[2],
+                   footholds_hit=int(sum(on)), footholds_missed=int(len(on) - sum(on)),
+                   success=int(res.status.startswith("completed") and len(on) == sum(on) and len(on) > 0))
+    if cfg.kind in ("step_length", "foothold"):
         # over feasible commands, as the report table (frankctl/report/tables.py) computes them
         feas = [s for s in steps if s.get("feasible") == 1 and s["step_length_error"] == s["step_length_error"]]
         err = [s["step_length_error"] for s in feas]

@@ -27,7 +27,7 @@ from numba import njit
 
 from frankctl.layout import (CG_HIP_KD, CG_HIP_KP, CG_K_RAIBERT, CG_LA_ACCEL, CG_LA_FLIGHT, CG_LA_MAX,
                                      CG_LA_MIN, CG_LA_SPEED, CG_TH_MAX, CG_TH_MIN, CG_THETA0,
-                                     CG_UMAX, CG_XDOT_R)
+                                     CG_LAND_DY, CG_UMAX, CG_XDOT_R)
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.model.hybrid import takeoff_map
 from frankctl.params import (P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_main, P_d_l, P_g,
@@ -225,7 +225,7 @@ def _policy_flight(stance, wk, foot_x, foot_y, cg, p, row):
     th_next = theta_td_raibert(cg[CG_THETA0], cg[CG_K_RAIBERT], cg[CG_XDOT_R], Xf[4],
                                cg[CG_TH_MIN], cg[CG_TH_MAX])
     row[RG_TH_NEXT] = th_next
-    x_foot, t_fl, y_apex, xd_apex, ok = flight_backsolve(Xf, foot_y, th_next, cg, p)
+    x_foot, t_fl, y_apex, xd_apex, ok = flight_backsolve(Xf, foot_y + cg[CG_LAND_DY], th_next, cg, p)
     if not ok:
         row[RG_OK] = PT_NO_FLIGHT
         return False

@@ -1,0 +1,56 @@
+"""The foothold task (kind: foothold, experiments/foothold.py) on a short stepping-stone course."""
+import csv
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from frankctl.cli.main import app
+from tests.conftest import CONFIGS
+
+runner = CliRunner()
+
+# three stones 6 cm wide, 2 cm below, 2 cm above and level with the start platform
+COURSE = f"""kind: foothold
+robot: {CONFIGS / 'frank.yaml'}
+touchdown: {{theta0_deg: -3.0, K: 0.3, xdot_r: 0.4}}
+initial: {{y_apex: 0.62, xdot: 0.4}}
+commands: {{}}
+terrain:
+  kind: stones
+  stones: [[-1000, 0.15, 0.0], [0.30, 0.36, -0.02], [0.52, 0.58, 0.02], [0.74, 0.80, 0.0]]
+"""
+
+
+def _run(tmp_path, view):
+    cfg = tmp_path / "course.yaml"
+    cfg.write_text(COURSE)
+    out = tmp_path / view
+    r = runner.invoke(app, ["simulate", str(cfg), "--no-trace", "-q", "--out", str(out),
+                            "--set", f"planner.terrain={view}"])
+    assert r.exit_code == 0, r.output
+    rows = list(csv.DictReader(open(out / "steps.csv")))
+    return json.loads((out / "summary.json").read_text()), rows[1:]  # foothold 0 is the release's
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("foothold")
+    return {v: _run(tmp, v) for v in ("sighted", "blind")}
+
+
+def test_every_stone_is_a_foothold_and_the_sighted_planner_hits_each_centre(runs):
+    summary, rows = runs["sighted"]
+    assert summary["status"] == "completed" and summary["success"] == 1
+    assert [float(r["foothold_x"]) for r in rows] == pytest.approx([0.33, 0.55, 0.77])
+    # docs/terrain.md: at most 0.16 mm off the stone's centre (measured)
+    assert summary["foothold_abs_error_max"] < 0.5e-3
+    assert all(r["on_stone"] == "1" for r in rows)
+
+
+def test_the_blind_planner_misses_by_the_unseen_height_change(runs):
+    # blind plans each flight down to the ground it stands on: +-2 cm of height moves the foot
+    # 5-8 mm (docs/terrain.md), still on the 6 cm stones
+    summary, rows = runs["blind"]
+    assert summary["success"] == 1
+    assert 3e-3 < summary["foothold_abs_error_max"] < 24e-3
