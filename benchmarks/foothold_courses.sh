@@ -20,8 +20,9 @@ for mode in ("sighted_h1", "sighted_h2", "blind_h1"):
     runs = [json.loads(p.read_text()) for p in sorted(out.glob(f"{mode}_s*/summary.json"))]
     hit = [r.get("footholds_hit", 0) for r in runs]
     ok = sum(r.get("success", 0) for r in runs)
-    errs = [r["foothold_abs_error_mean"] for r in runs if r.get("foothold_abs_error_mean") == r.get("foothold_abs_error_mean")]
-    p99 = max(r.get("plan_ms_p99", float("nan")) for r in runs)
+    errs = [r["foothold_abs_error_mean"] for r in runs if isinstance(r.get("foothold_abs_error_mean"), float)]
+    p99 = max((r["plan_ms_p99"] for r in runs if isinstance(r.get("plan_ms_p99"), float)), default=float("nan"))
     print(f"{mode}: {ok}/{len(runs)} courses completed; footholds hit before the end: {hit}; "
-          f"mean |error| {1e3 * sum(errs) / max(len(errs), 1):.2f} mm; worst plan p99 {p99:.1f} ms")
+          f"mean |error| {1e3 * sum(errs) / max(len(errs), 1):.2f} mm; worst plan p99 {p99:.1f} ms; "
+          f"falls: {sum(r['status'] == 'fell' for r in runs)}")
 PY

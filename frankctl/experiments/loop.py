@@ -216,14 +216,15 @@ def _step_row(hop: int, cfg: ExperimentConfig, hs: np.ndarray, plan: dict, prev_
 
 
 def clamped_message(cfg: ExperimentConfig, n: int) -> str:
-    what = "step-length" if cfg.kind == "step_length" else "apex"
+    steps = cfg.kind in ("step_length", "foothold")
+    what = "step-length" if steps else "apex"
     return (f"{n} {what} command{'s' if n != 1 else ''} out of reach, planned to the nearest reachable "
-            f"{'step' if cfg.kind == 'step_length' else 'apex'} instead")
+            f"{'step' if steps else 'apex'} instead")
 
 
 def clamp_warning(cfg: ExperimentConfig, hop: int, row: dict) -> str:
     """One terminal line for a hop whose command the planner could not reach."""
-    if cfg.kind == "step_length":
+    if cfg.kind in ("step_length", "foothold"):
         return (f"warning: hop {hop}: step length {row['step_length_cmd']:.3f} m is out of reach; "
                 f"achieved {row['step_length']:.3f} m")
     return (f"warning: hop {hop}: apex {row['h_cmd']:.3f} m is out of reach; planned to the nearest "

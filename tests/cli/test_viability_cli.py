@@ -48,3 +48,15 @@ def test_bad_viability_config_exits_2_naming_the_key(tmp_path, override, key):
     assert r.exit_code == 2, r.output
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert len(lines) == 1 and key in lines[0], r.output
+
+
+def test_frank_template_figures_of_docs_terrain_md(tmp_path):
+    # docs/terrain.md: flat 100/100 states and 3224 pairs viable, +5 cm 87/100 and 2364, -5 cm
+    # 100/100 and 2705 (frankctl viability configs/viability.yaml with h_apex.n=10, xdot.n=10)
+    out = tmp_path / "v"
+    r = runner.invoke(app, ["viability", str(CONFIGS / "viability.yaml"), "--out", str(out), "--no-figure",
+                            "--set", "viability.h_apex.n=10", "--set", "viability.xdot.n=10"])
+    assert r.exit_code == 0, r.output
+    d = np.load(out / "viability.npz")
+    assert [int(d[f"S_V_{k}"].sum()) for k in range(3)] == [100, 87, 100]
+    assert [int(d[f"Q_V_{k}"].sum()) for k in range(3)] == [3224, 2364, 2705]
