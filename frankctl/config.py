@@ -363,7 +363,7 @@ class PlantCfg(StrictModel):
 
 class SimCfg(StrictModel):
     substeps: int = Field(2, description="plant RK4 steps per control tick", ge=1, le=100)
-    y_min: float = Field(0.3, description="fall: hip below this [m]", **_fin)
+    y_min: float = Field(0.3, description="fall: hip below this [m] (on a terrain: above the last foothold)", **_fin)
     theta_max_deg: float = Field(45.0, description="fall: |theta| above this [deg]", **_pos)
     stance_max_s: float = Field(1.0, le=3600, **_pos)
     flight_max_s: float = Field(3.0, le=3600, **_pos)

@@ -234,7 +234,9 @@ def fall_check(ps, sg, p):
 @njit(cache=True, inline="always")  # once per tick: no call overhead
 def fall_check_at(ps, sg, th, y):
     """fall_check given the plant's true leg angle th [rad] and hip height y [m] now."""
-    if y < sg[SG_Y_MIN]:
+    # on a terrain the hip's height counts from the last foothold, so stairs down are no fall
+    ground = ps[PS_FOOTY] if sg.shape[0] > SG_TERRAIN else 0.0
+    if y - ground < sg[SG_Y_MIN]:
         return FALL_HIP_LOW
     if abs(th) > sg[SG_TH_MAX]:
         return FALL_ANGLE

@@ -54,3 +54,19 @@ def test_the_blind_planner_misses_by_the_unseen_height_change(runs):
     summary, rows = runs["blind"]
     assert summary["success"] == 1
     assert 3e-3 < summary["foothold_abs_error_max"] < 24e-3
+
+
+@pytest.mark.parametrize("view, rise, max_error_m", [
+    # docs/terrain.md: measured 0.15 / 5.9 mm (2 cm treads up), 0.18 / 25.2 mm (5 cm up),
+    # 0.11 / 12.8 mm (5 cm down)
+    ("sighted", 0.02, 0.15e-3), ("blind", 0.02, 5.9e-3), ("sighted", 0.05, 0.18e-3), ("blind", 0.05, 25.2e-3),
+    ("sighted", -0.05, 0.11e-3), ("blind", -0.05, 12.8e-3),
+])
+def test_stairs(tmp_path, view, rise, max_error_m):
+    out = tmp_path / "run"
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "stairs.yaml"), "--no-trace", "-q", "--out", str(out),
+                            "--set", f"planner.terrain={view}", "--set", f"terrain.height={rise}"])
+    assert r.exit_code == 0, r.output
+    s = json.loads((out / "summary.json").read_text())
+    assert s["success"] == 1 and s["footholds_hit"] == 10
+    assert max_error_m / 3 < s["foothold_abs_error_max"] < 3 * max_error_m

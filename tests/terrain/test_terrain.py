@@ -121,3 +121,27 @@ def test_foot_that_meets_a_stone_below_its_top_strikes_its_side():
 def test_foot_that_clears_the_edge_lands_on_top():
     phase, foot_y, fall, foot_x = _drop(STONES, 0.395, 0.60, 0.3)
     assert (phase, fall) == (1, 0) and foot_y == pytest.approx(0.05) and 0.40 <= foot_x <= 0.46
+
+
+def test_hip_height_counts_from_the_last_foothold_on_a_terrain():
+    # sim.y_min = 0.3 m: a hip 0.45 m above a foothold 0.2 m down stairs is no fall on a terrain
+    sg = np.zeros(pl.SG_LEN)
+    sg[pl.SG_Y_MIN], sg[pl.SG_TH_MAX], sg[pl.SG_STANCE_MAX], sg[pl.SG_FLIGHT_MAX] = 0.3, 1.5, 1.0, 3.0
+    ps = np.zeros(pl.PS_LEN)
+    ps[pl.PS_FOOTY] = -0.2
+    assert pl.fall_check_at(ps, sg, 0.0, 0.25) == pl.FALL_HIP_LOW  # flat ground: from y = 0
+    terrain = np.concatenate((sg, segments_array(STONES)))
+    assert pl.fall_check_at(ps, terrain, 0.0, 0.25) == pl.FALL_NONE
+    assert pl.fall_check_at(ps, terrain, 0.0, 0.05) == pl.FALL_HIP_LOW
+
+
+def test_terrain_is_the_frankctl_plant_s_only():
+    data = {"kind": "step_length", "robot": {}, "commands": {"step_length": [0.2]},
+            "terrain": {"kind": "stairs"}, "plant": {"engine": "mujoco"}}
+    with pytest.raises(ConfigError, match="plant.engine"):
+        validate(data)
+
+
+def test_a_foothold_run_needs_a_terrain():
+    with pytest.raises(ConfigError, match="^terrain"):
+        validate({"kind": "foothold", "robot": {}, "commands": {}})
