@@ -145,3 +145,19 @@ def test_terrain_is_the_frankctl_plant_s_only():
 def test_a_foothold_run_needs_a_terrain():
     with pytest.raises(ConfigError, match="^terrain"):
         validate({"kind": "foothold", "robot": {}, "commands": {}})
+
+
+def test_terrain_from_a_file_next_to_the_config(tmp_path):
+    from frankctl.config import load_experiment
+
+    (tmp_path / "course.yaml").write_text("kind: stones\nstones: [[-5, 0.3, 0.0], [0.4, 0.46, 0.02]]\n")
+    cfg_file = tmp_path / "run.yaml"
+    cfg_file.write_text("kind: foothold\nrobot: {}\ncommands: {}\nterrain: course.yaml\n")
+    cfg, _ = load_experiment(cfg_file)
+    # the release, then the one stone: the 5.3 m platform is longer than a stone (1 m)
+    assert cfg.terrain.stones[1] == (0.4, 0.46, 0.02) and cfg.n_hops == 2
+    (tmp_path / "course.yaml").write_text("kind: stones\nstones: [[0.5, 0.4, 0.0]]\n")
+    with pytest.raises(ConfigError, match=r"^terrain\.stones\.0 = "):
+        load_experiment(cfg_file)
+    with pytest.raises(ConfigError, match="terrain file not found"):
+        load_experiment(cfg_file, ["terrain=missing.yaml"])
