@@ -22,7 +22,10 @@ CG_FB_RAMP = 38
 # height read at the touch-down is mid-transient, so the thrust is re-solved this long after it
 # with the foot height measured then
 CG_SETTLE = 39
-CG_LEN = 40
+# the planned landing's ground height minus the take-off foothold's [m] (the foothold task's
+# sighted planner, frankctl/experiments/foothold.py; 0 = the same height, the paper's planner)
+CG_LAND_DY = 40
+CG_LEN = 41
 KIND_PFL, KIND_BASELINE = 0, 1
 VARIANT_FULL, VARIANT_REDUCED = 0, 1
 ENERGY_SYMMETRY, ENERGY_MODEL_EXACT, ENERGY_PAPER_EQ7, ENERGY_PAPER_EQ7_PLUS = 0, 1, 2, 3

@@ -177,7 +177,9 @@ def format_validation_error(exc: ValidationError, data: dict, model: type[BaseMo
     unknown: dict[str, list[str]] = {}
     for err in _prune_union_branches(exc.errors()):
         ctx_err = (err.get("ctx") or {}).get("error")
-        if isinstance(ctx_err, KeyedError):
+        # terrain.py's rules carry key, value, rule the same way (it sits below config)
+        if isinstance(ctx_err, KeyedError) or (isinstance(ctx_err, ValueError) and
+                                               all(hasattr(ctx_err, a) for a in ("key", "value", "rule"))):
             lines.append(f"{ctx_err.key} = {shorten(ctx_err.value)}: {ctx_err.rule}")
             continue
         key = ".".join(str(x) for x in err["loc"]) or "(top level)"
@@ -228,6 +230,15 @@ def validate(data: dict, model: type[BaseModel] = None) -> BaseModel:
         raise ConfigError(format_validation_error(exc, data, model)) from None
 
 
+def _resolve_terrain(data: dict, base: Path) -> None:
+    """``terrain: FILE`` read (relative to ``base``) into the section it names."""
+    terrain = data.get("terrain")
+    if isinstance(terrain, str):
+        from frankctl.terrain import load_terrain_file
+
+        data["terrain"] = load_terrain_file((base / Path(terrain).expanduser()).resolve())
+
+
 def load_config(path: str | Path, model: type[BaseModel], overrides: list[str] | None = None,
                 seed: int | None = None, on_note: Callable[[str], None] | None = None) -> tuple[BaseModel, dict]:
     """Read a YAML config whose ``robot:`` may name a parameter file (relative to it), apply
@@ -238,12 +249,14 @@ def load_config(path: str | Path, model: type[BaseModel], overrides: list[str] |
     robot_files, dotted = _split_robot_files(overrides or [])
     if not robot_files:  # a robot file given on the command line replaces the config's unread
         _resolve_robot(data, path.parent, path, on_note)
+    _resolve_terrain(data, path.parent)
     data = copy.deepcopy(data)
     for name in robot_files:
         # relative to where the command runs: the user typed it
         data["robot"] = _read_yaml(Path(name).expanduser().resolve(), "robot parameter file")
     for parts, value in dotted:
         apply_override(data, parts, value)
+    _resolve_terrain(data, Path.cwd())  # --set terrain=FILE: relative to where the command runs
     if seed is not None:
         data["seed"] = seed
     return validate(data, model), data

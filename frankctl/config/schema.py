@@ -11,6 +11,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from frankctl.params import RobotParams, no_bool_for_number, range_problem
+from frankctl.terrain import TerrainCfg
 from frankctl.userfiles import shorten
 
 
@@ -126,6 +127,12 @@ class PlannerCfg(StrictModel):
         "(the flight's plan runs until then; 0 = at once)", ge=0, le=1000)
     La_speed: float | None = Field(None, description="actuator speed of the profile [m/s]; default robot.La_speed_max", gt=0)
     La_accel: float = Field(20.0, description="actuator acceleration rounding the profile's corners [m/s^2]", gt=0)
+    horizon: Literal[1, 2] = Field(1, description="foothold runs: 1 aims each apex speed at touchdown.xdot_r (the "
+                                   "paper's rule); 2 at the speed the step after next asks for (frankctl's, "
+                                   "experiments/foothold.py)")
+    terrain: Literal["sighted", "blind"] = Field(
+        "sighted", description="foothold runs: sighted plans each flight down to the target's ground height; "
+        "blind assumes the ground it stands on (the paper's planner)")
 
 
 class AdaptationCfg(StrictModel):
@@ -160,10 +167,19 @@ class CommandsCfg(StrictModel):
     xdot: list[float] | None = Field(None, description="apex forward-speed commands [m/s] per hop, held and "
                                      "cycled like the others; default touchdown.xdot_r", min_length=1,
                                      max_length=MAX_COMMANDS)
+    footholds: list[float] | None = Field(None, description="foothold runs: target foot x [m] of footholds 1, 2, ...; "
+                                          "default the centre of every stone (experiments/foothold.py)",
+                                          min_length=1, max_length=MAX_COMMANDS)
+    foothold_step: float | None = Field(None, description="foothold runs without footholds: the nominal step [m] "
+                                        "of the rule that picks stones (experiments/foothold.py); none: every "
+                                        "stone", gt=0, le=MAX_LENGTH_M, allow_inf_nan=False)
+    foothold_step_range: tuple[float, float] = Field(
+        (0.15, 0.30), description="foothold runs with foothold_step: the rule picks among stones this far ahead "
+        "[m] (min, max); none there: the nearest to the range")
     hold_hops: int = Field(1, description="hops each command is held for [hops]", gt=0, le=MAX_HOPS)
     hops: int | None = Field(None, description="number of hops; default: every command once [hops]", gt=0, le=MAX_HOPS)
 
-    @field_validator("h_apex", "step_length", "xdot")
+    @field_validator("h_apex", "step_length", "xdot", "footholds")
     @classmethod
     def _finite(cls, v: list[float] | None, info) -> list[float] | None:
         limit, unit = (MAX_SPEED_M_S, "m/s") if info.field_name == "xdot" else (MAX_LENGTH_M, "m")
@@ -173,6 +189,13 @@ class CommandsCfg(StrictModel):
             if abs(h) > limit:
                 raise ValueError(f"item {i} = {h:g} must be within +-{limit:g} {unit}")
         return v
+
+    @model_validator(mode="after")
+    def _step_range(self) -> "CommandsCfg":
+        lo, hi = self.foothold_step_range
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi <= MAX_LENGTH_M):
+            raise KeyedError("commands.foothold_step_range", [lo, hi], f"must be 0 < min < max <= {MAX_LENGTH_M:g} m")
+        return self
 
     @model_validator(mode="after")
     def _hop_limit(self) -> "CommandsCfg":
@@ -347,7 +370,7 @@ ThetaMax_deg = Annotated[float, Field(**_pos)]
 
 class SimCfg(StrictModel):
     substeps: Substeps = Field(2, description="plant RK4 steps per control tick [-]")
-    y_min: HipMin_m = Field(0.3, description="fall: hip below this [m]")
+    y_min: HipMin_m = Field(0.3, description="fall: hip below this [m] (on a terrain: above the last foothold)")
     theta_max_deg: ThetaMax_deg = Field(45.0, description="fall: |theta| above this [deg]")
     stance_max_s: float = Field(1.0, description="fall: a stance longer than this [s]", le=3600, **_pos)
     flight_max_s: float = Field(3.0, description="fall: a flight longer than this [s]", le=3600, **_pos)
@@ -400,7 +423,7 @@ class LinkCfg(StrictModel):
 
 
 class ExperimentConfig(StrictModel):
-    kind: Literal["apex_height", "step_length"] = Field("apex_height", description="the experiment: regulate apex height (Fig. 5) or step length (Fig. 7)")
+    kind: Literal["apex_height", "step_length", "foothold"] = Field("apex_height", description="the experiment: regulate apex height (Fig. 5), step length (Fig. 7), or footholds on a terrain (docs/terrain.md)")
     seed: int = Field(0, description="random seed: sensor noise, random ground, the estimator's start [-]", ge=0)
     robot: RobotParams
     plant: PlantCfg = PlantCfg()
@@ -413,6 +436,8 @@ class ExperimentConfig(StrictModel):
     sensors: SensorsCfg = SensorsCfg()
     estimator: EstimatorCfg = EstimatorCfg()
     ground: GroundCfg = GroundCfg()
+    terrain: TerrainCfg | None = Field(None, description="the ground as data (frankctl/terrain.py), inline or "
+                                       "a file name relative to the config; none: ground.*")
     sim: SimCfg = SimCfg()
     link: LinkCfg = LinkCfg()
 
@@ -447,6 +472,17 @@ class ExperimentConfig(StrictModel):
         if self.adaptation.kind != "none" and self.controller.kind == "baseline":
             raise KeyedError("adaptation.kind", self.adaptation.kind,
                               "the baseline has its own integral action; adaptation is for the PFL planners")
+        if self.kind == "foothold" and self.terrain is None:
+            raise KeyedError("terrain", None, "a foothold experiment needs a terrain: section")
+        if self.kind == "foothold" and self.controller.kind != "pfl":
+            raise KeyedError("controller.kind", self.controller.kind, "the foothold task plans with PFL (use pfl)")
+        if self.terrain is not None:
+            if self.ground.kind != "flat":
+                raise KeyedError("ground.kind", self.ground.kind, "a terrain: section is the ground; "
+                                  "ground.kind must stay flat")
+            if self.plant.engine != "frankctl":
+                raise KeyedError("plant.engine", self.plant.engine, "terrain: is simulated by the frankctl plant only")
+            self.terrain.segments(L0, self.seed)  # a generated course that breaks a limit fails here
         if self.kind == "step_length" and self.commands.xdot:
             raise KeyedError("commands.xdot", self.commands.xdot,
                               "speed commands are for apex_height runs (step_length uses touchdown.xdot_r)")
@@ -475,6 +511,11 @@ class ExperimentConfig(StrictModel):
 
     @property
     def n_hops(self) -> int:
+        if self.kind == "foothold" and not self.commands.hops:
+            from frankctl.terrain import foothold_targets
+
+            # the release's landing, then one hop per foothold
+            return len(foothold_targets(self)) + 1
         return self.commands.hops or len(self._command_list) * self.commands.hold_hops
 
     def _command(self, values: list[float] | None, hop: int) -> float:
