@@ -52,7 +52,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from frankctl.config import load_experiment  # noqa: E402
+from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments.simulate import run_simulation  # noqa: E402
 
 CONFIGS = ROOT / "configs"

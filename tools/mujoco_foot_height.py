@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from frankctl import layout as lay  # noqa: E402
-from frankctl.config import load_experiment  # noqa: E402
+from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments import planners  # noqa: E402
 from frankctl.experiments.simulate import run_simulation  # noqa: E402
 

@@ -17,10 +17,12 @@ def viability_command(
 ) -> None:
     """Viable apex states and actions of the hop map on a grid, flat and per ground step."""
     with user_errors():
-        from frankctl.config import load_config
+        from frankctl.config.load import load_config
         from frankctl.experiments.viability import ViabilityConfig, compute, summary, write
 
-        cfg, _ = load_config(config, ViabilityConfig, set_)
+        loaded, _ = load_config(config, ViabilityConfig, set_)
+        assert isinstance(loaded, ViabilityConfig)
+        cfg = loaded
         res = compute(cfg)
         paths = write(res, cfg, out)
         if figure:

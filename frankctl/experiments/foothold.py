@@ -73,9 +73,10 @@ class FootholdPlanner(StepLengthPlanner):
         if ok:
             S_cmd = self._aim(ctrl, hop, foot_x, ground)
             S_plan = self.adapt.target("S", S_cmd)
-            self.sl_plan = self._plan(ctrl, Xs, foot_x, ground, S_plan, None)
-            info.update(sl_plan=self.sl_plan, S_cmd=S_cmd, S_plan=S_plan, grid_ms=self.sl_plan.grid_ms,
-                        refine_ms=self.sl_plan.refine_ms, xdot_plan=ctrl.cg[lay.CG_XDOT_R])
+            plan = self._plan(ctrl, Xs, foot_x, ground, S_plan, None)
+            self.sl_plan = plan
+            info.update(sl_plan=plan, S_cmd=S_cmd, S_plan=S_plan, grid_ms=plan.grid_ms,
+                        refine_ms=plan.refine_ms, xdot_plan=ctrl.cg[lay.CG_XDOT_R])
         return info
 
     def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:

@@ -19,7 +19,7 @@ from typing import Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from frankctl.config import StrictModel, _KeyedError
+from frankctl.config.schema import KeyedError as _KeyedError, StrictModel
 from frankctl.params import RobotParams
 from frankctl.planning import viability as vb
 
@@ -54,7 +54,7 @@ class ViabilityCfg(StrictModel):
     model: Literal["frank_template", "slip"] = Field(
         "frank_template", description="frank_template: FRANK's M_h, W_h, k, L0 on a massless leg with an "
         "idealised thrust (frankctl's template, not the full plant); slip: the plain SLIP of ``slip:``")
-    slip: SlipCfg = SlipCfg()
+    slip: SlipCfg = Field(default_factory=SlipCfg)  # type: ignore[arg-type]  # pydantic fills the defaults
     h_apex: Axis = Field(Axis(lo=0.56, hi=0.75, n=20), description="apex height above the ground [m]")
     xdot: Axis = Field(Axis(lo=0.05, hi=1.0, n=20), description="apex forward speed [m/s]")
     theta_td_deg: Axis = Field(Axis(lo=-30.0, hi=5.0, n=36), description="touch-down angle [deg]")
@@ -80,7 +80,7 @@ class ViabilityCfg(StrictModel):
 
 class ViabilityConfig(StrictModel):
     robot: RobotParams
-    viability: ViabilityCfg = ViabilityCfg()
+    viability: ViabilityCfg = Field(default_factory=ViabilityCfg)  # type: ignore[arg-type]
 
     def params(self) -> tuple[np.ndarray, float]:
         """(hop-map params, the leg length steps in L0 refer to)."""
@@ -97,13 +97,14 @@ def compute(cfg: ViabilityConfig) -> dict:
     pp, L0 = cfg.params()
     h, xd, th, dE = v.h_apex.grid(), v.xdot.grid(), v.theta_td_deg.grid(), v.dE_J.grid()
     steps_m = [s * (L0 if v.steps_units == "L0" else 1.0) for s in v.steps]
-    out = dict(h_apex=h, xdot=xd, theta_td_deg=th, dE_J=dE, steps_m=np.array(steps_m), results=[])
+    results: list[dict] = []
+    out = dict(h_apex=h, xdot=xd, theta_td_deg=th, dE_J=dE, steps_m=np.array(steps_m), results=results)
     for dy in steps_m:
         t0 = time.perf_counter()
         # alpha from the vertical with the foot ahead positive: minus frankctl's theta_td
         yn, xn, fail = vb.hop_map(h, xd, -np.radians(th), dE, dy, pp)
         q_v, s_v = vb.viable_q([yn, xn], fail, [h, xd], v.beyond)
-        out["results"].append(dict(dy=dy, next_h=yn, next_xdot=xn, fail=fail, Q_V=q_v, S_V=s_v,
+        results.append(dict(dy=dy, next_h=yn, next_xdot=xn, fail=fail, Q_V=q_v, S_V=s_v,
                                    seconds=time.perf_counter() - t0))
     return out
 

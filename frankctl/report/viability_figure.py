@@ -17,7 +17,7 @@ def viability_figure(res: dict, title: str) -> Figure:
     energy), and the pairs that fail at once (grey), as vibly draws its Q-maps."""
     import matplotlib
 
-    with matplotlib.rc_context(STYLE):
+    with matplotlib.rc_context(dict(STYLE)):  # type: ignore[arg-type]
         results = res["results"]
         n = len(results)
         fig = Figure(figsize=(3.2 * n, 5.6))

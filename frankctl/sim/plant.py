@@ -19,7 +19,7 @@ from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDRE
 from frankctl.model.integrate import GUARD_APEX, GUARD_CONTACT, guard, locate_event, rk4_to
 from frankctl.model.hybrid import FLIGHT, STANCE, stance_grf, stance_hip, takeoff_map, touchdown_map
 from frankctl.params import P_L0
-from frankctl.sim.terrain_contact import TERRAIN_EDGE, TERRAIN_GAP, flight_ground
+from frankctl.sim.terrain_contact import TERRAIN_GAP, flight_ground
 
 # plant state ps
 PS_PHASE, PS_T, PS_FOOTX, PS_FOOTY, PS_GROUND, PS_RING, PS_NEG_GRF, PS_PHASE_T0 = range(8)

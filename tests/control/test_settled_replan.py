@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from frankctl import layout as lay
-from frankctl.config import load_experiment
+from frankctl.config.load import load_experiment
 from frankctl.control.controller import controller_estimate
 from frankctl.experiments.loop import Controller
 from frankctl.model.hybrid import STANCE

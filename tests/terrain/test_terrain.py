@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from frankctl.config import ConfigError, validate
+from frankctl.config.load import validate
+from frankctl.userfiles import ConfigError
 from frankctl.params import RobotParams
 from frankctl.sim import plant as pl
 from frankctl.sim.terrain_contact import gap_floor, segment_at
@@ -148,7 +149,7 @@ def test_a_foothold_run_needs_a_terrain():
 
 
 def test_terrain_from_a_file_next_to_the_config(tmp_path):
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
 
     (tmp_path / "course.yaml").write_text("kind: stones\nstones: [[-5, 0.3, 0.0], [0.4, 0.46, 0.02]]\n")
     cfg_file = tmp_path / "run.yaml"
