@@ -15,9 +15,9 @@ from numba import njit
 from frankctl.layout import (CG_EST_A, CG_EST_B, CG_TD_MAX, CG_TD_RATE, CG_TO_TOL, E_LMEAS, E_TD_N, E_APEX_T, E_APEX_XD, E_APEX_Y, E_FOOTX, E_FOOTY, E_INIT, E_L, E_LA,
                                      E_LAD, E_LD, E_PHASE, E_T, E_TH, E_THD, E_ULEG, E_UHIP, E_X,
                                      E_XD, E_Y, E_YD, M_CONTACT, M_L, M_LA, M_T, M_TH, M_X, M_Y)
-from frankctl.model.hybrid import FLIGHT, STANCE, takeoff_map, touchdown_map
+from frankctl.model.hybrid import FLIGHT, STANCE, foot_offset_x, stance_hip, takeoff_map, touchdown_map
 from frankctl.model.integrate import GUARD_CONTACT, guard, locate_event, rk4_flight, rk4_stance, rk4_step
-from frankctl.params import P_L0, P_M_h, P_W_h, P_g, P_m_l
+from frankctl.params import P_L0, P_M_h, P_W_h, P_boom_geo, P_g, P_m_l
 
 _S = (E_TH, E_L, E_LA, E_THD, E_LD, E_LAD)
 _F = (E_X, E_Y, E_TH, E_LA, E_XD, E_YD, E_THD, E_LAD)
@@ -56,8 +56,12 @@ def pack(est, phase):
 
 
 @njit(cache=True, inline="always")
-def _stance_hip(est):
+def _stance_hip(est, p):
     """The hip's position and velocity from est's stance joints and foothold."""
+    if p[P_boom_geo] != 0.0:
+        X = np.array([est[E_TH], est[E_L], 0.0, est[E_THD], est[E_LD], 0.0])
+        est[E_X], est[E_Y], est[E_XD], est[E_YD] = stance_hip(X, est[E_FOOTX], est[E_FOOTY], p)
+        return
     th, L, thd, Ld = est[E_TH], est[E_L], est[E_THD], est[E_LD]
     s, c = math.sin(th), math.cos(th)
     est[E_X] = est[E_FOOTX] + L * s
@@ -67,10 +71,10 @@ def _stance_hip(est):
 
 
 @njit(cache=True)
-def unpack(est, phase, X):
+def unpack(est, phase, X, p):
     if phase == STANCE:
         est[E_TH], est[E_L], est[E_LA], est[E_THD], est[E_LD], est[E_LAD] = X[0], X[1], X[2], X[3], X[4], X[5]
-        _stance_hip(est)
+        _stance_hip(est, p)
     else:
         est[E_X], est[E_Y], est[E_TH], est[E_LA] = X[0], X[1], X[2], X[3]
         est[E_XD], est[E_YD], est[E_THD], est[E_LAD] = X[4], X[5], X[6], X[7]
@@ -83,7 +87,7 @@ def estimator_init(est, Xf, t, p):
     est[E_PHASE] = FLIGHT
     est[E_T] = t
     est[E_L] = p[P_L0]
-    unpack(est, FLIGHT, Xf)
+    unpack(est, FLIGHT, Xf, p)
     est[E_INIT] = 1.0
     est[E_LMEAS] = p[P_L0]
     est[E_APEX_T] = est[E_APEX_Y] = est[E_APEX_XD] = np.nan
@@ -123,16 +127,16 @@ def estimator_update(est, meas, cg, p):
         if not _foot_stopped(est, meas, L_prev, dt, crossed, Xs, cg, p):
             return _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p)
         est[E_TD_N] = 0.0
-        unpack(est, phase, X)
+        unpack(est, phase, X, p)
         est[E_T] = meas[M_T]
-        est[E_FOOTX] = meas[M_X] - meas[M_L] * math.sin(meas[M_TH])
+        est[E_FOOTX] = meas[M_X] - foot_offset_x(meas[M_TH], meas[M_L], meas[M_Y], p)
         est[E_FOOTY] = foot_y
         Xs[0], Xs[1], Xs[2] = meas[M_TH], meas[M_L], meas[M_LA]
         est[E_PHASE] = STANCE
-        unpack(est, STANCE, Xs)
+        unpack(est, STANCE, Xs, p)
     else:
         est[E_TD_N] = 0.0
-        unpack(est, phase, X)
+        unpack(est, phase, X, p)
         est[E_T] = meas[M_T]
         g0 = guard(STANCE, X0, GUARD_CONTACT, 0.0, p)
         g1 = guard(STANCE, X, GUARD_CONTACT, 0.0, p)
@@ -147,7 +151,7 @@ def estimator_update(est, meas, cg, p):
         est[E_PHASE] = FLIGHT
         est[E_L] = p[P_L0]
         est[E_LD] = 0.0
-        unpack(est, FLIGHT, Xf)
+        unpack(est, FLIGHT, Xf, p)
     return 1
 
 
@@ -219,7 +223,7 @@ def _update_in_phase(est, meas, phase, dt, u_leg, u_hip, cg, p):
         r = meas[M_L] - est[E_L]
         est[E_L] += cg[CG_EST_A + 1] * r
         est[E_LD] += cg[CG_EST_B + 1] * inv_dt * r
-        _stance_hip(est)  # refresh the hip from the corrected joints
+        _stance_hip(est, p)  # refresh the hip from the corrected joints
     else:
         r = meas[M_X] - est[E_X]
         est[E_X] += cg[CG_EST_A + 3] * r

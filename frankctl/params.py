@@ -27,6 +27,8 @@ P_NAMES = (
     "L0", "m_s", "m_l", "m_e", "J_l", "k", "c_main", "k_p", "c_tension", "K_t", "N", "gamma",
     "b1", "f1", "b2", "f2", "b3", "L_B", "m_B", "u_max", "g", "d_l", "mu", "M_h", "W_h",
     "La_min", "La_max", "La_speed_max",
+    # appended, so no index above moves: the boom's pivot height and boom_model (1 = geometric)
+    "y_pivot", "boom_geo",
 )
 P = {name: i for i, name in enumerate(P_NAMES)}
 globals().update({f"P_{name}": i for name, i in P.items()})
@@ -114,6 +116,11 @@ class RobotParams(BaseModel):
                            "y = y_pivot + L_B*sin(pitch)); used by the MuJoCo plant and the boom encoders",
                            allow_inf_nan=False)
 
+    boom_model: typing.Literal["effective", "geometric"] = Field(
+        "effective", description="effective: the boom as M_h, W_h at a planar hip (the spec's, the paper's); "
+        "geometric: a rod of L_B pivoting y_pivot above the floor, the hip on its sphere (frankctl's; "
+        "docs/model.md, 'The boom as it is')")
+
     @field_validator(*_UNITS, mode="after")
     @classmethod
     def _in_range(cls, v: float | None, info: ValidationInfo) -> float | None:
@@ -147,7 +154,8 @@ class RobotParams(BaseModel):
     def to_array(self) -> np.ndarray:
         """The flat parameter vector of compiled code, laid out as :data:`P_NAMES`."""
         values = self.model_dump()
-        values.update(d_l=self.d_l_value, M_h=self.M_h, W_h=self.W_h)
+        values.update(d_l=self.d_l_value, M_h=self.M_h, W_h=self.W_h,
+                      boom_geo=1.0 if self.boom_model == "geometric" else 0.0)
         import numpy as np  # here, not at the top: `frankctl config *` reads params without numpy
 
         return np.array([float(values[n]) for n in P_NAMES], dtype=np.float64)
@@ -164,7 +172,10 @@ class RobotParams(BaseModel):
 
     def params_hash(self) -> str:
         """Short stable hash of the parameter values, to tell one robot's logs from another's."""
-        blob = json.dumps(self.model_dump(), sort_keys=True).encode()
+        values = self.model_dump()
+        if values["boom_model"] == "effective":
+            del values["boom_model"]  # the default: a robot's hash is what it was before the option
+        blob = json.dumps(values, sort_keys=True).encode()
         return hashlib.sha256(blob).hexdigest()[:12]
 
 

@@ -78,7 +78,7 @@ def predict_horizon(est, ref, cg, p, n, dt, u_lim, out):
                 phase = FLIGHT
                 e[E_L] = p[P_L0]
                 e[E_LD] = 0.0
-        unpack(e, phase, X)
+        unpack(e, phase, X, p)
         e[E_T] += dt
         controller_command(e, r, cg, p, cout)
         u_leg = _wire(e[E_ULEG], u_lim)

@@ -9,7 +9,7 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def stance_accel(th, L, La, thd, Ld, Lad, u_leg, u_hip, p):
+def stance_accel_effective(th, L, La, thd, Ld, Lad, u_leg, u_hip, p):
     """Stance accelerations (thdd, Ldd, Ladd)."""
     L0 = p[0]
     m_l = p[2]
@@ -40,7 +40,7 @@ def stance_accel(th, L, La, thd, Ld, Lad, u_leg, u_hip, p):
 
 
 @njit(cache=True, inline="always")
-def flight_accel(x, y, th, La, xd, yd, thd, Lad, u_leg, u_hip, p):
+def flight_accel_effective(x, y, th, La, xd, yd, thd, Lad, u_leg, u_hip, p):
     """Flight accelerations (xdd, ydd, thdd, Ladd)."""
     L0 = p[0]
     m_l = p[2]
@@ -466,3 +466,448 @@ def stance_grf(th, L, thd, Ld, thdd, Ldd, p):
     t4 = L*t2 - Ldd
     t5 = L*thdd + 2*Ld*thd
     return (-M_h*(-t0*t5 + t1*t4) - t3*(-t0*thdd + t1*t2), -M_h*(t0*t4 + t1*t5) + W_h + g*m_l - t3*(t0*t2 + t1*thdd))
+
+
+@njit(cache=True)
+def stance_accel_geometric(th, L, La, thd, Ld, Lad, u_leg, u_hip, p):
+    """Stance accelerations (thdd, Ldd, Ladd), the boom as it is (foothold at y = 0)."""
+    L0 = p[0]
+    m_l = p[2]
+    m_e = p[3]
+    J_l = p[4]
+    k = p[5]
+    c_main = p[6]
+    k_p = p[7]
+    c_tension = p[8]
+    K_t = p[9]
+    N = p[10]
+    gamma = p[11]
+    b1 = p[12]
+    f1 = p[13]
+    b2 = p[14]
+    f2 = p[15]
+    b3 = p[16]
+    L_B = p[17]
+    g = p[20]
+    d_l = p[21]
+    mu = p[22]
+    M_h = p[23]
+    W_h = p[24]
+    y_pivot = p[28]
+    t0 = math.sin(th)
+    t1 = t0**2
+    t2 = math.cos(th)
+    t3 = -t2
+    t4 = L*t2
+    t5 = t4 - y_pivot
+    t6 = L_B**(-2)
+    t7 = t5**2
+    t8 = t6*t7
+    t9 = 1 - t8
+    t10 = 1/t9
+    t11 = t1*t10
+    t12 = t11*t6
+    t13 = t12*t5
+    t14 = L*t13
+    t15 = t14 + t3
+    t16 = t15**2
+    t17 = d_l**2
+    t18 = m_l*t17
+    t19 = L**2
+    t20 = 1/(J_l + M_h*t19*(t11 + t16) + t18*(t1 + t16))
+    t21 = t10*t6
+    t22 = t21*t5
+    t23 = t22*t4
+    t24 = t23 + 1
+    t25 = t15*thd
+    t26 = -L*t25 + Ld*t0*t24
+    t27 = t12*t19
+    t28 = 3*t4
+    t29 = t9**(-2)
+    t30 = t29/L_B**4
+    t31 = t30*t7
+    t32 = t1*t31
+    t33 = 3*t19*t32
+    t34 = -t22*t28 + t27 + t33 - 1
+    t35 = t0*thd
+    t36 = L*t35
+    t37 = t34*t36
+    t38 = 2*t14
+    t39 = t2**2
+    t40 = t39*t5
+    t41 = t21*t40
+    t42 = -L*t41 + t2*t27 + t2*t33 + t3 + t38
+    t43 = -Ld*t42 + t37
+    t44 = Ld*t0
+    t45 = t4*thd + t44
+    t46 = -Ld*t2 + t36
+    t47 = t10*t46
+    t48 = t0*t10
+    t49 = t5*t6
+    t50 = t48*t49
+    t51 = L*t50
+    t52 = L*t0
+    t53 = t29*t49
+    t54 = t26**2*t51 + t45*t47 - t46**2*t52*t53
+    t55 = -Ld*t0*t10*t2*t5*t6 + t25
+    t56 = -t55
+    t57 = t2*t5
+    t58 = t56*t57
+    t59 = 2*t15
+    t60 = t1*t4
+    t61 = t1*t5
+    t62 = t28*t8
+    t63 = t11*t62 - t40 + t60 + t61
+    t64 = t10*t39
+    t65 = t39*t44 + 3*t44*t64*t8 - t63*thd
+    t66 = t15*t65 + t56*t63 - t58*t59
+    t67 = t18*t21
+    t68 = 2*t46
+    t69 = t0*t4*t53
+    t70 = t10*t62 + t28 - 2*y_pivot
+    t71 = Ld*t0*t10*t2*t6*t70 - t42*thd
+    t72 = L*t15
+    t73 = M_h*(L*t11*thd + t0*t47 + t23*t26*t59 - t26*t42 + t68*t69 - t71*t72)
+    t74 = t0*t34
+    t75 = 2*t50*t72
+    t76 = t12*t4
+    t77 = Ld*t13 + Ld*t28*t32 - Ld*t41 + Ld*t76 - t34*t35
+    t78 = t15*t77 + 2*t2*t35
+    t79 = t10*t2
+    t80 = t29*t6
+    t81 = t68*t80
+    t82 = L*t61*t81 + t15*t43 - t26*t74 + t26*t75 - t45*t48 - t46*t79
+    t83 = L*M_h
+    t84 = t0*t2
+    t85 = t84*thd**2
+    t86 = t18*t39
+    t87 = t49*t79
+    t88 = t18*t87
+    t89 = t15*t88 + t83*(t15*t24 + t79)
+    t90 = k*(-L + L0 + La + c_main)
+    t91 = 1/mu
+    t92 = 2/math.pi
+    t93 = -t46
+    t94 = -t15*thd
+    t95 = L*t94 + t24*t44
+    t96 = -t42
+    t97 = t0*t56
+    t98 = t0*t24
+    t99 = t18*(t44*t87 + t94)
+    t100 = K_t*N*u_hip + W_h*t52 - b3*thd + d_l*g*m_l*t0
+    t101 = t0*t89
+    t102 = (Ld*b2 + Ld*(M_h*(t0*t10*t2*t26*t6*t70 + t0*t24*t71 - 2*t26*t87*t98 - t35*t79 - t40*t81) + t18*t30*t5*t65*t84 + t18*t6*t64*t97 + t31*t86*t97) + M_h*(t10*t35*t93 - t57*t80*t93**2 + t87*t95**2 - t95*(t44*t6*t70*t79 + t96*thd)) + W_h*t2 + f2*t92*math.atan(Ld*t91) - t101*t20*(-Ld*(-t66*t67 + t73) + M_h*(t26*t43 + t54) + t100 + t18*(t51*t56**2 - t56*t77 + t85) - thd*(t18*(t56*t74 - t56*t75 + t78) - t82*t83)) - t56*t67*(-t58 + t65) - t90 - thd*(-M_h*(t24*t38*t95 - t45*t79 - t48*t93 - 2*t69*t93 + t95*t96 + t98*(Ld*t96 + t37)) + t0*t77*t88 + t13*t99 + t31*t60*t99 - t41*t99 + t76*t99))/(M_h*(t1*t24**2 + t64) - t1*t20*t89**2 + t32*t86)
+    return (t20*(-Ld*(-t66*t67 + t73) + M_h*(t26*t43 + t54) + t100 - t101*t102 + t18*(t51*t55**2 + t55*t77 + t85) - thd*(m_l*t17*(-t55*t74 + t55*t75 + t78) - t82*t83)), -t102, -(Lad*b1 + f1*t92*math.atan(Lad*t91) - gamma*u_leg + k_p*(La + c_tension) + t90)/m_e)
+
+
+@njit(cache=True)
+def flight_accel_geometric(x, y, th, La, xd, yd, thd, Lad, u_leg, u_hip, p):
+    """Flight accelerations (xdd, ydd, thdd, Ladd), the boom as it is."""
+    L0 = p[0]
+    m_l = p[2]
+    m_e = p[3]
+    J_l = p[4]
+    k = p[5]
+    c_main = p[6]
+    k_p = p[7]
+    c_tension = p[8]
+    K_t = p[9]
+    N = p[10]
+    gamma = p[11]
+    b1 = p[12]
+    f1 = p[13]
+    b3 = p[16]
+    L_B = p[17]
+    g = p[20]
+    d_l = p[21]
+    mu = p[22]
+    M_h = p[23]
+    W_h = p[24]
+    y_pivot = p[28]
+    t0 = L_B**(-2)
+    t1 = y - y_pivot
+    t2 = t1**2
+    t3 = t0*t2
+    t4 = 1 - t3
+    t5 = math.sqrt(t4)
+    t6 = L0 - d_l
+    t7 = t6**2
+    t8 = math.sin(th)
+    t9 = t8**2
+    t10 = math.cos(th)
+    t11 = t10**2
+    t12 = 1/(M_h + m_l)
+    t13 = m_l**2*t7
+    t14 = t12*t13
+    t15 = 1/t4
+    t16 = t4**(-2)
+    t17 = t16*t2*t9/L_B**4
+    t18 = 1/(M_h*t15 + m_l*(t17*t7 + 1) - t14*t17)
+    t19 = t10*t6
+    t20 = t1*t15
+    t21 = t0*t20
+    t22 = t12*t15
+    t23 = t0*t1
+    t24 = m_l*t6
+    t25 = t10*t24
+    t26 = t19*t21 - t22*t23*t25 + 1
+    t27 = 1/(J_l + m_l*t7*(t11 + t9) - t11*t14 - t13*t18*t26**2*t9)
+    t28 = t8*thd
+    t29 = t28*t6
+    t30 = t10*(t29 + yd)
+    t31 = t30*thd
+    t32 = t0*yd
+    t33 = t10*t32
+    t34 = -t20*t33 + t28
+    t35 = 1/t5
+    t36 = t10*thd
+    t37 = t8*yd
+    t38 = t4**(-3/2)
+    t39 = t23*t38
+    t40 = t35*t36*t6 + t37*t39*t6 - xd
+    t41 = -t40
+    t42 = t41*t5
+    t43 = t10*t29 - t19*t34 + t30
+    t44 = t24*thd
+    t45 = M_h*t1
+    t46 = 2*t45
+    t47 = t16*t46*yd
+    t48 = t1*t36 + 3*t15*t3*t37 + t37
+    t49 = t35*t41
+    t50 = -t0*t1*t16*t48*t6 + t3*t38*t41 + t49
+    t51 = t24*t8
+    t52 = t6*t8
+    t53 = t1*t49
+    t54 = t0*t10*t53 - t10*thd + t21*t34*t52
+    t55 = t48*t6
+    t56 = t1*t41
+    t57 = m_l*t0
+    t58 = -t16*yd**2 + xd**2
+    t59 = t0*t45
+    t60 = t24*t35
+    t61 = -t32*(2*m_l*t56 + t46*xd + t48*t60) + t34*t44*t5
+    t62 = -t12*t61
+    t63 = t39*t51
+    t64 = g*m_l
+    t65 = W_h + t64
+    t66 = t32*(t47 - t50*t51) + t41*t57*(t35*t55 + t56) - t44*t54 + t58*t59 - t62*t63 + t65
+    t67 = t26*t51
+    t68 = t18*t67
+    t69 = t10*t60
+    t70 = -K_t*N*u_hip + b3*thd + t24*t33*(t15*t55 + t53) + t52*t64
+    t71 = -t24*(t31 + t34*t42) + t44*(t42*t8 + t43) - t62*t69 - t66*t68 + t70
+    t72 = t27*t71
+    t73 = t12*t61
+    t74 = t40*t5
+    return (-t22*(t18*t23*t60*t8*(-t27*t67*t71 + t66) + t25*t5*t72 + t61), -t18*(t32*(t47 - t50*t51) - t40*t57*(-t1*t40 + t35*t48*t6) - t44*t54 + t58*t59 + t63*t73 + t65 - t67*t72), -t27*(-t24*(t31 - t34*t74) + t44*(t43 - t74*t8) - t66*t68 + t69*t73 + t70), -(Lad*b1 + 2*f1*math.atan(Lad/mu)/math.pi - gamma*u_leg + k*(La + c_main) + k_p*(La + c_tension))/m_e)
+
+
+@njit(cache=True)
+def touchdown_geometric(x, y, th, xd, yd, thd, p):
+    """Touch-down, the boom as it is: (foot_x, thetad+, Ld+)."""
+    L0 = p[0]
+    m_l = p[2]
+    J_l = p[4]
+    L_B = p[17]
+    d_l = p[21]
+    M_h = p[23]
+    y_pivot = p[28]
+    t0 = L_B**(-2)
+    t1 = y - y_pivot
+    t2 = t1**2
+    t3 = -t0*t2 + 1
+    t4 = math.sqrt(t3)
+    t5 = 1/t4
+    t6 = math.sin(th)
+    t7 = L0*t6
+    t8 = t6**2
+    t9 = math.cos(th)
+    t10 = 1/t3
+    t11 = t10*t8
+    t12 = t0*t1
+    t13 = L0*t12
+    t14 = t11*t13 - t9
+    t15 = t14**2
+    t16 = d_l**2*m_l
+    t17 = J_l + L0**2*M_h*(t11 + t15) + t16*(t15 + t8)
+    t18 = 1/t17
+    t19 = t17*thd
+    t20 = t7*thd + yd
+    t21 = t12*t14
+    t22 = d_l*m_l
+    t23 = L0*t14
+    t24 = L0*M_h
+    t25 = t20*t6*(t10*t24*(t12*t23 + 1) + t22*(d_l*t10*t21 + 1))
+    t26 = t12*t20*t7/t3**(3/2)
+    t27 = t5*thd
+    t28 = t14*t4*(t22 + t24)
+    t29 = t9**2
+    t30 = t16*t2/L_B**4
+    t31 = t10*t9
+    t32 = t13*t31 + 1
+    t33 = t16*t21*t31 + t24*(t14*t32 + t31)
+    t34 = t33*t6
+    t35 = -L0*t14*t27 + t26 - xd
+    t36 = (-t10*t20*(M_h*(t13*t32*t8 + t9) + t11*t30*t9) + t18*t34*(-t19 + t25 - t28*t35) + t34*thd + t35*t6*(M_h*t32*t4 + t12*t22*t5*t9))/(M_h*(t10*t29 + t32**2*t8) - t18*t33**2*t8 + t29*t30*t8/t3**2)
+    return (-t5*t7 + x, t18*(t19 - t25 + t28*(-t23*t27 + t26 - xd) - t34*t36), -t36)
+
+
+@njit(cache=True)
+def takeoff_geometric(th, thd, Ld, foot_x, foot_y, p):
+    """Take-off at the leg's stop, the boom as it is: (x, y, xd, yd, thetad+)."""
+    L0 = p[0]
+    m_l = p[2]
+    J_l = p[4]
+    L_B = p[17]
+    d_l = p[21]
+    M_h = p[23]
+    y_pivot = p[28]
+    t0 = L_B**(-2)
+    t1 = math.cos(th)
+    t2 = L0*t1
+    t3 = foot_y + t2
+    t4 = t3 - y_pivot
+    t5 = t4**2
+    t6 = -t0*t5 + 1
+    t7 = math.sqrt(t6)
+    t8 = 1/t7
+    t9 = math.sin(th)
+    t10 = L0*t9
+    t11 = 1/(M_h + m_l)
+    t12 = L0*M_h
+    t13 = d_l*m_l
+    t14 = t12 + t13
+    t15 = t11*t14**2
+    t16 = t9**2
+    t17 = 1/t6
+    t18 = t16*t17
+    t19 = t0*t4
+    t20 = L0*t19
+    t21 = -t1 + t18*t20
+    t22 = t17*t19
+    t23 = t21*t22
+    t24 = L0*t21
+    t25 = t12*t17*(t19*t24 + 1) + t13*(d_l*t23 + 1)
+    t26 = -t15*t23 + t25
+    t27 = d_l**2
+    t28 = t5/L_B**4
+    t29 = t16*t28/t6**2
+    t30 = L0**2
+    t31 = t18*t28
+    t32 = 1/(M_h*t17*(t30*t31 + 1) + m_l*(t27*t29 + 1) - t15*t29)
+    t33 = t16*t32
+    t34 = t21**2
+    t35 = m_l*t27
+    t36 = J_l + M_h*t30*(t18 + t34) + t35*(t16 + t34)
+    t37 = -t15*t34 + t36
+    t38 = 1/(-t26**2*t33 + t37)
+    t39 = t2*t22 + 1
+    t40 = t14*t21
+    t41 = t40*t7
+    t42 = t19*t8
+    t43 = Ld*t9
+    t44 = -t41*thd + t43*(M_h*t39*t7 + t1*t13*t42)
+    t45 = t11*t44
+    t46 = t19/t6**(3/2)
+    t47 = -Ld*t17*(M_h*(t1 + t16*t20*t39) + t1*t31*t35) + t14*t45*t46*t9 + t25*t9*thd
+    t48 = t32*t9
+    t49 = t1*t17
+    t50 = -t36*thd - t40*t45*t8 + t43*(t12*(t21*t39 + t49) + t19*t21*t35*t49)
+    t51 = t38*(t26*t47*t48 + t50)
+    t52 = -t26
+    t53 = -t47*t48*t52 + t50
+    t54 = t38*t53
+    t55 = t26*t54*t9 + t47
+    return (foot_x + t10*t8, t3, -t10*t32*t46*t55 + t11*t17*(t14*t42*t48*t55 - t41*t51 + t44) + t24*t51*t8, t10*t54 - t32*(t47 - t52*t53*t9/(-t33*t52**2 + t37)), -t51)
+
+
+@njit(cache=True)
+def stance_hip_geometric(th, L, thd, Ld, foot_x, foot_y, p):
+    """Hip (x, y, xd, yd) in stance, the boom as it is."""
+    L_B = p[17]
+    y_pivot = p[28]
+    t0 = L_B**(-2)
+    t1 = math.cos(th)
+    t2 = L*t1
+    t3 = foot_y + t2
+    t4 = t3 - y_pivot
+    t5 = -t0*t4**2 + 1
+    t6 = 1/math.sqrt(t5)
+    t7 = math.sin(th)
+    t8 = L*t7
+    t9 = t0*t4/t5
+    return (foot_x + t6*t8, t3, t6*(-L*thd*(L*t7**2*t9 - t1) + Ld*t7*(t2*t9 + 1)), Ld*t1 - t8*thd)
+
+
+@njit(cache=True)
+def stance_energy_geometric(th, L, La, thd, Ld, Lad, foot_y, p):
+    """Stance mechanical energy T + V [J], the boom as it is, potential from y = 0."""
+    L0 = p[0]
+    m_l = p[2]
+    m_e = p[3]
+    J_l = p[4]
+    k = p[5]
+    c_main = p[6]
+    k_p = p[7]
+    c_tension = p[8]
+    L_B = p[17]
+    g = p[20]
+    d_l = p[21]
+    M_h = p[23]
+    W_h = p[24]
+    y_pivot = p[28]
+    t0 = thd**2
+    t1 = math.cos(th)
+    t2 = L*t1
+    t3 = foot_y + t2
+    t4 = math.sin(th)
+    t5 = t4**2
+    t6 = Ld*t1
+    t7 = L_B**(-2)
+    t8 = t3 - y_pivot
+    t9 = 1/(-t7*t8**2 + 1)
+    t10 = t7*t8*t9
+    t11 = thd*(L*t10*t5 - t1)
+    return (1/2)*J_l*t0 + (1/2)*Lad**2*m_e + (1/2)*M_h*(t9*(L*t4*thd - t6)**2 + (-L*t11 + Ld*t4*(t10*t2 + 1))**2) + W_h*t3 + (1/2)*d_l**2*m_l*(t0*t5 + (-t10*t4*t6 + t11)**2) + g*m_l*(d_l*t1 + foot_y) + (1/2)*k*(-L + L0 + La + c_main)**2 + (1/2)*k_p*(La + c_tension)**2
+
+
+@njit(cache=True)
+def flight_energy_geometric(x, y, th, La, xd, yd, thd, Lad, p):
+    """Flight mechanical energy T + V [J], the boom as it is."""
+    L0 = p[0]
+    m_l = p[2]
+    m_e = p[3]
+    J_l = p[4]
+    k = p[5]
+    c_main = p[6]
+    k_p = p[7]
+    c_tension = p[8]
+    L_B = p[17]
+    g = p[20]
+    d_l = p[21]
+    M_h = p[23]
+    W_h = p[24]
+    y_pivot = p[28]
+    t0 = L0 - d_l
+    t1 = t0*math.cos(th)
+    t2 = L_B**(-2)
+    t3 = y - y_pivot
+    t4 = -t2*t3**2 + 1
+    t5 = t0*math.sin(th)
+    return (1/2)*J_l*thd**2 + (1/2)*Lad**2*m_e + (1/2)*M_h*(t4*xd**2 + yd**2/t4) + W_h*y + g*m_l*(-t1 + y) + (1/2)*k*(La + c_main)**2 + (1/2)*k_p*(La + c_tension)**2 + (1/2)*m_l*(t4*(t1*thd/math.sqrt(t4) + t2*t3*t5*yd/t4**(3/2) - xd)**2 + (t5*thd + yd)**2)
+
+
+@njit(cache=True, inline="always")
+def stance_accel(th, L, La, thd, Ld, Lad, u_leg, u_hip, p):
+    """stance_accel_effective or, with p[29] (boom_geo) set, stance_accel_geometric."""
+    if p[29] != 0.0:
+        return stance_accel_geometric(th, L, La, thd, Ld, Lad, u_leg, u_hip, p)
+    return stance_accel_effective(th, L, La, thd, Ld, Lad, u_leg, u_hip, p)
+
+
+@njit(cache=True, inline="always")
+def flight_accel(x, y, th, La, xd, yd, thd, Lad, u_leg, u_hip, p):
+    """flight_accel_effective or, with p[29] (boom_geo) set, flight_accel_geometric."""
+    if p[29] != 0.0:
+        return flight_accel_geometric(x, y, th, La, xd, yd, thd, Lad, u_leg, u_hip, p)
+    return flight_accel_effective(x, y, th, La, xd, yd, thd, Lad, u_leg, u_hip, p)

@@ -121,6 +121,136 @@ def stance_grf():
     return [F[0], F[1]], (thdd, Ldd)
 
 
+# --- The boom as it is (robot.boom_model: geometric; docs/model.md, "The boom as it is") -----------
+# The boom is a rod of length L_B and mass m_B pivoting at height y_pivot; the body sits at its tip,
+# so the hip moves on a sphere: pitch psi with y = y_pivot + L_B*sin(psi), yaw phi with x = L_B*phi
+# (the boom encoders' coordinates, docs/protocol.md §5). Rod and body have the kinetic energy
+# 1/2*(m_s + m_B/3)*L_B^2*(psid^2 + cos(psi)^2*phid^2) = 1/2*M_h*(cos(psi)^2*xd^2 + yd^2/cos(psi)^2)
+# and the potential (m_s + m_B/2)*g*L_B*sin(psi) = W_h*(y - y_pivot): the effective model's M_h, W_h
+# with cos(psi) = 1. The leg swings in the plane normal to the boom at the hip's radius
+# L_B*cos(psi), so a tangential distance d there is d/cos(psi) in x. Left out (each below 0.05 % of
+# the hip's mass or of g at FRANK's |psi| <= 5 deg): the leg's radial speed, the yaw rate's
+# rotation of the leg, and the foot's radial offset as the hip's radius changes in stance.
+fx, fy, fxd, fyd = sp.symbols("foot_x foot_y fxd fyd", real=True)
+
+
+def boom_cos2(y_hip):
+    """cos(psi)^2 of the boom's pitch for a hip at height y_hip [m]."""
+    return 1 - ((y_hip - PAR["y_pivot"]) / PAR["L_B"]) ** 2
+
+
+def _boom_T(x_h, y_h, x_lc, y_lc, q, qd):
+    """Kinetic energy of hip (on the sphere), leg (swinging at the hip's radius) and SEA."""
+    p = PAR
+    c2 = boom_cos2(y_h)
+    J = sp.Matrix([x_h, y_h, x_lc, y_lc]).jacobian(sp.Matrix(q)) * sp.Matrix(qd)
+    return (sp.Rational(1, 2) * p["M_h"] * (c2 * J[0] ** 2 + J[1] ** 2 / c2)
+            + sp.Rational(1, 2) * p["m_l"] * (c2 * J[2] ** 2 + J[3] ** 2)
+            + sp.Rational(1, 2) * p["J_l"] * thd ** 2 + sp.Rational(1, 2) * p["m_e"] * Lad ** 2)
+
+
+def boom_ext_geometry():
+    """Hip and leg centre of mass from the foot (foot_x, foot_y) and (theta, L)."""
+    p = PAR
+    y_h = fy + L * sp.cos(th)
+    c = sp.sqrt(boom_cos2(y_h))
+    return fx + L * sp.sin(th) / c, y_h, fx + p["d_l"] * sp.sin(th) / c, fy + p["d_l"] * sp.cos(th)
+
+
+def boom_ext_T():
+    """Kinetic energy in the extended coordinates (foot_x, foot_y, theta, L, La): the impacts' metric."""
+    q, qd = [fx, fy, th, L, La], [fxd, fyd, thd, Ld, Lad]
+    return _boom_T(*boom_ext_geometry(), q, qd), q, qd
+
+
+def _springs():
+    p = PAR
+    return sp.Rational(1, 2) * p["k"] * (La - L + p["L0"] + p["c_main"]) ** 2 \
+        + sp.Rational(1, 2) * p["k_p"] * (La + p["c_tension"]) ** 2
+
+
+def stance_model_geometric():
+    """Stance with the boom as it is, foot pinned. The stance state carries no foothold height,
+    so psi is taken with the foothold at y = 0 (level ground; docs/model.md)."""
+    p = PAR
+    x_h, y_h, x_lc, y_lc = (e.subs(fy, 0) for e in boom_ext_geometry())
+    q, qd = [th, L, La], [thd, Ld, Lad]
+    T = _boom_T(x_h, y_h, x_lc, y_lc, q, qd)
+    V = p["W_h"] * y_h + p["m_l"] * p["g"] * y_lc + _springs()
+    Q = [p["N"] * p["K_t"] * u_hip - p["b3"] * thd,
+         -p["b2"] * Ld - p["f2"] * s_fric(Ld),
+         p["gamma"] * u_leg - p["b1"] * Lad - p["f1"] * s_fric(Lad)]
+    qdd, _ = _lagrange(T, V, Q, q, qd)
+    return T, V, qdd
+
+
+def flight_model_geometric():
+    """Flight with the boom as it is, q = (x, y, theta, La), leg on its stop."""
+    p = PAR
+    c = sp.sqrt(boom_cos2(y))
+    x_lc, y_lc = x - (p["L0"] - p["d_l"]) * sp.sin(th) / c, y - (p["L0"] - p["d_l"]) * sp.cos(th)
+    q, qd = [x, y, th, La], [xd, yd, thd, Lad]
+    T = _boom_T(x, y, x_lc, y_lc, q, qd)
+    V = p["W_h"] * y + p["m_l"] * p["g"] * y_lc + sp.Rational(1, 2) * p["k"] * (La + p["c_main"]) ** 2 \
+        + sp.Rational(1, 2) * p["k_p"] * (La + p["c_tension"]) ** 2
+    Q = [0, 0, p["N"] * p["K_t"] * u_hip - p["b3"] * thd, p["gamma"] * u_leg - p["b1"] * Lad - p["f1"] * s_fric(Lad)]
+    qdd, _ = _lagrange(T, V, Q, q, qd)
+    return T, V, qdd
+
+
+def boom_stance_hip():
+    """(x, y, xd, yd) of the hip in stance from (theta, L, thetad, Ld) and the foothold."""
+    x_h, y_h, _, _ = boom_ext_geometry()
+    q, qd = [th, L], [thd, Ld]
+    v = sp.Matrix([x_h, y_h]).jacobian(sp.Matrix(q)) * sp.Matrix(qd)
+    return [x_h, y_h, v[0], v[1]]
+
+
+def boom_touchdown():
+    """Flight -> stance: (foot_x, thetad+, Ld+). The ground's impulse acts on the foot alone, so the
+    momenta conjugate to theta and L (extended metric) are kept; the foot then stands still."""
+    p = PAR
+    T, q, qd = boom_ext_T()
+    M = sp.Matrix([[sp.diff(T, a, b) for b in qd[:4]] for a in qd[:4]])
+    x_h, y_h, _, _ = boom_ext_geometry()
+    at = {L: p["L0"], fy: y - p["L0"] * sp.cos(th)}
+    # the foot's velocity before the strike from the hip's (L held on its stop, Ld = 0)
+    fyd_pre = yd + p["L0"] * sp.sin(th) * thd
+    fxd_pre = xd - sp.diff(x_h, fy).subs(at) * fyd_pre - sp.diff(x_h, th).subs(at) * thd
+    v_pre = sp.Matrix([fxd_pre, fyd_pre, thd, 0])
+    Ma = M.subs(at)
+    mom = Ma[2:4, :] * v_pre
+    post = Ma[2:4, 2:4].LUsolve(mom)
+    foot_x = x - (p["L0"] * sp.sin(th) / sp.sqrt(boom_cos2(y)))
+    return [foot_x, post[0], post[1]]
+
+
+def boom_takeoff():
+    """Stance -> flight at the leg's stop: (x, y, xd, yd). The stop's impulse acts along L alone,
+    so the momenta conjugate to foot_x, foot_y and theta are kept, and L stops (Ld+ = 0)."""
+    p = PAR
+    T, q, qd = boom_ext_T()
+    M = sp.Matrix([[sp.diff(T, a, b) for b in qd[:4]] for a in qd[:4]]).subs(L, p["L0"])
+    mom = M[0:3, 2:4] * sp.Matrix([thd, Ld])
+    fxd_p, fyd_p, thd_p = M[0:3, 0:3].LUsolve(mom)
+    x_h, y_h, _, _ = boom_ext_geometry()
+    vq = sp.Matrix([fxd_p, fyd_p, thd_p, 0])
+    J = sp.Matrix([x_h, y_h]).jacobian(sp.Matrix(q[:4])).subs(L, p["L0"])
+    v = J * vq
+    return [x_h.subs(L, p["L0"]), y_h.subs(L, p["L0"]), v[0], v[1], thd_p]
+
+
+def boom_energies():
+    """Stance energy (absolute, foothold at foot_y) and flight energy of the geometric boom [J]."""
+    p = PAR
+    T, q, qd = boom_ext_T()
+    x_h, y_h, x_lc, y_lc = boom_ext_geometry()
+    Vs = p["W_h"] * y_h + p["m_l"] * p["g"] * y_lc + _springs()
+    Es = (T + Vs).subs({fxd: 0, fyd: 0})
+    Tf, Vf, _ = flight_model_geometric()
+    return Es, Tf + Vf
+
+
 @dataclass
 class Generated:
     name: str
@@ -143,9 +273,9 @@ def all_functions() -> list[Generated]:
     S = ["th", "L", "La", "thd", "Ld", "Lad"]
     F = ["x", "y", "th", "La", "xd", "yd", "thd", "Lad"]
     return [
-        Generated("stance_accel", S + ["u_leg", "u_hip"], qdd_s, "Stance accelerations (thdd, Ldd, Ladd).",
+        Generated("stance_accel_effective", S + ["u_leg", "u_hip"], qdd_s, "Stance accelerations (thdd, Ldd, Ladd).",
                   inline=True),
-        Generated("flight_accel", F + ["u_leg", "u_hip"], qdd_f, "Flight accelerations (xdd, ydd, thdd, Ladd).",
+        Generated("flight_accel_effective", F + ["u_leg", "u_hip"], qdd_f, "Flight accelerations (xdd, ydd, thdd, Ladd).",
                   inline=True),
         Generated("pfl_full", S + ["u_hip"], [beta, eps, Ldd, Lddd],
                   "Full 4th-order PFL terms (beta, eps, Ldd, Lddd): L'''' = beta*u_leg + eps."),
@@ -158,7 +288,45 @@ def all_functions() -> list[Generated]:
         Generated("flight_energy", F, [Tf + Vf], "Flight mechanical energy T + V [J]."),
         Generated("stance_grf", ["th", "L", "thd", "Ld", "thdd", "Ldd"], grf,
                   "Ground reaction force on the foot (F_tangential_x, F_normal_y) [N]."),
+    ] + boom_functions()
+
+
+def boom_functions() -> list[Generated]:
+    """The geometric boom's functions (robot.boom_model: geometric), called through DISPATCH."""
+    _, _, qdd_s = stance_model_geometric()
+    _, _, qdd_f = flight_model_geometric()
+    Es, Ef = boom_energies()
+    S = ["th", "L", "La", "thd", "Ld", "Lad"]
+    F = ["x", "y", "th", "La", "xd", "yd", "thd", "Lad"]
+    return [
+        Generated("stance_accel_geometric", S + ["u_leg", "u_hip"], qdd_s,
+                  "Stance accelerations (thdd, Ldd, Ladd), the boom as it is (foothold at y = 0)."),
+        Generated("flight_accel_geometric", F + ["u_leg", "u_hip"], qdd_f,
+                  "Flight accelerations (xdd, ydd, thdd, Ladd), the boom as it is."),
+        Generated("touchdown_geometric", ["x", "y", "th", "xd", "yd", "thd"], boom_touchdown(),
+                  "Touch-down, the boom as it is: (foot_x, thetad+, Ld+)."),
+        Generated("takeoff_geometric", ["th", "thd", "Ld", "foot_x", "foot_y"], boom_takeoff(),
+                  "Take-off at the leg's stop, the boom as it is: (x, y, xd, yd, thetad+)."),
+        Generated("stance_hip_geometric", ["th", "L", "thd", "Ld", "foot_x", "foot_y"], boom_stance_hip(),
+                  "Hip (x, y, xd, yd) in stance, the boom as it is."),
+        Generated("stance_energy_geometric", S + ["foot_y"], [Es],
+                  "Stance mechanical energy T + V [J], the boom as it is, potential from y = 0."),
+        Generated("flight_energy_geometric", F, [Ef], "Flight mechanical energy T + V [J], the boom as it is."),
     ]
+
+
+# The effective and geometric fields behind one name, so every caller (plant, estimator, planners'
+# flight prediction) follows robot.boom_model; the effective branch is the same arithmetic as before.
+DISPATCH = [("stance_accel", "th, L, La, thd, Ld, Lad, u_leg, u_hip, p"),
+            ("flight_accel", "x, y, th, La, xd, yd, thd, Lad, u_leg, u_hip, p")]
+
+
+def _emit_dispatch(name: str, args: str) -> str:
+    i = P_NAMES.index("boom_geo")
+    return (f'@njit(cache=True, inline="always")\ndef {name}({args}):\n'
+            f'    """{name}_effective or, with p[{i}] (boom_geo) set, {name}_geometric."""\n'
+            f"    if p[{i}] != 0.0:\n        return {name}_geometric({args})\n"
+            f"    return {name}_effective({args})\n")
 
 
 class _Printer(PythonCodePrinter):
@@ -189,7 +357,7 @@ def generate_source() -> str:
         "import math\n\n"
         "from numba import njit\n\n\n"
     )
-    return header + "\n\n".join(_emit(fn) for fn in all_functions())
+    return header + "\n\n".join([_emit(fn) for fn in all_functions()] + [_emit_dispatch(*d) for d in DISPATCH])
 
 
 TARGET = Path(__file__).with_name("_equations.py")

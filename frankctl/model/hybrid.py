@@ -14,7 +14,7 @@ import math
 from numba import njit
 
 from frankctl.model import _equations as eq
-from frankctl.params import P_L0, P_M_h, P_W_h, P_J_l, P_d_l, P_g, P_m_l
+from frankctl.params import P_L0, P_M_h, P_W_h, P_J_l, P_L_B, P_boom_geo, P_y_pivot, P_d_l, P_g, P_m_l
 
 STANCE, FLIGHT = 1, 0
 
@@ -56,8 +56,13 @@ def touchdown_map(Xf, p, Xs):
     """Flight -> stance at foot strike; returns foot_x. Writes the stance state into Xs.
 
     The spring passes no impulse, so the body keeps its radial velocity; the prismatic joint
-    passes tangential impulse, so angular momentum about the foot is conserved.
+    passes tangential impulse, so angular momentum about the foot is conserved. With the boom as
+    it is (boom_geo) the same impulse law in the sphere's metric (docs/model.md).
     """
+    if p[P_boom_geo] != 0.0:
+        foot_x, thd_p, Ld_p = eq.touchdown_geometric(Xf[0], Xf[1], Xf[2], Xf[4], Xf[5], Xf[6], p)
+        Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5] = Xf[2], p[P_L0], Xf[3], thd_p, Ld_p, Xf[7]
+        return foot_x
     L0, M_h, m_l, J_l, d_l = p[P_L0], p[P_M_h], p[P_m_l], p[P_J_l], p[P_d_l]
     th = Xf[2]
     s, c = math.sin(th), math.cos(th)
@@ -80,6 +85,10 @@ def touchdown_map(Xf, p, Xs):
 @njit(cache=True)
 def takeoff_map(Xs, foot_x, foot_y, p, Xf):
     """Stance -> flight when the body hits the leg stop: body and leg share the radial velocity."""
+    if p[P_boom_geo] != 0.0:
+        x, y, xd, yd, thd_p = eq.takeoff_geometric(Xs[0], Xs[3], Xs[4], foot_x, foot_y, p)
+        Xf[0], Xf[1], Xf[2], Xf[3], Xf[4], Xf[5], Xf[6], Xf[7] = x, y, Xs[0], Xs[2], xd, yd, thd_p, Xs[5]
+        return
     L0, M_h, m_l = p[P_L0], p[P_M_h], p[P_m_l]
     th, thd = Xs[0], Xs[3]
     s, c = math.sin(th), math.cos(th)
@@ -96,21 +105,37 @@ def takeoff_map(Xs, foot_x, foot_y, p, Xf):
 
 
 @njit(cache=True, inline="always")  # once or more per tick: no call overhead
-def stance_hip(Xs, foot_x, foot_y):
+def stance_hip(Xs, foot_x, foot_y, p):
     """Hip position and velocity (x, y, xd, yd) in stance."""
+    if p[P_boom_geo] != 0.0:
+        return eq.stance_hip_geometric(Xs[0], Xs[1], Xs[3], Xs[4], foot_x, foot_y, p)
     th, L, thd, Ld = Xs[0], Xs[1], Xs[3], Xs[4]
     s, c = math.sin(th), math.cos(th)
     return (foot_x + L * s, foot_y + L * c, Ld * s + L * thd * c, Ld * c - L * thd * s)
 
 
+@njit(cache=True, inline="always")
+def foot_offset_x(th, L, y_hip, p):
+    """The foot's x behind the hip, for a leg of length L at angle th [m]: L*sin(th); with the boom as
+    it is, L*sin(th)/cos(psi), the leg's tangential reach at the hip's radius L_B*cos(psi)."""
+    if p[P_boom_geo] != 0.0:
+        s = (y_hip - p[P_y_pivot]) / p[P_L_B]
+        return L * math.sin(th) / math.sqrt(1.0 - s * s)
+    return L * math.sin(th)
+
+
 @njit(cache=True)
 def stance_energy(Xs, foot_y, p):
     """Mechanical energy in stance [J], potential measured from y = 0 (foot at foot_y)."""
+    if p[P_boom_geo] != 0.0:
+        return eq.stance_energy_geometric(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], foot_y, p)
     return eq.stance_energy(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], p) + (p[P_W_h] + p[P_m_l] * p[P_g]) * foot_y
 
 
 @njit(cache=True)
 def flight_energy(Xf, p):
+    if p[P_boom_geo] != 0.0:
+        return eq.flight_energy_geometric(Xf[0], Xf[1], Xf[2], Xf[3], Xf[4], Xf[5], Xf[6], Xf[7], p)
     return eq.flight_energy(Xf[0], Xf[1], Xf[2], Xf[3], Xf[4], Xf[5], Xf[6], Xf[7], p)
 
 

@@ -75,7 +75,7 @@ def true_outputs(ps, p):
     """(theta, L, La, x, y, xd, yd, thetad, Ld, Lad) of the plant now."""
     if int(ps[PS_PHASE]) == STANCE:
         X = ps[PS_XS:PS_XS + 6]
-        x, y, xd, yd = stance_hip(X, ps[PS_FOOTX], ps[PS_FOOTY])
+        x, y, xd, yd = stance_hip(X, ps[PS_FOOTX], ps[PS_FOOTY], p)
         return X[0], X[1], X[2], x, y, xd, yd, X[3], X[4], X[5]
     X = ps[PS_XF:PS_XF + 8]
     return X[2], p[P_L0], X[3], X[0], X[1], X[4], X[5], X[6], 0.0, X[7]

@@ -17,7 +17,7 @@ def _random_state(rng):
                 thd=rng.uniform(-2, 2), Ld=rng.uniform(-2, 2), Lad=rng.uniform(-0.6, 0.6),
                 x=rng.uniform(-1, 1), y=rng.uniform(0.55, 0.7), xd=rng.uniform(-1, 1), yd=rng.uniform(-2, 2),
                 u_leg=rng.uniform(-15, 15), u_hip=rng.uniform(-15, 15), thdd=rng.uniform(-50, 50),
-                Ldd=rng.uniform(-50, 50))
+                Ldd=rng.uniform(-50, 50), foot_x=rng.uniform(-1, 1), foot_y=rng.uniform(-0.05, 0.05))
 
 
 @pytest.mark.slow

@@ -110,6 +110,22 @@ def test_mujoco_and_frankctl_agree_on_a_drop_and_bounce_on_stiff_ground():
     assert abs(int(i_mj[0]) - int(i_fk[0])) <= 3
 
 
+def test_geometric_boom_agrees_with_mujoco_on_a_drop_and_bounce_on_stiff_ground():
+    """robot.boom_model: geometric against MuJoCo's rod on hinges (K = 1e6 N/m, B = 1500 N s/m),
+    600 ticks (1 ms) from 0.62 m at rest. Measured: hip heights at most 2.66 mm apart (RMS 1.33 mm)
+    over the drop and the bounce, first rebound apexes 0.596000 m (MuJoCo) and 0.596440 m, 0.44 mm
+    apart, 2 ticks apart (the effective boom: 2.82 mm, 0.44 mm; a vertical drop from near the
+    pivot's height barely tells the two apart). Bounds 3x: 8 mm, 1.3 mm, 3 ticks."""
+    p = load_params(FRANK).model_copy(update={"boom_model": "geometric"})
+    y_mj, y_fk, _, _ = _drop(p, ContactSpec(1e6, 1500.0, 0.8), ticks=600)
+    (a_mj, i_mj), (a_fk, i_fk) = _apexes(y_mj), _apexes(y_fk)
+    assert len(a_mj) >= 1 and len(a_fk) >= 1
+    assert a_mj[0] > 0.55  # it did bounce
+    assert np.max(np.abs(y_mj - y_fk)) < 0.008
+    assert abs(a_mj[0] - a_fk[0]) < 0.0013
+    assert abs(int(i_mj[0]) - int(i_fk[0])) <= 3
+
+
 def test_contact_mapping_sets_the_foot_transient():
     """ContactSpec -> MuJoCo's (timeconst, dampratio): omega = sqrt(K/m), zeta = B/(2 sqrt(K m))."""
     c = ContactSpec(5e4, 200.0, 0.8)
