@@ -24,6 +24,7 @@ g: 9.81            # [m/s^2]
 d_l: 0.2715        # leg centre of mass from the foot, L0/2 [m]
 mu: 0.01           # Coulomb friction smoothing [m/s]
 boom: true         # boom adds m_B/3 inertia and m_B*g/2 weight at the hip
+boom_model: effective  # effective: M_h, W_h at a planar hip (spec, paper); geometric: the hip on the boom's sphere (docs/model.md)
 La_min: -0.03      # SEA travel limits [m]
 La_max: 0.12
 La_speed_max: 0.5  # SEA maximum speed for the planners' actuator profile [m/s]

@@ -125,3 +125,23 @@ def test_geometric_tends_to_the_effective_model_for_a_long_boom():
     assert gaps[200.0] < 1.1e-5
     # quadratic in 1/L_B: a tenfold longer boom, about a hundredfold smaller gap
     assert 30.0 < gaps[20.0] / gaps[200.0] < 300.0
+
+
+def test_geometric_plant_costs_the_effective_planners_step_precision():
+    """docs/mujoco.md's boom table on frankctl's own plant: the geometric plant under planners that
+    keep M_h, W_h. Measured (step_length.yaml, 10 hops): mean |S - S_ref| 0.41 mm geometric, 0.07 mm
+    effective. Bound 3x: 1.2 mm, and geometric above the effective model's (the table's claim)."""
+    from pathlib import Path
+
+    from frankctl.config import load_experiment
+    from frankctl.experiments.simulate import run_simulation
+
+    cfg_path = Path(__file__).resolve().parents[2] / "configs" / "step_length.yaml"
+    err = {}
+    for model in ("effective", "geometric"):
+        cfg, _ = load_experiment(cfg_path, ["commands.hops=10", f"robot.boom_model={model}"])
+        res = run_simulation(cfg, write=False, keep_trace=False)
+        assert res.summary["status"] == "completed"
+        err[model] = float(np.nanmean(np.abs([s["step_length_error"] for s in res.steps])))
+    assert err["geometric"] < 1.2e-3
+    assert err["geometric"] > 2.0 * err["effective"]

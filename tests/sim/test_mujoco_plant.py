@@ -164,6 +164,19 @@ def test_step_length_on_mujoco_holds_with_the_touchdown_rules():
     assert np.nanmean(np.abs(e)) < 0.003
 
 
+def test_geometric_boom_takes_the_bias_out_of_the_step_length_on_mujoco():
+    """docs/mujoco.md's boom table: the controller's geometric boom against MuJoCo's rod. Measured
+    (step_length.yaml, 10 hops): mean |S - S_ref| 0.89 mm, signed +0.03 mm geometric; 0.94 mm,
+    signed -0.35 mm effective. Bounds 3x: 2.7 mm, |signed| 0.1 mm, and the effective bias at least
+    3x the geometric one (measured 11x)."""
+    res = {m: _mj_run("step_length.yaml", 10, f"robot.boom_model={m}") for m in ("effective", "geometric")}
+    e = {m: np.array([s["step_length_error"] for s in r.steps], dtype=float) for m, r in res.items()}
+    assert all(r.summary["status"] == "completed" for r in res.values())
+    assert np.nanmean(np.abs(e["geometric"])) < 2.7e-3
+    assert abs(np.nanmean(e["geometric"])) < 1e-4
+    assert abs(np.nanmean(e["effective"])) > 3 * abs(np.nanmean(e["geometric"]))
+
+
 def test_feedback_ramp_cuts_saturation_on_compliant_ground():
     """Measured (8 hops): saturated share of stance 1.0 % with the 60 ms ramp, 10.8 % without."""
     ramp = _mj_run("apex_height.yaml", 8)
