@@ -29,8 +29,9 @@ from frankctl.layout import (CG_HIP_KD, CG_HIP_KP, CG_K_RAIBERT, CG_LA_ACCEL, CG
                                      CG_LA_MIN, CG_LA_SPEED, CG_TH_MAX, CG_TH_MIN, CG_THETA0,
                                      CG_UMAX, CG_XDOT_R)
 from frankctl.control.touchdown import theta_td_raibert
-from frankctl.model.hybrid import takeoff_map
-from frankctl.params import (P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_main, P_d_l, P_g,
+from frankctl.model.hybrid import foot_offset_x, takeoff_map
+from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
+from frankctl.params import (P_boom_geo, P_J_l, P_K_t, P_L0, P_M_h, P_N, P_W_h, P_b3, P_c_main, P_d_l, P_g,
                              P_k, P_m_l)
 from frankctl.planning.apex import LA_SPRING_MARGIN
 from frankctl.control.reference import R_LEN
@@ -208,6 +209,18 @@ def _takeoff_map(Xs, foot_x, foot_y, p, Xf):
     takeoff_map(Xs, foot_x, foot_y, p, Xf)
 
 
+@njit(**REFCOUNT)  # calls into flight.py, which allocates
+def _flight_geometric(Xf, foot_y, theta_next, cg, p):
+    """(x_foot_next [m], t_flight [s], ok) of the flight integrated with the boom as it is.
+
+    flight_backsolve's ballistic flight keeps x speed constant and the foot L0*sin(theta) ahead;
+    on the boom's sphere the yaw's momentum M_h*cos(psi)^2*xd is what is kept and the foot sits
+    L0*sin(theta)/cos(psi) ahead: from the same take-off, 1.36 mm further at FRANK's step length
+    (docs/mujoco.md). No closed form here, so robot.boom_model: geometric integrates it."""
+    Xtd, t, ok = predict_flight(Xf, theta_next, cg[CG_LA_FLIGHT], foot_y, STOP_TOUCHDOWN, 2.5e-3, 3.0, cg, p)
+    return Xtd[0] - foot_offset_x(Xtd[2], p[P_L0], Xtd[1], p), t, ok
+
+
 @njit(**NO_REFCOUNT)
 def _policy_flight(stance, wk, foot_x, foot_y, cg, p, row):
     """The rest of a policy's row from its ``slip_stance`` result: take-off, eq. 6 and flight."""
@@ -229,6 +242,12 @@ def _policy_flight(stance, wk, foot_x, foot_y, cg, p, row):
     if not ok:
         row[RG_OK] = PT_NO_FLIGHT
         return False
+    if p[P_boom_geo] != 0.0:
+        # the apex figures stay the closed form's: they only rank policies by their apex speed
+        x_foot, t_fl, ok = _flight_geometric(Xf, foot_y, th_next, cg, p)
+        if not ok:
+            row[RG_OK] = PT_NO_FLIGHT
+            return False
     row[RG_T_FLIGHT], row[RG_X_FOOT], row[RG_S] = t_fl, x_foot, x_foot - foot_x
     row[RG_Y_APEX], row[RG_XD_APEX] = y_apex, xd_apex
     row[RG_OK] = PT_OK

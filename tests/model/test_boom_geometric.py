@@ -128,9 +128,10 @@ def test_geometric_tends_to_the_effective_model_for_a_long_boom():
 
 
 def test_geometric_plant_costs_the_effective_planners_step_precision():
-    """docs/mujoco.md's boom table on frankctl's own plant: the geometric plant under planners that
-    keep M_h, W_h. Measured (step_length.yaml, 10 hops): mean |S - S_ref| 0.41 mm geometric, 0.07 mm
-    effective. Bound 3x: 1.2 mm, and geometric above the effective model's (the table's claim)."""
+    """docs/mujoco.md's boom table on frankctl's own plant: the geometric plant under PFL and stance
+    planners that keep M_h, W_h. Measured (step_length.yaml, 10 hops): mean |S - S_ref| 0.20 mm
+    geometric (0.41 mm before the step-length planner's flight was integrated on the sphere),
+    0.07 mm effective. Bounds: 3x, 0.6 mm, and geometric above twice the effective (measured 2.8x)."""
     from pathlib import Path
 
     from frankctl.config import load_experiment
@@ -143,5 +144,33 @@ def test_geometric_plant_costs_the_effective_planners_step_precision():
         res = run_simulation(cfg, write=False, keep_trace=False)
         assert res.summary["status"] == "completed"
         err[model] = float(np.nanmean(np.abs([s["step_length_error"] for s in res.steps])))
-    assert err["geometric"] < 1.2e-3
+    assert err["geometric"] < 0.6e-3
     assert err["geometric"] > 2.0 * err["effective"]
+
+
+def test_closed_form_flight_misses_the_sphere_by_a_millimetre():
+    """Why the step-length planner integrates the flight under robot.boom_model: geometric
+    (reachable._flight_geometric): from one take-off (theta 0.069 rad, 0.40 m/s forward, 1.90 m/s
+    up), the ballistic closed form and the integrated effective flight agree to 6.7e-8 m, while the
+    geometric flight lands the foot 1.364 mm further (measured). Bounds: 0.2 um, and 3x either way."""
+    from frankctl.build import controller_array
+    from frankctl.config import load_experiment
+    from frankctl.layout import CG_LA_FLIGHT
+    from frankctl.model.hybrid import foot_offset_x
+    from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
+    from frankctl.planning.reachable import flight_backsolve
+    from pathlib import Path
+
+    cfg_path = Path(__file__).resolve().parents[2] / "configs" / "step_length.yaml"
+    th = 0.069
+    Xf = np.array([0.0, 0.543 * math.cos(th), th, 0.02, 0.40, 1.90, -0.8, 0.0])
+    miss = {}
+    for model in ("effective", "geometric"):
+        cfg, _ = load_experiment(cfg_path, [f"robot.boom_model={model}"])
+        cg, p = controller_array(cfg), cfg.robot.to_array()
+        x_closed = flight_backsolve(Xf, 0.0, -0.058, cg, p)[0]
+        Xtd, _, ok = predict_flight(Xf, -0.058, cg[CG_LA_FLIGHT], 0.0, STOP_TOUCHDOWN, 2.5e-4, 3.0, cg, p)
+        assert ok
+        miss[model] = Xtd[0] - foot_offset_x(Xtd[2], cfg.robot.L0, Xtd[1], p) - x_closed
+    assert abs(miss["effective"]) < 2e-7
+    assert 1.364e-3 / 3 < miss["geometric"] < 3 * 1.364e-3

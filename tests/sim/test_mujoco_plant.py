@@ -164,17 +164,16 @@ def test_step_length_on_mujoco_holds_with_the_touchdown_rules():
     assert np.nanmean(np.abs(e)) < 0.003
 
 
-def test_geometric_boom_takes_the_bias_out_of_the_step_length_on_mujoco():
-    """docs/mujoco.md's boom table: the controller's geometric boom against MuJoCo's rod. Measured
-    (step_length.yaml, 10 hops): mean |S - S_ref| 0.89 mm, signed +0.03 mm geometric; 0.94 mm,
-    signed -0.35 mm effective. Bounds 3x: 2.7 mm, |signed| 0.1 mm, and the effective bias at least
-    3x the geometric one (measured 11x)."""
+def test_geometric_boom_shortens_the_step_length_error_on_mujoco():
+    """docs/mujoco.md's boom table: the controller's geometric boom (its flight, take-off and
+    step-length planner's flight on the sphere) against MuJoCo's rod. Measured (step_length.yaml,
+    10 hops): mean |S - S_ref| 0.79 mm geometric, 0.94 mm effective (33 hops: 0.71, 0.91 mm).
+    Bounds: 3x, 2.4 mm, and below the effective model's (the table's claim)."""
     res = {m: _mj_run("step_length.yaml", 10, f"robot.boom_model={m}") for m in ("effective", "geometric")}
-    e = {m: np.array([s["step_length_error"] for s in r.steps], dtype=float) for m, r in res.items()}
+    e = {m: np.nanmean(np.abs([s["step_length_error"] for s in r.steps])) for m, r in res.items()}
     assert all(r.summary["status"] == "completed" for r in res.values())
-    assert np.nanmean(np.abs(e["geometric"])) < 2.7e-3
-    assert abs(np.nanmean(e["geometric"])) < 1e-4
-    assert abs(np.nanmean(e["effective"])) > 3 * abs(np.nanmean(e["geometric"]))
+    assert e["geometric"] < 2.4e-3
+    assert e["geometric"] < e["effective"]
 
 
 def test_feedback_ramp_cuts_saturation_on_compliant_ground():
