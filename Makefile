@@ -1,4 +1,4 @@
-# Quick start: `make demo` (set up, run the default apex-height simulation with its report)
+# Quick start: `make demo` (set up and compile, run the default apex-height simulation with its report)
 # and `make test` (set up, run the test suite). Both create .venv on first use.
 PYTHON ?= python3
 VENV := .venv
@@ -13,15 +13,20 @@ $(STAMP): pyproject.toml
 
 .PHONY: setup demo test test-fast bench compare paper robustness clean-cache browser mutants figures \
 	firmware firmware-posix firmware-cortexm firmware-deps fuzz
+# numba's cache, built as a step of its own with progress (stage n of m, the function compiling,
+# elapsed): minutes on a fresh install, seconds once cached (frankctl/experiments/compile.py)
 setup: $(STAMP)
+	$(VENV)/bin/frankctl compile
 
+# the demo's own stage only: the rest (step length, ...) is compiled by `make setup` when needed
 demo: $(STAMP)
+	$(VENV)/bin/frankctl compile --only apex_height
 	$(VENV)/bin/frankctl simulate configs/apex_height.yaml --report
 
-test: $(STAMP)
+test: setup
 	$(PY) -m pytest -q
 
-test-fast: $(STAMP)
+test-fast: setup
 	$(PY) -m pytest -q -m "not slow"
 
 # Headless Chromium for the report page check (tests/report/test_page.py), a host package, so

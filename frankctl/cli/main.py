@@ -3,6 +3,7 @@ from typing import Optional
 
 import typer
 
+from frankctl.cli.compile_cmd import compile_command
 from frankctl.cli.config_cmd import config_app
 from frankctl.cli.export_cmd import export_app
 from frankctl.cli.status_cmd import status_command
@@ -22,6 +23,7 @@ app.command("report")(report_command)
 app.command("sweep")(sweep_command)
 app.command("replicate")(replicate_command)
 app.command("status")(status_command)
+app.command("compile")(compile_command)
 app.add_typer(sysid_app, name="sysid", help="Identify the robot's parameters from logged data.")
 app.add_typer(export_app, name="export", help="Write the robot in another tool's format (export mjcf: MuJoCo).")
 app.add_typer(config_app, name="config", help="Show a config as resolved (config show), list valid keys (config keys).")

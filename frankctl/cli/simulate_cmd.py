@@ -1,6 +1,7 @@
 """`frankctl simulate CONFIG`: one simulated experiment into a run directory."""
 from __future__ import annotations
 
+from contextlib import ExitStack
 from pathlib import Path
 from typing import Optional
 
@@ -68,6 +69,7 @@ def simulate(
     """Run an apex-height or step-length experiment in simulation."""
     from frankctl.config import load_experiment
     from frankctl.experiments.loop import clamp_warning
+    from frankctl.experiments.compile import compile_status
     from frankctl.experiments.simulate import COMPILE_NOTE, run_simulation
     from frankctl.runs import FINAL_STATUSES
     from frankctl.traceio import TRACE_FORMATS
@@ -83,7 +85,10 @@ def simulate(
                       TextColumn("{task.fields[last]}"), console=console, disable=quiet, transient=True) as bar:
             task = bar.add_task("hops", total=cfg.n_hops, last="")
 
+            compiling = ExitStack()  # the compile's progress, closed (its total said) at the first hop
+
             def on_hop(i: int, row: dict) -> None:
+                compiling.close()
                 bar.update(task, advance=1, last=f"apex err {row['apex_error_pct']:.2f} %")
                 if row.get("clamped") == 1:
                     console.print(f"[yellow]{escape(clamp_warning(cfg, i, row))}[/]")
@@ -95,9 +100,15 @@ def simulate(
             argv += (["--seed", str(seed)] if seed is not None else []) + (["--out", str(out)] if out else [])
             argv += (["--no-trace"] if no_trace else []) + (["--report"] if report else [])
             argv += ["--trace-format", trace_format] if trace_format != "csv" else []
-            res = run_simulation(cfg, out=out, overrides=overrides, stem=config.stem, trace=not no_trace,
-                                 trace_format=trace_format, argv=argv, on_hop=on_hop,
-                                 on_compile=lambda: err_console.print(f"{COMPILE_NOTE} ...", highlight=False))
+            # a cold cache compiles for minutes before the first hop: say what compiles as it goes
+            with compiling:
+                def on_compile() -> None:
+                    err_console.print(f"{COMPILE_NOTE} ...", highlight=False)
+                    compiling.enter_context(compile_status(
+                        lambda line: err_console.print(escape(line), highlight=False)))
+
+                res = run_simulation(cfg, out=out, overrides=overrides, stem=config.stem, trace=not no_trace,
+                                     trace_format=trace_format, argv=argv, on_hop=on_hop, on_compile=on_compile)
     console.print(summary_table(res.summary, res.run_dir))
     if report:
         from frankctl.report import make_report
