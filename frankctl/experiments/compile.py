@@ -34,6 +34,7 @@ class Stage:
     name: str
     config: str
     why: str
+    hardware: bool = False   # the host loop and emulator entry points instead of a simulated hop
 
 
 # In order of need: `make demo` runs apex_height.yaml, so its stage comes first and a demo can
@@ -45,6 +46,9 @@ STAGES = (
     Stage("realistic", "apex_height_realistic.yaml", "sensor noise, the Kalman-gain estimator, RLS, rough ground"),
     Stage("step length, realistic", "step_length_realistic.yaml", "the step-length path with noise and Raibert"),
     Stage("paper", "paper/fig2_forward.yaml", "the paper's method as printed (reduced PFL)"),
+    # the host loop calls the controller's tick, the horizon and the event location one by one
+    # from Python, and the emulator the plant: entry points a simulated run never calls alone
+    Stage("hardware", "apex_height.yaml", "run-hardware's host loop and the emulator's plant", hardware=True),
 )
 
 
@@ -115,8 +119,15 @@ def run_stage(stage: Stage, on_function: Callable[[str, int, float], None] | Non
     t0, c0 = time.monotonic(), time.process_time()
     cfg, _ = load_experiment(CONFIGS / stage.config, [])
     with CompileCounter(on_function) as counter:
-        simulate._WARM = False  # warm_up runs once per process; every stage must run its own path
-        simulate.warm_up(cfg)
+        if stage.hardware:
+            from frankctl.experiments.hardware import warm_host
+            from frankctl.hardware.emulator import warm_plant
+
+            warm_host(cfg)
+            warm_plant(cfg)
+        else:
+            simulate._WARM = False  # warm_up runs once per process; every stage runs its own path
+            simulate.warm_up(cfg)
         if stage.config == "apex_height.yaml":  # the demo writes trace.csv
             from frankctl import gformat
 
@@ -132,15 +143,20 @@ def _worker(index: int, stage: Stage, queue) -> StageResult:
 
 
 def select(names: list[str] | None) -> tuple[Stage, ...]:
-    """The stages whose config stem (``apex_height``, ``paper/fig2_forward``) is in names; all
+    """The stages whose key (the config's stem, ``apex_height``, ``paper/fig2_forward``, or
+    ``hardware``) is in names; all
     for none. ValueError names an unknown one."""
     if not names:
         return STAGES
-    stems = {st.config.removesuffix(".yaml"): st for st in STAGES}
+    stems = {stage_key(st): st for st in STAGES}
     for n in names:
         if n not in stems:
             raise ValueError(f"--only {n!r}: not a stage (one of {', '.join(stems)})")
-    return tuple(st for st in STAGES if st.config.removesuffix(".yaml") in names)
+    return tuple(st for st in STAGES if stage_key(st) in names)
+
+
+def stage_key(stage: Stage) -> str:
+    return "hardware" if stage.hardware else stage.config.removesuffix(".yaml")
 
 
 def compile_all(jobs: int = 1, *, on_stage: Callable[[int, StageResult], None] | None = None,
