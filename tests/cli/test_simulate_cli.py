@@ -75,7 +75,21 @@ def test_missing_config_file_exits_2(tmp_path):
     assert "not found" in r.output
 
 
-def test_simulate_report_flag_writes_the_report_into_the_run(tmp_path):
+def test_simulate_report_flag_writes_the_report_into_the_run(tmp_path, monkeypatch):
+    # What this guards is the wiring (--report writes the run's report into run/report); the
+    # report's own defaults, the PDFs and the animation, are tests/report's (test_report.py's
+    # session reports). Without them the report costs a third of the CPU (a 3-hop run, no animation:
+    # 2.3-3.5 s CPU for the PNGs alone, 6.3-8.8 s with the PDFs).
+    import frankctl.report as report
+
+    made = []
+
+    def png_only(run_dirs, out_dir, **kw):
+        made.append(kw)
+        return make_report(run_dirs, out_dir, **{**kw, "animate": False, "fmt": "png"})
+
+    make_report = report.make_report
+    monkeypatch.setattr(report, "make_report", png_only)
     out = tmp_path / "run"
     r = runner.invoke(app, ["simulate", str(CONFIGS / "apex_height.yaml"), "--set", "commands.hops=3",
                             "--out", str(out), "--report", "-q"])
@@ -84,3 +98,4 @@ def test_simulate_report_flag_writes_the_report_into_the_run(tmp_path):
     assert page.stat().st_size > 10_000
     assert (out / "report" / "fig5_apex_tracking.png").stat().st_size > 1000
     assert "data:image/png;base64," in page.read_text()
+    assert made == [{}]  # the report's own defaults, once

@@ -297,7 +297,7 @@ def test_step_length_error_mm_and_saturated_share_percent_everywhere(make_run, t
     feas = [s["step_length_error"] for s in steps if s["feasible"] == 1 and not math.isnan(s["step_length_error"])]
     mean_m = sum(feas) / len(feas)
     out = tmp_path / "rep"
-    res = CliRunner().invoke(app, ["report", str(run), "--out", str(out), "--no-animation"])
+    res = CliRunner().invoke(app, ["report", str(run), "--out", str(out), "--no-animation", "--format", "png"])
     assert res.exit_code == 0, res.output
     assert "drawing fig7_step_lengths" in res.output  # progress, figure by figure
     assert "step-length error [mm]" in res.output and f"{1e3 * mean_m:.3f} ±" in res.output
@@ -317,7 +317,7 @@ def test_step_length_error_mm_and_saturated_share_percent_everywhere(make_run, t
 
 def test_comparison_page_puts_runs_side_by_side_and_overlays_a_hop(make_run, tmp_path):
     a, b = make_run("pfl", hops=4), make_run("other", hops=4, seed=5)
-    res = make_report([a, b], tmp_path / "cmp", animate=False, hops=[2])
+    res = make_report([a, b], tmp_path / "cmp", animate=False, hops=[2], fmt="png")
     page = res.html.read_text()
     table = page[page.index('id="side-by-side"'):]
     first_row = table[:table.index("</tr>")]

@@ -125,14 +125,14 @@ def test_hardware_report_has_a_link_section_and_sim_reports_none(make_run, tmp_p
     sim = make_run("sim", hops=4)
     hw = make_run("hw", hops=4)
     make_hardware(hw, horizon=40)
-    res = make_report([sim, hw], tmp_path / "rep", animate=False, hops=[2])
+    res = make_report([sim, hw], tmp_path / "rep", animate=False, hops=[2], fmt="png")
     link = [f for f in res.figures if f.base == F.LINK_KEY]
     assert [f.run for f in link] == ["hw"]
     page = res.html.read_text()
     assert page.count('<h2 id="link">Link</h2>') == 1
     assert page.index('id="link"') > page.index('id="side-by-side"')
     assert "0x4B4E5246" in link[0].caption
-    only_sim = make_report([sim], tmp_path / "sim", animate=False)
+    only_sim = make_report([sim], tmp_path / "sim", animate=False, fmt="png")
     assert not [f for f in only_sim.figures if f.base == F.LINK_KEY]
     assert 'id="link"' not in only_sim.html.read_text()
     assert not any("Link" in s for s in only_sim.skipped)  # nothing said about a link at all
@@ -155,7 +155,7 @@ def test_config_differences_show_transport_port_and_device_identity(make_run, tm
     sim = make_run("sim", hops=4)
     hw = make_run("hw", hops=4)
     make_hardware(hw, horizon=40, port="socket://127.0.0.1:40213")
-    res = make_report([sim, hw], tmp_path / "rep", animate=False)
+    res = make_report([sim, hw], tmp_path / "rep", animate=False, fmt="png")
     diff = res.config_diff
     keys = list(diff)
     assert keys[:3] == ["run.source", "run.transport", "run.port"]
@@ -242,7 +242,7 @@ def test_report_of_a_real_run_hardware_directory(tmp_path):
         emu.wait(20)
     subprocess.run(cli + ["simulate", "configs/apex_height.yaml", "--set", "commands.hops=2",
                           "--out", str(sim)], cwd=root, check=True, capture_output=True, timeout=300)
-    res = make_report([sim, hw], tmp_path / "rep", animate=False)
+    res = make_report([sim, hw], tmp_path / "rep", animate=False, fmt="png")
     assert not [w for w in res.warnings if "Link" in w], res.warnings
     link = [f for f in res.figures if f.base == F.LINK_KEY]
     assert [f.run for f in link] == ["hw"]

@@ -209,7 +209,7 @@ def test_truncated_steps_is_reported_and_marked_incomplete(make_run, tmp_path):
     cut = text.rstrip("\n").rfind("\n") + 40  # forty characters into the last row
     (run / "steps.csv").write_text(text[:cut])
     (run / "summary.json").unlink()  # a killed run never writes it
-    result = make_report([run], tmp_path / "out", animate=False)
+    result = make_report([run], tmp_path / "out", animate=False, fmt="png")
     (row,) = result.rows
     assert row["complete"] is False and row["status"] == "running"
     assert row["hops"] == 3  # the cut fourth row is dropped, the three complete ones kept
@@ -224,7 +224,7 @@ def test_truncated_steps_is_reported_and_marked_incomplete(make_run, tmp_path):
 def test_interrupted_run_without_trace_still_reports(make_run, tmp_path):
     run = make_run("ctrl_c", status="interrupted", hops=3)
     (run / "trace.csv").unlink()
-    result = make_report([run], tmp_path / "out")
+    result = make_report([run], tmp_path / "out", fmt="png")
     assert result.rows[0]["complete"] is False
     assert (tmp_path / "out" / "fig5_apex_tracking.png").is_file()
     assert (tmp_path / "out" / "current_use.png").is_file()
