@@ -15,8 +15,19 @@ HOPS = 4
 
 @pytest.fixture(scope="module")
 def replicated(tmp_path_factory):
+    # The group reports draw PNGs only: these tests read replicate's table, page and the PNGs it
+    # embeds, never a PDF, and the PDF beside each figure was most of this fixture's time (the
+    # PDFs are checked in tests/report/test_report.py). make_report's call is otherwise replicate's.
+    import frankctl.experiments.replicate as rep
+
+    mp = pytest.MonkeyPatch()
+    real = rep.make_report
+    mp.setattr(rep, "make_report", lambda *a, **kw: real(*a, **{**kw, "fmt": "png"}))
     out = tmp_path_factory.mktemp("rep") / "replicate"
-    r = runner.invoke(app, ["replicate", "--out", str(out), "--hops", str(HOPS)])
+    try:
+        r = runner.invoke(app, ["replicate", "--out", str(out), "--hops", str(HOPS)])
+    finally:
+        mp.undo()
     assert r.exit_code == 0, r.output
     return out, r.output
 
