@@ -55,7 +55,10 @@ def test_sigterm_ends_simulate_as_interrupted_with_summary(tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_sweep_interrupted_keeps_points_and_prints_no_tracebacks(tmp_path, sig):
     spec = tmp_path / "long.yaml"
-    spec.write_text(f"name: long\nbase: {ROOT / 'configs' / 'apex_height.yaml'}\nset: ['commands.hops=400']\n"
+    # 400 points of 40 hops: the first row lands after one batch (16 points, 640 hops a worker),
+    # about a twenty-fifth of the sweep, so the signal still finds it running; points of 400 hops
+    # made that first batch (and this test) ten times longer
+    spec.write_text(f"name: long\nbase: {ROOT / 'configs' / 'apex_height.yaml'}\nset: ['commands.hops=40']\n"
                     "seeds: {count: 400}\n")
     out = tmp_path / "sweep"
     proc = _start(["sweep", str(spec), "-w", "2", "-q", "--out", str(out)])
