@@ -76,6 +76,9 @@ def test_a_new_session_restages_the_robot(emulator, tmp_path):
     assert em.stats()["restages"] == 1
 
 
+# The refusal is the host's (no terminal to confirm on, no --yes: no ARM is ever sent), so one
+# device serves; the C firmware's own arming is test_hw_cdevice's and test_hw_run's
+@pytest.mark.parametrize("device_kind", ["python"])
 def test_cli_will_not_arm_without_a_terminal_or_yes(emulator, tmp_path):
     em = emulator(cfg_of(), clock="lockstep")
     out = tmp_path / "run"
