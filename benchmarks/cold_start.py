@@ -5,9 +5,9 @@
 
 Fresh clone: ``git clone`` of this repository at --rev into --workdir, with its own empty
 XDG_CACHE_HOME (so numba's cache is cold, as on a new machine; pip's download cache is the
-user's, as a second install on a machine would find it), then each stage of `make demo` timed:
-``make setup`` (venv and pip install), ``frankctl compile`` (numba's cache), the demo run with its
-report; then `make test` on the warm cache. --options times the compile alone from an empty
+user's, as a second install on a machine would find it), then each step of `make demo` timed:
+the venv and pip install, ``frankctl compile --only apex_height`` (the demo's stage of numba's
+cache), the demo run with its report; then `make test` (the remaining stages, then pytest). --options times the compile alone from an empty
 NUMBA_CACHE_DIR three ways: the stages in 1 process, in 2 processes, and only the demo's stage
 (what a lazy first run compiles before its first hop).
 
@@ -70,8 +70,8 @@ def fresh_clone(rev: str, workdir: Path, skip_demo: bool, skip_test: bool) -> No
         w, _, rc = timed("venv and pip install -e (make .venv/.installed)", ["make", ".venv/.installed"],
                          clone, env, log)
         total += w
-        w, _, rc = timed("frankctl compile (numba's cache, 1 process)", [".venv/bin/frankctl", "compile"],
-                         clone, env, log)
+        w, _, rc = timed("frankctl compile --only apex_height (demo's stage)",
+                         [".venv/bin/frankctl", "compile", "--only", "apex_height"], clone, env, log)
         total += w
         w2, _, rc2 = timed("frankctl simulate configs/apex_height.yaml --report",
                            [".venv/bin/frankctl", "simulate", "configs/apex_height.yaml", "--report", "-q"],
@@ -79,7 +79,8 @@ def fresh_clone(rev: str, workdir: Path, skip_demo: bool, skip_test: bool) -> No
         total += w2
         print(f"  {'make demo in all':<46} {total:8.1f} s wall")
     if not skip_test:
-        timed("make test (CI=true)", ["make", "test"], clone, {**env, "CI": "true"}, log)
+        # make setup's `frankctl compile` (the stages the demo left) and pytest, as `make test` runs them
+        timed("make test (CI=true): frankctl compile, then pytest", ["make", "test"], clone, {**env, "CI": "true"}, log)
 
 
 def compile_options(workdir: Path) -> None:
