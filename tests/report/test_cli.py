@@ -22,11 +22,14 @@ def app() -> typer.Typer:
 def test_report_command_writes_page_and_prints_table(app, make_run, tmp_path):
     run = make_run("r", hops=3)
     out = tmp_path / "rep"
+    # --format png: the PDFs were most of this test's time, and asserting their absence checks
+    # that --format reaches the report (the PDFs themselves: tests/report/test_report.py)
     result = CliRunner().invoke(app, ["report", str(run), "--out", str(out), "--no-animation",
-                                      "--hops", "1-2"])
+                                      "--hops", "1-2", "--format", "png"])
     assert result.exit_code == 0, result.output
     assert (out / "report.html").is_file()
     assert not list(out.glob("*.gif"))
+    assert list(out.glob("*.png")) and not list(out.glob("*.pdf"))
     assert str(out / "report.html") in result.stdout
     assert "apex error [%]" in result.stdout and "completed" in result.stdout
 
