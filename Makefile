@@ -8,10 +8,10 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,mujoco]'
+	$(PY) -m pip install --quiet -e '.[test,dev,mujoco]'
 	touch $(STAMP)
 
-.PHONY: setup demo test test-fast bench compare paper robustness clean-cache browser mutants figures \
+.PHONY: setup demo test test-fast lint format-check bench compare paper robustness clean-cache browser mutants figures docs-tables \
 	firmware firmware-posix firmware-cortexm firmware-deps fuzz
 # numba's cache, built as a step of its own with progress (stage n of m, the function compiling,
 # elapsed): minutes on a fresh install, seconds once cached (frankctl/experiments/compile.py)
@@ -28,6 +28,19 @@ test: setup
 
 test-fast: setup
 	$(PY) -m pytest -q -m "not slow"
+
+# ruff (pyflakes + pycodestyle's error classes), mypy over every module outside its baseline
+# list and the import-layer contract, all configured in pyproject.toml (docs/testing.md, "Lint
+# and type check"); .ci/run calls it before the tests
+lint: $(STAMP)
+	$(VENV)/bin/ruff check frankctl tests tools benchmarks examples firmware
+	$(VENV)/bin/mypy
+	$(VENV)/bin/lint-imports
+
+# The formatter's verdict, not yet in CI: the tree gets one `ruff format` after the parallel
+# branches have merged, then this joins `make lint`
+format-check: $(STAMP)
+	$(VENV)/bin/ruff format --check frankctl tests tools benchmarks examples
 
 # Headless Chromium for the report page check (tests/report/test_page.py), a host package, so
 # an explicit step: `make test` never installs anything. .ci/run calls this before `make test`;
@@ -82,6 +95,14 @@ paper: $(STAMP)
 # The README's measured figures, regenerated (tests/test_readme_figures.py checks they match)
 figures: $(STAMP)
 	$(PY) tools/figures.py --write
+
+# docs/paper.md's and docs/robustness.md's tables and figures, regenerated from replicate's runs,
+# make robustness's six sweeps (their points kept in docs/data/robustness_points.csv) and the
+# single-config runs (tests/test_docs_tables.py checks they match); DOCS_TABLES=--from-points
+# re-renders robustness.md from the committed points without re-running the sweeps
+DOCS_TABLES ?=
+docs-tables: $(STAMP)
+	$(PY) tools/docs_tables.py --write $(DOCS_TABLES)
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulate.py

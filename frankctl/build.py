@@ -10,12 +10,13 @@ import math
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig
 from frankctl import layout as lay
 from frankctl.control.gains import pfl_gains
 from frankctl.estimation import kalman_gains
 from frankctl.sim import plant as pl
 from frankctl.sim.robot import SimRobot
+from frankctl.terrain import segments_array
 
 
 def controller_array(cfg: ExperimentConfig) -> np.ndarray:
@@ -37,6 +38,7 @@ def controller_array(cfg: ExperimentConfig) -> np.ndarray:
     cg[lay.CG_EST_A:lay.CG_EST_A + 5], cg[lay.CG_EST_B:lay.CG_EST_B + 5] = estimator_gains(cfg)
     cg[lay.CG_T_BLEND] = c.t_blend_s
     cg[lay.CG_FB_RAMP] = c.feedback_ramp_s
+    cg[lay.CG_SETTLE] = cfg.planner.replan_settled_s if cfg.kind == "apex_height" else 0.0
     cg[lay.CG_LA_SPEED] = cfg.planner.La_speed or r.La_speed_max
     cg[lay.CG_LA_ACCEL] = cfg.planner.La_accel
     cg[lay.CG_ENERGY_MODE] = {"model_exact": lay.ENERGY_MODEL_EXACT, "symmetry": lay.ENERGY_SYMMETRY,
@@ -93,6 +95,8 @@ def sim_array(cfg: ExperimentConfig) -> np.ndarray:
     sg[pl.SG_TH_MAX] = math.radians(s.theta_max_deg)
     sg[pl.SG_STANCE_MAX], sg[pl.SG_FLIGHT_MAX] = s.stance_max_s, s.flight_max_s
     sg[pl.SG_GROUND_MU] = cfg.robot.ground_mu
+    if cfg.terrain is not None:
+        sg = np.concatenate((sg, segments_array(cfg.terrain.segments(cfg.robot.L0, cfg.seed))))
     return sg
 
 

@@ -10,7 +10,7 @@ and line. The layers, bottom to top:
 3. control (the compiled controller, its references and gains)
 4. planning (the planners, above the controller they plan for)
 5. sim (the plants; they run the controller's compiled tick)
-6. config, plausibility, runs and traceio (the schema and its warnings; the run directory and
+6. config, plausibility, limits, runs and traceio (the schema and its warnings; the run directory and
    its files)
 7. build (config -> arrays and the simulated robot)
 8. hardware and sysid (robots and fits over the link and logs)
@@ -26,20 +26,16 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "frankctl"
 
 LAYER = {
-    "__init__": 0, "params": 0, "layout": 0, "userfiles": 0, "gformat": 0,
+    "__init__": 0, "params": 0, "layout": 0, "userfiles": 0, "gformat": 0, "terrain": 0,
     "model": 1, "estimation": 2, "control": 3, "planning": 4, "sim": 5,
-    "config": 6, "plausibility": 6, "runs": 6, "traceio": 6, "build": 7, "hardware": 8, "sysid": 8,
+    "config": 6, "plausibility": 6, "limits": 6, "runs": 6, "traceio": 6, "build": 7, "hardware": 8, "sysid": 8,
     "experiments": 9, "sweep": 9, "report": 10, "cli": 11, "api": 11,
 }
 
 # Back-imports still there, each with the reason it is not yet gone. This list only shrinks: a
-# new entry is a new back-import.
-KNOWN = {
-    # replicate composes its runs' report page; the composition belongs at the CLI level
-    ("experiments/replicate.py", "report"),
-    # a sysid log's markdown page uses the report's page helper
-    ("sysid/logs.py", "report"),
-}
+# new entry is a new back-import. Empty since the replicate page and the sysid fit report moved
+# into report/ (report/replicate.py, report/fitpage.py).
+KNOWN: set[tuple[str, str]] = set()
 
 
 def _room(path: Path) -> str:

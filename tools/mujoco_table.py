@@ -7,8 +7,9 @@ the contact-transient rules (issue 22). Every figure is graded by the plant's tr
     python tools/mujoco_table.py --quick    # 8 hops a run, simulate only (a smoke test)
 
 "before" is today's rules switched off: the first contact is the touch-down, every contact loss
-a take-off, full PFL feedback from touch-down (estimator.touchdown_rate=0,
-estimator.takeoff_tol_m=0.1, controller.feedback_ramp_s=0).
+a take-off, full PFL feedback from touch-down, no settled-foot re-plan
+(estimator.touchdown_rate=0, estimator.takeoff_tol_m=0.1, controller.feedback_ramp_s=0,
+planner.replan_settled_s=0).
 """
 from __future__ import annotations
 
@@ -22,11 +23,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from frankctl.config import load_experiment  # noqa: E402
+from frankctl.config.load import load_experiment  # noqa: E402
 from frankctl.experiments.simulate import run_simulation  # noqa: E402
 
 CONFIGS = ("apex_height.yaml", "step_length.yaml", "step_length_realistic.yaml")
-BEFORE = ["estimator.touchdown_rate=0", "estimator.takeoff_tol_m=0.1", "controller.feedback_ramp_s=0"]
+BEFORE = ["estimator.touchdown_rate=0", "estimator.takeoff_tol_m=0.1", "controller.feedback_ramp_s=0",
+          "planner.replan_settled_s=0"]
 DOC = ROOT / "docs" / "mujoco.md"
 BEGIN, END = "<!-- mujoco-table:begin -->", "<!-- mujoco-table:end -->"
 
@@ -62,12 +64,12 @@ def simulate_row(config: str, sets: list[str]) -> dict:
 
 def lockstep_row(config: str, sets: list[str]) -> dict:
     """run-hardware against an in-process lockstep emulator of the same config."""
-    from frankctl.experiments.hardware import run_hardware
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware
     from frankctl.hardware.emulator import Emulator
 
     cfg, _ = load_experiment(ROOT / "configs" / config, sets)
     with Emulator(cfg, clock="lockstep") as em:
-        res = run_hardware(cfg, em.url, assume_yes=True, write=False)
+        res = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, write=False))
         truth = list(em.plant.truth_hops)
     return _metrics(cfg, truth, res.steps, res.status)
 

@@ -51,7 +51,7 @@ def schema_rows(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str,
     """(dotted key, type, unit, default, description) for every leaf of ``model``, in order."""
     from pydantic_core import PydanticUndefined
 
-    from frankctl.config import _submodel
+    from frankctl.config.load import _submodel
 
     for name, field in model.model_fields.items():
         key = f"{prefix}{name}"
@@ -71,16 +71,20 @@ def schema_rows(model: type[BaseModel], prefix: str = "") -> Iterator[tuple[str,
 
 @config_app.command("keys")
 def keys_cmd(
-    grep: Optional[str] = typer.Argument(None, help="only keys containing this text, e.g. poles", show_default=False),
+    grep: Optional[str] = typer.Argument(None, help="only keys whose name or meaning contains this text, e.g. poles, spring", show_default=False),
 ) -> None:
-    """List every config key with its type, unit, default and meaning (from the schema)."""
-    from frankctl.config import ExperimentConfig
+    """List every config key with its type, unit, default and meaning (from the schema).
 
-    rows = [r for r in schema_rows(ExperimentConfig) if grep is None or grep.lower() in r[0].lower()]
+    TEXT matches the key or its meaning: `config keys spring` finds the robot's spring
+    constants, `config keys noise` every noise setting."""
+    from frankctl.config.schema import ExperimentConfig
+
+    g = (grep or "").lower()
+    rows = [r for r in schema_rows(ExperimentConfig) if g in r[0].lower() or g in r[4].lower()]
     if not rows:
         from frankctl.cli.common import error_line
 
-        error_line(f"no config key contains {grep!r} (frankctl config keys lists them all)")
+        error_line(f"no config key or meaning contains {grep!r} (frankctl config keys lists them all)")
         raise typer.Exit(2)
     # Plain aligned columns, not a rich table: one key per line stays greppable and pipeable.
     head = ("key", "type", "unit", "default")
@@ -100,7 +104,7 @@ def show_cmd(
     seed: Optional[int] = typer.Option(None, "--seed", help="random seed"),
 ) -> None:
     """Print the config as a run would use it: robot file read, overrides applied, every default explicit."""
-    from frankctl.config import dump_config, load_experiment
+    from frankctl.config.load import dump_config, load_experiment
 
     with user_errors():
         cfg, _ = load_experiment(config, with_robot(set_, robot), seed)

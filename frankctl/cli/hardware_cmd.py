@@ -47,6 +47,7 @@ def print_outcome(summary: dict, out: Console = err) -> None:
 
 
 def hardware_table(summary: dict, run_dir: Path | None) -> Table:
+    """The console table `frankctl run-hardware` prints from a run's summary.json."""
     t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
     t.add_column("metric")
     t.add_column("value", justify="right")
@@ -124,10 +125,10 @@ def run_hardware(
                               "current, link latency, missed deadlines (refreshed 4 times a second)"),
 ) -> None:
     """Run an experiment on FRANK over the serial link (or on `frankctl emulate`)."""
-    from frankctl.config import load_experiment
-    from frankctl.experiments.hardware import run_hardware as _run
+    from frankctl.config.load import load_experiment
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware as _run
     from frankctl.experiments.loop import clamp_warning
-    from frankctl.hardware.link import SafetyLimits
+    from frankctl.hardware.safety import SafetyLimits
     from frankctl.runs import FINAL_STATUSES
 
     with user_errors(), interruptible() as stop:
@@ -190,12 +191,11 @@ def run_hardware(
         if compile_cache_cold():  # the host loop is the simulator's compiled controller
             err.print(f"{COMPILE_NOTE} ...", highlight=False)
         try:
-            res = _run(cfg, port, baud=cfg.link.baud, connect_timeout_s=cfg.link.timeout_s,
-                       expect_device_id=cfg.link.device_id_int, min_firmware=cfg.link.min_firmware_tuple,
-                       dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out,
-                       overrides=overrides, stem=config.stem, argv=argv, trace=not no_trace, on_hop=on_hop,
-                       on_connect=on_connect, limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
-                       rt_priority=rt_priority, horizon=horizon, on_start=on_start)
+            res = _run(cfg, cfg.link, HardwareOptions(
+                dry_run=dry_run, assume_yes=yes, confirm=_confirm, out=out, overrides=overrides, stem=config.stem,
+                argv=argv, trace=not no_trace, on_hop=on_hop, on_connect=on_connect,
+                limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=max_missed),
+                rt_priority=rt_priority, horizon=horizon, on_start=on_start))
         finally:
             if view is not None:
                 view.__exit__(None, None, None) if "robot" in holder else view.close()
@@ -239,7 +239,7 @@ def emulate(
                               "commands, watchdog trips, events (instead of the event log)"),
 ) -> None:
     """Emulate FRANK behind a pseudo-terminal (its path is printed) or a TCP port."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.hardware.cdevice import DEVICE_KINDS, FirmwareBuildError, load_library
     from frankctl.hardware.device import DeviceConfig
     from frankctl.hardware.emulator import CLOCKS, FINE_SCALING, FaultSpecError, run_emulator
@@ -273,6 +273,12 @@ def emulate(
         if stats is not None and (stats.is_dir() or not stats.parent.is_dir()):
             err.print(f"[bold red]error:[/] --stats {stats}: must be a file in an existing directory", highlight=False)
             raise typer.Exit(2)
+        if u_max is not None and not 0 < u_max <= cfg.robot.u_max:
+            # The device's clamp stands for the robot's drivers: a clamp above the robot's own
+            # limit would let the emulated device pass currents the robot cannot (docs/limits.md).
+            err.print(f"[bold red]error:[/] --u-max {u_max:g}: must be in (0, robot.u_max = {cfg.robot.u_max:g}] A",
+                      highlight=False)
+            raise typer.Exit(2)
         umax = min(u_max if u_max is not None else cfg.robot.u_max, 32.767)
         try:
             device = DeviceConfig(firmware=fw, watchdog_ms=watchdog_ms, u_max_A=umax,
@@ -282,6 +288,20 @@ def emulate(
                                   horizon_max=horizon_max)
         except ValueError as e:
             err.print(f"[bold red]error:[/] {e}", highlight=False)
+            raise typer.Exit(2)
+
+        from frankctl.hardware.emulator import EmulatorFaults
+
+        try:  # validated here, before a port exists; run_emulator parses them again
+            parsed = EmulatorFaults.parse(list(fault))
+        except FaultSpecError as e:
+            err.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
+            raise typer.Exit(2)
+        if clock == "lockstep" and parsed.rates.delay_tx_us:
+            # In lockstep the device's time moves only with COMMANDs: a frame due "later" never
+            # leaves, the HELLO answer first among them, and the handshake waits forever.
+            err.print("[bold red]error:[/] --fault delay: needs --clock realtime (a lockstep device's time moves "
+                      "only with commands, so a delayed frame would never be sent)", highlight=False, soft_wrap=True)
             raise typer.Exit(2)
 
         def announce(url: str) -> None:
@@ -314,7 +334,7 @@ def emulate(
                                   wall_watchdog_ms=lockstep_watchdog_ms, device_kind=device_kind,
                                   on_serving=on_serving)
         except FaultSpecError as e:
-            err.print(f"[bold red]error:[/] {e}", highlight=False)
+            err.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
             raise typer.Exit(2)
         except OSError as e:
             err.print(f"[bold red]error:[/] {e}", highlight=False)

@@ -59,7 +59,7 @@ from typing import Callable
 
 import numpy as np
 
-from frankctl.config import ExperimentConfig
+from frankctl.config.schema import ExperimentConfig
 from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.build import initial_flight_state
 from frankctl.build import make_sim_robot
@@ -68,7 +68,7 @@ from frankctl.sim import plant as pl
 
 from .cdevice import make_device
 from .device import DeviceConfig, FaultConfig, RawSample
-from .link import open_raw_pty
+from .pty import open_raw_pty
 from .protocol import ChannelScale, EncoderScaling, amps_to_mA, fault_names, si_to_counts
 
 # 1e8 counts per metre / radian: 10 nm and 10 nrad steps keep the wire's quantisation far below
@@ -80,6 +80,11 @@ DEFAULT_WALL_WATCHDOG_MS = 1000  # lockstep: wall time without a COMMAND that tr
 
 class FaultSpecError(ValueError):
     pass
+
+
+# The host gives up on a device silent for link.no_answer_s (0.25 s by default): a frame delayed
+# past a second tests nothing a shorter one does not.
+MAX_FAULT_DELAY_MS = 1000.0
 
 
 @dataclass
@@ -117,6 +122,9 @@ class EmulatorFaults:
                 setattr(out.rates, rate_fields[kind], vals[0])
             elif kind == "delay":
                 need(1)
+                if vals[0] > MAX_FAULT_DELAY_MS:
+                    raise FaultSpecError(f"--fault {spec!r}: a delay is at most {MAX_FAULT_DELAY_MS:g} ms (the "
+                                         "host gives up on a device silent for link.no_answer_s, 0.25 s by default)")
                 out.rates.delay_tx_us = int(round(vals[0] * 1000))
             elif kind == "stall":
                 need(2)

@@ -14,7 +14,7 @@ from typing import Any, Callable, Sequence
 
 from .figures import FigureFile, make_figures
 from .html import render_html
-from .rundir import MixedKindsError, NotARunError, ReportError, RunDir, load_runs
+from .rundir import MixedKindsError, NotARunError, ReportError, LoadedRun, load_runs
 from .tables import COLUMNS, ROW_KEYS, format_config_value, run_config_diff, summary_mismatches, summary_row
 
 __all__ = [
@@ -37,7 +37,7 @@ class ReportResult:
     figures: list[FigureFile] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)  # figures the data cannot support
     warnings: list[str] = field(default_factory=list)  # incomplete runs, failures, mismatches
-    runs: list[RunDir] = field(default_factory=list)
+    runs: list[LoadedRun] = field(default_factory=list)
 
     @property
     def incomplete(self) -> list[str]:
@@ -63,10 +63,22 @@ def make_report(
     say = progress or (lambda stage: None)
     say(f"reading {len(run_dirs)} run director{'y' if len(run_dirs) == 1 else 'ies'}")
     runs = load_runs([Path(p) for p in run_dirs])
+    if all(r.steps is None or r.steps.n_rows == 0 for r in runs):
+        # A report of nothing is not a report: say so before any file is written.
+        raise ReportError(f"{', '.join(str(r.path) for r in runs)}: no steps to report (steps.csv has no rows"
+                          f"{'' if len(runs) == 1 else ' in any run'}); nothing was written")
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
 
     warnings: list[str] = []
+    from frankctl.sim.plant import TRACE_COLUMNS  # the writer's own list (docs/run-format.md)
+
+    known = set(TRACE_COLUMNS) | {"held"}  # sysid excite logs add the bench flag
+    for run in runs:
+        unknown = [c for c in (run.trace.columns if run.trace is not None else ()) if c not in known]
+        if unknown:
+            warnings.append(f"{run.name}: trace.csv has columns frankctl does not write "
+                            f"({', '.join(unknown[:5])}{', ...' if len(unknown) > 5 else ''}); they are ignored")
     for run in runs:
         if run.incomplete:
             warnings.append(f"{run.name} is incomplete: {'; '.join(run.problems)}")
@@ -126,7 +138,7 @@ def _write_rows(rows: list[dict[str, Any]], path: Path) -> None:
             writer.writerow([_cell(row.get(k)) for k in ROW_KEYS])
 
 
-def _write_diff(runs: list[RunDir], diff: dict[str, list[Any]], path: Path) -> None:
+def _write_diff(runs: list[LoadedRun], diff: dict[str, list[Any]], path: Path) -> None:
     with path.open("w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(["key"] + [r.name for r in runs])

@@ -24,7 +24,7 @@ from typing import Annotated, Literal, Union
 import numpy as np
 from pydantic import Field, field_validator, model_validator
 
-from frankctl.config import PlantCfg, SensorsCfg, StrictModel as _Strict
+from frankctl.config.schema import HipMin_m, PlantCfg, SensorsCfg, StrictModel as _Strict, Substeps, ThetaMax_deg
 from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
 from frankctl.estimation import rk4_step
 from frankctl.build import sensor_array
@@ -97,9 +97,9 @@ class DropEpisode(_Strict):
 
 
 class ExciteSim(_Strict):
-    substeps: int = Field(4, description="plant RK4 steps per tick", ge=1, le=100)
-    y_min: float = Field(0.3, description="an episode ends early (the robot is caught) below this hip height [m]", **_fin)
-    theta_max_deg: float = Field(25.0, description="... or beyond this leg angle [deg]", **_pos)
+    substeps: Substeps = Field(4, description="plant RK4 steps per tick")
+    y_min: HipMin_m = Field(0.3, description="an episode ends early (the robot is caught) below this hip height [m]")
+    theta_max_deg: ThetaMax_deg = Field(25.0, description="... or beyond this leg angle [deg]")
     gap_s: float = Field(1.0, description="time between episodes in the log [s] (the operator resets the robot)", **_pos)
 
 
@@ -119,6 +119,15 @@ class ExciteConfig(_Strict):
         for i, ep in enumerate(self.episodes):
             if isinstance(ep, DropEpisode) and ep.height[0] <= self.robot.L0:
                 raise ValueError(f"episodes.{i}.height {ep.height} must start above L0 = {self.robot.L0} m")
+            # A chirp is open loop: what it asks for is what goes to the motor. Above u_max it is
+            # clipped into a square wave (not the chirp the fit assumes), and on a bench rig it
+            # drives the current limit for the whole episode (docs/limits.md).
+            u = self.robot.u_max
+            for name in ("sea_chirp", "sea_chirp_flight", "sea_chirp_stance", "hip_chirp_flight", "hip_chirp_stance"):
+                c = getattr(ep, name, None)
+                if c is not None and c.amplitude_A + getattr(ep, "sea_steps_A", 0.0) * (name == "sea_chirp") > u:
+                    raise ValueError(f"episodes.{i}.{name}.amplitude_A = {c.amplitude_A:g}: a chirp (with "
+                                     f"sea_steps_A) must stay within robot.u_max = {u:g} A")
         return self
 
     def plant_params(self) -> RobotParams:

@@ -3,6 +3,7 @@ validation, plus the report's tables and text (pure; logs.py writes them)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +21,8 @@ from frankctl.sysid.validate import Validation, validate
 
 @dataclass
 class FitOptions:
+    """How the logs are cut and fitted; the defaults are the ones docs/sysid.md measures."""
+
     max_chunk_s: float = 0.5        # longest chunk simulated from one initial state [s]
     min_chunk_rows: int = 30        # shorter single-phase segments are left out
     holdout_every: int = 5          # every 5th chunk of each kind is held out (0: none)
@@ -30,10 +33,15 @@ class FitOptions:
     max_nfev: int = 100
     min_rows_per_param: int = 200   # samples a parameter must act on to be fitted at all
     autocorrelation: bool = True    # inflate errors for autocorrelated residuals
+    # (stage, evaluations, cost) after each residual evaluation of the output-error fit, and once
+    # at the start of each other stage with evaluations 0; the fit itself prints nothing.
+    progress: Callable[[str, int, float], None] | None = None
 
 
 @dataclass
 class ParamRow:
+    """One fitted parameter: prior, equation-error and final estimate, standard error, interval."""
+
     name: str
     prior: float
     ee: float                # equation-error estimate (NaN if that step left it at the prior)
@@ -51,6 +59,8 @@ class ParamRow:
 
 @dataclass
 class FitResult:
+    """A finished fit: the fitted RobotParams and everything the report shows about them."""
+
     params: RobotParams
     prior: RobotParams
     names: list[str]
@@ -70,6 +80,7 @@ class FitResult:
 
 
 def parse_fit_names(text: str | list[str]) -> list[str]:
+    """The parameters to fit, from "k,b1" or a list, repeats dropped; DataError for none or an unknown name."""
     items = text.split(",") if isinstance(text, str) else list(text)
     names: list[str] = []
     for raw in items:
@@ -129,6 +140,10 @@ def _check_data(ds: Dataset, chunking: Chunking, prior: RobotParams, names: list
 
 
 def fit(logs: list[LogArrays], prior: RobotParams, names: list[str], options: FitOptions | None = None) -> FitResult:
+    """Fit ``names`` of ``prior`` to the logs: single-phase chunks, an equation-error estimate,
+    then (``options.output_error``) output error on the simulated chunks, the uncertainty of
+    the estimate and a validation on the held-out chunks (docs/sysid.md). DataError when the
+    logs cannot identify what is asked."""
     opt = options or FitOptions()
     names = parse_fit_names(names)
     ds = build_dataset(logs)
@@ -143,6 +158,8 @@ def fit(logs: list[LogArrays], prior: RobotParams, names: list[str], options: Fi
         use[c.start:c.stop] = True
     warnings: list[str] = []
     notes: list[str] = list(chunking.notes)
+    say = opt.progress or (lambda stage, n, cost: None)
+    say("equation error", 0, math.nan)
     ee = equation_error(ds, use, prior, names)
     if ee.skipped:
         notes.append(f"equation error left {', '.join(ee.skipped)} at the prior (not linear in the "
@@ -157,7 +174,8 @@ def fit(logs: list[LogArrays], prior: RobotParams, names: list[str], options: Fi
     oe = None
     if opt.output_error:
         oe = output_error(ds, fit_chunks, prior, names, start,
-                          OEOptions(substeps=opt.substeps, max_nfev=opt.max_nfev, autocorrelation=opt.autocorrelation))
+                          OEOptions(substeps=opt.substeps, max_nfev=opt.max_nfev, autocorrelation=opt.autocorrelation,
+                                    progress=opt.progress))
         unc, values, method = oe.unc, oe.values, "output error"
         notes += oe.notes
         warnings += [n for n in oe.notes if "Gauss-Newton" in n]
@@ -179,6 +197,7 @@ def fit(logs: list[LogArrays], prior: RobotParams, names: list[str], options: Fi
         rows.append(ParamRow(n, ps.value_of(prior, n), ee.values.get(n, math.nan), values[n], float(unc.se[i]),
                              float(unc.ci_low[i]), float(unc.ci_high[i]), method, w))
     warnings += unc.warnings
+    say("held-out validation", 0, math.nan)
     val = validate(ds, chunking.chunks, fitted, prior, substeps=opt.substeps)
     notes += val.notes
     data = {
@@ -214,6 +233,7 @@ def _g(v: float, digits: int = 5) -> str:
 
 
 def tables(res: FitResult, truth: RobotParams | None = None) -> dict[str, tuple[list[str], list[dict]]]:
+    """The report's CSV tables (estimates, correlation, validation): name -> (columns, rows)."""
     est_cols = ["name", "prior", "ee_estimate", "estimate", "se", "rel_se", "ci95_low", "ci95_high", "method", "warnings"]
     est = [{"name": r.name, "prior": r.prior, "ee_estimate": r.ee, "estimate": r.estimate, "se": r.se,
             "rel_se": r.rel_se, "ci95_low": r.ci_low, "ci95_high": r.ci_high, "method": r.method,
@@ -234,6 +254,7 @@ def tables(res: FitResult, truth: RobotParams | None = None) -> dict[str, tuple[
 
 
 def summary(res: FitResult) -> dict:
+    """fit.json's content: estimates, correlation, conditioning, residuals, validation, hashes."""
     u = res.unc
     return {
         "fitted": {r.name: r.estimate for r in res.table},
@@ -258,6 +279,7 @@ def summary(res: FitResult) -> dict:
 
 
 def markdown(res: FitResult, header: list[str], truth: RobotParams | None = None) -> str:
+    """report.md: ``header`` lines, then the estimates, correlations and validation as Markdown."""
     u = res.unc
     L: list[str] = ["# frankctl sysid fit", ""]
     L += [f"- {h}" for h in header]

@@ -224,6 +224,13 @@ def test_sweep_size_limits(scratch, spec, needle):
     ("robot=[1, 2]", "robot"), ("a: &a [1]", "--set"),
     ("sensors={contact_delay_ticks: 20, contact_debounce_ticks: 20}", "sensors.contact_debounce_ticks"),
     ("sensors.contact_debounce_ticks=-1", "sensors.contact_debounce_ticks"),
+    # issue 28: absurd values that reached the currents (frankctl/limits.py)
+    ("controller.poles.p4=1e300", "controller.poles.p4"), ("controller.poles.p3=1e300", "controller.poles.p3"),
+    ("controller.poles.omega_n=1e300", "omega_n: 1e+300"), ("controller.poles.zeta=1e300", "zeta: 1e+300"),
+    ("touchdown.K=1e300", "touchdown.K"), ("controller.t_blend_s=1e300", "controller.t_blend_s"),
+    ("touchdown.theta0_deg=1e300", "touchdown.theta0_deg"), ("sensors.L.noise_std=1e300", "sensors.L.noise_std"),
+    ("controller.rate_hz=0.001", "controller.rate_hz"), ("controller.La_flight=1e300", "controller.La_flight"),
+    ("controller.sea_kp=1e300", "controller.sea_kp"),
 ])
 @pytest.mark.parametrize("command", [c_simulate, c_run_hardware, c_emulate], ids=lambda c: c.__name__[2:])
 def test_bad_override_is_a_clean_error(scratch, command, override, needle):
@@ -275,6 +282,9 @@ def test_unwritable_out_is_a_clean_error(scratch):
     (["--watchdog-ms", "0"], "--watchdog-ms"), (["--u-max", "nan"], "u_max"), (["--firmware", "1.2.999"], "--firmware"),
     (["--lockstep-watchdog-ms", "0"], "--lockstep-watchdog-ms"), (["--stats", "/"], "--stats"),
     (["--stats", "/nonexistent/dir/s.json"], "--stats"), (["--device", "rust"], "--device"),
+    (["--u-max", "1e300"], "--u-max 1e+300: must be in (0, robot.u_max = 15] A"), (["--u-max", "15.5"], "--u-max"),
+    (["--fault", "delay:1e300"], "a delay is at most 1000 ms"),
+    (["--fault", "delay:5", "--clock", "lockstep"], "--fault delay: needs --clock realtime"),
 ])
 def test_emulate_options_out_of_range(scratch, args, needle):
     cwd, files, _ = scratch
@@ -426,7 +436,7 @@ def test_link_planted_after_the_lock_is_not_written_through(scratch, monkeypatch
     """steps.csv or trace.csv planted as a symlink to a file outside --out right after the run
     claimed it (the race of issue 28, here made certain): the run stops with exit 2 naming the
     file, the file outside is untouched, and the run's status says error."""
-    import frankctl.runs as runs
+    import frankctl.runs.rundir as runs  # where RunWriter.write_start calls release_claim
 
     cwd, files, _ = scratch
     victim = _write(files / "victim.txt", "precious\n")
@@ -583,3 +593,32 @@ def test_sysid_fit_out_is_checked_before_the_fit(scratch, read_only, short_run, 
     check_clean_error(runner.invoke(app, args + [str(files / "od"), "--force"]), "is a directory", cwd, None)
     _write(files / "x_report", "")
     check_clean_error(runner.invoke(app, args + [str(files / "x.yaml"), "--force"]), "x_report", cwd, files / "x.yaml")
+
+
+# ---------------------------------------------------------------- messages (issue 28)
+
+def test_a_union_names_the_member_the_user_meant(scratch):
+    # seeds: a list of ints or {count, start}; a mapping with a bad count is about seeds.count,
+    # not "seeds.list[int]: Input should be a valid list"
+    cwd, files, out = scratch
+    p = _write(files / "s.yaml", f"name: s\nbase: {CONFIGS / 'apex_height.yaml'}\nseeds: {{count: -1}}\n")
+    r = runner.invoke(app, ["sweep", str(p), "--dry-run"])
+    check_clean_error(r, "seeds.count = -1: Input should be greater than or equal to 1", cwd, None)
+    assert "list" not in r.stderr and "SeedRange" not in r.stderr
+
+
+def test_an_unrelated_robot_file_is_not_echoed(scratch):
+    cwd, files, out = scratch
+    _write(files / "other.yaml", "password: hunter2-SECRET\nuser: me\n")
+    cfg = _write(files / "c.yaml", (CONFIGS / "apex_height.yaml").read_text().replace("robot: frank.yaml",
+                                                                                        "robot: other.yaml"))
+    r = runner.invoke(app, c_simulate(cfg, out))
+    check_clean_error(r, "robot: 2 unknown keys (password, user)", cwd, out)
+    assert "hunter2" not in r.output
+
+
+def test_several_problems_are_one_line_with_a_count(scratch):
+    cwd, files, out = scratch
+    r = runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", out) + [
+        "--set", "robot.k=-1", "--set", "robot.m_s=-1", "--set", "controller.zeta_x=1"])
+    check_clean_error(r, "(and 2 more problems)", cwd, out)

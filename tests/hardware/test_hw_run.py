@@ -14,12 +14,12 @@ import pytest
 
 from frankctl.control.controller import controller_command, controller_estimate
 from frankctl.layout import C_LEN, C_UHIP, C_ULEG, E_UHIP, E_ULEG, M_LEN
-from frankctl.experiments.hardware import run_hardware
+from frankctl.experiments.hardware import HardwareOptions, run_hardware
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.build import make_sim_robot
 from frankctl.experiments.simulate import run_simulation
 from frankctl.hardware.device import DeviceConfig
-from frankctl.hardware.link import SafetyLimits
+from frankctl.hardware.safety import SafetyLimits
 from frankctl.hardware.protocol import DEFAULT_HORIZON
 from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.sim import plant as pl
@@ -31,7 +31,7 @@ RUN_FILES = {"config.yaml", "overrides.yaml", "metadata.json", "status.json", "s
 
 
 def hw_config(*overrides: str, name: str = "apex_height.yaml"):
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
 
     cfg, _ = load_experiment(ROOT / "configs" / name, list(overrides))
     return cfg
@@ -91,7 +91,7 @@ def patient(cfg) -> dict:
 
 def hw(cfg, url, out: Path, **kw):
     kw.setdefault("assume_yes", True)
-    return run_hardware(cfg, url, out=out, **kw)
+    return run_hardware(cfg, cfg.link.with_port(url), HardwareOptions(out=out, **kw))
 
 
 def assert_rows_kept(run_dir: Path) -> None:

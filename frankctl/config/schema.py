@@ -1,22 +1,18 @@
-"""Experiment configs: one pydantic schema, `--set` overrides, and validation messages.
-
-A config names its robot parameter file (``robot: frank.yaml``, relative to the config) or
-inlines the parameters; the file is read first, so ``--set robot.k=2400`` overrides a value in
-it. Unknown keys are rejected everywhere. Errors carry the dotted key, the value and the rule.
+"""The experiment config's schema: every section as a pydantic model, with its limits and the
+cross-field rules (each raised as a KeyedError that names its dotted key). Reading a file,
+``--set`` overrides and the messages users see are frankctl.config.load's.
 """
 from __future__ import annotations
 
-import copy
 import math
 import re
-from pathlib import Path
-from typing import Annotated, Any, Callable, Literal
+from typing import Annotated, Any, Literal
 
-import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from frankctl.params import RobotParams, no_bool_for_number, range_problem
-from frankctl.userfiles import ConfigError, UserFileError, parse_yaml, read_yaml_mapping, shorten  # noqa: F401 - re-exported
+from frankctl.terrain import TerrainCfg
+from frankctl.userfiles import shorten
 
 
 class StrictModel(BaseModel):
@@ -71,7 +67,7 @@ class BaselineCfg(StrictModel):
     @model_validator(mode="after")
     def _kd_needs_pid(self) -> "BaselineCfg":
         if self.Kd != 0.0 and self.law != "pid":
-            raise _KeyedError("controller.baseline.Kd", self.Kd, "a D term needs controller.baseline.law: pid")
+            raise KeyedError("controller.baseline.Kd", self.Kd, "a D term needs controller.baseline.law: pid")
         return self
 
 
@@ -106,11 +102,11 @@ class TouchdownCfg(StrictModel):
     """
 
     kind: Literal["model", "raibert"] | None = Field(None, description="touch-down law; default by experiment kind")
-    theta0_deg: float = Field(-4.2, **_fin)
+    theta0_deg: float = Field(-4.2, description="raibert: eq. 6's neutral touch-down angle theta0 [deg]", **_fin)
     K: float = Field(0.3, description="[rad per m/s]", **_fin)
     xdot_r: float = Field(0.42, description="forward speed reference [m/s]", **_fin)
-    theta_min_deg: float = Field(-25.0, **_fin)
-    theta_max_deg: float = Field(25.0, **_fin)
+    theta_min_deg: float = Field(-25.0, description="touch-down angles are clipped to at least this [deg]", **_fin)
+    theta_max_deg: float = Field(25.0, description="touch-down angles are clipped to at most this [deg]", **_fin)
 
 
 class PlannerCfg(StrictModel):
@@ -121,11 +117,22 @@ class PlannerCfg(StrictModel):
         "printed formula with its thetad term's sign flipped, the text's 'slightly higher' L'_TO: frankctl's "
         "reading)")
     replan_at_touchdown: bool = Field(True, description="re-plan from the measured touch-down state")
+    replan_settled_s: float = Field(
+        0.0, description="apex-height runs: re-solve the thrust this long after touch-down with the foot "
+        "height measured then [s] (frankctl's, for a compliant ground: the foot sinks and rebounds through "
+        "the touch-down, so the height read at the contact is not where the foot leaves; 0 = off, the paper)",
+        ge=0, le=0.1)
     replan_delay_ticks: int = Field(
         0, description="planning latency: controller ticks after touch-down before the re-plan applies "
         "(the flight's plan runs until then; 0 = at once)", ge=0, le=1000)
     La_speed: float | None = Field(None, description="actuator speed of the profile [m/s]; default robot.La_speed_max", gt=0)
     La_accel: float = Field(20.0, description="actuator acceleration rounding the profile's corners [m/s^2]", gt=0)
+    horizon: Literal[1, 2] = Field(1, description="foothold runs: 1 aims each apex speed at touchdown.xdot_r (the "
+                                   "paper's rule); 2 at the speed the step after next asks for (frankctl's, "
+                                   "experiments/foothold.py)")
+    terrain: Literal["sighted", "blind"] = Field(
+        "sighted", description="foothold runs: sighted plans each flight down to the target's ground height; "
+        "blind assumes the ground it stands on (the paper's planner)")
 
 
 class AdaptationCfg(StrictModel):
@@ -140,8 +147,8 @@ class AdaptationCfg(StrictModel):
     """
 
     kind: Literal["none", "integral", "rls"] = Field("none", description="how the correction is learnt")
-    gain: float = Field(0.6, description="integral: share of the last error added each hop", gt=0, le=1.5)
-    forgetting: float = Field(0.9, description="rls: forgetting factor per hop", gt=0, le=1)
+    gain: float = Field(0.6, description="integral: share of the last error added each hop [-]", gt=0, le=1.5)
+    forgetting: float = Field(0.9, description="rls: forgetting factor per hop [-]", gt=0, le=1)
     max_correction_pct: float = Field(30.0, description="corrections are clipped to this share of the command's "
                                       "clearance (apex) or value (speed, step length) [%]", gt=0, le=100)
     speed: bool = Field(True, description="also correct the apex-speed target (apex-height runs)")
@@ -160,10 +167,19 @@ class CommandsCfg(StrictModel):
     xdot: list[float] | None = Field(None, description="apex forward-speed commands [m/s] per hop, held and "
                                      "cycled like the others; default touchdown.xdot_r", min_length=1,
                                      max_length=MAX_COMMANDS)
-    hold_hops: int = Field(1, description="hops each command is held for", gt=0, le=MAX_HOPS)
-    hops: int | None = Field(None, description="number of hops; default: every command once", gt=0, le=MAX_HOPS)
+    footholds: list[float] | None = Field(None, description="foothold runs: target foot x [m] of footholds 1, 2, ...; "
+                                          "default the centre of every stone (experiments/foothold.py)",
+                                          min_length=1, max_length=MAX_COMMANDS)
+    foothold_step: float | None = Field(None, description="foothold runs without footholds: the nominal step [m] "
+                                        "of the rule that picks stones (experiments/foothold.py); none: every "
+                                        "stone", gt=0, le=MAX_LENGTH_M, allow_inf_nan=False)
+    foothold_step_range: tuple[float, float] = Field(
+        (0.15, 0.30), description="foothold runs with foothold_step: the rule picks among stones this far ahead "
+        "[m] (min, max); none there: the nearest to the range")
+    hold_hops: int = Field(1, description="hops each command is held for [hops]", gt=0, le=MAX_HOPS)
+    hops: int | None = Field(None, description="number of hops; default: every command once [hops]", gt=0, le=MAX_HOPS)
 
-    @field_validator("h_apex", "step_length", "xdot")
+    @field_validator("h_apex", "step_length", "xdot", "footholds")
     @classmethod
     def _finite(cls, v: list[float] | None, info) -> list[float] | None:
         limit, unit = (MAX_SPEED_M_S, "m/s") if info.field_name == "xdot" else (MAX_LENGTH_M, "m")
@@ -175,10 +191,17 @@ class CommandsCfg(StrictModel):
         return v
 
     @model_validator(mode="after")
+    def _step_range(self) -> "CommandsCfg":
+        lo, hi = self.foothold_step_range
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi <= MAX_LENGTH_M):
+            raise KeyedError("commands.foothold_step_range", [lo, hi], f"must be 0 < min < max <= {MAX_LENGTH_M:g} m")
+        return self
+
+    @model_validator(mode="after")
     def _hop_limit(self) -> "CommandsCfg":
         n = self.hops or len(self.h_apex or self.step_length or []) * self.hold_hops
         if n > MAX_HOPS:
-            raise _KeyedError("commands.hold_hops", self.hold_hops,
+            raise KeyedError("commands.hold_hops", self.hold_hops,
                               f"every command once makes {n} hops; at most {MAX_HOPS} hops per run")
         return self
 
@@ -215,7 +238,7 @@ class SensorsCfg(StrictModel):
     def _contact_fits_the_ring(self) -> "SensorsCfg":
         # the simulated switch keeps the last 32 samples (sim.plant.RING)
         if self.contact_delay_ticks + self.contact_debounce_ticks > 31:
-            raise _KeyedError("sensors.contact_debounce_ticks", self.contact_debounce_ticks,
+            raise KeyedError("sensors.contact_debounce_ticks", self.contact_debounce_ticks,
                               f"contact_delay_ticks + contact_debounce_ticks must be at most 31 "
                               f"(contact_delay_ticks = {self.contact_delay_ticks})")
         return self
@@ -230,11 +253,11 @@ class AccelStd(StrictModel):
     """Std of the model's acceleration error per channel [rad/s^2 for theta, m/s^2 for the rest];
     defaults: a 10 % error in k or gamma at full spring force."""
 
-    theta: float = Field(2.0, le=MAX_EST_VALUE, **_nonneg)
-    L: float = Field(3.0, le=MAX_EST_VALUE, **_nonneg)
-    La: float = Field(10.0, le=MAX_EST_VALUE, **_nonneg)
-    x: float = Field(1.0, le=MAX_EST_VALUE, **_nonneg)
-    y: float = Field(1.0, le=MAX_EST_VALUE, **_nonneg)
+    theta: float = Field(2.0, description="kalman: std of the model\'s theta acceleration error [rad/s^2]", le=MAX_EST_VALUE, **_nonneg)
+    L: float = Field(3.0, description="kalman: std of the model\'s L acceleration error [m/s^2]", le=MAX_EST_VALUE, **_nonneg)
+    La: float = Field(10.0, description="kalman: std of the model\'s La acceleration error [m/s^2]", le=MAX_EST_VALUE, **_nonneg)
+    x: float = Field(1.0, description="kalman: std of the model\'s x acceleration error [m/s^2]", le=MAX_EST_VALUE, **_nonneg)
+    y: float = Field(1.0, description="kalman: std of the model\'s y acceleration error [m/s^2]", le=MAX_EST_VALUE, **_nonneg)
 
 
 # The estimator's noise model by default: FRANK's encoder figures (the sensors of
@@ -250,11 +273,11 @@ class MeasStd(StrictModel):
     ``null`` takes the channel's simulated sensor noise and quantisation (sensors.*): an
     estimator told the plant's true noise, for studies of a perfectly characterised sensor."""
 
-    theta: float | None = Field(DATASHEET_MEAS_STD["theta"], le=MAX_EST_VALUE, **_nonneg)
-    L: float | None = Field(DATASHEET_MEAS_STD["L"], le=MAX_EST_VALUE, **_nonneg)
-    La: float | None = Field(DATASHEET_MEAS_STD["La"], le=MAX_EST_VALUE, **_nonneg)
-    x: float | None = Field(DATASHEET_MEAS_STD["x"], le=MAX_EST_VALUE, **_nonneg)
-    y: float | None = Field(DATASHEET_MEAS_STD["y"], le=MAX_EST_VALUE, **_nonneg)
+    theta: float | None = Field(DATASHEET_MEAS_STD["theta"], description="kalman: theta measurement noise std the estimator assumes [rad]", le=MAX_EST_VALUE, **_nonneg)
+    L: float | None = Field(DATASHEET_MEAS_STD["L"], description="kalman: L measurement noise std the estimator assumes [m]", le=MAX_EST_VALUE, **_nonneg)
+    La: float | None = Field(DATASHEET_MEAS_STD["La"], description="kalman: La measurement noise std the estimator assumes [m]", le=MAX_EST_VALUE, **_nonneg)
+    x: float | None = Field(DATASHEET_MEAS_STD["x"], description="kalman: x measurement noise std the estimator assumes [m]", le=MAX_EST_VALUE, **_nonneg)
+    y: float | None = Field(DATASHEET_MEAS_STD["y"], description="kalman: y measurement noise std the estimator assumes [m]", le=MAX_EST_VALUE, **_nonneg)
 
 
 class EstimatorCfg(StrictModel):
@@ -267,14 +290,14 @@ class EstimatorCfg(StrictModel):
     """
 
     kind: Literal["kalman", "alpha_beta"] = Field("kalman", description="how the correction gains are chosen")
-    alpha: float = Field(1.0, description="alpha_beta: position correction gain (0, 1]", gt=0, le=1)
-    beta: float = Field(1.0, description="alpha_beta: velocity correction gain (0, 2)", gt=0, lt=2)
+    alpha: float = Field(1.0, description="alpha_beta: position correction gain in (0, 1] [-]", gt=0, le=1)
+    beta: float = Field(1.0, description="alpha_beta: velocity correction gain in (0, 2) [-]", gt=0, lt=2)
     accel_std: AccelStd = Field(AccelStd(), description="kalman: std of the model's acceleration error")
     meas_std: MeasStd = Field(MeasStd(), description="kalman: measurement noise std; default FRANK's encoder "
                               "figures, null per channel = the simulated sensor's")
     touchdown_rate: float = Field(
         0.5, description="a touch-down is accepted once the leg compresses at this share of the hip's closing "
-        "speed (the foot has stopped; on compliant ground that takes milliseconds; 0 = at the first contact)",
+        "speed (the foot has stopped; on compliant ground that takes milliseconds; 0 = at the first contact) [-]",
         ge=0, le=1)
     touchdown_max_ticks: int = Field(5, description="... or after this many ticks of contact", ge=1, le=50)
     takeoff_tol_m: float = Field(
@@ -286,13 +309,13 @@ class EstimatorCfg(StrictModel):
         hand = {"alpha", "beta"} & self.model_fields_set
         if self.kind == "kalman" and hand:
             name = sorted(hand)[0]
-            raise _KeyedError(f"estimator.{name}", getattr(self, name),
+            raise KeyedError(f"estimator.{name}", getattr(self, name),
                               "hand-set gains need estimator.kind: alpha_beta (kalman computes its own)")
         return self
 
 
 class GroundCfg(StrictModel):
-    kind: Literal["flat", "steps", "random"] = "flat"
+    kind: Literal["flat", "steps", "random"] = Field("flat", description="ground height per hop: flat, the list ground.heights, or random (ground.std, ground.max_abs); the controller is not told")
     heights: list[Annotated[float, Field(ge=-1, le=1, allow_inf_nan=False)]] = Field(
         default_factory=list, description="steps: per-foothold heights [m], cycled", max_length=MAX_COMMANDS)
     std: float = Field(0.0, description="random: height std [m]", le=1, **_nonneg)
@@ -324,7 +347,7 @@ class PlantCfg(StrictModel):
     current_bandwidth_hz: float | None = Field(
         None, description="mujoco plant: first-order current loop bandwidth [Hz] (null: the current "
         "follows its setpoint at once)", ge=1.0, le=1e5, allow_inf_nan=False)
-    scale: dict[str, float] = Field(default_factory=dict)
+    scale: dict[str, float] = Field(default_factory=dict, description="factors on robot parameters for the plant only (the controller keeps robot.*): a robot that differs from its model, e.g. {k: 1.1} [-]")
 
     @field_validator("scale")
     @classmethod
@@ -338,12 +361,19 @@ class PlantCfg(StrictModel):
         return v
 
 
+# The plant-stepping keys a simulated run and an excitation run share (``sim:`` of either
+# config); each states its own default and meaning, the rules live here once.
+Substeps = Annotated[int, Field(ge=1, le=100)]
+HipMin_m = Annotated[float, Field(**_fin)]
+ThetaMax_deg = Annotated[float, Field(**_pos)]
+
+
 class SimCfg(StrictModel):
-    substeps: int = Field(2, description="plant RK4 steps per control tick", ge=1, le=100)
-    y_min: float = Field(0.3, description="fall: hip below this [m]", **_fin)
-    theta_max_deg: float = Field(45.0, description="fall: |theta| above this [deg]", **_pos)
-    stance_max_s: float = Field(1.0, le=3600, **_pos)
-    flight_max_s: float = Field(3.0, le=3600, **_pos)
+    substeps: Substeps = Field(2, description="plant RK4 steps per control tick [-]")
+    y_min: HipMin_m = Field(0.3, description="fall: hip below this [m] (on a terrain: above the last foothold)")
+    theta_max_deg: ThetaMax_deg = Field(45.0, description="fall: |theta| above this [deg]")
+    stance_max_s: float = Field(1.0, description="fall: a stance longer than this [s]", le=3600, **_pos)
+    flight_max_s: float = Field(3.0, description="fall: a flight longer than this [s]", le=3600, **_pos)
 
 
 class LinkCfg(StrictModel):
@@ -351,11 +381,15 @@ class LinkCfg(StrictModel):
     Command-line options override each value; the run records what it used."""
 
     port: str | None = Field(None, description="pyserial URL: /dev/ttyACM0, a pty path, socket://127.0.0.1:PORT")
-    baud: int = Field(921_600, description="UART baud rate (ignored by USB CDC, ptys and sockets)", gt=0, le=20_000_000)
+    baud: int = Field(921_600, description="UART baud rate (ignored by USB CDC, ptys and sockets) [bit/s]", gt=0, le=20_000_000)
     timeout_s: float = Field(2.0, description="how long to wait for the device's IDENT at connect [s]",
                              gt=0, le=600, allow_inf_nan=False)
     device_id: str | None = Field(None, description="expected device id, e.g. 0x4B4E5246; another device is refused")
     min_firmware: str | None = Field(None, description="oldest accepted firmware, MAJOR.MINOR.PATCH")
+
+    def with_port(self, port: str) -> "LinkCfg":
+        """This link at ``port`` (a test's emulator, a notebook's device)."""
+        return self.model_copy(update={"port": port})
 
     @field_validator("device_id", mode="before")
     @classmethod
@@ -389,8 +423,8 @@ class LinkCfg(StrictModel):
 
 
 class ExperimentConfig(StrictModel):
-    kind: Literal["apex_height", "step_length"] = "apex_height"
-    seed: int = Field(0, ge=0)
+    kind: Literal["apex_height", "step_length", "foothold"] = Field("apex_height", description="the experiment: regulate apex height (Fig. 5), step length (Fig. 7), or footholds on a terrain (docs/terrain.md)")
+    seed: int = Field(0, description="random seed: sensor noise, random ground, the estimator's start [-]", ge=0)
     robot: RobotParams
     plant: PlantCfg = PlantCfg()
     controller: ControllerCfg = ControllerCfg()
@@ -402,6 +436,8 @@ class ExperimentConfig(StrictModel):
     sensors: SensorsCfg = SensorsCfg()
     estimator: EstimatorCfg = EstimatorCfg()
     ground: GroundCfg = GroundCfg()
+    terrain: TerrainCfg | None = Field(None, description="the ground as data (frankctl/terrain.py), inline or "
+                                       "a file name relative to the config; none: ground.*")
     sim: SimCfg = SimCfg()
     link: LinkCfg = LinkCfg()
 
@@ -409,36 +445,52 @@ class ExperimentConfig(StrictModel):
     def _physical(self) -> "ExperimentConfig":
         L0 = self.robot.L0
         if self.kind == "apex_height" and not self.commands.h_apex:
-            raise _KeyedError("commands.h_apex", None, "an apex_height experiment needs apex commands")
+            raise KeyedError("commands.h_apex", None, "an apex_height experiment needs apex commands")
         if self.kind == "step_length" and not self.commands.step_length:
-            raise _KeyedError("commands.step_length", None, "a step_length experiment needs step-length commands")
+            raise KeyedError("commands.step_length", None, "a step_length experiment needs step-length commands")
         for i, h in enumerate(self.commands.h_apex or []):
             if h <= L0:
-                raise _KeyedError(f"commands.h_apex.{i}", h, f"apex command must be above L0 = {L0} m")
+                raise KeyedError(f"commands.h_apex.{i}", h, f"apex command must be above L0 = {L0} m")
         for i, s in enumerate(self.commands.step_length or []):
             if s <= 0:
-                raise _KeyedError(f"commands.step_length.{i}", s, "step length must be positive (forward hopping)")
+                raise KeyedError(f"commands.step_length.{i}", s, "step length must be positive (forward hopping)")
         if self.planner.replan_delay_ticks and not self.planner.replan_at_touchdown:
-            raise _KeyedError("planner.replan_delay_ticks", self.planner.replan_delay_ticks,
+            raise KeyedError("planner.replan_delay_ticks", self.planner.replan_delay_ticks,
                               "a re-planning delay needs planner.replan_at_touchdown: true")
         for name, f in self.plant.scale.items():
             scaled = f * (self.robot.d_l_value if name == "d_l" else getattr(self.robot, name))
             problem = range_problem(name, scaled)
             if problem:
-                raise _KeyedError(f"plant.scale.{name}", f, f"makes the plant's {name} {scaled:g}: {problem}")
+                raise KeyedError(f"plant.scale.{name}", f, f"makes the plant's {name} {scaled:g}: {problem}")
         if self.initial.y_apex <= L0:
-            raise _KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
+            raise KeyedError("initial.y_apex", self.initial.y_apex, f"must be above L0 = {L0} m")
         if self.touchdown.kind == "model" and self.kind != "apex_height":
-            raise _KeyedError("touchdown.kind", "model", "the model-based law is for apex_height runs; "
+            raise KeyedError("touchdown.kind", "model", "the model-based law is for apex_height runs; "
                               "the step-length planner chooses the apex speed itself (use raibert)")
         if self.touchdown.kind == "model" and self.controller.kind == "baseline":
-            raise _KeyedError("touchdown.kind", "model", "the model-based law needs the PFL planner (use raibert)")
+            raise KeyedError("touchdown.kind", "model", "the model-based law needs the PFL planner (use raibert)")
         if self.adaptation.kind != "none" and self.controller.kind == "baseline":
-            raise _KeyedError("adaptation.kind", self.adaptation.kind,
+            raise KeyedError("adaptation.kind", self.adaptation.kind,
                               "the baseline has its own integral action; adaptation is for the PFL planners")
+        if self.kind == "foothold" and self.terrain is None:
+            raise KeyedError("terrain", None, "a foothold experiment needs a terrain: section")
+        if self.kind == "foothold" and self.controller.kind != "pfl":
+            raise KeyedError("controller.kind", self.controller.kind, "the foothold task plans with PFL (use pfl)")
+        if self.terrain is not None:
+            if self.ground.kind != "flat":
+                raise KeyedError("ground.kind", self.ground.kind, "a terrain: section is the ground; "
+                                  "ground.kind must stay flat")
+            if self.plant.engine != "frankctl":
+                raise KeyedError("plant.engine", self.plant.engine, "terrain: is simulated by the frankctl plant only")
+            self.terrain.segments(L0, self.seed)  # a generated course that breaks a limit fails here
         if self.kind == "step_length" and self.commands.xdot:
-            raise _KeyedError("commands.xdot", self.commands.xdot,
+            raise KeyedError("commands.xdot", self.commands.xdot,
                               "speed commands are for apex_height runs (step_length uses touchdown.xdot_r)")
+        from frankctl.limits import problem  # the bounds on what reaches the currents, one table
+
+        broken = problem(self)
+        if broken:
+            raise KeyedError(*broken)
         return self
 
     @property
@@ -459,6 +511,11 @@ class ExperimentConfig(StrictModel):
 
     @property
     def n_hops(self) -> int:
+        if self.kind == "foothold" and not self.commands.hops:
+            from frankctl.terrain import foothold_targets
+
+            # the release's landing, then one hop per foothold
+            return len(foothold_targets(self)) + 1
         return self.commands.hops or len(self._command_list) * self.commands.hold_hops
 
     def _command(self, values: list[float] | None, hop: int) -> float:
@@ -478,202 +535,9 @@ class ExperimentConfig(StrictModel):
         return self.robot.scaled(self.plant.scale)
 
 
-class _KeyedError(ValueError):
+class KeyedError(ValueError):
     """A cross-field rule that knows which dotted key it is about."""
 
     def __init__(self, key: str, value: Any, rule: str):
         self.key, self.value, self.rule = key, value, rule
         super().__init__(f"{key} = {shorten(value)}: {rule}")
-
-
-# --------------------------------------------------------------------------- loading
-
-def _read_yaml(path: Path, what: str = "config file") -> dict:
-    """A user YAML file as a mapping (frankctl.userfiles: size, encoding, alias and type rules)."""
-    return read_yaml_mapping(path, what=what)
-
-
-def parse_override(text: str) -> tuple[list[str], Any]:
-    """'a.b.2=value' -> (['a', 'b', '2'], parsed value); the value is read as YAML."""
-    if "=" not in text:
-        raise ConfigError([f"--set {text!r}: expected dotted.key=value"])
-    key, raw = text.split("=", 1)
-    key = key.strip()
-    if not key or any(not part for part in key.split(".")):
-        raise ConfigError([f"--set {text!r}: empty key"])
-    value = parse_yaml(raw, f"--set {key}") if raw.strip() else ""
-    return key.split("."), value
-
-
-def apply_override(data: dict, parts: list[str], value: Any) -> None:
-    node: Any = data
-    for i, part in enumerate(parts[:-1]):
-        nxt = node[int(part)] if isinstance(node, list) and part.isdigit() and int(part) < len(node) else (
-            node.get(part) if isinstance(node, dict) else None)
-        if nxt is None:
-            if not isinstance(node, dict):
-                raise ConfigError([f"--set {'.'.join(parts)}: '{'.'.join(parts[:i + 1])}' is not a mapping"])
-            nxt = node[part] = {}
-        node = nxt
-    last = parts[-1]
-    if isinstance(node, list):
-        if not last.isdigit() or int(last) >= len(node):
-            raise ConfigError([f"--set {'.'.join(parts)}: index {last} out of range (list has {len(node)} items)"])
-        node[int(last)] = value
-    elif isinstance(node, dict):
-        node[last] = value
-    else:
-        raise ConfigError([f"--set {'.'.join(parts)}: parent is not a mapping"])
-
-
-# The robot files shipped with frankctl (configs/frank.yaml): where a copied config's
-# ``robot: frank.yaml`` is looked up when there is no such file next to the copy.
-SHIPPED_CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-
-
-def _default_note(text: str) -> None:
-    import sys
-
-    print(f"note: {text}", file=sys.stderr, flush=True)
-
-
-def resolve_robot_file(name: str, base: Path, config: Path | None,
-                       on_note: Callable[[str], None] | None = None) -> Path:
-    """The robot parameter file that ``robot: NAME`` in a config in folder ``base`` means.
-
-    A relative name resolves next to the config. A config copied elsewhere without its robot
-    file (``robot: frank.yaml``) falls back to the shipped configs/ file of that name, with a
-    note saying so; anything else that does not exist is an error with a hint (docs/sysid.md)."""
-    path = Path(name).expanduser()
-    here = (base / path).resolve()
-    if here.exists() or path.is_absolute():
-        return here
-    shipped = (SHIPPED_CONFIGS / path).resolve()
-    if shipped.is_file():
-        (on_note or _default_note)(f"robot file {name} is not next to {config or base}; "
-                                   f"using the shipped {shipped}")
-        return shipped
-    raise UserFileError(here, f"robot parameter file not found (robot: {name} in {config or base} is read "
-                              "relative to that config's folder); give its path, or pass --robot FILE")
-
-
-def _resolve_robot(data: dict, base: Path, config: Path | None = None,
-                   on_note: Callable[[str], None] | None = None) -> None:
-    robot = data.get("robot")
-    if isinstance(robot, str):
-        data["robot"] = _read_yaml(resolve_robot_file(robot, base, config, on_note), "robot parameter file")
-
-
-def robot_override(path: str | Path) -> str:
-    """The `--set` text for ``--robot FILE``: robot=<absolute path>, so it reads the same anywhere."""
-    return f"robot={Path(path).expanduser().resolve()}"
-
-
-def _split_robot_files(overrides: list[str]) -> tuple[list[Any], list[tuple[list[str], Any]]]:
-    """`--set robot=FILE` (a whole robot file) apart from the dotted overrides.
-
-    The files are read first and the dotted overrides applied on top whatever the order on the
-    command line, so ``--robot fitted.yaml --set robot.k=2400`` and the reverse mean the same."""
-    files, dotted = [], []
-    for text in overrides:
-        parts, value = parse_override(text)
-        if parts == ["robot"] and isinstance(value, str) and value:
-            files.append(value)
-        else:
-            dotted.append((parts, value))
-    return files, dotted
-
-
-def _submodel(annotation: Any) -> type[BaseModel] | None:
-    """The pydantic model inside an annotation (``X``, ``X | None``), or None."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in getattr(annotation, "__args__", ()) or ():
-        found = _submodel(arg)
-        if found is not None:
-            return found
-    return None
-
-
-def known_keys(model: type[BaseModel], parents: tuple) -> list[str]:
-    """The keys allowed at the mapping ``parents`` (a pydantic error loc) below ``model``."""
-    node: type[BaseModel] | None = model
-    for part in parents:
-        field = node.model_fields.get(str(part)) if node is not None else None
-        node = _submodel(field.annotation) if field is not None else None
-        if node is None:
-            return []
-    return list(node.model_fields)
-
-
-def did_you_mean(name: str, candidates: list[str]) -> str:
-    """'; did you mean 'x'?' for the closest candidate (difflib), or ''."""
-    import difflib
-
-    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.6)
-    return f"; did you mean '{close[0]}'?" if close else ""
-
-
-def format_validation_error(exc: ValidationError, data: dict, model: type[BaseModel] | None = None) -> list[str]:
-    lines = []
-    for err in exc.errors():
-        ctx_err = (err.get("ctx") or {}).get("error")
-        if isinstance(ctx_err, _KeyedError):
-            lines.append(f"{ctx_err.key} = {shorten(ctx_err.value)}: {ctx_err.rule}")
-            continue
-        key = ".".join(str(x) for x in err["loc"]) or "(top level)"
-        value = err.get("input")
-        rule = err["msg"]
-        if err["type"] == "extra_forbidden":
-            rule = "unknown key"
-            if model is not None and err["loc"]:
-                rule += did_you_mean(str(err["loc"][-1]), known_keys(model, tuple(err["loc"][:-1])))
-        elif err["type"] == "missing":
-            lines.append(f"{key}: required key is missing")
-            continue
-        if rule.startswith("Value error, "):
-            rule = rule[len("Value error, "):]
-        shown = "{...}" if isinstance(value, dict) and len(repr(value)) > 80 else shorten(value)
-        lines.append(f"{key} = {shown}: {rule}")
-    return lines
-
-
-def validate(data: dict, model: type[BaseModel] = None) -> BaseModel:
-    """Validate a config dict with ``model`` (default ExperimentConfig), phrasing errors for users."""
-    model = model or ExperimentConfig
-    try:
-        return model.model_validate(data)
-    except ValidationError as exc:
-        raise ConfigError(format_validation_error(exc, data, model)) from None
-
-
-def load_config(path: str | Path, model: type[BaseModel], overrides: list[str] | None = None,
-                seed: int | None = None, on_note: Callable[[str], None] | None = None) -> tuple[BaseModel, dict]:
-    """Read a YAML config whose ``robot:`` may name a parameter file (relative to it), apply
-    ``--set`` overrides (``robot=FILE`` first) and the seed, validate with ``model``; returns
-    (config, raw dict). ``on_note`` gets notes such as a robot file fallback (default: stderr)."""
-    path = Path(path)
-    data = _read_yaml(path)
-    robot_files, dotted = _split_robot_files(overrides or [])
-    if not robot_files:  # a robot file given on the command line replaces the config's unread
-        _resolve_robot(data, path.parent, path, on_note)
-    data = copy.deepcopy(data)
-    for name in robot_files:
-        # relative to where the command runs: the user typed it
-        data["robot"] = _read_yaml(Path(name).expanduser().resolve(), "robot parameter file")
-    for parts, value in dotted:
-        apply_override(data, parts, value)
-    if seed is not None:
-        data["seed"] = seed
-    return validate(data, model), data
-
-
-def load_experiment(path: str | Path, overrides: list[str] | None = None, seed: int | None = None,
-                    on_note: Callable[[str], None] | None = None) -> tuple[ExperimentConfig, dict]:
-    """Read, resolve, override and validate an experiment config; returns (config, raw dict)."""
-    return load_config(path, ExperimentConfig, overrides, seed, on_note)
-
-
-def dump_config(cfg: ExperimentConfig) -> str:
-    """The resolved config as YAML (every default made explicit)."""
-    return yaml.safe_dump(cfg.model_dump(mode="json"), sort_keys=False)
