@@ -114,7 +114,7 @@ class StageResult:
 
 def run_stage(stage: Stage, on_function: Callable[[str, int, float], None] | None = None) -> StageResult:
     """Compile (or load) one stage's code path in this process."""
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.experiments import simulate
 
     t0, c0 = time.monotonic(), time.process_time()
@@ -168,12 +168,19 @@ def compile_all(jobs: int = 1, *, on_stage: Callable[[int, StageResult], None] |
     if jobs <= 1:
         out = []
         for i, st in enumerate(stages):
-            res = run_stage(st, (lambda name, n, el, i=i: on_function(i, name, n, el)) if on_function else None)
+            res = run_stage(st, _tagged(on_function, i) if on_function else None)
             out.append(res)
             if on_stage:
                 on_stage(i, res)
         return out
     return _compile_parallel(jobs, stages, on_stage, on_function)
+
+
+def _tagged(on_function: Callable[[int, str, int, float], None], i: int) -> Callable[[str, int, float], None]:
+    def tagged(name: str, done: int, elapsed: float) -> None:
+        on_function(i, name, done, elapsed)
+
+    return tagged
 
 
 def _compile_parallel(jobs, stages, on_stage, on_function) -> list[StageResult]:

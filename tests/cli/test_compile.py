@@ -72,7 +72,7 @@ def test_compile_command_reports_each_stage(monkeypatch):
 
 
 def test_every_stage_config_exists_and_loads():
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
 
     kinds = set()
     for st in comp.STAGES:
