@@ -11,7 +11,7 @@ Stages share most of the core (plant, controller, model), so a stage after the f
 only its own additions. Measured from an empty NUMBA_CACHE_DIR (`NUMBA_CACHE_DIR=$(mktemp -d)
 frankctl compile`, on the shared 2-core machine at load 8-12, CPU seconds as it prints them):
 apex height 54 functions, 173 s CPU; step length 41 more, 38 s; the other simulated stages 0-1
-function, about a second. Two processes (``--jobs 2``, not timed cold: inferred from these
+function, about a second; hardware 9, 64 s. Two processes (``--jobs 2``, not timed cold: inferred from these
 figures) cannot beat one: the second stage would compile the same shared core again while the
 first has not cached it yet (numba never waits for another process), about twice the CPU for
 a wall time no shorter than the first stage's. Hence ``jobs=1`` by default and `make demo`
