@@ -395,6 +395,10 @@ class LinkCfg(StrictModel):
 
 
 class ExperimentConfig(StrictModel):
+    """One experiment, validated: the robot, its commands, controller, planner, estimator,
+    plant and link, each a section (``frankctl config keys`` lists every key). Read one with
+    frankctl.config.load.load_experiment; ``plant_params()`` is the robot the plant simulates."""
+
     kind: Literal["apex_height", "step_length"] = "apex_height"
     seed: int = Field(0, ge=0)
     robot: RobotParams
