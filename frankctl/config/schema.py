@@ -423,6 +423,10 @@ class LinkCfg(StrictModel):
 
 
 class ExperimentConfig(StrictModel):
+    """One experiment, validated: the robot, its commands, controller, planner, estimator,
+    plant and link, each a section (``frankctl config keys`` lists every key). Read one with
+    frankctl.config.load.load_experiment; ``plant_params()`` is the robot the plant simulates."""
+
     kind: Literal["apex_height", "step_length", "foothold"] = Field("apex_height", description="the experiment: regulate apex height (Fig. 5), step length (Fig. 7), or footholds on a terrain (docs/terrain.md)")
     seed: int = Field(0, description="random seed: sensor noise, random ground, the estimator's start [-]", ge=0)
     robot: RobotParams
