@@ -137,7 +137,7 @@ def animate_hops(run: LoadedRun, hops: list[int], path: Path) -> float:
         upto = frames[frames <= i]
         trail.set_data(x[upto], y[upto])
         in_stance = round(phase[i]) == 1
-        hop = f"hop {int(step_col[i])} " if step_col is not None and np.isfinite(step_col[i]) else ""
+        hop = f"hop {int(step_col[i]) + 1} " if step_col is not None and np.isfinite(step_col[i]) else ""
         label.set_text(f"t = {tr['t'][i]:6.3f} s  {hop}{'stance' if in_stance else 'flight'}")
 
     # Blitting: the static axes (ticks, ground) are rendered once and only the robot is redrawn

@@ -75,6 +75,25 @@ def _ms(size: float) -> float:
     return size * _preset.get().marker_scale
 
 
+def fit_title(fig: Figure, text: str) -> None:
+    """``text`` as the figure's title, wrapped to the figure's width.
+
+    Constrained layout makes room above the axes for a suptitle but never narrows it: a run
+    name of 60 characters after the figure's name ran off both edges of the canvas.
+    """
+    import textwrap
+
+    size = matplotlib.rcParams["figure.titlesize"]
+    if isinstance(size, str):
+        size = matplotlib.font_manager.FontProperties(size=size).get_size_in_points()
+    # 0.6 em is a wide average glyph of DejaVu Sans (the wider the guess, the safer)
+    chars = max(20, int(fig.get_figwidth() * 72 / (0.6 * float(size))))
+    lines = []
+    for part in text.split("\n"):
+        lines += textwrap.wrap(part, chars, break_long_words=True, break_on_hyphens=False) or [""]
+    fig.suptitle("\n".join(lines))
+
+
 class Skip(Exception):
     """A figure that this run's data cannot support; the message says which columns are missing."""
 
@@ -99,10 +118,70 @@ def _new_figure(nrows: int, ncols: int = 1, *, size: tuple[float, float], sharex
     return fig, axes
 
 
+def _outside(artist, box, renderer) -> bool:
+    e = artist.get_window_extent(renderer)
+    return e.x0 < box.x0 - 1 or e.x1 > box.x1 + 1
+
+
+def fit_legends(fig: Figure) -> None:
+    """Fewer legend columns until each legend fits across the canvas.
+
+    A legend's row of entries is as wide as its labels, which hold run names and numbers no
+    layout can foresee ("mean ± std (feasible) = -92 ± 30 µm" ran off Fig. 7's right edge);
+    constrained layout moves legends but never wraps them. Costs a draw per narrowing, and one
+    draw when every legend fits.
+    """
+    legends = [a.get_legend() for a in fig.axes if a.get_legend() is not None] + list(fig.legends)
+    if not legends:
+        return
+    for _ in range(8):
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        wide = [leg for leg in legends if _outside(leg, fig.bbox, renderer)]
+        if not wide:
+            return
+        for leg in wide:
+            if leg._ncols > 1:
+                _rebuild(leg, leg._ncols - 1)
+            else:  # one column and still too wide: a run name longer than the canvas
+                share = fig.bbox.width / max(leg.get_window_extent(renderer).width, 1.0)
+                _rebuild(leg, 1, wrap=share * 0.9)
+
+
+def _wrap_label(text: str, width: int) -> str:
+    """``text`` broken into lines of ``width`` characters, never inside $mathtext$."""
+    import re
+    import textwrap
+
+    nbsp = "\u00a0"
+    protected = re.sub(r"\$[^$]*\$", lambda m: m.group(0).replace(" ", nbsp), text)
+    lines = textwrap.wrap(protected, width, break_long_words=True, break_on_hyphens=False)
+    return "\n".join(lines).replace(nbsp, " ")
+
+
+def _rebuild(leg, ncols: int, wrap: float | None = None) -> None:
+    """The legend in ``ncols`` columns, labels wrapped to ``wrap`` of their length. set_ncols
+    alone only takes effect when the legend's box is rebuilt, which matplotlib does in the
+    constructor; the entries are rebuilt from the legend's own handles, which carry every style
+    the originals had."""
+    handles, labels = list(leg.legend_handles), [t.get_text() for t in leg.get_texts()]
+    if wrap is not None:  # the longest label sets the width; shorter ones stay whole
+        width = max(16, int(max(len(t) for t in labels) * wrap))
+        labels = [_wrap_label(t, width) for t in labels]
+    title = leg.get_title().get_text()
+    leg.set_ncols(ncols)
+    loc = leg._loc
+    leg._init_legend_box(handles, labels, getattr(leg, "_markerfirst", True))
+    leg._set_loc(loc)  # the new box must be placed where the old one was
+    if title:
+        leg.set_title(title)
+
+
 def save_figure(fig: Figure, out_dir: Path, stem: str, fmt: str = "pdf") -> list[Path]:
     """PNG (for the page) plus ``fmt`` if it is "pdf" or "svg"; returns the paths written."""
     if fmt not in FORMATS:
         raise ValueError(f"format {fmt!r} is not one of {', '.join(FORMATS)}")
+    fit_legends(fig)
     paths = [out_dir / f"{stem}.png"]
     fig.savefig(paths[0], dpi=_preset.get().dpi)
     if fmt != "png":

@@ -10,7 +10,7 @@ from matplotlib.lines import Line2D
 
 from .rundir import LoadedRun
 from .tables import SAT_REL_TOL, stance_mask
-from .canvas import COLORS, Skip, _ms, _new_figure, _preset
+from .canvas import COLORS, Skip, _ms, _new_figure, _preset, fit_title
 from .figure_data import _require, _stance_rows, _thin, _time_since_td, stance_hops
 from .paper_figures import _above, _any_finite, _mark_clamped, truth
 
@@ -38,12 +38,12 @@ def adaptation(run: LoadedRun) -> Figure:
     fig, axes = _new_figure(len(panels), size=(6.4, 1.9 * len(panels) + 0.6))
     for ax, (d, label, unit) in zip(axes[:, 0], panels):
         ax.axhline(0.0, color="k", lw=0.8, label="no correction (the paper)")
-        ax.plot(st["step"], d, "o-", color=COLORS[1], ms=_ms(3), lw=1.0, label="learnt correction")
+        ax.plot(st["step"] + 1, d, "o-", color=COLORS[1], ms=_ms(3), lw=1.0, label="learnt correction")
         ax.set_ylabel(f"{label}\n[{unit}]")
         ax.legend(loc="best")
     _mark_clamped(axes[:, 0], st)
     axes[-1, 0].set_xlabel("step")
-    fig.suptitle(f"Adaptation: what the planner aimed at, minus the command: {run.label}")
+    fit_title(fig, f"Adaptation: what the planner aimed at, minus the command: {run.label}")
     return fig
 
 
@@ -61,6 +61,7 @@ def phase_portrait(run: LoadedRun, hops: list[int]) -> Figure:
     col = 0
     stance = stance_mask(run)
     extra: list[Line2D] = []
+    drew_ref = False
     if leg:
         ax = axes[0, col]
         col += 1
@@ -71,14 +72,19 @@ def phase_portrait(run: LoadedRun, hops: list[int]) -> Figure:
         for k, hop in enumerate(hops):
             rows = _stance_rows(run, hop)
             color = COLORS[k % len(COLORS)]
-            ax.plot(tr["L"][rows], tr["Ld"][rows], color=color, lw=1.4, label=f"hop {hop}")
-            if tr.has("L_ref", "Ld_ref"):
-                ax.plot(tr["L_ref"][rows], tr["Ld_ref"][rows], color=color, lw=1.0, ls="--")
+            ax.plot(tr["L"][rows], tr["Ld"][rows], color=color, lw=1.4, label=f"hop {hop + 1}")
+            if tr.has("L_ref", "Ld_ref") and _any_finite(tr, "L_ref", rows):
+                # black over the hop's colour: PFL tracks to a fraction of the line's width, and
+                # a dashed line in the solid's own colour vanished into it
+                ax.plot(tr["L_ref"][rows], tr["Ld_ref"][rows], color="k", lw=0.7, ls="--",
+                        zorder=3)
+                drew_ref = True
         ax.set_xlabel(r"$L$ [m]")
         ax.set_ylabel(r"$\dot L$ [m/s]")
         ax.set_title("leg in stance", fontsize="medium")
-        if tr.has("L_ref", "Ld_ref") and hops:
-            extra.append(Line2D([], [], color="0.3", ls="--", label="reference (dashed)"))
+        if drew_ref:
+            extra.append(Line2D([], [], color="k", ls="--", lw=0.7,
+                                label="reference (black dashed)"))
     if hip:
         ax = axes[0, col]
         y, yd = tr["y"], tr["yd"]
@@ -93,7 +99,7 @@ def phase_portrait(run: LoadedRun, hops: list[int]) -> Figure:
     if handles:
         fig.legend(handles=handles, loc="outside lower center",
                    ncol=2 if _preset.get().width_in < 5.0 else min(len(handles), 5))
-    fig.suptitle(f"Phase portraits: {run.label}")
+    fit_title(fig, f"Phase portraits: {run.label}")
     return fig
 
 
@@ -148,7 +154,7 @@ def current_use(run: LoadedRun, hops: Sequence[int] | None = None) -> Figure:
         rows = np.flatnonzero(stance & (step_col == hop))
         t = tr["t"][rows] - t_td.get(hop, tr["t"][rows[0]])
         ax.plot(t, np.abs(tr["u_leg"][rows]), color=COLORS[k % len(COLORS)], lw=1.1,
-                label=f"hop {hop}")
+                label=f"hop {hop + 1}")
     if any(s.size for s in sat_t):
         ax.plot(np.concatenate(sat_t), np.concatenate(sat_u), "|", color="r", ms=_ms(8),
                 label="at the limit")
@@ -160,7 +166,7 @@ def current_use(run: LoadedRun, hops: Sequence[int] | None = None) -> Figure:
     n_sat = int((sat_ms > 0).sum())
     if where_sat:
         ax_dur = axes[1, 0]
-        ax_dur.bar(hop_ids, sat_ms, color=COLORS[3], width=0.7)
+        ax_dur.bar(np.array(hop_ids) + 1, sat_ms, color=COLORS[3], width=0.7)
         ax_dur.set_xlabel("step")
         ax_dur.set_ylabel("time at the limit\nper stance [ms]")
         ax_dur.set_ylim(bottom=0, top=float(sat_ms.max()) * 1.15)
@@ -174,7 +180,7 @@ def current_use(run: LoadedRun, hops: Sequence[int] | None = None) -> Figure:
         ax.text(0.99, 0.86, f"no stance of {len(hop_ids)} reaches the limit (peak "
                 f"{np.nanmax(np.concatenate(bundle_u)):.2f} A)", transform=ax.transAxes,
                 ha="right", va="top", fontsize="small")
-    fig.suptitle(f"Leg current in stance: {run.label}")
+    fit_title(fig, f"Leg current in stance: {run.label}")
     return fig
 
 
@@ -188,18 +194,18 @@ def _current_use_steps(run: LoadedRun) -> Figure:
     if has_peak:
         ax = axes[i, 0]
         i += 1
-        ax.plot(st["step"], st["u_peak"], "o", color=COLORS[0], ms=_ms(4), label="peak per stance")
+        ax.plot(st["step"] + 1, st["u_peak"], "o", color=COLORS[0], ms=_ms(4), label="peak per stance")
         if run.u_max is not None:
             ax.axhline(run.u_max, color="r", lw=1.0, ls="--", label=f"$u_{{max}}$ = {run.u_max:g} A")
         ax.legend(**_above())
         ax.set_ylabel(r"peak $|u_{leg}|$ in stance [A]")
     if has_sat:
         ax = axes[i, 0]
-        ax.bar(st["step"], 100.0 * st["sat_share"], color=COLORS[3], width=0.7)
+        ax.bar(st["step"] + 1, 100.0 * st["sat_share"], color=COLORS[3], width=0.7)
         ax.set_ylabel("saturated stance ticks [%]")
         ax.set_ylim(bottom=0)
     axes[-1, 0].set_xlabel("step")
-    fig.suptitle(f"Leg current per step (no trace currents): {run.label}")
+    fit_title(fig, f"Leg current per step (no trace currents): {run.label}")
     return fig
 
 
@@ -235,6 +241,7 @@ def stance_overlay(runs: Sequence[LoadedRun], hops: Sequence[int] | None = None)
     if all("u_leg" in r.trace for r in usable):
         chans.append(("u_leg", r"$u_{leg}$ [A]", 1.0))
     fig, axes = _new_figure(len(chans), size=(6.4, 1.8 * len(chans) + 0.4 + 0.2 * len(usable)))
+    drew_ref = False
     for k, run in enumerate(usable):
         rows = _stance_rows(run, hop)
         t = _time_since_td(run, hop, rows)
@@ -245,8 +252,9 @@ def stance_overlay(runs: Sequence[LoadedRun], hops: Sequence[int] | None = None)
                     lw=max(0.8, 2.6 - 0.9 * k),
                     label=overlay_label(run) if ax is axes[0, 0] else None)
             if col == "L" and _any_finite(run.trace, "L_ref", rows):
-                ax.plot(t, run.trace["L_ref"][rows], color=COLORS[k % len(COLORS)], lw=0.9,
-                        ls="--")
+                # black over the run's colour: L and L_ref differ by less than a line's width
+                ax.plot(t, run.trace["L_ref"][rows], color="k", lw=0.7, ls="--", zorder=3)
+                drew_ref = True
     for ax, (col, label, _) in zip(axes[:, 0], chans):
         ax.set_ylabel(label)
     u_max = {r.u_max for r in usable} - {None}
@@ -255,14 +263,15 @@ def stance_overlay(runs: Sequence[LoadedRun], hops: Sequence[int] | None = None)
             axes[-1, 0].axhline(u, color="r", lw=0.8, ls="--")
             axes[-1, 0].axhline(-u, color="r", lw=0.8, ls="--")
     handles, labels = axes[0, 0].get_legend_handles_labels()
-    handles.append(Line2D([], [], color="0.3", ls="--", lw=0.9))
-    labels.append("$L_{ref}$ (dashed)")
+    if drew_ref:
+        handles.append(Line2D([], [], color="k", ls="--", lw=0.7))
+        labels.append("$L_{ref}$ (black dashed)")
     if u_max:
         handles.append(Line2D([], [], color="r", ls="--", lw=0.8))
         labels.append(r"$\pm u_{max}$")
     fig.legend(handles, labels, loc="outside lower center", ncol=2)
     axes[-1, 0].set_xlabel("time since touch-down [s]")
-    fig.suptitle(f"Stance of hop {hop}, runs overlaid")
+    fit_title(fig, f"Stance of hop {hop + 1}, runs overlaid")
     return fig
 
 
@@ -274,7 +283,7 @@ def overlay_label(run: LoadedRun) -> str:
 
 def overlay_caption(runs: Sequence[LoadedRun], hops: Sequence[int] | None) -> str:
     hop = _overlay_hop([r for r in runs if r.trace is not None], hops)
-    return (f"Hop {hop} of every run on shared axes: leg length L (dashed: L_ref where the "
+    return (f"Hop {'–' if hop is None else hop + 1} of every run on shared axes: leg length L (black dashed: L_ref where the "
             f"controller has one), SEA position L_a and leg current against time since "
             f"touch-down. --hops picks the hop."
             + (" Simulated runs log the plant's truth; hardware runs log the controller's "

@@ -97,7 +97,7 @@ def _style_legend(ax, extra: list[Line2D] | None = None, **kw) -> None:
         ax.legend(handles, labels, **kw)
 
 
-_REF_STYLE = Line2D([], [], color="0.3", ls="--", label="reference")
+_REF_STYLE = Line2D([], [], color="k", ls="--", lw=0.7, label="reference (black dashed)")
 _ACT_STYLE = Line2D([], [], color="0.3", ls="-", label="actual")
 
 
@@ -111,4 +111,5 @@ def _thin(values: np.ndarray) -> np.ndarray:
 
 
 def _list(hops: Sequence[int]) -> str:
-    return ", ".join(map(str, hops)) if hops else "–"
+    """Hop indices (0-based, as in the CSVs) as a person reads them: counted from 1."""
+    return ", ".join(str(h + 1) for h in hops) if hops else "–"

@@ -26,7 +26,7 @@ from .figure_data import WHOLE_RUN_MAX_POINTS, _list, default_hops, safe_stem, s
 from .link_figures import DEADLINE_MS, LINK_KEY, U32, horizon_coverage, link_caption, link_figure
 from .paper_figures import (HOLD_SPEED_M_S, LOG_FLOOR_PCT, VERTICAL_XDOT_M_S, actuator_profile,
                             actuator_profile_caption, apex_comparison, apex_comparison_caption, apex_tracking,
-                            comparison_title, policy_marks, stance_tracking, stance_tracking_caption,
+                            comparison_title, is_fig2, policy_marks, stance_tracking, stance_tracking_caption,
                             step_lengths, truth)
 
 # The figure API (frankctl.api.figures): every name this module had before the builders moved
@@ -37,7 +37,7 @@ __all__ = [
     "LOG_FLOOR_PCT", "PNG_DPI", "PRESETS", "Preset", "STYLE", "Skip", "U32", "VERTICAL_XDOT_M_S",
     "WHOLE_RUN_MAX_POINTS", "actuator_profile", "actuator_profile_caption", "adaptation",
     "adaptation_figure", "animate_hops", "apex_comparison", "apex_comparison_caption", "apex_tracking",
-    "comparison_title", "current_figure", "current_use", "default_hops", "fig2_comparison",
+    "comparison_title", "current_figure", "is_fig2", "current_use", "default_hops", "fig2_comparison",
     "fig4_stance", "fig5_apex", "fig6_actuator", "fig7_steps", "horizon_coverage", "link_caption",
     "link_figure", "link_figure_for", "make_figures", "overlay_caption", "overlay_figure",
     "overlay_label", "phase_figure", "phase_portrait", "policy_marks", "safe_stem", "save_figure",
@@ -180,7 +180,9 @@ def make_figures(
                                          run.name if run else None, files, base=key))
 
     if several:
-        attempt("fig2_apex_error_comparison", f"Apex tracking, {comparison_title(runs)} (Fig. 2)",
+        # the file keeps its name (replicate and the docs link it); the title says what it is
+        attempt("fig2_apex_error_comparison", f"Apex tracking, {comparison_title(runs)}"
+                + (" (Fig. 2)" if is_fig2(runs) else ""),
                 lambda: apex_comparison_caption(runs), None, lambda: apex_comparison(runs))
         attempt("overlay_stance", "Stance of one hop, runs overlaid",
                 lambda: overlay_caption(runs, hops), None, lambda: stance_overlay(runs, hops))
@@ -193,7 +195,9 @@ def make_figures(
         attempt("fig5_apex_tracking", "Apex tracking (Fig. 5)",
                 "Commanded against achieved apex height and apex forward speed per step; the error "
                 "is a percentage of the commanded clearance h_cmd − L0 − ground, its band mean ± "
-                "std; grey hops had commands out of reach.", run, lambda: apex_tracking(run))
+                "std; hatched, the paper's hardware result (its Fig. 5: 1.6 % ± 1.3 %), the "
+                "reference a run is judged against; grey hops had commands out of reach.", run,
+                lambda: apex_tracking(run))
         attempt("adaptation", "Adaptation",
                 "The planner's target minus the command per hop: the model error learnt hop by hop "
                 "(docs/robustness.md). Zero is the paper's planner, which aims at the command.",
@@ -204,11 +208,12 @@ def make_figures(
         attempt("fig7_step_lengths", "Step lengths (Fig. 7)",
                 "Commanded step length, the optimizer's prediction and the achieved step length, "
                 "and below the errors against the command in micrometres; grey steps were "
-                "infeasible commands; step 0 has no previous foothold, so no step length.", run,
+                "infeasible commands; hop 1 has no previous foothold, so no step length. Hops are "
+                "counted from 1 (steps.csv from 0).", run,
                 lambda: step_lengths(run))
         attempt("phase_portrait", "Phase portraits",
                 f"Leg length against its rate in stance (grey: all hops; colour: hops "
-                f"{_list(chosen)}, dashed their references) and hip height against vertical "
+                f"{_list(chosen)}, black dashed their references) and hip height against vertical "
                 f"speed over the whole run.", run, lambda: phase_portrait(run, chosen))
         attempt("current_use", "Leg current in stance",
                 f"|u_leg| against time since touch-down in every stance (grey; colour: hops "

@@ -6,7 +6,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .rundir import LoadedRun
-from .canvas import COLORS, Skip, _new_figure
+from .canvas import COLORS, Skip, _new_figure, fit_title
 from .figure_data import _require, _thin
 from .paper_figures import _above
 
@@ -126,7 +126,7 @@ def link_figure(run: LoadedRun) -> Figure:
     ax.set_ylabel("leg current [A]")
     ax.set_xlabel("host time since the run started [s]")
     ax.legend(**_above(3))
-    fig.suptitle(f"Link: {run.label}")
+    fit_title(fig, f"Link: {run.label}")
     return fig
 
 

@@ -11,7 +11,7 @@ from matplotlib.lines import Line2D
 
 from .rundir import LoadedRun
 from .tables import mean_std
-from .canvas import COLORS, Skip, _ms, _new_figure, _preset
+from .canvas import COLORS, Skip, _ms, _new_figure, _preset, fit_title
 from .figure_data import _REF_STYLE, _list, hop_stances, _require, _stance_rows, _style_legend
 
 
@@ -58,9 +58,11 @@ def stance_tracking(run: LoadedRun, hops: list[int]) -> Figure:
             if actual == "L_err_mm":
                 ax.plot(t, 1e3 * (tr["L"][rows] - tr["L_ref"][rows]), color=color, lw=1.2)
             elif actual in tr:
-                ax.plot(t, tr[actual][rows], color=color, lw=1.4, label=f"hop {hop}")
+                ax.plot(t, tr[actual][rows], color=color, lw=1.4, label=f"hop {hop + 1}")
             if ref is not None:
-                ax.plot(t, tr[ref][rows], color=color, lw=1.0, ls="--")
+                # black over the hop's colour: PFL tracks L and L̇ to a fraction of a line's
+                # width, and a dashed line in the solid's own colour vanished into it
+                ax.plot(t, tr[ref][rows], color="k", lw=0.7, ls="--", zorder=3)
     for ax, (_, ref, ylabel) in zip(axes[:, 0], panels):
         ax.set_ylabel(ylabel)
     actual = Line2D([], [], color="0.3", ls="-", label=f"actual: {truth(run)}")
@@ -76,7 +78,7 @@ def stance_tracking(run: LoadedRun, hops: list[int]) -> Figure:
     if not has_ref:
         axes[0, 0].set_title(f"{run.controller_kind or 'this'} controller: no stance reference "
                              f"to track", fontsize="small", loc="left")
-    fig.suptitle(f"Stance tracking (Fig. 4): {run.label}")
+    fit_title(fig, f"Stance tracking (Fig. 4): {run.label}")
     return fig
 
 
@@ -84,7 +86,7 @@ def stance_tracking_caption(run: LoadedRun, hops: Sequence[int]) -> str:
     tr = run.trace
     if tr is not None and _any_finite(tr, "L_ref"):
         return (f"Leg length L, its rate L̇ (solid: {truth(run)} from trace.csv) against the "
-                f"references L_ref, L̇_ref, L̈_ref (dashed), the tracking error L − L_ref, the "
+                f"references L_ref, L̇_ref, L̈_ref (black dashed), the tracking error L − L_ref, the "
                 f"controller's model L̈ on its estimated state, and the SEA position L_a, in "
                 f"stance of hops {_list(hops)}.")
     return (f"Leg length L, its rate L̇ and the SEA position L_a ({truth(run)} from trace.csv) in "
@@ -93,6 +95,10 @@ def stance_tracking_caption(run: LoadedRun, hops: Sequence[int]) -> str:
 
 
 # --- Fig. 5: apex tracking ------------------------------------------------------------------
+
+# The paper's Fig. 5, FRANK's hardware: "average apex error ... 1.6 % ± 1.3 % of the commanded
+# apex height clearance off the ground" (mean, std [%]); the band a run is judged against.
+PAPER_FIG5_PCT = (1.6, 1.3)
 
 
 # a legend in a row above its panel: per-step markers leave no free corner inside it
@@ -114,7 +120,7 @@ def apex_tracking(run: LoadedRun) -> Figure:
     has_xd = "xdot_apex" in st
     n = 1 + has_err + has_xd
     fig, axes = _new_figure(n, size=(6.4, 2.3 * n + 0.6))
-    step = st["step"]
+    step = st["step"] + 1  # 1-based, as a person counts hops; steps.csv is 0-based
     ax = axes[0, 0]
     ax.step(step, st["h_cmd"], where="mid", color="k", lw=1.2, label=r"commanded $h_{cmd}$")
     ax.plot(step, st["h_apex"], "o", color=COLORS[0], ms=_ms(4), label=r"achieved $h_{apex}$")
@@ -130,10 +136,14 @@ def apex_tracking(run: LoadedRun) -> Figure:
         mean, std = mean_std(err)
         if math.isfinite(mean):
             ax.axhspan(max(mean - std, 0.0), mean + std, color=COLORS[1], alpha=0.25, zorder=0,
-                       label=f"mean ± std = {mean:.2g} ± {std:.2g} %")
+                       label=f"this run: mean ± std = {mean:.2g} ± {std:.2g} %")
             ax.axhline(mean, color=COLORS[1], lw=1.0, zorder=3)
+        lo, hi = PAPER_FIG5_PCT[0] - PAPER_FIG5_PCT[1], PAPER_FIG5_PCT[0] + PAPER_FIG5_PCT[1]
+        ax.axhspan(lo, hi, facecolor="none", edgecolor="0.45", hatch="///", lw=0.6, zorder=1,
+                   label=f"paper's Fig. 5, hardware: {PAPER_FIG5_PCT[0]:g} ± {PAPER_FIG5_PCT[1]:g} %")
+        ax.set_ylim(bottom=0.0)
         ax.set_ylabel("apex error [% of\n$h_{cmd} - L_0 -$ ground]")
-        ax.legend(**_above())
+        ax.legend(**_above(2))  # the two bands' numbers make three in a row too wide
     if has_xd:
         ax = axes[i, 0]
         if "xdot_cmd" in st and np.any(np.isfinite(st["xdot_cmd"])):
@@ -142,7 +152,7 @@ def apex_tracking(run: LoadedRun) -> Figure:
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
         ax.legend(**_above())
     axes[-1, 0].set_xlabel("step")
-    fig.suptitle(f"Apex tracking (Fig. 5): {run.label}")
+    fit_title(fig, f"Apex tracking (Fig. 5): {run.label}")
     return fig
 
 
@@ -150,7 +160,7 @@ def _mark_clamped(axes, st) -> None:
     """Grey band on hops whose command was out of reach (steps.csv "clamped")."""
     if "clamped" not in st:
         return
-    hops = st["step"][st["clamped"] == 1]
+    hops = st["step"][st["clamped"] == 1] + 1  # 1-based, as the x axes
     for ax in axes:
         for s in hops:
             ax.axvspan(s - 0.5, s + 0.5, color="0.5", alpha=0.2, lw=0)
@@ -195,7 +205,7 @@ def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
     ax = axes[0, 0]
     marks = []
     for hop, rows, t, color in hop_stances(run, hops):
-        ax.plot(t, run.trace["La"][rows], color=color, lw=1.4, label=f"hop {hop}")
+        ax.plot(t, run.trace["La"][rows], color=color, lw=1.4, label=f"hop {hop + 1}")
         if has_plan:
             la_ref = run.trace["La_ref"][rows]
             ax.plot(t, la_ref, color=color, lw=1.2, ls=":")
@@ -204,7 +214,7 @@ def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
                 la0, ts = m
                 ax.plot([t[0], ts], [la0, la0], color=color, lw=0.8, ls="-.", alpha=0.8)
                 ax.axvline(ts, color=color, lw=0.8, ls="-.", alpha=0.8)
-                marks.append(f"hop {hop}: $L_{{a0}}$ = {la0:.3f} m, $t_s$ = {ts:.3f} s")
+                marks.append(f"hop {hop + 1}: $L_{{a0}}$ = {la0:.3f} m, $t_s$ = {ts:.3f} s")
     extra = [Line2D([], [], color="0.3", label=r"actual $L_a$ (" + truth(run) + ")")]
     if has_plan:
         extra.append(Line2D([], [], color="0.3", ls=":", label=r"planned $L_{lin}(t)$"))
@@ -220,7 +230,7 @@ def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
                      fontsize="small", loc="left")
     ax.set_xlabel("time since touch-down [s]")
     ax.set_ylabel(r"SEA position $L_a$ [m]")
-    fig.suptitle(f"Actuator profile against actual $L_a$ (Fig. 6): {run.label}")
+    fit_title(fig, f"Actuator profile against actual $L_a$ (Fig. 6): {run.label}")
     return fig
 
 
@@ -244,7 +254,7 @@ def step_lengths(run: LoadedRun) -> Figure:
         raise Skip("no step_length_cmd column (not a step-length run)")
     _require(run.steps, ("step", "step_length_cmd", "step_length"), "steps.csv")
     st = run.steps
-    step = st["step"]
+    step = st["step"] + 1  # 1-based, as a person counts hops; steps.csv is 0-based
     # A step length needs the previous foothold: step 0 (NaN) is undefined, neither met nor
     # infeasible, and is left out of every series.
     defined = np.isfinite(st["step_length"])
@@ -282,9 +292,11 @@ def step_lengths(run: LoadedRun) -> Figure:
             ax.axhspan(mean - std, mean + std, color=COLORS[0], alpha=0.15, lw=0,
                        label=f"mean ± std (feasible) = {mean:.0f} ± {std:.0f} µm")
         ax.set_ylabel("step-length error [µm]")
-        ax.legend(**_above(3))
+        # two columns: the mean ± std entry alone is a third of the figure's width, and three
+        # in a row ran off the right edge
+        ax.legend(**_above(2))
     axes[-1, 0].set_xlabel("step")
-    fig.suptitle(f"Step lengths (Fig. 7): {run.label}")
+    fit_title(fig, f"Step lengths (Fig. 7): {run.label}")
     return fig
 
 
@@ -317,6 +329,11 @@ def comparison_title(runs: Sequence[LoadedRun]) -> str:
     return f"runs of {what} compared"
 
 
+def is_fig2(runs: Sequence[LoadedRun]) -> bool:
+    """The paper's Fig. 2 compares the PID baseline with PFL; other comparisons are not it."""
+    return {"baseline", "pfl"} <= {r.controller_kind for r in runs}
+
+
 def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
     usable = [r for r in runs if r.steps is not None and r.steps.has("step", "h_apex")
               and np.any(np.isfinite(r.steps["h_apex"]))]
@@ -334,6 +351,7 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
                                            2.4 * n + 0.5 + 0.2 * (len(usable) + 1)))
     colors = {r.name: COLORS[k % len(COLORS)] for k, r in enumerate(usable)}
     handles, labels = [], []
+    floored = False
     for c, (title, group) in enumerate(groups):
         ax = axes[0, c]
         drawn_cmd: list[np.ndarray] = []
@@ -344,21 +362,30 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
                 for cm in drawn_cmd
             ):
                 # Runs sharing a command sequence get one commanded line, so differences stand out.
-                (line,) = ax.step(st["step"], st["h_cmd"], where="mid", color="k", lw=1.0,
+                (line,) = ax.step(st["step"] + 1, st["h_cmd"], where="mid", color="k", lw=1.0,
                                   ls="-" if not drawn_cmd else ":")
                 lab = "commanded $h_{cmd}$" if not drawn_cmd else f"commanded ({run.name})"
                 if lab not in labels:
                     handles.append(line)
                     labels.append(lab)
                 drawn_cmd.append(st["h_cmd"])
-            (line,) = ax.plot(st["step"], st["h_apex"], "o-", color=color, ms=_ms(3), lw=0.8)
+            (line,) = ax.plot(st["step"] + 1, st["h_apex"], "o-", color=color, ms=_ms(3), lw=0.8)
             label = run.label
             if "apex_error_pct" in st:
                 mean, std = mean_std(st["apex_error_pct"])
                 if math.isfinite(mean):
                     label += f": apex error {mean:.2g} ± {std:.2g} %"
-                axes[1, c].plot(st["step"], np.maximum(st["apex_error_pct"], LOG_FLOOR_PCT),
-                                "o-", color=color, ms=_ms(3), lw=0.8)
+                err = st["apex_error_pct"]
+                below = err < LOG_FLOOR_PCT
+                axes[1, c].plot(st["step"] + 1, np.maximum(err, LOG_FLOOR_PCT), "-", color=color,
+                                lw=0.8)
+                axes[1, c].plot(st["step"][~below] + 1, err[~below], "o", color=color, ms=_ms(3))
+                if below.any():
+                    # open triangles at the floor: the error is smaller than the axis shows,
+                    # and a filled dot there read as a measured 0.001 %
+                    axes[1, c].plot(st["step"][below] + 1, np.full(int(below.sum()), LOG_FLOOR_PCT),
+                                    "v", color=color, mfc="white", ms=_ms(4.5), zorder=3)
+                    floored = True
             handles.append(line)
             labels.append(label)
         speeds = np.array([xdot[r.name] for r in group])
@@ -379,9 +406,13 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
         hi = max(a.get_ylim()[1] for a in axes[1, :])
         for a in axes[1, :]:
             a.set_ylim(lo, hi)
+    if floored:
+        handles.append(Line2D([], [], ls="none", marker="v", color="0.3", mfc="white", ms=_ms(4.5)))
+        labels.append(f"below {LOG_FLOOR_PCT:g} %, drawn at the floor")
     # Below the axes: run names are long, and inside they would hide the data.
     fig.legend(handles, labels, loc="outside lower center", ncol=1 if ncol == 1 else 2)
-    fig.suptitle(f"Apex height and error per step, {comparison_title(usable)} (Fig. 2)")
+    fit_title(fig, f"Apex height and error per step, {comparison_title(usable)}"
+                   + (" (Fig. 2)" if is_fig2(usable) else ""))
     return fig
 
 

@@ -5,6 +5,7 @@ report's canvas (report/canvas.py) as the run figures are: no pyplot state.
 """
 from __future__ import annotations
 
+import html
 import io
 import csv
 import itertools
@@ -186,6 +187,15 @@ def vs_axes_figure(meta: dict, rows: list[dict[str, str]], metric: str, axes: li
     return fig
 
 
+def constant_value(rows: list[dict[str, str]], metric: str) -> float | None:
+    """The metric's one value [display unit] when every completed point has it, else None."""
+    v = _metric([r for r in rows if r["status"] in COMPLETED_STATUSES], metric)
+    v = v[np.isfinite(v)]
+    if v.size < 2 or np.ptp(v) > 1e-9 * max(1.0, float(np.abs(v).max())):
+        return None
+    return float(v[0])
+
+
 def heatmap_figure(meta: dict, rows: list[dict[str, str]], metric: str, a: _Axis, b: _Axis) -> Figure:
     """Mean of the metric over the points in each (a, b) cell, other axes pooled."""
     ia = {v: i for i, v in enumerate(a.levels)}
@@ -269,11 +279,19 @@ def sweep_report(sweep_dir: Path, out_dir: Path) -> list[Path]:
     metrics = [m for m in meta.get("metrics", ["apex_error_pct_mean"]) if m in rows[0]]
     axes = _axes(meta, rows)
     paths: list[Path] = []
+    notes: list[str] = []
     with matplotlib.rc_context(STYLE):
         for m in metrics:
             if axes:
                 paths.append(_save(vs_axes_figure(meta, rows, m, axes), out_dir / f"sweep_{_safe(m)}_vs_axes.png"))
             grid_axes = [a for a in axes if a.kind in DISCRETE_KINDS and a.discrete and len(a.levels) > 1]
+            same = constant_value(rows, m)
+            if same is not None:
+                # a heatmap of one value is a page of one colour: say the value instead
+                q = quantity(m)
+                notes.append(f"{q.label} is {same:.3g} {q.unit} at every completed point"
+                             f"{': no heatmap drawn' if grid_axes[1:] else ''}.")
+                grid_axes = []
             for a, b in list(itertools.combinations(grid_axes, 2))[:MAX_HEATMAPS]:
                 paths.append(_save(heatmap_figure(meta, rows, m, a, b),
                                    out_dir / f"sweep_{_safe(m)}_heatmap_{_safe(a.column)}__{_safe(b.column)}.png"))
@@ -281,12 +299,12 @@ def sweep_report(sweep_dir: Path, out_dir: Path) -> list[Path]:
         if metrics:
             paths.append(_save(histogram_figure(meta, rows, metrics, split), out_dir / "sweep_histograms.png"))
     html_path = out_dir / "report.html"
-    html_path.write_text(_sweep_html(meta, rows, metrics, axes, paths, out_dir), encoding="utf-8")
+    html_path.write_text(_sweep_html(meta, rows, metrics, axes, paths, out_dir, notes), encoding="utf-8")
     return paths + [html_path]
 
 
 def _sweep_html(meta: dict, rows: list[dict[str, str]], metrics: list[str], axes: list[_Axis],
-                paths: list[Path], out_dir: Path) -> str:
+                paths: list[Path], out_dir: Path, notes: Sequence[str] = ()) -> str:
     ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
     stats = []
     for m in metrics:
@@ -304,7 +322,8 @@ def _sweep_html(meta: dict, rows: list[dict[str, str]], metrics: list[str], axes
                f"binned median with {BINNED_MIN_POINTS} or more points (bins of equal count, at "
                f"least {BIN_MIN_POINTS} each), a least-squares line with {FIT_MIN_POINTS}–"
                f"{BINNED_MIN_POINTS - 1}, none below; categories show the median per setting. "
-               f"Values in the units shown; points.csv keeps SI.</p>")
+               f"Values in the units shown; points.csv keeps SI.</p>"
+               + "".join(f"<p>{html.escape(n)}</p>" for n in notes))
     sections = [("Summary", summary),
                 ("Metrics over completed points",
                  _html_table(["metric", "unit", "completed", "p50", "p95", "max"], stats)),
@@ -385,6 +404,7 @@ def sweep_comparison(sweep_dirs: Sequence[Path], out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     table = comparison_table(sweeps)
     paths: list[Path] = []
+    notes: list[str] = []
     with matplotlib.rc_context(STYLE):
         for m in dict.fromkeys(r["metric"] for r in table):
             paths.append(_save(comparison_figure(sweeps, m), out_dir / f"compare_{_safe(m)}.png"))

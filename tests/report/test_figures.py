@@ -97,7 +97,7 @@ def test_fig4_pfl_draws_references_and_says_actual_is_plant_truth(make_run):
     labels = [a.get_ylabel() for a in fig.axes]
     assert r"$L - L_{ref}$ [mm]" in labels
     texts = legend_texts(fig)
-    assert "actual: plant truth" in texts and "reference" in texts
+    assert "actual: plant truth" in texts and "reference (black dashed)" in texts
     hw = F._as_run(make_run("hw", hops=4))
     hw.metadata["hardware"] = {"transport": "serial"}  # run-hardware's trace is the estimate
     assert "actual: the estimate" in legend_texts(F.fig4_stance(hw, hops=[1]))
@@ -182,7 +182,8 @@ def test_fig7_step0_undefined_and_error_panel_in_micrometres(make_run):
     shaded = sorted({round((p.get_x() if hasattr(p, "get_x") else p.get_path().vertices[0, 0]) + 0.5)
                      for p in top.patches})
     infeasible = [int(s["step"]) for s in steps if s["feasible"] == 0 and not math.isnan(s["step_length"])]
-    assert infeasible == [4] and shaded == [4]  # conftest marks step 4 infeasible; step 0 is not
+    # conftest marks step 4 (0-based, steps.csv) infeasible: hop 5 as the figure counts
+    assert infeasible == [4] and shaded == [5]
     achieved = next(l for l in err.get_lines() if l.get_label() == "achieved − commanded")
     expected = [1e6 * s["step_length_error"] for s in steps]
     got = np.asarray(achieved.get_ydata(), float)
@@ -327,7 +328,7 @@ def test_comparison_page_puts_runs_side_by_side_and_overlays_a_hop(make_run, tmp
     row = row[row.index("<tr>"):row.index("</tr>", row.index("<tr>"))]
     assert row.count("<figure") == 2
     overlay = next(f for f in res.figures if f.key == "overlay_stance")
-    assert "Hop 2" in overlay.caption
+    assert "Hop 3" in overlay.caption  # hops=[2] is 0-based; the caption counts from 1
     fig = F.overlay_figure([a, b], hops=[2])
     assert_units(fig)
     assert len([l for l in fig.axes[0].get_lines() if l.get_linestyle() == "-"]) == 2

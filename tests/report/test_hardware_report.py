@@ -146,7 +146,7 @@ def test_overlay_of_sim_and_hardware_says_which_is_which(make_run):
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "sim (pfl): simulated, actual: plant truth" in labels
     assert "hw (pfl): hardware, actual: the estimate" in labels
-    assert "hop 3" in fig.get_suptitle()
+    assert "hop 4" in fig.get_suptitle()  # hops=[3] is 0-based; figures count from 1
     widths = [l.get_linewidth() for l in fig.axes[0].get_lines() if l.get_linestyle() == "-"]
     assert widths[0] > widths[1]  # the first run stays visible under an identical second
 
@@ -188,7 +188,8 @@ def test_phase_portrait_legend_sits_outside_both_panels(make_run):
     for ax in fig.axes:
         assert not box.overlaps(ax.get_window_extent())
     labels = [t.get_text() for t in fig.legends[0].get_texts()]
-    assert {"hop 1", "hop 3", "hip in flight", "hip in stance", "reference (dashed)"} <= set(labels)
+    # hops=[1, 3] are 0-based indices; the figure counts hops from 1
+    assert {"hop 2", "hop 4", "hip in flight", "hip in stance", "reference (black dashed)"} <= set(labels)
 
 
 def _marker_sizes(fig) -> list[float]:
