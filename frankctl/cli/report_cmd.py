@@ -156,7 +156,8 @@ def report_command(
     ] = None,
     hops: Annotated[
         Optional[str],
-        typer.Option("--hops", help="Hops for the stance figures and animation, e.g. '3,5-7'.",
+        typer.Option("--hops", help="Hops for the stance figures and animation, e.g. '3,5-7', "
+                     "counted from 1 as the figures count them (steps.csv's step + 1).",
                      show_default=False),
     ] = None,
     no_animation: Annotated[
@@ -196,6 +197,12 @@ def report_command(
         return
     try:
         hop_list = parse_hops(hops)
+        if hop_list is not None:
+            # a person types the numbers the figures show; the report API takes steps.csv's
+            # 0-based indices
+            if 0 in hop_list:
+                raise ValueError("--hops: hops are counted from 1, as the figures show them")
+            hop_list = [h - 1 for h in hop_list]
         out_dir = out if out is not None else default_out_dir(run_dirs)
         check_out_dir(out_dir)
         with report_progress() as progress:

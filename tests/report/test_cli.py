@@ -65,3 +65,15 @@ def test_default_out_dir(tmp_path, monkeypatch):
     assert first == Path("results/report_20260102T030405Z")
     first.mkdir(parents=True)
     assert default_out_dir([run, run], now) == Path("results/report_20260102T030405Z-1")
+
+
+def test_report_hops_are_counted_from_1_as_the_figures_show_them(app, make_run, tmp_path):
+    run = make_run("r", hops=3)
+    out = tmp_path / "rep"
+    result = CliRunner().invoke(app, ["report", str(run), "--out", str(out), "--no-animation",
+                                      "--hops", "2", "--format", "png"])
+    assert result.exit_code == 0, result.output
+    # --hops 2 is steps.csv's step 1, and the captions name it as it was typed
+    assert "stance of hops 2." in (out / "report.html").read_text()
+    zero = CliRunner().invoke(app, ["report", str(run), "--out", str(tmp_path / "z"), "--hops", "0"])
+    assert zero.exit_code != 0 and "counted from 1" in zero.output
