@@ -106,7 +106,8 @@ def test_step_length_run_adds_fig7_and_animates_chosen_hops(step_length_report):
     assert_readable(out / "fig7_step_lengths.pdf")
     assert_readable(out / "animation.gif")
     captions = {f.key: f.caption for f in step_length_report.figures}
-    assert "hops 2, 3" in captions["fig4_stance_tracking"]
+    # hops=[2, 3] are steps.csv's 0-based indices; captions count hops from 1
+    assert "hops 3, 4" in captions["fig4_stance_tracking"]
     assert step_length_report.warnings == []
 
 
