@@ -66,7 +66,7 @@ def test_off_by_default_never_due():
 def test_a_lower_foot_gets_more_thrust_for_the_same_apex():
     """The planned apex is the hip's, so a foot 1 mm lower than the touch-down read must be met by
     a thrust that gives 1 mm more clearance: the predicted apex from the new foot is the target."""
-    from frankctl.planning.apex import predicted_apex
+    from frankctl.planning.apex import predicted_apex_state
     from frankctl.control.reference import R_TAU_TO
 
     ctrl = _controller(0.02)
@@ -81,5 +81,5 @@ def test_a_lower_foot_gets_more_thrust_for_the_same_apex():
     assert info["status_td"] == 0 and e[lay.E_SETTLED] == 2.0 and e[lay.E_FOOTY] == -3e-3
     assert ctrl.dLa > dLa_td + 1e-4  # more thrust (measured 0.4 mm more SEA travel)
     Xs = np.array([-0.06, 0.54, 0.02, 0.64, -1.35, 0.0])
-    y_apex, _, _ = predicted_apex(ctrl.ref, Xs, 0.0, -3e-3, ctrl.ref[R_TAU_TO], ctrl.cg, ctrl.p)
+    y_apex, _, _, _ = predicted_apex_state(ctrl.ref, Xs, 0.0, -3e-3, ctrl.ref[R_TAU_TO], ctrl.cg, ctrl.p)
     assert abs(y_apex - ctrl.planner.td[2]) < 1e-6
