@@ -404,7 +404,6 @@ def sweep_comparison(sweep_dirs: Sequence[Path], out_dir: Path) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     table = comparison_table(sweeps)
     paths: list[Path] = []
-    notes: list[str] = []
     with matplotlib.rc_context(STYLE):
         for m in dict.fromkeys(r["metric"] for r in table):
             paths.append(_save(comparison_figure(sweeps, m), out_dir / f"compare_{_safe(m)}.png"))

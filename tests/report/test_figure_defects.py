@@ -13,7 +13,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.colors import to_rgba
-from matplotlib.image import AxesImage
 from matplotlib.lines import Line2D
 from scipy.spatial import cKDTree
 
