@@ -48,14 +48,16 @@ class TerrainCfg(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    kind: Literal["stones", "profile", "random_stones", "stairs", "random_heights"]
+    kind: Literal["stones", "profile", "random_stones", "stairs", "random_heights"] = Field(
+        description="stones (intervals with heights), profile (x, y points), or a seeded generator: "
+        "random_stones, stairs, random_heights (docs/terrain.md)")
     units: Literal["m", "L0"] = Field("m", description="heights in metres, or as a fraction of L0")
     stones: list[tuple[float, float, float]] = Field(default_factory=list, max_length=MAX_SEGMENTS,
                                                      description="stones: [x0, x1, height] each [m, m, units]")
     points: list[tuple[float, float]] = Field(default_factory=list, max_length=MAX_SEGMENTS + 1,
                                               description="profile: [x, y] points [m, units]")
-    seed: int | None = Field(None, ge=0, description="generators: course seed; default the run's seed")
-    n: int = Field(20, ge=1, le=MAX_SEGMENTS - 2, description="generators: number of stones or treads")
+    seed: int | None = Field(None, ge=0, description="generators: course seed; default the run's seed [-]")
+    n: int = Field(20, ge=1, le=MAX_SEGMENTS - 2, description="generators: number of stones or treads [-]")
     start_m: float = Field(0.4, ge=-10, le=10, allow_inf_nan=False,
                            description="generators: the start platform ends here [m]")
     width_m: float = Field(0.06, gt=0, le=10, allow_inf_nan=False, description="generators: stone/tread width [m]")

@@ -63,7 +63,8 @@ def test_poles_follow_the_rate():
 def test_every_shipped_config_is_inside_the_bounds():
     for p in sorted((ROOT / "configs").rglob("*.yaml")):
         text = p.read_text()
-        if "kind: sysid_excite" in text or "\nbase:" in text or text.startswith("base:") or p.name == "frank.yaml":
+        if ("kind: sysid_excite" in text or "\nbase:" in text or text.startswith("base:") or p.name == "frank.yaml"
+                or "\nviability:" in text):  # excitation, sweep, robot and viability files are not run configs
             continue
         load_config(p)
 

@@ -112,7 +112,9 @@ def paper() -> tuple[dict[str, str], dict[str, str]]:
         runs[name] = run_simulation(cfg, write=False, trace=False, keep_trace=False)
     rows, differs = rep.table_rows(runs), rep.what_differs(runs)
     with tempfile.TemporaryDirectory() as tmp:
-        _, md = rep.write_tables(rows, Path(tmp), "make paper", differs)
+        from frankctl.report.replicate import write_tables
+
+        _, md = write_tables(rows, Path(tmp), "make paper", differs)
         text = md.read_text(encoding="utf-8").strip("\n")
     # replicate.md: "Produced by ...", the table, then the "what differs" sentences
     table, _, differs_md = text.partition("\n\nWhat differs and why (each sentence decided by the runs above):\n\n")

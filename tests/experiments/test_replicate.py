@@ -17,7 +17,7 @@ def replicated(tmp_path_factory):
     # The group reports draw PNGs only: these tests read replicate's table, page and the PNGs it
     # embeds, never a PDF, and the PDF beside each figure was most of this fixture's time (the
     # PDFs are checked in tests/report/test_report.py). make_report's call is otherwise replicate's.
-    import frankctl.experiments.replicate as rep
+    import frankctl.report.replicate as rep  # where replicate's page and its group reports are made
 
     mp = pytest.MonkeyPatch()
     real = rep.make_report

@@ -134,7 +134,7 @@ def test_geometric_plant_costs_the_effective_planners_step_precision():
     0.07 mm effective. Bounds: 3x, 0.6 mm, and geometric above twice the effective (measured 2.8x)."""
     from pathlib import Path
 
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.experiments.simulate import run_simulation
 
     cfg_path = Path(__file__).resolve().parents[2] / "configs" / "step_length.yaml"
@@ -154,7 +154,7 @@ def test_closed_form_flight_misses_the_sphere_by_a_millimetre():
     up), the ballistic closed form and the integrated effective flight agree to 6.7e-8 m, while the
     geometric flight lands the foot 1.364 mm further (measured). Bounds: 0.2 um, and 3x either way."""
     from frankctl.build import controller_array
-    from frankctl.config import load_experiment
+    from frankctl.config.load import load_experiment
     from frankctl.layout import CG_LA_FLIGHT
     from frankctl.model.hybrid import foot_offset_x
     from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight

@@ -187,14 +187,16 @@ def test_feedback_ramp_cuts_saturation_on_compliant_ground():
 
 
 def test_a_lightly_damped_ground_is_what_costs_precision():
-    """docs/robustness.md's physics sweep: the ground's damping decides most. Measured (12 hops):
-    apex error hops 3+ 0.58 % and 3.9 % of stance saturated at 100 N s/m, 0.32 % and 1.0 % at
-    400 N s/m."""
+    """docs/robustness.md's physics sweep: the ground's damping decides most. Measured (12 hops)
+    before the settled-foot re-plan: apex error hops 3+ 0.58 % and 3.9 % of stance saturated at
+    100 N s/m, 0.32 % and 1.0 % at 400 N s/m; with it (apex_height.yaml's default) the apex errors
+    are 0.30 % and 0.25 %: the re-plan takes most of the soft ground's apex cost, not its
+    saturation."""
     soft = _mj_run("apex_height.yaml", 12, "ground.damping_Ns_per_m=100")
     firm = _mj_run("apex_height.yaml", 12, "ground.damping_Ns_per_m=400")
     e = {k: np.mean([s["apex_error_pct"] for s in r.steps[3:]]) for k, r in (("soft", soft), ("firm", firm))}
     sat = {k: np.mean([s["sat_share"] for s in r.steps]) for k, r in (("soft", soft), ("firm", firm))}
-    assert e["soft"] > 1.3 * e["firm"]
+    assert e["soft"] > 1.05 * e["firm"]  # 1.17 measured; the direction, with room for the hop-to-hop spread
     assert sat["soft"] > 2.0 * sat["firm"]
 
 

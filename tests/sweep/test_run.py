@@ -137,7 +137,9 @@ def test_cli_end_to_end_and_report(small_sweep, tmp_path):
     figs = sweep_report(out, tmp_path / "report")
     names = {p.name for p in figs}
     assert "sweep_apex_error_pct_mean_vs_axes.png" in names
-    assert "sweep_apex_error_pct_mean_heatmap_plant.scale.m_s__seed.png" in names
+    # m_s x 3 falls at hop 0 and the seed changes nothing without noise: the completed points share
+    # one apex error, which is said on the page rather than drawn as a one-colour heatmap
+    assert "sweep_apex_error_pct_mean_heatmap_plant.scale.m_s__seed.png" not in names
     assert all(p.stat().st_size > 1000 for p in figs)
     # and through `frankctl report`, which recognises a sweep directory
     from frankctl.cli.main import app as main_app
