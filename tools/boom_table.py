@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 sys.path.insert(0, str(ROOT))
 
-from mujoco_table import _fmt, simulate_row  # noqa: E402
+from mujoco_table import _fmt, simulate_row, write_block  # noqa: E402
 
 CONFIGS = ("apex_height.yaml", "step_length.yaml")
 DOC = ROOT / "docs" / "mujoco.md"
@@ -48,10 +48,7 @@ def main() -> None:
     text = table(args.hops)
     print(text)
     if args.write:
-        doc = DOC.read_text()
-        a, b = doc.index(BEGIN) + len(BEGIN), doc.index(END)
-        DOC.write_text(doc[:a] + "\n" + text + doc[b:])
-        print(f"wrote {DOC}", file=sys.stderr)
+        write_block(DOC, BEGIN, END, text)
 
 
 if __name__ == "__main__":

@@ -111,10 +111,15 @@ def main() -> None:
     text = table(args.quick)
     print(text)
     if args.write:
-        doc = DOC.read_text()
-        a, b = doc.index(BEGIN) + len(BEGIN), doc.index(END)
-        DOC.write_text(doc[:a] + "\n" + text + doc[b:])
-        print(f"wrote {DOC}", file=sys.stderr)
+        write_block(DOC, BEGIN, END, text)
+
+
+def write_block(doc_path: Path, begin: str, end: str, text: str) -> None:
+    """Replace what stands between the ``begin`` and ``end`` markers of ``doc_path`` by ``text``."""
+    doc = doc_path.read_text()
+    a, b = doc.index(begin) + len(begin), doc.index(end)
+    doc_path.write_text(doc[:a] + "\n" + text + doc[b:])
+    print(f"wrote {doc_path}", file=sys.stderr)
 
 
 if __name__ == "__main__":
