@@ -143,8 +143,11 @@ MUTANTS: list[Mutant] = [
       [(PLANT, "if res > 0.0:\n            v = math.floor", "if res < 0.0:\n            v = math.floor")],
       ["tests/sim/test_sensors.py"]),
     M("flight_b3_sign", "sign of the flight b3 term flipped in derive.py, module regenerated",
-      [(DERIVE, 'Q = [0, 0, p["N"] * p["K_t"] * u_hip - p["b3"] * thd,',
-        'Q = [0, 0, p["N"] * p["K_t"] * u_hip + p["b3"] * thd,')],
+      # the effective model's flight (its return simplifies; the geometric one's has the same Q)
+      [(DERIVE, 'Q = [0, 0, p["N"] * p["K_t"] * u_hip - p["b3"] * thd, p["gamma"] * u_leg - p["b1"] * Lad - p["f1"] * '
+                's_fric(Lad)]\n    qdd, _ = _lagrange(T, V, Q, q, qd)\n    return T, V, [sp.simplify(e) for e in qdd]',
+        'Q = [0, 0, p["N"] * p["K_t"] * u_hip + p["b3"] * thd, p["gamma"] * u_leg - p["b1"] * Lad - p["f1"] * '
+        's_fric(Lad)]\n    qdd, _ = _lagrange(T, V, Q, q, qd)\n    return T, V, [sp.simplify(e) for e in qdd]')],
       ["tests/model/test_eom_by_hand.py"], REGENERATE),
     M("rk4_weights", "RK4 weights (1, 2, 1.99, 1.01) in the stance step every loop runs",
       [(INTEG, "x3 + s * (a1 + 2.0 * a2 + 2.0 * a3 + a4)", "x3 + s * (a1 + 2.0 * a2 + 1.99 * a3 + 1.01 * a4)"),
@@ -153,7 +156,11 @@ MUTANTS: list[Mutant] = [
       ["tests/model/test_rk4_scalar.py", "tests/sim/test_reference_agreement.py"]),
     # --- physics ---------------------------------------------------------------------------
     M("stance_b2_sign", "stance leg friction b2 with the wrong sign, module regenerated",
-      [(DERIVE, '-p["b2"] * Ld - p["f2"] * s_fric(Ld)', '+p["b2"] * Ld - p["f2"] * s_fric(Ld)')],
+      # the effective model's stance (the one whose _lagrange keeps M); the geometric one repeats Q
+      [(DERIVE, '-p["b2"] * Ld - p["f2"] * s_fric(Ld),\n         p["gamma"] * u_leg - p["b1"] * Lad - p["f1"] * '
+                's_fric(Lad)]\n    qdd, M = _lagrange(',
+        '+p["b2"] * Ld - p["f2"] * s_fric(Ld),\n         p["gamma"] * u_leg - p["b1"] * Lad - p["f1"] * '
+        's_fric(Lad)]\n    qdd, M = _lagrange(')],
       ["tests/model/test_eom_by_hand.py"], REGENERATE),
     M("touchdown_drops_leg_spin", "touch-down map drops the leg's own angular momentum J_l*thd",
       [(HYBRID, "thd_plus = (M_h * L0 * v_t + m_l * d_l * v_lc_t + J_l * thd)",
