@@ -290,20 +290,6 @@ def emulate(
             err.print(f"[bold red]error:[/] {e}", highlight=False)
             raise typer.Exit(2)
 
-        from frankctl.hardware.emulator import EmulatorFaults
-
-        try:  # validated here, before a port exists; run_emulator parses them again
-            parsed = EmulatorFaults.parse(list(fault))
-        except FaultSpecError as e:
-            err.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
-            raise typer.Exit(2)
-        if clock == "lockstep" and parsed.rates.delay_tx_us:
-            # In lockstep the device's time moves only with COMMANDs: a frame due "later" never
-            # leaves, the HELLO answer first among them, and the handshake waits forever.
-            err.print("[bold red]error:[/] --fault delay: needs --clock realtime (a lockstep device's time moves "
-                      "only with commands, so a delayed frame would never be sent)", highlight=False, soft_wrap=True)
-            raise typer.Exit(2)
-
         def announce(url: str) -> None:
             print(url, flush=True)  # the first stdout line is the port, for scripts
             err.print(f"FRANK emulator ({device_kind} device, {clock} clock, {config.name}, seed {cfg.seed}) on {url}; Ctrl-C to stop",

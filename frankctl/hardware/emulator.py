@@ -461,6 +461,11 @@ class Emulator:
         self.cfg = cfg
         self.clock = clock
         self.faults = faults or EmulatorFaults(rates=FaultConfig(seed=cfg.seed))
+        if clock == "lockstep" and self.faults.rates.delay_tx_us:
+            # In lockstep the device's time moves only with COMMANDs: a frame due "later" never
+            # leaves, the HELLO answer first among them, and the handshake would wait forever.
+            raise FaultSpecError("--fault delay: needs --clock realtime (a lockstep device's time moves only "
+                                 "with commands, so a delayed frame would never be sent)")
         # The robot's own current limit unless told otherwise; the wire scaling is ours.
         base = device or DeviceConfig(u_max_A=min(cfg.robot.u_max, 32.767),
                                       overcurrent_A=min(cfg.robot.u_max * 4 / 3, 32.767))
