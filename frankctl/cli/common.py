@@ -164,3 +164,30 @@ def os_error_text(exc: OSError) -> str:
     """One line for an OSError: the path it concerns and the OS's words, no errno noise."""
     name = exc.filename if exc.filename is not None else ""
     return f"{name}: {exc.strerror or exc}".lstrip(": ")
+
+
+@contextmanager
+def stage_progress(prefix: str, every_s: float = 0.0):
+    """A progress callback ``say(stage, detail="")`` for a command's long stages, so a run of
+    seconds or minutes never looks stuck: on a terminal a spinner "PREFIX: STAGE DETAIL (N s so
+    far)"; otherwise (logs, CI) a line "PREFIX: STAGE DETAIL (N.N s)" on stderr at each new stage
+    and, within one stage, at most every ``every_s`` seconds (0: every call)."""
+    import math
+    import sys
+    import time
+
+    t0 = time.monotonic()
+    err = Console(stderr=True)
+    if err.is_terminal:
+        with err.status(f"{prefix}: starting", spinner="dots") as status:
+            yield lambda stage, detail="": status.update(
+                f"{prefix}: {stage}{detail} ({time.monotonic() - t0:.0f} s so far)")
+        return
+    last = {"stage": None, "t": -math.inf}
+
+    def line(stage: str, detail: str = "") -> None:
+        now = time.monotonic()
+        if stage != last["stage"] or now - last["t"] >= every_s:
+            last.update(stage=stage, t=now)
+            print(f"{prefix}: {stage}{detail} ({now - t0:.1f} s)", file=sys.stderr, flush=True)
+    yield line

@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import os
-import sys
-from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Annotated, Optional
@@ -13,7 +11,7 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from frankctl.cli.common import os_error_text, out_path
+from frankctl.cli.common import os_error_text, out_path, stage_progress
 from frankctl.userfiles import ConfigError
 
 # frankctl.report (matplotlib) is imported where a report is made, not here: `frankctl --help`
@@ -128,21 +126,6 @@ def _sweeps(dirs: list[Path], sweeps: list[Path], out: Path | None) -> None:
     _write_sweep_report(lambda d: sweep_comparison(sweeps, d), out_dir, f"sweep comparison of {len(sweeps)} sweeps")
 
 
-@contextmanager
-def report_progress():
-    """A stage callback for make_report: a spinner with the elapsed time on a terminal, plain
-    timestamped lines on stderr otherwise (logs, CI), so a 7-20 s report never looks stuck."""
-    import time
-
-    err = Console(stderr=True)
-    t0 = time.monotonic()
-    if err.is_terminal:
-        with err.status("report: starting", spinner="dots") as status:
-            yield lambda stage: status.update(f"report: {stage} ({time.monotonic() - t0:.0f} s so far)")
-    else:
-        yield lambda stage: print(f"report: {stage} ({time.monotonic() - t0:.1f} s)", file=sys.stderr, flush=True)
-
-
 def report_command(
     run_dirs: Annotated[
         list[Path],
@@ -205,7 +188,7 @@ def report_command(
             hop_list = [h - 1 for h in hop_list]
         out_dir = out if out is not None else default_out_dir(run_dirs)
         check_out_dir(out_dir)
-        with report_progress() as progress:
+        with stage_progress("report") as progress:
             result = make_report(run_dirs, out_dir, hops=hop_list, animate=not no_animation,
                                  style=style, fmt=fmt, progress=progress)
     except (ReportError, ValueError, ConfigError, FileExistsError) as exc:

@@ -4,10 +4,6 @@ Registered by the main app as ``app.add_typer(sysid_app, name="sysid")``.
 """
 from __future__ import annotations
 
-import math
-import sys
-import time
-from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Optional
@@ -17,7 +13,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from frankctl.cli.common import os_error_text, out_path, user_errors
+from frankctl.cli.common import os_error_text, out_path, stage_progress, user_errors
 from frankctl.sysid.errors import SysidError
 from frankctl.userfiles import ConfigError
 
@@ -36,30 +32,6 @@ def _fail(cmd: str, msg: str) -> None:
 def report_dir_for(out: Path) -> Path:
     """fitted.yaml -> fitted_report/ next to it."""
     return out.with_name(out.stem + "_report")
-
-
-@contextmanager
-def fit_progress():
-    """A progress callback for sysid.fit: on a terminal a spinner with the stage, evaluations,
-    cost and elapsed time; otherwise a timestamped line at each new stage and every 10 s (logs, CI)."""
-    t0 = time.monotonic()
-    last = {"stage": None, "t": -math.inf}
-
-    def text(stage: str, n: int, cost: float) -> str:
-        tail = f", {n} evaluations, cost {cost:.4g}" if n else ""
-        return f"sysid fit: {stage}{tail} ({time.monotonic() - t0:.0f} s so far)"
-
-    if err.is_terminal:
-        with err.status("sysid fit: reading logs", spinner="dots") as status:
-            yield lambda stage, n, cost: status.update(text(stage, n, cost))
-        return
-
-    def line(stage: str, n: int, cost: float) -> None:
-        now = time.monotonic()
-        if stage != last["stage"] or now - last["t"] >= 10.0:
-            last.update(stage=stage, t=now)
-            print(text(stage, n, cost), file=sys.stderr, flush=True)
-    yield line
 
 
 @sysid_app.command("fit")
@@ -107,7 +79,11 @@ def fit_cmd(
             true_params = io.read_log(truth).plant_params if truth.is_dir() else io.load_params_file(truth)
             if true_params is None:
                 raise SysidError(f"--truth {truth}: the run directory does not record its robot (config.yaml)")
-        with fit_progress() as progress:
+        with stage_progress("sysid fit", every_s=10.0) as say:
+            # the fit's (stage, evaluations, cost): a line per stage and every 10 s in a log
+            def progress(stage: str, n: int, cost: float) -> None:
+                say(stage, f", {n} evaluations, cost {cost:.4g}" if n else "")
+
             opts = F.FitOptions(max_chunk_s=chunk_s, holdout_every=holdout_every, output_error=not no_output_error,
                                 progress=progress)
             res = F.fit([lg.arrays for lg in loaded], prior, names, opts)
