@@ -414,6 +414,16 @@ MUTANTS: list[Mutant] = [
       [("frankctl/estimation.py", "    if contact == FLIGHT and meas[M_L] < p[P_L0] - cg[CG_TO_TOL]:",
         "    if False:")],
       ["tests/sim/test_mujoco_plant.py"]),
+    M("limits_pole_share", "the poles' bound at the sampling rate itself, not a tenth of it",
+      [("frankctl/limits.py", "POLE_SHARE_OF_SAMPLING = 0.1", "POLE_SHARE_OF_SAMPLING = 1.0")],
+      ["tests/test_limits.py"]),
+    M("status_reserve_lost", "status.json written without its reserve: a full disk leaves it 'running'",
+      [("frankctl/runs/rundir.py", 'self.write_json("status.json", obj, pad_to=STATUS_RESERVE)',
+        'self.write_json("status.json", obj, pad_to=0)')],
+      ["tests/runs/test_status_full_disk.py"]),
+    M("settled_replan_on_touchdown_reading", "the settled re-plan plans on the touch-down's foot height again",
+      [(PLANNERS, "        foot_y = est[lay.E_FOOTY_SETTLED]\n", "        foot_y = est[lay.E_FOOTY]\n")],
+      ["tests/control/test_settled_replan.py"]),
 ]
 
 
