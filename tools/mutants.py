@@ -109,6 +109,7 @@ HW_RUN = "frankctl/experiments/hardware.py"
 
 SUMMARY = "frankctl/experiments/summary.py"
 LOOP = "frankctl/experiments/loop.py"
+SIM_ROBOT = "frankctl/sim/robot.py"
 ARRAYS = "frankctl/build.py"
 SPEC = "frankctl/sweep/spec.py"
 UNCERT = "frankctl/sysid/uncertainty.py"
@@ -424,6 +425,10 @@ MUTANTS: list[Mutant] = [
     M("settled_replan_on_touchdown_reading", "the settled re-plan plans on the touch-down's foot height again",
       [(PLANNERS, "        foot_y = est[lay.E_FOOTY_SETTLED]\n", "        foot_y = est[lay.E_FOOTY]\n")],
       ["tests/control/test_settled_replan.py"]),
+    M("settled_replan_new_noise_block", "the simulator draws a fresh noise block after the host's settled-foot "
+      "re-plan, which no device sees: lockstep no longer replays simulate's noise",
+      [(SIM_ROBOT, "                self._noise_row = row0 + rows\n", "                self._noise_row = 0\n")],
+      ["tests/hardware/test_hw_run.py::test_lockstep_replays_the_simulators_sensor_noise"]),
 ]
 
 

@@ -145,13 +145,15 @@ class EmulatorFaults:
 class _NoiseSchedule:
     """Sensor-noise rows in the order SimRobot uses them.
 
-    SimRobot draws a fresh (chunk x channels) block of standard normals at every ``advance``
-    call and uses row r for the r-th tick of that call. A call ends at a contact change (after
-    the sample; the next call's row 0 commands without sampling), after the tick that passes an
-    apex following a take-off, or when the block is used up. The emulator knows all three from
-    the plant and the samples, so it can replay the same rows: that is what makes a noisy
-    lockstep run match ``simulate``. If SimRobot changes how it draws noise, this must follow
-    (the lockstep equivalence test fails loudly if it does not).
+    SimRobot draws (chunk x channels) blocks of standard normals and uses one row a tick. A block
+    ends at a change of the contact flag (the sample that shows it used the old block's row; the
+    next tick, which commands without sampling, is the new block's row 0), after the tick that
+    passes an apex following a take-off, or when it is used up; SimRobot's returns for the
+    host's own reasons (a touch-down the estimate accepts ticks after the switch closed, the
+    settled-foot re-plan) do not end one. The emulator knows all three from the plant and the
+    samples, so it can replay the same rows: that is what makes a noisy lockstep run match
+    ``simulate``. If SimRobot changes how it draws noise, this must follow (the lockstep
+    replay test, tests/hardware/test_hw_run.py, fails loudly if it does not).
     """
 
     def __init__(self, rng: np.random.Generator, chunk: int, noisy: bool):

@@ -256,9 +256,10 @@ def fall_check_at(ps, sg, th, y):
 def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace, step, resume, meas):
     """Run control ticks until an exit condition; returns (exit_code, rows_written, resume_next).
 
-    ``resume`` = 1 means the last call stopped at a contact change after estimating: this tick's
-    command is computed with the (re-planned) reference without sampling again. ``meas`` holds
-    the latest sensor sample across calls.
+    ``resume`` = 1 means the last call stopped after estimating (at a contact change, the
+    controller's settled-foot re-plan, or a change of the contact switch the estimate did not
+    take, the last one as EXIT_BUFFER): this tick's command is computed with the (re-planned)
+    reference without sampling again. ``meas`` holds the latest sensor sample across calls.
     """
     cout = np.empty(C_LEN)
     wk = np.empty(8)
@@ -269,9 +270,15 @@ def run_ticks(ps, p_plant, sc, ring, noise, sg, est, ref, cg, p_ctrl, hs, trace,
     while row < n_rows:
         th, L, La, x, y, xd, yd, thd, Ld, Lad = outs
         if resume == 0:
+            flag = meas[M_CONTACT]
             sample_sensors_at(ps, sc, ring, noise[row], meas, th, L, La, x, y)
             if controller_estimate(est, meas, cg, p_ctrl) == 1:
                 return EXIT_CONTACT, row, 1
+            if meas[M_CONTACT] != flag:
+                # The switch changed and the estimate has not taken it (yet: touch-down accepted
+                # once the leg compresses, a bounce): the noise block still ends at this sample, as
+                # at any change of the switch (SimRobot.advance), since that is all a device sees.
+                return EXIT_BUFFER, row, 1
         resume = 0
         controller_command(est, ref, cg, p_ctrl, cout)
         u_leg, u_hip = cout[C_ULEG], cout[C_UHIP]

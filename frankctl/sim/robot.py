@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from frankctl.layout import M_LEN
+from frankctl.layout import M_CONTACT, M_LEN
 from frankctl.sim import plant as pl
 
 
@@ -42,6 +42,9 @@ class SimRobot:
         self._noise = np.zeros((chunk, pl.N_CH))
         self._zero_noise = np.zeros((chunk, pl.N_CH))
         self._prefilled = False
+        # the noise block's row of the next call's first tick: > 0 when the last call ended at a
+        # return the contact switch did not cause, whose block goes on (advance)
+        self._noise_row = 0
 
     def reset(self, Xf0: np.ndarray, t0: float = 0.0) -> None:
         self.ps[:] = 0.0
@@ -49,6 +52,7 @@ class SimRobot:
         self.ps[pl.PS_T] = t0
         self.ps[pl.PS_XF:pl.PS_XF + 8] = Xf0
         self._prefilled = False
+        self._noise_row = 0
         self.new_hop(0)
 
     def first_sample(self) -> np.ndarray:
@@ -74,14 +78,33 @@ class SimRobot:
         return float(self.ps[pl.PS_T])
 
     def advance(self, ctrl, step: int) -> tuple[int, np.ndarray]:
-        noise = self._zero_noise
+        """The compiled tick loop until it needs the experiment.
+
+        The sensor noise is drawn in blocks of ``chunk`` rows, one row a tick, and a block ends
+        only where a device could tell: at a change of the contact switch (the sample that shows
+        it is the block's last), after the apex that ends a hop, or when it is used up. Returns
+        for the host's own reasons (a touch-down the estimate accepts ticks after the switch
+        closed, the settled-foot re-plan: ``planner.replan_settled_s``) do not end it, so the
+        emulator's replay (``hardware.emulator``'s ``_NoiseSchedule``, which sees only the
+        device's side) stays on the same rows.
+        """
+        noise, row0 = self._zero_noise, self._noise_row
+        self._noise_row = 0
         if self._noisy:
             noise = self._noise
             if self._prefilled:  # first_sample drew this block: its row 0 is the first tick's
                 self._prefilled = False
-            else:
+            elif row0 == 0:
                 pl.fill_standard_normal(self.rng, noise)
+        flag0 = self.meas[M_CONTACT]
+        trace = self.trace[:self.trace.shape[0] - row0]
         code, rows, self._resume = pl.run_ticks(
-            self.ps, self.p, self.sc, self.ring, noise, self.sg, ctrl.est, ctrl.ref, ctrl.cg, ctrl.p,
-            self.hs, self.trace, step, self._resume, self.meas)
-        return code, self.trace[:rows]
+            self.ps, self.p, self.sc, self.ring, noise[row0:], self.sg, ctrl.est, ctrl.ref, ctrl.cg, ctrl.p,
+            self.hs, trace, step, self._resume, self.meas)
+        if code == pl.EXIT_CONTACT:
+            # the switch's state at the sample before this one (the next call's first tick
+            # commands without sampling: the block goes on from the row this sample used)
+            flag_before = trace[rows - 1, pl.N_TRACE - 1] if rows > 0 else flag0
+            if self.meas[M_CONTACT] == flag_before:
+                self._noise_row = row0 + rows
+        return code, trace[:rows]

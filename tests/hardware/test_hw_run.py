@@ -303,13 +303,11 @@ def test_lockstep_replays_the_simulators_sensor_noise(emulator, tmp_path, monkey
     noisy = ["commands.hops=3", "seed=3", "sensors.theta.noise_std=2e-4", "sensors.L.noise_std=5e-5",
              "sensors.La.noise_std=5e-5", "sensors.x.noise_std=3e-4", "sensors.y.noise_std=3e-4",
              "estimator.kind=alpha_beta", "estimator.alpha=0.5", "estimator.beta=0.08", "plant.scale.k=1.04", "plant.scale.m_s=0.97",
-             "ground.kind=random", "ground.std=0.01",
-             # KNOWN GAP (docs/mujoco.md "What is still open"): with the settled-foot re-plan on,
-             # the lockstep run leaves the simulator's path at the first stance's re-plan (the
-             # first touch-down a tick apart, the re-plan's thrust then differs); the replay is
-             # pinned here with the rule off until the host applies it on the simulator's tick.
-             "planner.replan_settled_s=0"]
+             "ground.kind=random", "ground.std=0.01"]
     cfg = hw_config(*noisy)
+    # with the shipped settled-foot re-plan (configs/apex_height.yaml), whose return to the loop
+    # no device sees: the simulator's noise draws must not follow it
+    assert cfg.planner.replan_settled_s > 0
     sim = run_simulation(cfg, out=tmp_path / "sim")
     em = emulator(cfg, clock="lockstep")
     res = hw(cfg, em.url, tmp_path / "hw", **patient(cfg))
@@ -318,10 +316,14 @@ def test_lockstep_replays_the_simulators_sensor_noise(emulator, tmp_path, monkey
     tb = np.genfromtxt(tmp_path / "sim" / "trace.csv", delimiter=",", names=True)
     n = min(len(ta), len(tb))
     for c in ("m_theta", "m_L", "m_La", "m_x", "m_y"):
-        # the same noise draws: differences far below the noise itself (2e-4 .. 3e-4 std)
-        assert np.max(np.abs(ta[c][:n] - tb[c][:n])) < 5e-5, c
+        # the same noise draws: differences far below the noise itself (2e-4 .. 3e-4 std);
+        # 8.3e-6 measured (m_x), 0.029 when the simulator's draws followed the host's returns
+        # (python tools/replay_gap.py [--per-call-noise])
+        assert np.max(np.abs(ta[c][:n] - tb[c][:n])) < 2.5e-5, c
     for a, b in zip(res.steps, sim.steps):
         assert a["theta_td_cmd"] == pytest.approx(b["theta_td_cmd"], abs=1e-4)
+        # the settled re-plan's thrust (4.6e-6 m/s measured; 0.013 m/s when the draws parted)
+        assert a["ld_to_des"] == pytest.approx(b["ld_to_des"], abs=1.5e-5)
         assert a["ground_y"] == pytest.approx(b["ground_y"], abs=3e-3)  # the same rough ground
 
 
