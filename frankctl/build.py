@@ -148,5 +148,11 @@ def make_sim_robot(cfg: ExperimentConfig):
         return MujocoRobot(cfg.plant_params(), contact, sensor_array(cfg), sim_array(cfg),
                            ground_heights(cfg, ground_rng), noise_rng, cfg.plant.mujoco_timestep_s,
                            cfg.plant.current_bandwidth_hz)
+    if cfg.ground.contact == "compliant":
+        from frankctl.sim.compliant import compliant_robot
+
+        return compliant_robot(cfg.plant_params(), cfg.ground.stiffness_N_per_m, cfg.ground.damping_Ns_per_m,
+                               sensor_array(cfg), sim_array(cfg), ground_heights(cfg, ground_rng), noise_rng,
+                               cfg.sim.substeps)
     return SimRobot(cfg.plant_params().to_array(), sensor_array(cfg), sim_array(cfg),
                     ground_heights(cfg, ground_rng), noise_rng)

@@ -320,12 +320,17 @@ class GroundCfg(StrictModel):
         default_factory=list, description="steps: per-foothold heights [m], cycled", max_length=MAX_COMMANDS)
     std: float = Field(0.0, description="random: height std [m]", le=1, **_nonneg)
     max_abs: float = Field(0.02, description="random: heights clipped to +-max_abs [m]", le=1, **_nonneg)
-    # The MuJoCo plant's foot-ground contact (docs/mujoco.md): a spring-damper along the normal
-    # with Coulomb friction robot.ground_mu; frankctl's own plant pins the foot (an impact map).
-    stiffness_N_per_m: float = Field(5.0e4, description="mujoco plant: ground contact stiffness [N/m]",
-                                     ge=1e3, le=1e8, allow_inf_nan=False)
-    damping_Ns_per_m: float = Field(200.0, description="mujoco plant: ground contact damping [N s/m]",
-                                    ge=0, le=1e6, allow_inf_nan=False)
+    # The foot-ground contact of a compliant ground (the MuJoCo plant's, docs/mujoco.md; frankctl's
+    # own with ground.contact: compliant, docs/model.md): a spring-damper along the normal with
+    # Coulomb friction robot.ground_mu. frankctl's rigid ground pins the foot (an impact map).
+    contact: Literal["rigid", "compliant"] = Field(
+        "rigid", description="frankctl plant's ground: rigid (foot pinned in stance, impact maps; the "
+        "paper's) or compliant (foot free on a spring-damper with Coulomb friction and slip, "
+        "ground.stiffness_N_per_m, ground.damping_Ns_per_m, robot.ground_mu; docs/model.md)")
+    stiffness_N_per_m: float = Field(5.0e4, description="compliant ground (mujoco plant, or ground.contact: "
+                                     "compliant): contact stiffness [N/m]", ge=1e3, le=1e8, allow_inf_nan=False)
+    damping_Ns_per_m: float = Field(200.0, description="compliant ground (mujoco plant, or ground.contact: "
+                                    "compliant): contact damping [N s/m]", ge=0, le=1e6, allow_inf_nan=False)
 
     @model_validator(mode="after")
     def _steps_need_heights(self) -> "GroundCfg":
@@ -487,6 +492,16 @@ class ExperimentConfig(StrictModel):
             if self.plant.engine != "frankctl":
                 raise KeyedError("plant.engine", self.plant.engine, "terrain: is simulated by the frankctl plant only")
             self.terrain.segments(L0, self.seed)  # a generated course that breaks a limit fails here
+        if self.ground.contact == "compliant":
+            if self.plant.engine != "frankctl":
+                raise KeyedError("ground.contact", "compliant", "is frankctl's own plant's option (plant.engine: "
+                                  "frankctl); the MuJoCo plant's ground is compliant already")
+            if self.terrain is not None:
+                raise KeyedError("ground.contact", "compliant", "a terrain: section is simulated on the rigid "
+                                  "ground only")
+            if self.plant_params().boom_model != "effective":
+                raise KeyedError("ground.contact", "compliant", "the compliant plant has the effective boom "
+                                  "only (robot.boom_model: effective)")
         if self.kind == "step_length" and self.commands.xdot:
             raise KeyedError("commands.xdot", self.commands.xdot,
                               "speed commands are for apex_height runs (step_length uses touchdown.xdot_r)")

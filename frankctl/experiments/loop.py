@@ -39,7 +39,7 @@ FOOTHOLD_COLUMNS = ("foothold_x", "foothold_error", "on_stone")
 
 
 def step_columns(cfg: ExperimentConfig) -> tuple[str, ...]:
-    engine = MUJOCO_STEP_COLUMNS if cfg.plant.engine == "mujoco" else ()
+    engine = MUJOCO_STEP_COLUMNS if cfg.plant.engine == "mujoco" or cfg.ground.contact == "compliant" else ()
     extra = {"step_length": STEP_LENGTH_COLUMNS, "foothold": STEP_LENGTH_COLUMNS + FOOTHOLD_COLUMNS}.get(cfg.kind, ())
     return STEP_COLUMNS + extra + engine
 

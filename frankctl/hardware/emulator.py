@@ -299,7 +299,8 @@ class MujocoSimPlant(SimPlant):
 
 def make_plant(cfg: ExperimentConfig, scaling: EncoderScaling = FINE_SCALING) -> SimPlant:
     """The emulated robot of cfg's plant engine."""
-    return MujocoSimPlant(cfg, scaling) if cfg.plant.engine == "mujoco" else SimPlant(cfg, scaling)
+    stepped = cfg.plant.engine == "mujoco" or cfg.ground.contact == "compliant"  # both MujocoRobot's loop
+    return MujocoSimPlant(cfg, scaling) if stepped else SimPlant(cfg, scaling)
 
 
 def warm_plant(cfg: ExperimentConfig) -> None:

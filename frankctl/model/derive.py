@@ -251,6 +251,121 @@ def boom_energies():
     return Es, Tf + Vf
 
 
+
+# --- Compliant ground (ground.contact: compliant; docs/model.md, "Compliant ground") -------------
+# The foot is free: hip (x, y), leg angle theta, leg length L and SEA La, the leg's mass at d_l from
+# the foot as in stance, the foot a massless point at L from the hip. The Lagrangian is the stance
+# and flight one; it is written in the coordinates of the hip-and-leg centre of mass G, where the
+# mass matrix is diagonal (T = 1/2 M (xG'^2 + yG'^2) + 1/2 m_r (L'^2 + (L - d_l)^2 theta'^2)
+# + 1/2 J_l theta'^2 + 1/2 m_e La'^2, M = M_h + m_l, m_r = M_h m_l / M), then mapped back to the
+# hip. The ground's force (F_x, F_y) on the foot enters through the foot's Jacobian, Q_i +=
+# (d foot/d q_i) . F; its law (a spring-damper on the penetration, Coulomb friction with a slip
+# limit) is the plant's (frankctl/sim/compliant.py). With the leg on its stop (L = L0) the same
+# Lagrangian is the flight model plus the foot force; with the foot pinned, the stance model.
+Fx, Fy = sp.symbols("Fx Fy", real=True)
+xg, yg, xgd, ygd = sp.symbols("xg yg xgd ygd", real=True)
+
+
+def _contact_coords(L_leg):
+    """(a, r, hip, foot) in G's coordinates: a = m_l / M, r = L - d_l, the hip a*r*e_r above G."""
+    p = PAR
+    a = p["m_l"] / (p["M_h"] + p["m_l"])
+    r = L_leg - p["d_l"]
+    e_r = sp.Matrix([sp.sin(th), sp.cos(th)])
+    hip = sp.Matrix([xg, yg]) + a * r * e_r
+    return a, r, hip, hip - L_leg * e_r
+
+
+def contact_lagrangian(locked: bool):
+    """(T, V, Q, q, qd) of the free-foot model in G's coordinates; ``locked``: the leg on its stop."""
+    p = PAR
+    L_leg = p["L0"] if locked else L
+    a, r, hip, foot = _contact_coords(L_leg)
+    m_r = p["M_h"] * p["m_l"] / (p["M_h"] + p["m_l"])
+    q = [xg, yg, th, La] if locked else [xg, yg, th, L, La]
+    qd = [xgd, ygd, thd, Lad] if locked else [xgd, ygd, thd, Ld, Lad]
+    T = sp.Rational(1, 2) * (p["M_h"] + p["m_l"]) * (xgd**2 + ygd**2) \
+        + sp.Rational(1, 2) * m_r * ((0 if locked else Ld**2) + r**2 * thd**2) \
+        + sp.Rational(1, 2) * p["J_l"] * thd**2 + sp.Rational(1, 2) * p["m_e"] * Lad**2
+    # the weights: W_h at the hip, m_l*g at the leg's centre of mass r*(1 - a) below G
+    V = p["W_h"] * hip[1] + p["m_l"] * p["g"] * (yg - (1 - a) * r * sp.cos(th)) \
+        + sp.Rational(1, 2) * p["k"] * (La - L_leg + p["L0"] + p["c_main"]) ** 2 \
+        + sp.Rational(1, 2) * p["k_p"] * (La + p["c_tension"]) ** 2
+    joint = {xg: 0, yg: 0, th: p["N"] * p["K_t"] * u_hip - p["b3"] * thd,
+             L: -p["b2"] * Ld - p["f2"] * s_fric(Ld),
+             La: p["gamma"] * u_leg - p["b1"] * Lad - p["f1"] * s_fric(Lad)}
+    Jf = foot.jacobian(sp.Matrix(q))
+    Q = [joint[c] + Jf[0, i] * Fx + Jf[1, i] * Fy for i, c in enumerate(q)]
+    return T, V, Q, q, qd
+
+
+def _to_hip(e, locked: bool):
+    """An expression in G's coordinates in the hip's (x, y, xd, yd)."""
+    a, r, _, _ = _contact_coords(PAR["L0"] if locked else L)
+    rd = 0 if locked else Ld
+    vx = a * (rd * sp.sin(th) + r * thd * sp.cos(th))
+    vy = a * (rd * sp.cos(th) - r * thd * sp.sin(th))
+    return e.subs({xg: x - a * r * sp.sin(th), yg: y - a * r * sp.cos(th), xgd: xd - vx, ygd: yd - vy})
+
+
+def contact_model(locked: bool):
+    """Hip-coordinate accelerations (xdd, ydd, thdd, [Ldd,] Ladd) under the foot force (Fx, Fy)."""
+    T, V, Q, q, qd = contact_lagrangian(locked)
+    qdd, M = _lagrange(T, V, Q, q, qd)
+    assert M.is_diagonal()
+    acc = dict(zip(q, qdd))
+    a, r, _, _ = _contact_coords(PAR["L0"] if locked else L)
+    Ldd = 0 if locked else acc[L]
+    rdd_er = sp.Matrix([sp.sin(th), sp.cos(th)]) * (Ldd - r * thd**2) \
+        + sp.Matrix([sp.cos(th), -sp.sin(th)]) * (r * acc[th] + (0 if locked else 2 * Ld * thd))
+    hip_acc = sp.Matrix([acc[xg], acc[yg]]) + a * rdd_er
+    out = [hip_acc[0], hip_acc[1], acc[th]] + ([] if locked else [acc[L]]) + [acc[La]]
+    return [_to_hip(e, locked) for e in out]
+
+
+def contact_stop():
+    """The leg reaching its stop with the foot free: the stop's impulse acts along L alone, so the
+    momenta conjugate to xG, yG, theta, La are kept (the mass matrix is diagonal: their rates are)
+    and L stops: the hip loses a*Ld along the leg. Returns (xd+, yd+)."""
+    a, _, _, _ = _contact_coords(L)
+    return [xd - a * Ld * sp.sin(th), yd - a * Ld * sp.cos(th)]
+
+
+def contact_foot():
+    """Foot position and velocity (foot_x, foot_y, fxd, fyd) from the hip and the leg."""
+    e_r = sp.Matrix([sp.sin(th), sp.cos(th)])
+    foot = sp.Matrix([x, y]) - L * e_r
+    q, qdot = [x, y, th, L], [xd, yd, thd, Ld]
+    v = foot.jacobian(sp.Matrix(q)) * sp.Matrix(qdot)
+    return [foot[0], foot[1], v[0], v[1]]
+
+
+def contact_energy():
+    """T + V of the free-foot model [J] in the hip's coordinates (potential from y = 0; the
+    ground's own spring energy is the plant's ground law)."""
+    T, V, _, _, _ = contact_lagrangian(False)
+    return _to_hip(T + V, False)
+
+
+def contact_functions() -> list[Generated]:
+    """The compliant ground's functions (ground.contact: compliant), in _contact_equations.py."""
+    C = ["x", "y", "th", "L", "La", "xd", "yd", "thd", "Ld", "Lad"]
+    F = ["x", "y", "th", "La", "xd", "yd", "thd", "Lad"]
+    return [
+        Generated("contact_accel_free", C + ["Fx", "Fy", "u_leg", "u_hip"], contact_model(False),
+                  "Free-foot accelerations (xdd, ydd, thdd, Ldd, Ladd) under the foot force (Fx, Fy) [N].",
+                  inline=True),
+        Generated("contact_accel_locked", F + ["Fx", "Fy", "u_leg", "u_hip"], contact_model(True),
+                  "Accelerations (xdd, ydd, thdd, Ladd) with the leg on its stop, foot force (Fx, Fy) [N].",
+                  inline=True),
+        Generated("contact_stop", ["th", "xd", "yd", "Ld"], contact_stop(),
+                  "The leg reaching its stop with the foot free: the hip's (xd+, yd+); Ld+ = 0, the rest kept."),
+        Generated("contact_foot", ["x", "y", "th", "L", "xd", "yd", "thd", "Ld"], contact_foot(),
+                  "Foot (foot_x, foot_y, fxd, fyd) [m, m/s] from the hip and the leg.", inline=True),
+        Generated("contact_energy", C, [contact_energy()],
+                  "Free-foot mechanical energy T + V [J], without the ground's spring."),
+    ]
+
 @dataclass
 class Generated:
     name: str
@@ -360,12 +475,30 @@ def generate_source() -> str:
     return header + "\n\n".join([_emit(fn) for fn in all_functions()] + [_emit_dispatch(*d) for d in DISPATCH])
 
 
+def generate_contact_source() -> str:
+    """The compliant ground's module: a file of its own, so the pinned-foot core's generated
+    module (and every function compiled from it) stays as it was."""
+    header = (
+        '"""GENERATED by frankctl/model/derive.py (contact_functions): the free-foot model of\n'
+        "ground.contact: compliant (docs/model.md, \"Compliant ground\").\n\n"
+        "Do not edit: run `python -m frankctl.model.derive` to regenerate. Every function takes the\n"
+        "parameter vector p laid out as frankctl.params.P_NAMES.\n"
+        '"""\n'
+        "import math\n\n"
+        "from numba import njit\n\n\n"
+    )
+    return header + "\n\n".join(_emit(fn) for fn in contact_functions())
+
+
 TARGET = Path(__file__).with_name("_equations.py")
+TARGET_CONTACT = Path(__file__).with_name("_contact_equations.py")
 
 
 def main() -> None:
     TARGET.write_text(generate_source())
     print(f"wrote {TARGET}", file=sys.stderr)
+    TARGET_CONTACT.write_text(generate_contact_source())
+    print(f"wrote {TARGET_CONTACT}", file=sys.stderr)
 
 
 if __name__ == "__main__":

@@ -262,14 +262,19 @@ class MujocoHop:
 class MujocoRobot:
     """The MuJoCo plant as a robot of the experiment loop (the same interface as ``SimRobot``):
     each control tick samples the sensors, runs the shared compiled controller on the sample
-    and advances MuJoCo one period under the currents it commanded."""
+    and advances MuJoCo one period under the currents it commanded. ``plant``: another plant of
+    MujocoPlant's interface stepped the same way (frankctl's compliant ground, sim/compliant.py),
+    so both are sensed and graded alike."""
 
-    def __init__(self, p: RobotParams, contact: ContactSpec, sc: np.ndarray, sg: np.ndarray, ground: np.ndarray,
-                 rng: np.random.Generator, timestep_s: float = 2e-4, current_bandwidth_hz: float | None = None,
-                 chunk: int = 2048):
+    def __init__(self, p: RobotParams, contact: ContactSpec | None, sc: np.ndarray, sg: np.ndarray,
+                 ground: np.ndarray, rng: np.random.Generator, timestep_s: float = 2e-4,
+                 current_bandwidth_hz: float | None = None, chunk: int = 2048, plant=None):
         from frankctl.layout import C_LEN, M_LEN
 
-        self.plant = MujocoPlant(p, contact, float(sg[pl.SG_DT]), timestep_s, current_bandwidth_hz)
+        if plant is None:
+            assert contact is not None
+            plant = MujocoPlant(p, contact, float(sg[pl.SG_DT]), timestep_s, current_bandwidth_hz)
+        self.plant = plant
         self.sc, self.sg, self.ground, self.rng = sc, sg, ground, rng
         self.ps = np.zeros(pl.PS_LEN)  # only the sensor model's slots: ring count, phase, time
         self.ring = np.zeros((pl.RING, pl.N_CH))

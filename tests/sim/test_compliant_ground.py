@@ -1,0 +1,206 @@
+"""frankctl's own plant on a compliant ground (ground.contact: compliant; docs/model.md).
+
+The references are physics that share no code with the plant: energy bookkeeping on a lossless
+ground, the plastic stop's loss in the reduced mass, the static sink F/K, a bounce's coefficient
+of restitution from the spring-damper's closed-form solution, and the MuJoCo plant (its own
+contact solver) on a passive drop and bounce. Figures measured with these tests' own set-ups;
+bounds about 3x.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+
+from frankctl.params import load_params
+from frankctl.sim.compliant import CS_LD_STOP, CS_LOCKED, CompliantPlant
+
+ROOT = Path(__file__).resolve().parents[2]
+FRANK = ROOT / "configs" / "frank.yaml"
+LA0 = 0.02
+LOSSLESS = dict(b1=0.0, b2=0.0, b3=0.0, f1=0.0, f2=0.0)
+
+
+def _sea_hold(p, La, Lad):
+    """tests/sim/test_mujoco_plant.py's SEA servo: La held at LA0 (2e4 N/m, 750 N s/m), clipped."""
+    u = (p.k * (LA0 + p.c_main) + p.k_p * (LA0 + p.c_tension)) / p.gamma + (2e4 * (LA0 - La) - 750.0 * Lad) / p.gamma
+    return min(max(u, -p.u_max), p.u_max)
+
+
+def _run(plant, p, ticks, hold=True):
+    """Per tick: (state, normal force, energy, SEA work so far [J], leg on its stop)."""
+    rows, work = [], 0.0
+    for _ in range(ticks):
+        s = plant.state()
+        u = _sea_hold(p, s[2], s[9]) if hold else 0.0
+        plant.step(u, 0.0)
+        # the SEA's force gamma*u is held over the tick, so its work is gamma*u*(La change)
+        work += p.gamma * u * (plant.state()[2] - s[2])
+        rows.append((plant.state(), plant.contact()[0], plant.energy(), work, plant.cs[CS_LOCKED]))
+    return rows
+
+
+def test_energy_is_kept_on_a_lossless_ground_while_the_foot_is_down():
+    """No damping anywhere, mu = 100 (the foot sticks), leg at 0.1 rad moving at 0.3 m/s: from
+    release through the touch-down until the foot first leaves the ground, E - E0 - W_SEA stays
+    within 2.9e-5 J of 54.7 J (measured, 4 substeps a 1 ms tick; most of it the step across the
+    touch-down's kink in the force). Bound 9e-5 J."""
+    p = load_params(FRANK).model_copy(update=LOSSLESS)
+    plant = CompliantPlant(p, 5e4, 0.0, 100.0, 1e-3, 4)
+    plant.set_flight_state(np.array([0.0, 0.62, 0.1, LA0, 0.3, 0.0, 0.0, 0.0]))
+    E0 = plant.energy()
+    rows = _run(plant, p, 300)
+    fn = np.array([r[1] for r in rows])
+    first = int(np.argmax(fn > 0))
+    leaves = first + int(np.argmax(fn[first:] == 0))
+    assert first > 50 and leaves > first + 5  # a drop, then a stance of several ticks
+    assert min(r[0][1] for r in rows[:leaves]) < p.L0 - 0.01  # the leg compressed (14 mm): the free model ran
+    dev = np.array([r[2] - E0 - r[3] for r in rows[:leaves]])
+    assert np.max(np.abs(dev)) < 9e-5
+
+
+def test_the_leg_stop_loses_the_reduced_mass_energy():
+    """The leg's return to its stop is plastic: the hip and the leg share the speed along the leg,
+    so the energy lost is 1/2 m_r Ld^2 with m_r = M_h m_l / (M_h + m_l), the closed form of two
+    bodies colliding along a line. Measured: the tick's energy jump (SEA work taken out) and the
+    closed form agree to 4e-13 J of 0.638 J (the impact is located inside the tick). Bound 1e-8 J."""
+    p = load_params(FRANK).model_copy(update=LOSSLESS)
+    plant = CompliantPlant(p, 5e4, 0.0, 100.0, 1e-3, 4)
+    plant.set_flight_state(np.array([0.0, 0.62, 0.1, LA0, 0.3, 0.0, 0.0, 0.0]))
+    rows, prev = [], None
+    for _ in range(500):
+        rows += _run(plant, p, 1)
+        if prev is not None and prev == 0.0 and rows[-1][4] == 1.0:
+            break
+        prev = rows[-1][4]
+    else:
+        pytest.fail("the leg never returned to its stop")
+    jump = rows[-1][2] - rows[-2][2] - rows[-1][3]  # _run(.., 1): the work of this tick alone
+    m_r = p.M_h * p.m_l / (p.M_h + p.m_l)
+    Ld = plant.cs[CS_LD_STOP]
+    assert Ld > 0.5  # the leg was extending fast
+    assert jump == pytest.approx(-0.5 * m_r * Ld ** 2, abs=1e-8)
+
+
+def test_static_sink_is_the_weight_over_the_stiffness():
+    """Standing still (the leg damped, b2 = 200 N s/m, so it settles in 2 s): the foot sinks by
+    (W_h + m_l g) / K = 1.71 mm. Measured: equal to rounding (2e-16 m) at 2.5 s. Bound 1e-6 of it."""
+    p = load_params(FRANK).model_copy(update={"b2": 200.0})
+    K = 5e4
+    plant = CompliantPlant(p, K, 200.0, 0.8, 1e-3, 4)
+    plant.set_flight_state(np.array([0.0, p.L0 + 0.001, 0.0, LA0, 0.0, 0.0, 0.0, 0.0]))
+    _run(plant, p, 2500)
+    sink = -plant.foot()[1]
+    assert sink == pytest.approx((p.W_h + p.m_l * p.g) / K, rel=1e-6)
+    assert abs(plant.state()[6]) < 1e-4  # at rest
+
+
+def _restitution_closed_form(m, W, K, B, v0):
+    """Exit speed of a mass m with weight W striking a spring-damper (K, B) at v0, with the force
+    max(0, K*d + B*d'): the under-damped solution about the static sink W/K, up to where the force
+    returns to zero."""
+    w = math.sqrt(K / m)
+    z = B / (2 * math.sqrt(K * m))
+    wd = w * math.sqrt(1 - z * z)
+    ds = W / K
+    A, C = -ds, (v0 - z * w * ds) / wd
+
+    def d(t):
+        return ds + math.exp(-z * w * t) * (A * math.cos(wd * t) + C * math.sin(wd * t))
+
+    def dd(t):
+        e = math.exp(-z * w * t)
+        return e * ((-z * w * A + wd * C) * math.cos(wd * t) + (-z * w * C - wd * A) * math.sin(wd * t))
+
+    # the force first returns to zero after its peak, within the half period
+    ts = np.linspace(1e-6, math.pi / wd, 2000)
+    f = np.array([K * d(t) + B * dd(t) for t in ts])
+    i = int(np.argmax(f < 0))
+    t_end = brentq(lambda t: K * d(t) + B * dd(t), ts[i - 1], ts[i])
+    return -dd(t_end), d(t_end)
+
+
+def test_a_bounce_follows_the_spring_dampers_closed_form():
+    """A vertical drop of the whole robot with its leg held on its stop (a stiff preload, so hip
+    and leg are one mass M_h + m_l of weight W_h + m_l g): the rebound apex is the one of the
+    closed-form exit speed, y_td - d_end + v_out^2 / (2 g_eff). Measured: 0.015 mm apart (a drop
+    from 0.62 m rebounds to 0.5693 m, e = 0.618). Bound 0.05 mm."""
+    # c_main 1 m with k_p = k: the carriage's passive rest pushes the leg onto its stop with 1.2 kN
+    p = load_params(FRANK).model_copy(update={"c_main": 1.0, "c_tension": 0.0, "k_p": 2389.0})
+    K, B = 5e4, 200.0
+    La_rest = -p.k * p.c_main / (p.k + p.k_p)
+    plant = CompliantPlant(p, K, B, 0.8, 1e-3, 8)
+    y0 = 0.62
+    plant.set_flight_state(np.array([0.0, y0, 0.0, La_rest, 0.0, 0.0, 0.0, 0.0]))
+    rows = _run(plant, p, 700, hold=False)
+    assert all(r[4] == 1.0 for r in rows)  # the leg never left its stop: one rigid mass
+    y = np.array([r[0][4] for r in rows])
+    fn = np.array([r[1] for r in rows])
+    first = int(np.argmax(fn > 0))
+    after = first + int(np.argmax(fn[first:] == 0))
+    i = after + int(np.argmax(np.diff(y[after:]) <= 0))  # the tick nearest the rebound apex
+    a, b, c = np.polyfit(np.arange(i - 2, i + 3) * 1e-3, y[i - 2:i + 3], 2)
+    apex = c - b * b / (4 * a)
+    m, W = p.M_h + p.m_l, p.W_h + p.m_l * p.g
+    g_eff = W / m
+    v0 = math.sqrt(2 * g_eff * (y0 - p.L0))
+    v_out, d_end = _restitution_closed_form(m, W, K, B, v0)
+    want = p.L0 - d_end + v_out ** 2 / (2 * g_eff)
+    assert 0.4 < v_out / v0 < 0.8  # a damped bounce, not a stick or a lossless one
+    assert abs(apex - want) < 5e-5
+
+
+def test_contact_compliant_refuses_the_mujoco_engine():
+    from frankctl.config.load import load_experiment
+
+    with pytest.raises(Exception, match="ground.contact"):
+        load_experiment(ROOT / "configs" / "apex_height.yaml", ["ground.contact=compliant", "plant.engine=mujoco"])
+
+
+def test_agrees_with_mujoco_on_a_passive_drop_and_bounce():
+    """tests/sim/test_mujoco_plant.py's drop (0.62 m at rest, SEA held, 600 ticks of 1 ms) on the
+    default ground (K = 5e4 N/m, B = 200 N s/m, mu = 0.8) against MuJoCo's own contact solver.
+    Measured: first rebound apexes 0.59617 m (MuJoCo) and 0.59594 m, 0.23 mm and 3 ticks apart;
+    touch-down 1 tick apart, contact 267 and 270 ticks (the foot rings on the ground before the
+    leg lifts it); hip heights at most 4.8 mm apart. The peak penetration differs: 2.18 mm in
+    MuJoCo, 4.85 mm here, MuJoCo's impedance making its ground stiffer than K (docs/mujoco.md,
+    "The contact mapping"). Bounds 3x: 0.7 mm, 9 ticks, 3 ticks, 15 mm; the penetration ratio
+    between 1.5 and 3.5."""
+    pytest.importorskip("mujoco")
+    from frankctl.sim.mjcf import ContactSpec
+    from frankctl.sim.mujoco_plant import MujocoPlant
+
+    p = load_params(FRANK)
+    K, B = 5e4, 200.0
+    Xf = np.array([0.0, 0.62, 0.0, LA0, 0.0, 0.0, 0.0, 0.0])
+    mj = MujocoPlant(p, ContactSpec(K, B, 0.8), 1e-3, 1e-4)
+    mj.set_flight_state(Xf)
+    fk = CompliantPlant(p, K, B, 0.8, 1e-3, 2)
+    fk.set_flight_state(Xf)
+    y, fn, pen = {"mj": [], "fk": []}, {"mj": [], "fk": []}, {"mj": [], "fk": []}
+    for _ in range(600):
+        for name, plant in (("mj", mj), ("fk", fk)):
+            s = plant.state()
+            plant.step(_sea_hold(p, s[2], s[9]), 0.0)
+            y[name].append(plant.state()[4])
+            fn[name].append(plant.contact()[0])
+            pen[name].append(-plant.foot_bottom_z())
+    ya, yb = np.array(y["mj"]), np.array(y["fk"])
+
+    def first_apex(v):
+        d = np.diff(v)
+        i = int(np.where((d[:-1] > 0) & (d[1:] <= 0))[0][0]) + 1
+        return v[i], i
+
+    (a_mj, i_mj), (a_fk, i_fk) = first_apex(ya), first_apex(yb)
+    c_mj, c_fk = np.array(fn["mj"]) > 0, np.array(fn["fk"]) > 0
+    assert a_mj > 0.55 and a_fk > 0.55  # both bounced
+    assert abs(a_mj - a_fk) < 7e-4
+    assert abs(i_mj - i_fk) <= 9
+    assert abs(int(np.argmax(c_mj)) - int(np.argmax(c_fk))) <= 3
+    assert abs(int(c_mj.sum()) - int(c_fk.sum())) <= 9
+    assert np.max(np.abs(ya - yb)) < 0.015
+    assert 1.5 < max(pen["fk"]) / max(pen["mj"]) < 3.5
