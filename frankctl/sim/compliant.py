@@ -36,6 +36,9 @@ from frankctl.params import P_L0, P_u_max
 CS_T, CS_LOCKED, CS_ANCHOR, CS_TOUCH, CS_FN, CS_FT, CS_SLIDE, CS_LD_STOP = range(8)
 CS_X = 8             # 10 states: x, y, theta, L, La, xd, yd, thetad, Ld, Lad
 CS_LEN = CS_X + 10
+# how far above the ground a foot that has just touched down still counts as on it [m]: the
+# touch-down's location leaves it within rounding of the surface
+TOUCH_TOL_M = 1e-9
 # ground parameters gp
 GP_K, GP_B, GP_MU, GP_Y = range(4)
 GP_LEN = 4
@@ -46,7 +49,9 @@ def ground_force(fx, fy, fxd, fyd, anchor, touch, gp):
     """(F_t, F_n) of the ground on a foot at (fx, fy) moving at (fxd, fyd) [N]; ``touch`` = 0: no
     anchor yet (the foot has just arrived), the tangential spring starts unstretched at fx."""
     delta = gp[GP_Y] - fy
-    if delta <= 0.0:
+    # a touch-down is located to the step (compliant_tick), so the foot then stands at delta = 0
+    # to rounding: with the contact begun (touch), its damping acts from that instant
+    if delta <= 0.0 and (touch == 0.0 or delta < -TOUCH_TOL_M):
         return 0.0, 0.0
     fn = gp[GP_K] * delta - gp[GP_B] * fyd
     if fn <= 0.0:
@@ -95,6 +100,12 @@ def rk4(X, locked, u_leg, u_hip, anchor, touch, h, p, gp, k1, k2, k3, k4, tmp, o
         out[i] = X[i] + (h / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
+@njit(cache=True, inline="always")
+def foot_height(X, p):
+    """The foot's height [m] of the state X."""
+    return X[1] - X[3] * math.cos(X[2])
+
+
 @njit(cache=True)
 def leaves_stop(X, u_leg, u_hip, anchor, touch, p, gp):
     """True when the leg on its stop would compress: the free model's L'' there is negative."""
@@ -125,7 +136,31 @@ def compliant_tick(cs, u_leg, u_hip, dt, n_sub, p, gp):
         locked = cs[CS_LOCKED]
         rk4(X, locked, u_leg, u_hip, cs[CS_ANCHOR], cs[CS_TOUCH], h, p, gp, k1, k2, k3, k4, tmp, Xn)
         m = h
-        if locked == 0.0 and Xn[3] >= L0 and Xn[8] > 0.0:
+        touchdown = False
+        if cs[CS_TOUCH] == 0.0:
+            g0 = foot_height(X, p) - gp[GP_Y]
+            g1 = foot_height(Xn, p) - gp[GP_Y]
+            if g0 > 0.0 and g1 <= 0.0:
+                # the foot strikes inside the step: the damping's force starts there at B*delta',
+                # a jump RK4 must not step across (regula falsi on the step length)
+                a, b, ga, gb = 0.0, h, g0, g1
+                for _ in range(40):
+                    m = a - ga * (b - a) / (gb - ga)
+                    if not (a < m < b):
+                        m = 0.5 * (a + b)
+                    rk4(X, locked, u_leg, u_hip, cs[CS_ANCHOR], cs[CS_TOUCH], m, p, gp, k1, k2, k3, k4, tmp, Xn)
+                    gm = foot_height(Xn, p) - gp[GP_Y]
+                    if gm == 0.0 or b - a < 1e-12:
+                        break
+                    if (gm > 0.0) == (ga > 0.0):
+                        a, ga = m, gm
+                    else:
+                        b, gb = m, gm
+                touchdown = True
+        if touchdown:
+            fx, _, _, _ = ce.contact_foot(Xn[0], Xn[1], Xn[2], Xn[3], Xn[5], Xn[6], Xn[7], Xn[8], p)
+            cs[CS_ANCHOR], cs[CS_TOUCH] = fx, 1.0
+        elif locked == 0.0 and Xn[3] >= L0 and Xn[8] > 0.0:
             # the leg reaches its stop inside the step: regula falsi on the step length
             a, b, ga, gb = 0.0, h, X[3] - L0, Xn[3] - L0
             for _ in range(40):

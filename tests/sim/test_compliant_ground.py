@@ -46,8 +46,8 @@ def _run(plant, p, ticks, hold=True):
 def test_energy_is_kept_on_a_lossless_ground_while_the_foot_is_down():
     """No damping anywhere, mu = 100 (the foot sticks), leg at 0.1 rad moving at 0.3 m/s: from
     release through the touch-down until the foot first leaves the ground, E - E0 - W_SEA stays
-    within 2.9e-5 J of 54.7 J (measured, 4 substeps a 1 ms tick; most of it the step across the
-    touch-down's kink in the force). Bound 9e-5 J."""
+    within 1.1e-7 J of 54.7 J (measured, 4 substeps a 1 ms tick, the touch-down located inside
+    its substep). Bound 3.5e-7 J."""
     p = load_params(FRANK).model_copy(update=LOSSLESS)
     plant = CompliantPlant(p, 5e4, 0.0, 100.0, 1e-3, 4)
     plant.set_flight_state(np.array([0.0, 0.62, 0.1, LA0, 0.3, 0.0, 0.0, 0.0]))
@@ -59,7 +59,7 @@ def test_energy_is_kept_on_a_lossless_ground_while_the_foot_is_down():
     assert first > 50 and leaves > first + 5  # a drop, then a stance of several ticks
     assert min(r[0][1] for r in rows[:leaves]) < p.L0 - 0.01  # the leg compressed (14 mm): the free model ran
     dev = np.array([r[2] - E0 - r[3] for r in rows[:leaves]])
-    assert np.max(np.abs(dev)) < 9e-5
+    assert np.max(np.abs(dev)) < 3.5e-7
 
 
 def test_the_leg_stop_loses_the_reduced_mass_energy():
@@ -126,8 +126,8 @@ def _restitution_closed_form(m, W, K, B, v0):
 def test_a_bounce_follows_the_spring_dampers_closed_form():
     """A vertical drop of the whole robot with its leg held on its stop (a stiff preload, so hip
     and leg are one mass M_h + m_l of weight W_h + m_l g): the rebound apex is the one of the
-    closed-form exit speed, y_td - d_end + v_out^2 / (2 g_eff). Measured: 0.015 mm apart (a drop
-    from 0.62 m rebounds to 0.5693 m, e = 0.618). Bound 0.05 mm."""
+    closed-form exit speed, y_td - d_end + v_out^2 / (2 g_eff). Measured: 1.0e-8 m apart (a drop
+    from 0.62 m rebounds to 0.5693 m, e = 0.618). Bound 3e-8 m."""
     # c_main 1 m with k_p = k: the carriage's passive rest pushes the leg onto its stop with 1.2 kN
     p = load_params(FRANK).model_copy(update={"c_main": 1.0, "c_tension": 0.0, "k_p": 2389.0})
     K, B = 5e4, 200.0
@@ -150,7 +150,7 @@ def test_a_bounce_follows_the_spring_dampers_closed_form():
     v_out, d_end = _restitution_closed_form(m, W, K, B, v0)
     want = p.L0 - d_end + v_out ** 2 / (2 * g_eff)
     assert 0.4 < v_out / v0 < 0.8  # a damped bounce, not a stick or a lossless one
-    assert abs(apex - want) < 5e-5
+    assert abs(apex - want) < 3e-8
 
 
 def test_contact_compliant_refuses_the_mujoco_engine():
@@ -163,12 +163,12 @@ def test_contact_compliant_refuses_the_mujoco_engine():
 def test_agrees_with_mujoco_on_a_passive_drop_and_bounce():
     """tests/sim/test_mujoco_plant.py's drop (0.62 m at rest, SEA held, 600 ticks of 1 ms) on the
     default ground (K = 5e4 N/m, B = 200 N s/m, mu = 0.8) against MuJoCo's own contact solver.
-    Measured: first rebound apexes 0.59617 m (MuJoCo) and 0.59594 m, 0.23 mm and 3 ticks apart;
+    Measured: first rebound apexes 0.59617 m (MuJoCo) and 0.59610 m, 0.07 mm and 4 ticks apart;
     touch-down 1 tick apart, contact 267 and 270 ticks (the foot rings on the ground before the
     leg lifts it); hip heights at most 4.8 mm apart. The peak penetration differs: 2.18 mm in
-    MuJoCo, 4.85 mm here, MuJoCo's impedance making its ground stiffer than K (docs/mujoco.md,
-    "The contact mapping"). Bounds 3x: 0.7 mm, 9 ticks, 3 ticks, 15 mm; the penetration ratio
-    between 1.5 and 3.5."""
+    MuJoCo, 4.86 mm here, MuJoCo's impedance making its ground stiffer than K (docs/mujoco.md,
+    "The contact mapping"). Bounds 3x: 0.25 mm, 12 ticks, 3 ticks, 9 ticks, 15 mm; the
+    penetration ratio between 1.5 and 3.5."""
     pytest.importorskip("mujoco")
     from frankctl.sim.mjcf import ContactSpec
     from frankctl.sim.mujoco_plant import MujocoPlant
@@ -198,9 +198,68 @@ def test_agrees_with_mujoco_on_a_passive_drop_and_bounce():
     (a_mj, i_mj), (a_fk, i_fk) = first_apex(ya), first_apex(yb)
     c_mj, c_fk = np.array(fn["mj"]) > 0, np.array(fn["fk"]) > 0
     assert a_mj > 0.55 and a_fk > 0.55  # both bounced
-    assert abs(a_mj - a_fk) < 7e-4
-    assert abs(i_mj - i_fk) <= 9
+    assert abs(a_mj - a_fk) < 2.5e-4
+    assert abs(i_mj - i_fk) <= 12
     assert abs(int(np.argmax(c_mj)) - int(np.argmax(c_fk))) <= 3
     assert abs(int(c_mj.sum()) - int(c_fk.sum())) <= 9
     assert np.max(np.abs(ya - yb)) < 0.015
     assert 1.5 < max(pen["fk"]) / max(pen["mj"]) < 3.5
+
+
+# --- the controller on it (docs/mujoco.md, "Compliant ground in frankctl's own plant") ----------
+# Figures of `python tools/compliant_table.py --plants rigid,compliant,compliant_1e5` (32-33 hops,
+# graded by the plant's truth); bounds about 3x.
+BEFORE = ["estimator.touchdown_rate=0", "estimator.takeoff_tol_m=0.1", "controller.feedback_ramp_s=0",
+          "planner.replan_settled_s=0"]
+MUJOCO_LIKE = ["ground.contact=compliant", "ground.stiffness_N_per_m=1e5"]
+
+
+def _run_config(config, *sets):
+    from frankctl.config.load import load_experiment
+    from frankctl.experiments.simulate import run_simulation
+
+    cfg, _ = load_experiment(ROOT / "configs" / config, list(sets))
+    res = run_simulation(cfg, write=False, keep_trace=False)
+    return cfg, res
+
+
+def _apex_pct(cfg, res):
+    return float(np.mean([s["apex_error_pct"] for s in res.steps[3:]]))
+
+
+def _sat_pct(res):
+    return 100 * float(np.mean([s["sat_share"] for s in res.steps]))
+
+
+@pytest.mark.slow
+def test_apex_height_on_the_compliant_ground_with_and_without_the_rules():
+    """Measured (K = 1e5, MuJoCo's drop): apex error hops 3+ 0.448 % with frankctl's rules, 0.519 %
+    without; saturated share of stance 0.9 % against 9.0 % (MuJoCo: 0.208 / 2.086 %, 0.9 / 7.8 %).
+    On the default K = 5e4: 1.038 %, 1.3 %. Bounds 3x, and the rules' cut of saturation."""
+    cfg, after = _run_config("apex_height.yaml", *MUJOCO_LIKE)
+    _, before = _run_config("apex_height.yaml", *MUJOCO_LIKE, *BEFORE)
+    _, soft = _run_config("apex_height.yaml", "ground.contact=compliant")
+    assert all(r.summary["status"] == "completed" for r in (after, before, soft))
+    assert {"foot_slide_mm", "penetration_mm"} <= set(after.steps[0])
+    assert 0.15 < _apex_pct(cfg, after) < 1.35
+    assert _sat_pct(after) < 2.7
+    assert _sat_pct(after) < 0.3 * _sat_pct(before)
+    assert _apex_pct(cfg, soft) < 3.1
+    assert _sat_pct(soft) < 3.9
+    xd = np.array([s["xdot_apex"] for s in after.steps[3:]])
+    assert np.all(np.abs(xd - 0.42) < 0.42 * 0.02)
+
+
+@pytest.mark.slow
+def test_step_length_on_the_compliant_ground_with_and_without_the_rules():
+    """Measured (K = 1e5): mean |S - S_ref| 1.22 mm and 1.0 % saturated with frankctl's rules,
+    29.5 mm and 11.8 % without (MuJoCo: 0.91 mm, 3.6 %; 75 mm and a fall). Bounds 3x: 3.7 mm and
+    3 %; without the rules above 10 mm."""
+    _, after = _run_config("step_length.yaml", *MUJOCO_LIKE)
+    _, before = _run_config("step_length.yaml", *MUJOCO_LIKE, *BEFORE)
+    e_after = np.nanmean(np.abs([s["step_length_error"] for s in after.steps]))
+    e_before = np.nanmean(np.abs([s["step_length_error"] for s in before.steps]))
+    assert after.summary["status"] == "completed"
+    assert e_after < 3.7e-3
+    assert _sat_pct(after) < 3.0
+    assert e_before > 10e-3
