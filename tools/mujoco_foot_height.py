@@ -1,6 +1,8 @@
 """What the MuJoCo apex error follows (docs/mujoco.md, rule 4): the foot height the planner plans on.
 
     python tools/mujoco_foot_height.py            # 32 hops of apex_height.yaml on MuJoCo, rule 4 off and on
+    python tools/mujoco_foot_height.py --set ground.contact=compliant --set ground.stiffness_N_per_m=1e5
+                                                  # the same on frankctl's compliant ground instead
 
 Per hop (hops 3+): the foot height the touch-down read and, with the rule on, the one averaged
 once the foot has settled, against the foot's height at the last stance tick (where it leaves
@@ -23,7 +25,7 @@ from frankctl.experiments import planners  # noqa: E402
 from frankctl.experiments.simulate import run_simulation  # noqa: E402
 
 
-def run(settle_s: float, hops: int = 32) -> dict:
+def run(settle_s: float, hops: int = 32, plant: list[str] | None = None) -> dict:
     read = {}
     td_orig, st_orig = planners.ApexHeightPlanner.plan_touchdown, planners.ApexHeightPlanner.plan_settled
 
@@ -39,7 +41,8 @@ def run(settle_s: float, hops: int = 32) -> dict:
     planners.ApexHeightPlanner.plan_touchdown, planners.ApexHeightPlanner.plan_settled = td, st
     try:
         cfg, _ = load_experiment(ROOT / "configs" / "apex_height.yaml",
-                                 ["plant.engine=mujoco", f"commands.hops={hops}", f"planner.replan_settled_s={settle_s}"])
+                                 (plant or ["plant.engine=mujoco"]) + [f"commands.hops={hops}",
+                                                                       f"planner.replan_settled_s={settle_s}"])
         res = run_simulation(cfg, write=False, keep_trace=True)
     finally:
         planners.ApexHeightPlanner.plan_touchdown, planners.ApexHeightPlanner.plan_settled = td_orig, st_orig
@@ -55,8 +58,14 @@ def run(settle_s: float, hops: int = 32) -> dict:
 
 
 def main() -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--set", action="append", default=None, dest="sets",
+                    help="the plant instead of plant.engine=mujoco (dotted.key=value, repeatable)")
+    args = ap.parse_args()
     for settle in (0.0, 0.03):
-        r = run(settle)["rows"]
+        r = run(settle, plant=args.sets)["rows"]
         used = r[:, 1] if settle else r[:, 0]
         err = used - r[:, 2]
         print(f"planner.replan_settled_s={settle:g} (hops 3+ of 32):")

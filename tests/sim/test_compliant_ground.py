@@ -263,3 +263,29 @@ def test_step_length_on_the_compliant_ground_with_and_without_the_rules():
     assert e_after < 3.7e-3
     assert _sat_pct(after) < 3.0
     assert e_before > 10e-3
+
+
+def test_a_stiffer_linear_ground_follows_mujocos_default_drop():
+    """`python tools/compliant_drop_fit.py`: on that drop MuJoCo's default ground (K = 5e4 N/m in
+    its mapping) behaves like frankctl's linear ground at K = 1e5 N/m: hip heights 0.51 mm RMS
+    apart (max 1.04 mm) against 2.49 mm at K = 5e4, though MuJoCo's foot sinks 0.27 mm under the
+    stance load at 300 ms and this one 1.43 mm. Bounds: RMS below 1.5 mm and below half of K = 5e4's."""
+    pytest.importorskip("mujoco")
+    from frankctl.sim.mjcf import ContactSpec
+    from frankctl.sim.mujoco_plant import MujocoPlant
+
+    p = load_params(FRANK)
+    Xf = np.array([0.0, 0.62, 0.0, LA0, 0.0, 0.0, 0.0, 0.0])
+    plants = {"mj": MujocoPlant(p, ContactSpec(5e4, 200.0, 0.8), 1e-3, 1e-4),
+              "5e4": CompliantPlant(p, 5e4, 200.0, 0.8, 1e-3, 2), "1e5": CompliantPlant(p, 1e5, 200.0, 0.8, 1e-3, 3)}
+    y = {k: [] for k in plants}
+    for k, plant in plants.items():
+        plant.set_flight_state(Xf)
+        for _ in range(600):
+            s = plant.state()
+            plant.step(_sea_hold(p, s[2], s[9]), 0.0)
+            plant.contact()  # MujocoPlant's lateral servo goes limp on the contact it last saw
+            y[k].append(plant.state()[4])
+    rms = {k: math.sqrt(np.mean((np.array(y[k]) - np.array(y["mj"])) ** 2)) for k in ("5e4", "1e5")}
+    assert rms["1e5"] < 1.5e-3
+    assert rms["1e5"] < 0.5 * rms["5e4"]
