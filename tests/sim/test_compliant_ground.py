@@ -153,11 +153,18 @@ def test_a_bounce_follows_the_spring_dampers_closed_form():
     assert abs(apex - want) < 3e-8
 
 
-def test_contact_compliant_refuses_the_mujoco_engine():
-    from frankctl.config.load import load_experiment
+@pytest.mark.parametrize("other", ["plant.engine=mujoco", "robot.boom_model=geometric"])
+def test_contact_compliant_refuses_what_it_does_not_simulate(other):
+    """Exit 2, one line naming the key, its value and the rule."""
+    from typer.testing import CliRunner
 
-    with pytest.raises(Exception, match="ground.contact"):
-        load_experiment(ROOT / "configs" / "apex_height.yaml", ["ground.contact=compliant", "plant.engine=mujoco"])
+    from frankctl.cli.main import app
+
+    res = CliRunner().invoke(app, ["config", "show", str(ROOT / "configs" / "apex_height.yaml"),
+                                   "--set", "ground.contact=compliant", "--set", other])
+    assert res.exit_code == 2
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and "ground.contact = 'compliant'" in lines[0] and "Traceback" not in res.output
 
 
 def test_agrees_with_mujoco_on_a_passive_drop_and_bounce():
