@@ -345,7 +345,7 @@ class PlantCfg(StrictModel):
 
     engine: Literal["frankctl", "mujoco"] = Field(
         "frankctl", description="plant engine: frankctl's own equations (the controller's model, "
-        "foot pinned, boom reduced to M_h, W_h) or MuJoCo (boom as a rod on yaw and pitch hinges, "
+        "foot pinned or, with ground.contact: compliant, free on a soft ground; boom reduced to M_h, W_h) or MuJoCo (boom as a rod on yaw and pitch hinges, "
         "soft contact, dry friction; pip install -e .[mujoco]; docs/mujoco.md)")
     mujoco_timestep_s: float = Field(2e-4, description="mujoco plant: integration step [s] (divides the "
                                      "control period)", ge=1e-5, le=1e-3, allow_inf_nan=False)

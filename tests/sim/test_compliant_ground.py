@@ -296,3 +296,24 @@ def test_a_stiffer_linear_ground_follows_mujocos_default_drop():
     rms = {k: math.sqrt(np.mean((np.array(y[k]) - np.array(y["mj"])) ** 2)) for k in ("5e4", "1e5")}
     assert rms["1e5"] < 1.5e-3
     assert rms["1e5"] < 0.5 * rms["5e4"]
+
+
+@pytest.mark.slow
+def test_run_hardware_drives_the_compliant_plant_through_emulate_in_lockstep():
+    """`frankctl emulate` serves the compliant plant as it serves MuJoCo's (MujocoSimPlant).
+    Measured (4 hops): the host's apex estimate within 0.014 mm of the plant's truth, the truth
+    within 0.0004 mm of `simulate`'s. Bounds 3x: 0.04 mm, 0.0012 mm."""
+    from frankctl.config.load import load_experiment
+    from frankctl.experiments.hardware import HardwareOptions, run_hardware
+    from frankctl.experiments.simulate import run_simulation
+    from frankctl.hardware.emulator import Emulator
+
+    cfg, _ = load_experiment(ROOT / "configs" / "apex_height.yaml", ["ground.contact=compliant", "commands.hops=4"])
+    with Emulator(cfg, clock="lockstep") as em:
+        res = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, write=False))
+        truth = list(em.plant.truth_hops)
+    sim = run_simulation(cfg, write=False, keep_trace=False)
+    assert res.status == "completed" and [t["step"] for t in truth] == [0, 1, 2, 3]
+    for host, plant, s in zip(res.steps, truth, sim.steps):
+        assert abs(host["h_apex"] - plant["h_apex"]) < 4e-5
+        assert abs(plant["h_apex"] - s["h_apex"]) < 1.2e-6
