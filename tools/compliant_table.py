@@ -6,10 +6,11 @@ plant's truth as tools/mujoco_table.py grades.
     python tools/compliant_table.py                 # print the table
     python tools/compliant_table.py --write         # and replace the block in docs/mujoco.md
     python tools/compliant_table.py --hops 8        # a shorter smoke run
-    python tools/compliant_table.py --plants rigid,compliant,compliant_1e5   # without MuJoCo
+    python tools/compliant_table.py --plants rigid,compliant,compliant_1e5,compliant_2e5,compliant_5e5
+                                                    # without MuJoCo (docs/mujoco.md's table)
 
 Each row is `frankctl simulate CONFIG --no-trace [--set ground.contact=compliant [--set
-ground.stiffness_N_per_m=1e5] | --set plant.engine=mujoco] [BEFORE]`; the last column is the
+ground.stiffness_N_per_m=K] | --set plant.engine=mujoco] [BEFORE]`; the last column is the
 run's wall time in this process (the numba cache warm; the first row of a process also loads it).
 """
 from __future__ import annotations
@@ -31,6 +32,8 @@ CONFIGS = ("apex_height.yaml", "step_length.yaml")
 PLANTS = {"rigid": ("frankctl, rigid", []),
           "compliant": ("frankctl, compliant (K = 5e4)", ["ground.contact=compliant"]),
           "compliant_1e5": ("frankctl, compliant (K = 1e5)", ["ground.contact=compliant", "ground.stiffness_N_per_m=1e5"]),
+          "compliant_2e5": ("frankctl, compliant (K = 2e5)", ["ground.contact=compliant", "ground.stiffness_N_per_m=2e5"]),
+          "compliant_5e5": ("frankctl, compliant (K = 5e5)", ["ground.contact=compliant", "ground.stiffness_N_per_m=5e5"]),
           "mujoco": ("MuJoCo", ["plant.engine=mujoco"])}
 DOC = ROOT / "docs" / "mujoco.md"
 BEGIN, END = "<!-- compliant-table:begin -->", "<!-- compliant-table:end -->"

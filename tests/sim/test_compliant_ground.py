@@ -258,6 +258,19 @@ def test_apex_height_on_the_compliant_ground_with_and_without_the_rules():
 
 
 @pytest.mark.slow
+def test_the_apex_residual_falls_with_the_grounds_stiffness():
+    """Measured (rules on): apex error hops 3+ 1.038, 0.448, 0.213 % at K = 5e4, 1e5, 2e5 N/m
+    (MuJoCo's default ground: 0.208 %). Bounds: each stiffer ground at most 0.8x the softer's
+    error (measured 0.43x, 0.48x), and K = 2e5's within 3x of 0.213 %."""
+    errs = []
+    for K in ("5e4", "1e5", "2e5"):
+        cfg, res = _run_config("apex_height.yaml", "ground.contact=compliant", f"ground.stiffness_N_per_m={K}")
+        errs.append(_apex_pct(cfg, res))
+    assert errs[1] < 0.8 * errs[0] and errs[2] < 0.8 * errs[1]
+    assert 0.07 < errs[2] < 0.64
+
+
+@pytest.mark.slow
 def test_step_length_on_the_compliant_ground_with_and_without_the_rules():
     """Measured (K = 1e5): mean |S - S_ref| 1.22 mm and 1.0 % saturated with frankctl's rules,
     29.5 mm and 11.8 % without (MuJoCo: 0.91 mm, 3.6 %; 75 mm and a fall). Bounds 3x: 3.7 mm and
