@@ -44,35 +44,51 @@ def _f(v: float, fmt: str = "{:.3f}") -> str:
 
 
 def result_tables(plan, rows: list[dict[str, str]], sweep_dir: Path) -> list[Table]:
-    """The console tables of a finished sweep: point counts by status, metric statistics."""
+    """The console tables of a finished sweep: point counts by status, metric statistics in the
+    units the report shows (sat_share in %, step-length errors in mm; points.csv keeps SI), and
+    the best points, the same ranking as the sweep report's page (frankctl/sweep/best.py)."""
+    from frankctl.report.labels import quantity
+    from frankctl.runs import COMPLETED_STATUSES
+    from frankctl.sweep.best import best_points, shown_columns
+
     counts: dict[str, int] = {}
     for r in rows:
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     title = f"sweep {plan.name}: {len(rows)}/{len(plan.points)} points  (" + ", ".join(
         f"{n} {s}" for s, n in sorted(counts.items())) + ")"
-    t = Table(title=Text(title), caption=Text(f"{sweep_dir / 'points.csv'}"))
-    t.add_column("metric (completed points)")
+    t = Table(title=Text(title), caption=Text(f"{sweep_dir / 'points.csv'} keeps SI units"))
+    t.add_column("metric (completed points)", overflow="fold")
+    t.add_column("unit", overflow="fold")
     for c in ("mean", "p50", "p95", "max"):
         t.add_column(c, justify="right")
-    from frankctl.runs import COMPLETED_STATUSES
-
     ok = [r for r in rows if r["status"] in COMPLETED_STATUSES]
     for m in plan.spec.metrics:
-        t.add_row(Text(m), *(Text(_f(v)) for v in _stats([_num(r[m]) for r in ok])))
+        q = quantity(m)
+        t.add_row(Text(m), Text(q.unit), *(Text(_f(v * q.scale)) for v in _stats([_num(r[m]) for r in ok])))
     tables = [t]
     headline = plan.spec.metrics[0]
-    shown = [a.column for a in plan.axes if a.kind != "sample"]
-    ranked = sorted((r for r in ok if _num(r[headline]) == _num(r[headline])), key=lambda r: _num(r[headline]))
-    if ranked and shown and len(shown) <= 6:
-        b = Table(title=Text(f"best points by {headline}"))
-        b.add_column("point", justify="right")
-        for c in shown:
-            b.add_column(Text(c), justify="right")
-        b.add_column(Text(headline), justify="right")
-        for r in ranked[:5]:
-            b.add_row(r["point"], *(Text(r[c]) for c in shown), _f(_num(r[headline])))
+    shown = shown_columns([{"column": a.column, "kind": a.kind} for a in plan.axes])
+    best = best_points(rows, headline)
+    if best and shown and len(shown) <= 6:
+        # one row per setting, one column per point: the dotted keys are too long to be column
+        # headers (rich cut them to "controller.poles.omeg…" in an 80-column terminal)
+        b = Table(title=Text(f"best points by {headline} (smallest first)"))
+        b.add_column(Text("setting [unit]"), overflow="fold")
+        for k in range(len(best)):
+            b.add_column(f"#{k + 1}", justify="right")
+        b.add_row(Text("point"), *(Text(r["point"]) for r in best))
+        for c in shown + [headline]:
+            q = quantity(c)
+            unit = f" [{q.unit}]" if q.unit else ""
+            b.add_row(Text(c + unit), *(Text(_value(r[c], q.scale)) for r in best))
         tables.append(b)
     return tables
+
+
+def _value(text: str, scale: float) -> str:
+    """A points.csv cell in its display unit; a category (a ground profile) as it is."""
+    v = _num(text)
+    return text if v != v else f"{v * scale:.4g}"
 
 
 def sweep_command(

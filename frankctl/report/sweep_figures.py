@@ -24,6 +24,7 @@ from frankctl.report.canvas import PNG_DPI, STYLE as RUN_STYLE, agg_figure
 from frankctl.report.labels import axis_label, quantity
 from frankctl.report.rundir import ReportError
 from frankctl.runs import COMPLETED_STATUSES
+from frankctl.sweep.best import best_points, shown_columns
 
 # the run figures' style (report/canvas.py), a point smaller: a sweep page shows many figures
 STYLE = {**RUN_STYLE, "font.size": 8, "legend.fontsize": 7}
@@ -328,6 +329,8 @@ def _sweep_html(meta: dict, rows: list[dict[str, str]], metrics: list[str], axes
                 ("Metrics over completed points",
                  _html_table(["metric", "unit", "completed", "p50", "p95", "max"], stats)),
                 ("Axes", _html_table(["column", "what", "kind", "values"], axis_rows))]
+    if metrics:
+        sections.append(_best_section(meta, rows, metrics[0]))
     captions = []
     for p in paths:
         stem = p.stem
@@ -339,6 +342,23 @@ def _sweep_html(meta: dict, rows: list[dict[str, str]], metrics: list[str], axes
         else:
             captions.append((p, "Mean of the metric per grid cell, other axes pooled"))
     return sweep_page(f"frankctl sweep: {meta.get('name', 'sweep')}", sections, captions, out_dir)
+
+
+def _best_section(meta: dict, rows: list[dict[str, str]], headline: str) -> tuple[str, str]:
+    """The best points by the headline metric, as `frankctl sweep` prints them at the end
+    (frankctl/sweep/best.py ranks both), each column headed by its key and display unit."""
+    cols = [c for c in shown_columns(meta.get("axes", [])) if rows and c in rows[0]] + [headline]
+    best = best_points(rows, headline)
+    heads = ["point"] + [f"{c} [{quantity(c).unit}]" if quantity(c).unit else c for c in cols]
+    table = [{"point": r["point"], **{h: _shown_value(r[c], c) for h, c in zip(heads[1:], cols)}}
+             for r in best]
+    body = (_html_table(heads, table) if table else "<p>No completed point has a value.</p>")
+    return (f"Best points by {quantity(headline).label} (smallest first)", body)
+
+
+def _shown_value(text: str, column: str) -> float | str:
+    v = _num(text)
+    return text if v != v else v * quantity(column).scale
 
 
 COMPARE_QUANTILES = (("p50", 50), ("p95", 95), ("max", 100))
