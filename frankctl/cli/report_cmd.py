@@ -208,11 +208,16 @@ def report_command(
         ("controller", lambda r: r["controller"] or "–"),
         ("status", lambda r: r["status"] + ("" if r["complete"] else " (incomplete)")),
         ("hops", lambda r: str(r["hops"])),
-        ("apex error [%]", lambda r: _pm(r["apex_error_pct_mean"], r["apex_error_pct_std"], ".2f")),
-        # the same errors per commanded apex height instead of clearance (docs/paper.md)
-        ("apex error [% of height]", lambda r: _pm(r["apex_error_height_pct_mean"],
-                                                   r["apex_error_height_pct_std"], ".2f")),
     ]
+    # a step-length run has no apex commands: rows of "– ± –" say nothing
+    if any(r["apex_error_pct_mean"] == r["apex_error_pct_mean"] for r in result.rows):
+        lines += [
+            ("apex error, all hops [% of clearance]",
+             lambda r: _pm(r["apex_error_pct_mean"], r["apex_error_pct_std"], ".2f")),
+            # the same errors per commanded apex height instead of clearance (docs/paper.md)
+            ("apex error, all hops [% of height]", lambda r: _pm(r["apex_error_height_pct_mean"],
+                                                                r["apex_error_height_pct_std"], ".2f")),
+        ]
     if any(r["step_length_error_mean"] == r["step_length_error_mean"] for r in result.rows):
         lines.append(("step-length error [mm]", lambda r: _pm(
             1e3 * r["step_length_error_mean"], 1e3 * r["step_length_error_std"], ".3f")))
@@ -226,6 +231,10 @@ def report_command(
         # Text, not markup: "[ms]" would otherwise be read as a style tag and vanish.
         table.add_row(Text(name), *(Text(cell(r)) for r in result.rows))
     Console().print(table)
+    from frankctl.report.tables import clamped_hops_note
+
+    for note in filter(None, (clamped_hops_note(r) for r in result.runs)):
+        typer.echo(note)
     for warning in result.warnings:
         typer.echo(f"warning: {warning}", err=True)
     typer.echo(f"report: {result.html}")

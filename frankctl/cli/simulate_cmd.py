@@ -17,8 +17,9 @@ from frankctl.cli.common import (ROBOT_HELP, err_console, error_line, interrupti
 console = Console()
 
 
-def summary_table(summary: dict, run_dir: Path | None) -> Table:
-    """The console table `frankctl simulate` prints from a run's summary.json."""
+def summary_table(summary: dict, run_dir: Path | None, steps: list[dict] | None = None) -> Table:
+    """The console table `frankctl simulate` prints from a run's summary.json (and its steps,
+    for the apex error over the hops in reach when some were clamped)."""
     t = Table(title=f"run {run_dir}" if run_dir else "run", show_header=True)
     t.add_column("metric")
     t.add_column("value", justify="right")
@@ -27,24 +28,45 @@ def summary_table(summary: dict, run_dir: Path | None) -> Table:
     rows = [
         ("status", status_text(summary["status"], summary["reason"])),
         ("hops", f"{summary['hops']}/{summary['hops_requested']}"),
-        ("apex error mean ± std [% of clearance]",
-         f"{f(summary['apex_error_pct_mean'])} ± {f(summary['apex_error_pct_std'])}"),
-        ("apex error mean ± std [% of height]",
-         f"{f(summary.get('apex_error_height_pct_mean'))} ± {f(summary.get('apex_error_height_pct_std'))}"),
-        ("apex error max [%]", f(summary["apex_error_pct_max"])),
-        ("apex error mean, hops 3+ [%]", f(summary.get("apex_error_pct_mean_hop3on"))),
-        ("apex speed error |mean| / max, hops 5+ [%]",
-         f"{f(summary.get('xdot_error_pct_abs_mean_hop5on'), '{:.2f}')} / "
-         f"{f(summary.get('xdot_error_pct_abs_max_hop5on'), '{:.2f}')}"),
-        ("commands out of reach (clamped)", str(summary.get("clamped_commands", 0))),
     ]
+    clamped = int(summary.get("clamped_commands", 0) or 0)
+    # a step-length run has no apex commands: its apex rows would read "– ± –"
+    if summary.get("kind") not in ("step_length", "foothold"):
+        among = f", {clamped} clamped among them" if clamped else ""
+        rows += [
+            (f"apex error mean ± std, all hops{among} [% of clearance]",
+             f"{f(summary['apex_error_pct_mean'])} ± {f(summary['apex_error_pct_std'])}"),
+            ("apex error mean ± std, all hops [% of height]",
+             f"{f(summary.get('apex_error_height_pct_mean'))} ± {f(summary.get('apex_error_height_pct_std'))}"),
+        ]
+        if clamped and steps:
+            import math
+
+            import numpy as np
+
+            # the error against commands the robot could reach, beside the headline
+            e = np.array([s["apex_error_pct"] for s in steps if s.get("clamped") != 1], float)
+            e = e[np.isfinite(e)]
+            mean = float(e.mean()) if e.size else math.nan
+            std = float(e.std(ddof=1)) if e.size > 1 else (0.0 if e.size else math.nan)
+            rows.append((f"apex error mean ± std, the {e.size} hops in reach [% of clearance]",
+                         f"{f(mean)} ± {f(std)}"))
+        rows += [
+            ("apex error max [%]", f(summary["apex_error_pct_max"])),
+            ("apex error mean, hops 3+ [%]", f(summary.get("apex_error_pct_mean_hop3on"))),
+            ("commands out of reach (clamped)", str(clamped)),
+        ]
+    rows.append(("apex speed error |mean| / max, hops 5+ [%]",
+                 f"{f(summary.get('xdot_error_pct_abs_mean_hop5on'), '{:.2f}')} / "
+                 f"{f(summary.get('xdot_error_pct_abs_max_hop5on'), '{:.2f}')}"))
     if "step_length_error_mean" in summary:
         rows.append(("step-length error mean ± std [mm]",
-                     f"{f(summary['step_length_error_mean'] * 1e3, '{:.2f}')} ± {f(summary['step_length_error_std'] * 1e3, '{:.2f}')}"))
+                     f"{f(summary['step_length_error_mean'] * 1e3)} ± {f(summary['step_length_error_std'] * 1e3)}"))
     rows += [
         ("stance |L - L_ref| RMS [mm]", f(summary["L_rms_mm_mean"], "{:.4f}")),
         ("peak |u_leg| [A]", f(summary["u_peak_max"], "{:.2f}")),
-        ("saturated share of stance", f(summary["sat_share"], "{:.3%}")),
+        # in %, as the report's tables (frankctl/report/tables.py COLUMNS); summary.json keeps 0..1
+        ("saturated share of stance [%]", f(100.0 * summary["sat_share"], "{:.2f}")),
         ("plan time p50 / p99 [ms]", f"{f(summary['plan_ms_p50'])} / {f(summary['plan_ms_p99'])}"),
         ("simulated / wall [s]", f"{f(summary['sim_time_s'], '{:.2f}')} / {f(summary['wall_s'], '{:.2f}')}"),
     ]
@@ -110,7 +132,7 @@ def simulate(
 
                 res = run_simulation(cfg, out=out, overrides=overrides, stem=config.stem, trace=not no_trace,
                                      trace_format=trace_format, argv=argv, on_hop=on_hop, on_compile=on_compile)
-    console.print(summary_table(res.summary, res.run_dir))
+    console.print(summary_table(res.summary, res.run_dir, res.steps))
     if report:
         from frankctl.report import make_report
 

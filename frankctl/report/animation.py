@@ -13,7 +13,7 @@ from PIL import Image
 
 from .rundir import LoadedRun
 from .canvas import COLORS, Skip
-from .figure_data import _require
+from .figure_data import _list, _require
 
 
 # Animation: sim time between frames and playback rate; 8 ms at 25 fps is 0.2x real time, slow
@@ -120,7 +120,7 @@ def animate_hops(run: LoadedRun, hops: list[int], path: Path) -> float:
     moving = (trail, leg, body, foot, label)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(f"{run.label}: hops {', '.join(map(str, hops))}", fontsize=8)
+    ax.set_title(f"{run.label}: hops {_list(hops)}", fontsize=8)  # 1-based, as the caption
     ax.set_ylim(y_lo, y_hi)
     if follow:
         ax.set_xlim(x[frames[0]] - width / 2, x[frames[0]] + width / 2)

@@ -11,7 +11,7 @@ from matplotlib.lines import Line2D
 from .rundir import LoadedRun
 from .tables import SAT_REL_TOL, stance_mask
 from .canvas import COLORS, Skip, _ms, _new_figure, _preset, fit_title
-from .figure_data import _require, _stance_rows, _thin, _time_since_td, stance_hops
+from .figure_data import HOP_AXIS, _require, _stance_rows, _thin, _time_since_td, stance_hops
 from .paper_figures import _above, _any_finite, _mark_clamped, truth
 
 
@@ -42,7 +42,7 @@ def adaptation(run: LoadedRun) -> Figure:
         ax.set_ylabel(f"{label}\n[{unit}]")
         ax.legend(loc="best")
     _mark_clamped(axes[:, 0], st)
-    axes[-1, 0].set_xlabel("step")
+    axes[-1, 0].set_xlabel(HOP_AXIS)
     fit_title(fig, f"Adaptation: what the planner aimed at, minus the command: {run.label}")
     return fig
 
@@ -167,7 +167,7 @@ def current_use(run: LoadedRun, hops: Sequence[int] | None = None) -> Figure:
     if where_sat:
         ax_dur = axes[1, 0]
         ax_dur.bar(np.array(hop_ids) + 1, sat_ms, color=COLORS[3], width=0.7)
-        ax_dur.set_xlabel("step")
+        ax_dur.set_xlabel(HOP_AXIS)
         ax_dur.set_ylabel("time at the limit\nper stance [ms]")
         ax_dur.set_ylim(bottom=0, top=float(sat_ms.max()) * 1.15)
         w = np.concatenate(where_sat)
@@ -204,7 +204,7 @@ def _current_use_steps(run: LoadedRun) -> Figure:
         ax.bar(st["step"] + 1, 100.0 * st["sat_share"], color=COLORS[3], width=0.7)
         ax.set_ylabel("saturated stance ticks [%]")
         ax.set_ylim(bottom=0)
-    axes[-1, 0].set_xlabel("step")
+    axes[-1, 0].set_xlabel(HOP_AXIS)
     fit_title(fig, f"Leg current per step (no trace currents): {run.label}")
     return fig
 

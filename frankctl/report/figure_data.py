@@ -101,6 +101,10 @@ _REF_STYLE = Line2D([], [], color="k", ls="--", lw=0.7, label="reference (black 
 _ACT_STYLE = Line2D([], [], color="0.3", ls="-", label="actual")
 
 
+# The x label of every per-hop axis: hops counted from 1, the word legends and captions use
+# ("hop 17"); steps.csv's "step" column counts from 0 (docs/run-format.md).
+HOP_AXIS = "hop"
+
 WHOLE_RUN_MAX_POINTS = 40_000
 
 

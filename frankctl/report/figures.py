@@ -32,7 +32,7 @@ from .paper_figures import (HOLD_SPEED_M_S, LOG_FLOOR_PCT, VERTICAL_XDOT_M_S, ac
 # The figure API (frankctl.api.figures): every name this module had before the builders moved
 # into modules by purpose, so `figures.X` still reaches them.
 __all__ = [
-    "ADAPTED", "ANIM_DPI", "ANIM_FPS", "ANIM_FRAME_DT_S", "ANIM_MAX_FRAMES", "BODY_H_M", "BODY_W_M",
+    "ADAPTED", "ANIM_DPI", "APEX_COMPARISON", "APEX_COMPARISON_FIG2", "ANIM_FPS", "ANIM_FRAME_DT_S", "ANIM_MAX_FRAMES", "BODY_H_M", "BODY_W_M",
     "COLORS", "DEADLINE_MS", "FORMATS", "FigureFile", "FigureSet", "HOLD_SPEED_M_S", "LINK_KEY",
     "LOG_FLOOR_PCT", "PNG_DPI", "PRESETS", "Preset", "STYLE", "Skip", "U32", "VERTICAL_XDOT_M_S",
     "WHOLE_RUN_MAX_POINTS", "actuator_profile", "actuator_profile_caption", "adaptation",
@@ -44,6 +44,10 @@ __all__ = [
     "select_hops", "stance_hops", "stance_overlay", "stance_tracking", "stance_tracking_caption",
     "step_lengths", "style", "truth"
 ]
+
+
+APEX_COMPARISON_FIG2 = "fig2_apex_error_comparison"  # the baseline against PFL: the paper's Fig. 2
+APEX_COMPARISON = "apex_comparison"  # any other runs compared
 
 
 @dataclass
@@ -105,7 +109,7 @@ def fig6_actuator(run: LoadedRun | Path | str, hops: Sequence[int] | None = None
 
 
 def fig7_steps(run: LoadedRun | Path | str) -> Figure:
-    """Fig. 7: commanded, planned and achieved step lengths, and their errors [µm]."""
+    """Fig. 7: commanded, planned and achieved step lengths, and their errors [mm]."""
     return step_lengths(_as_run(run))
 
 
@@ -180,8 +184,10 @@ def make_figures(
                                          run.name if run else None, files, base=key))
 
     if several:
-        # the file keeps its name (replicate and the docs link it); the title says what it is
-        attempt("fig2_apex_error_comparison", f"Apex tracking, {comparison_title(runs)}"
+        # named fig2_ only when it is the paper's Fig. 2 (the PID baseline against PFL, which
+        # replicate's page links); other comparisons are named by what they show
+        attempt(APEX_COMPARISON_FIG2 if is_fig2(runs) else APEX_COMPARISON,
+                f"Apex tracking, {comparison_title(runs)}"
                 + (" (Fig. 2)" if is_fig2(runs) else ""),
                 lambda: apex_comparison_caption(runs), None, lambda: apex_comparison(runs))
         attempt("overlay_stance", "Stance of one hop, runs overlaid",
@@ -207,7 +213,7 @@ def make_figures(
                 lambda: actuator_profile(run, chosen))
         attempt("fig7_step_lengths", "Step lengths (Fig. 7)",
                 "Commanded step length, the optimizer's prediction and the achieved step length, "
-                "and below the errors against the command in micrometres; grey steps were "
+                "and below the errors against the command in millimetres (the summary table's unit); grey steps were "
                 "infeasible commands; hop 1 has no previous foothold, so no step length. Hops are "
                 "counted from 1 (steps.csv from 0).", run,
                 lambda: step_lengths(run))

@@ -16,7 +16,7 @@ import yaml
 
 from .figures import LINK_KEY, FigureFile, FigureSet
 from .rundir import LoadedRun
-from .tables import COLUMNS, format_cell, format_config_value
+from .tables import COLUMNS, clamped_hops_note, format_cell, format_config_value
 
 MIME = {".png": "image/png", ".gif": "image/gif", ".svg": "image/svg+xml", ".jpg": "image/jpeg"}
 
@@ -193,6 +193,8 @@ def render_html(
     out.append('<p class="note">Errors are mean and sample std over the recorded steps '
                "(step-length errors over feasible steps only); the saturated share is over all "
                "stance ticks of the run. Incomplete runs are shaded.</p>")
+    for note in filter(None, (clamped_hops_note(r) for r in runs)):
+        out.append(f'<p class="note clamped">{_e(note)}</p>')
     out.append("<h2>Config differences</h2>" + _diff_table(runs, diff))
 
     out.append("<h2>Figures</h2>")

@@ -12,7 +12,7 @@ from matplotlib.lines import Line2D
 from .rundir import LoadedRun
 from .tables import mean_std
 from .canvas import COLORS, Skip, _ms, _new_figure, _preset, fit_title
-from .figure_data import _REF_STYLE, _list, hop_stances, _require, _stance_rows, _style_legend
+from .figure_data import HOP_AXIS, _REF_STYLE, _list, hop_stances, _require, _stance_rows, _style_legend
 
 
 # --- Fig. 4: stance tracking ----------------------------------------------------------------
@@ -151,7 +151,7 @@ def apex_tracking(run: LoadedRun) -> Figure:
         ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=_ms(3), lw=1.0, label=r"achieved $\dot x$")
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
         ax.legend(**_above())
-    axes[-1, 0].set_xlabel("step")
+    axes[-1, 0].set_xlabel(HOP_AXIS)
     fit_title(fig, f"Apex tracking (Fig. 5): {run.label}")
     return fig
 
@@ -280,22 +280,24 @@ def step_lengths(run: LoadedRun) -> Figure:
     ax.legend(**_above(4))
     if has_err:
         ax = axes[1, 0]
-        err_um = 1e6 * st["step_length_error"]
+        # mm, the unit of the summary table, summary.json's readers and the docs: one unit
+        # per quantity wherever a person reads it
+        err_mm = 1e3 * st["step_length_error"]
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.plot(step, err_um, "o-", color=COLORS[0], ms=_ms(3), lw=0.8, label="achieved − commanded")
+        ax.plot(step, err_mm, "o-", color=COLORS[0], ms=_ms(3), lw=0.8, label="achieved − commanded")
         if "step_length_pred" in st:
-            ax.plot(step, 1e6 * (st["step_length_pred"] - st["step_length_cmd"]), "x",
+            ax.plot(step, 1e3 * (st["step_length_pred"] - st["step_length_cmd"]), "x",
                     color=COLORS[1], ms=_ms(5), label="optimizer − commanded")
         ok = defined & ~infeasible
-        mean, std = mean_std(err_um[ok])
+        mean, std = mean_std(err_mm[ok])
         if math.isfinite(mean):
             ax.axhspan(mean - std, mean + std, color=COLORS[0], alpha=0.15, lw=0,
-                       label=f"mean ± std (feasible) = {mean:.0f} ± {std:.0f} µm")
-        ax.set_ylabel("step-length error [µm]")
+                       label=f"mean ± std (feasible) = {mean:.3f} ± {std:.3f} mm")
+        ax.set_ylabel("step-length error [mm]")
         # two columns: the mean ± std entry alone is a third of the figure's width, and three
         # in a row ran off the right edge
         ax.legend(**_above(2))
-    axes[-1, 0].set_xlabel("step")
+    axes[-1, 0].set_xlabel(HOP_AXIS)
     fit_title(fig, f"Step lengths (Fig. 7): {run.label}")
     return fig
 
@@ -339,6 +341,9 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
               and np.any(np.isfinite(r.steps["h_apex"]))]
     if len(usable) < 2:
         raise Skip("needs two or more runs with h_apex in steps.csv")
+    if not any("h_cmd" in r.steps and np.any(np.isfinite(r.steps["h_cmd"])) for r in usable):
+        # step-length runs: an apex height no one commanded is no tracking to compare
+        raise Skip("no apex commands in these runs (step-length runs: Fig. 7 shows each)")
     has_err = any("apex_error_pct" in r.steps for r in usable)
     # Paper Fig. 2: vertical hopping and forward motion side by side, when both are here.
     xdot = {r.name: _xdot_command(r) for r in usable}
@@ -400,7 +405,7 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
             axes[1, c].set_yscale("log")
             if c == 0:
                 axes[1, c].set_ylabel("apex error [% of\n$h_{cmd} - L_0 -$ ground], log")
-        axes[-1, c].set_xlabel("step")
+        axes[-1, c].set_xlabel(HOP_AXIS)
     if has_err:
         lo = min(a.get_ylim()[0] for a in axes[1, :])
         hi = max(a.get_ylim()[1] for a in axes[1, :])

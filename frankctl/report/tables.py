@@ -175,6 +175,27 @@ def summary_row(run: LoadedRun) -> dict[str, Any]:
     }
 
 
+def clamped_hops_note(run: LoadedRun) -> str | None:
+    """What the headline apex error counts when some commands were out of reach, or None.
+
+    The headline (summary.json's apex_error_pct_mean, the tables' "apex error") is over all
+    hops, clamped ones included: a clamped hop's error is against the command it could not
+    reach. This says so and gives the error over the hops in reach beside it.
+    """
+    st = run.steps
+    if st is None or "clamped" not in st or "apex_error_pct" not in st:
+        return None
+    clamped = st["clamped"] == 1
+    if not clamped.any():
+        return None
+    mean, std = mean_std(st["apex_error_pct"][~clamped])
+    hops = ", ".join(str(int(h) + 1) for h in st["step"][clamped]) if "step" in st else "?"
+    return (f"{run.name}: the apex error counts all {st.n_rows} hops, the {int(clamped.sum())} "
+            f"clamped (command out of reach: hop{'s' if clamped.sum() > 1 else ''} {hops}) "
+            f"among them; over the {int((~clamped).sum())} hops in reach it is "
+            f"{mean:.2f} ± {std:.2f} % of clearance.")
+
+
 def summary_mismatches(run: LoadedRun, row: dict[str, Any]) -> list[str]:
     """Where summary.json disagrees with what the CSVs give: a sign the two writers drifted.
 

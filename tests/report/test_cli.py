@@ -31,7 +31,7 @@ def test_report_command_writes_page_and_prints_table(app, make_run, tmp_path):
     assert not list(out.glob("*.gif"))
     assert list(out.glob("*.png")) and not list(out.glob("*.pdf"))
     assert str(out / "report.html") in result.stdout
-    assert "apex error [%]" in result.stdout and "completed" in result.stdout
+    assert "apex error, all hops [% of clearance]" in result.stdout and "completed" in result.stdout
 
 
 @pytest.mark.parametrize("args, message", [

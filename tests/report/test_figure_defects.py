@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import csv
+import re
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from scipy.spatial import cKDTree
 from frankctl.report import figures as F
 from frankctl.report.rundir import load_run
 from frankctl.report.sweep_figures import sweep_report
+from frankctl.report.tables import COLUMNS
 
 from .conftest import write_run
 
@@ -273,7 +275,36 @@ def test_only_baseline_against_pfl_is_titled_fig2(report_figures, make_run, tmp_
     assert "Fig. 2" not in title and "runs of pfl compared" in title
     res = F.make_figures([load_run(make_run("c", seed=4)), load_run(make_run("d", seed=5))],
                          tmp_path / "out", animate=False, fmt="png")
-    assert "Fig. 2" not in next(f.title for f in res.figures if f.base.startswith("fig2_"))
+    compared = next(f for f in res.figures if f.base == F.APEX_COMPARISON)
+    assert "Fig. 2" not in compared.title
+    # nor named so: replicate's fig7 folder held a fig2_apex_error_comparison.png
+    assert not list((tmp_path / "out").glob("fig2_*")), list((tmp_path / "out").glob("fig2_*"))
+
+
+def _no_apex_commands(run: Path) -> Path:
+    """steps.csv as a step-length run writes it: no apex command, so no apex error."""
+    path = run / "steps.csv"
+    with path.open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for row in rows:
+        row["h_cmd"] = row["apex_error_pct"] = "nan"
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]), lineterminator="\n")
+        w.writeheader()
+        w.writerows(rows)
+    return run
+
+
+def test_step_length_runs_compared_have_no_apex_comparison(make_run, tmp_path):
+    """replicate's fig7 report (paper_fig7 against improved_fig7) drew a "Fig. 2" of apex
+    heights nobody commanded."""
+    runs = [_no_apex_commands(make_run(n, seed=k, kind="step_length", hops=7))
+            for k, n in enumerate(("paper_fig7", "improved_fig7"))]
+    res = F.make_figures([load_run(r) for r in runs], tmp_path / "out", animate=False, fmt="png")
+    assert not [f.key for f in res.figures if "apex" in f.base and "comparison" in f.base]
+    assert not list((tmp_path / "out").glob("*apex*comparison*"))
+    assert any("no apex commands" in s for s in res.skipped), res.skipped
+    assert sum(f.base == "fig7_step_lengths" for f in res.figures) == 2
 
 
 def test_fig5_shows_the_papers_hardware_result_as_a_band(report_figures):
@@ -317,3 +348,39 @@ def test_hops_are_counted_from_1_in_figures(report_figures, session_runs):
     fig4 = F.fig4_stance(run, hops=[1, 2])  # API hops are steps.csv's 0-based indices
     assert {"hop 2", "hop 3"} <= set(t.get_text() for t in fig4.axes[0].get_legend().get_texts())
     assert "hops 2, 3" in F.stance_tracking_caption(run, [1, 2])
+
+
+# --- one unit, one numbering (issue 26, "Units and numbering") -------------------------------
+
+
+def _unit(label: str) -> str:
+    m = re.search(r"\[([^\]]+)\]\s*$", label)
+    assert m, label
+    return m.group(1)
+
+
+def test_per_hop_axes_say_hop_and_count_from_1(report_figures):
+    per_hop = []
+    for key, fig in report_figures.items():
+        for ax in fig.axes:
+            assert ax.get_xlabel() != "step", f"{key}: an x axis still says 'step'"
+            if ax.get_xlabel() == "hop":
+                # data lines only: an axhline's x runs 0..1 across the axes, not over hops
+                xs = [x for line in ax.get_lines() if line.get_transform() == ax.transData
+                      for x in np.asarray(line.get_xdata(), float) if np.isfinite(x)]
+                xs += [p.get_x() + p.get_width() / 2 for p in ax.patches if hasattr(p, "get_width")
+                       and p.get_width() < 1]  # bars, not the spans of clamped hops
+                if xs:
+                    per_hop.append((key, min(xs)))
+    assert per_hop, "no per-hop axis was checked"
+    bad = [(k, x) for k, x in per_hop if x < 1 - 1e-9]
+    assert not bad, bad  # hop 0 would be steps.csv's index, not a count
+
+
+def test_fig7_error_panel_is_in_the_tables_unit(report_figures):
+    fig = next(f for k, f in report_figures.items() if k.startswith("step_length/fig7_"))
+    err_ax = next(a for a in fig.axes if a.get_ylabel().startswith("step-length error"))
+    table = next(c for c in COLUMNS if c.key == "step_length_error_mean")
+    assert _unit(err_ax.get_ylabel()) == _unit(table.header) == "mm"
+    band = next(t.get_text() for t in err_ax.get_legend().get_texts() if "mean ± std" in t.get_text())
+    assert band.endswith(" mm"), band

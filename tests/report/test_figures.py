@@ -173,19 +173,19 @@ def test_policy_marks_none_without_a_hold():
 # --- Fig. 7 ----------------------------------------------------------------------------------
 
 
-def test_fig7_step0_undefined_and_error_panel_in_micrometres(make_run):
+def test_fig7_step0_undefined_and_error_panel_in_mm_as_the_table(make_run):
     run = make_run("sl", kind="step_length", hops=7)
     steps = read(run / "steps.csv")
     fig = F.fig7_steps(run)
     top, err = fig.axes
-    assert err.get_ylabel() == "step-length error [µm]"
+    assert err.get_ylabel() == "step-length error [mm]"  # the summary table's unit (tables.COLUMNS)
     shaded = sorted({round((p.get_x() if hasattr(p, "get_x") else p.get_path().vertices[0, 0]) + 0.5)
                      for p in top.patches})
     infeasible = [int(s["step"]) for s in steps if s["feasible"] == 0 and not math.isnan(s["step_length"])]
     # conftest marks step 4 (0-based, steps.csv) infeasible: hop 5 as the figure counts
     assert infeasible == [4] and shaded == [5]
     achieved = next(l for l in err.get_lines() if l.get_label() == "achieved − commanded")
-    expected = [1e6 * s["step_length_error"] for s in steps]
+    expected = [1e3 * s["step_length_error"] for s in steps]
     got = np.asarray(achieved.get_ydata(), float)
     assert np.isnan(got[0]) and np.allclose(got[1:], expected[1:])
     cmd = next(l for l in top.get_lines() if "commanded" in l.get_label())
