@@ -178,22 +178,30 @@ def policy_marks(t: np.ndarray, la_ref: np.ndarray) -> tuple[float, float] | Non
 
     L_lin moves to L_a0, holds, and from t_s moves towards a travel limit; the corners are
     rounded, so the hold is found as the last run of ticks where the profile does not move
-    that is followed by a move. None when the profile has no such hold (no thrust).
+    that is followed by a move. A plan whose hold has no length (t_s the instant L_a0 is
+    reached, as the step-length planner often chooses) has no such run: its L_a0 and t_s are
+    the turning point, where the profile's rate changes sign. None when the profile has
+    neither (no thrust, or one move).
     """
     ok = np.isfinite(la_ref)
     t, la = t[ok], la_ref[ok]
     if t.size < 3:
         return None
-    speed = np.abs(np.diff(la) / np.diff(t))
-    hold = speed < HOLD_SPEED_M_S
+    rate = np.diff(la) / np.diff(t)
+    hold = np.abs(rate) < HOLD_SPEED_M_S
     moving_after = np.flatnonzero(~hold)
-    if not hold.any() or moving_after.size == 0:
+    if moving_after.size == 0:
         return None
     last_hold = np.flatnonzero(hold & (np.arange(hold.size) < moving_after[-1]))
-    if last_hold.size == 0:
+    if last_hold.size:
+        end = last_hold[-1]
+        return float(la[end + 1]), float(t[end + 1])  # diff i spans samples i..i+1
+    # no hold: the last sign change of the rate between two moving ticks
+    turns = np.flatnonzero(np.sign(rate[:-1]) * np.sign(rate[1:]) < 0)
+    if turns.size == 0:
         return None
-    end = last_hold[-1]
-    return float(la[end + 1]), float(t[end + 1])  # diff i spans samples i..i+1
+    i = turns[-1] + 1  # the sample between the two opposite moves: the extreme of L_lin
+    return float(la[i]), float(t[i])
 
 
 def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
@@ -201,11 +209,11 @@ def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
     if not hops:
         raise Skip("no hops with stance ticks in trace.csv")
     has_plan = _any_finite(run.trace, "La_ref", np.concatenate([_stance_rows(run, h) for h in hops]))
-    fig, axes = _new_figure(1, size=(6.4, 3.4))
+    fig, axes = _new_figure(1, size=(6.4, 4.0))  # taller: the legend rows sit above the axes
     ax = axes[0, 0]
-    marks = []
+    marked = False
     for hop, rows, t, color in hop_stances(run, hops):
-        ax.plot(t, run.trace["La"][rows], color=color, lw=1.4, label=f"hop {hop + 1}")
+        label = f"hop {hop + 1}"
         if has_plan:
             la_ref = run.trace["La_ref"][rows]
             ax.plot(t, la_ref, color=color, lw=1.2, ls=":")
@@ -214,17 +222,21 @@ def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
                 la0, ts = m
                 ax.plot([t[0], ts], [la0, la0], color=color, lw=0.8, ls="-.", alpha=0.8)
                 ax.axvline(ts, color=color, lw=0.8, ls="-.", alpha=0.8)
-                marks.append(f"hop {hop + 1}: $L_{{a0}}$ = {la0:.3f} m, $t_s$ = {ts:.3f} s")
+                label += f": $L_{{a0}}$ = {la0:.3f} m, $t_s$ = {ts:.3f} s"
+                marked = True
+            else:
+                # said, not left out: a hop without marks read as a drawing fault
+                label += ": one move, no $L_{a0}$ or $t_s$ to mark"
+        # each hop's marks in its legend entry, above the axes: a box inside the axes covered
+        # the last hop's curve
+        ax.plot(t, run.trace["La"][rows], color=color, lw=1.4, label=label)
     extra = [Line2D([], [], color="0.3", label=r"actual $L_a$ (" + truth(run) + ")")]
     if has_plan:
         extra.append(Line2D([], [], color="0.3", ls=":", label=r"planned $L_{lin}(t)$"))
-        if marks:
+        if marked:
             extra.append(Line2D([], [], color="0.3", ls="-.", lw=0.8,
                                 label=r"$L_{a0}$ and $t_s$ of the plan"))
-    _style_legend(ax, extra, loc="upper left", fontsize="small")
-    if marks:
-        ax.text(0.99, 0.03, "\n".join(marks), transform=ax.transAxes, ha="right", va="bottom",
-                fontsize="x-small", bbox=dict(fc="white", ec="0.8", alpha=0.85))
+    _style_legend(ax, extra, **_above(2), fontsize="small")  # hops in one column, styles in the other
     if not has_plan:
         ax.set_title(f"{run.controller_kind or 'this'} controller: no planned profile",
                      fontsize="small", loc="left")

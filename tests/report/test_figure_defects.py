@@ -171,6 +171,31 @@ def _visible_match(fig, handle: Line2D) -> bool:
     return False
 
 
+def text_over_data(fig) -> list[str]:
+    """Text drawn inside an axes over its own data: Fig. 6's box of L_a0 and t_s covered the
+    last hop's curve."""
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    bad = []
+    for ax in fig.axes:
+        lines = [ln for ln in ax.get_lines() if ln.get_visible() and ln.get_transform() == ax.transData]
+        for text in ax.texts:
+            if not text.get_visible() or not text.get_text():
+                continue
+            e = text.get_window_extent(r)
+            if text.get_bbox_patch() is not None:
+                e = text.get_bbox_patch().get_window_extent(r)
+            for ln in lines:
+                pts = _in_view(ln, _display_points(ln))
+                inside = ((pts[:, 0] > e.x0) & (pts[:, 0] < e.x1) & (pts[:, 1] > e.y0)
+                          & (pts[:, 1] < e.y1)) if len(pts) else np.zeros(0, bool)
+                if inside.any():
+                    bad.append(f"{text.get_text()[:40]!r} covers {int(inside.sum())} points of "
+                               f"{ln.get_label()!r}")
+                    break
+    return bad
+
+
 def unseen_legend_entries(fig) -> list[str]:
     fig.canvas.draw()
     bad = []
@@ -211,6 +236,22 @@ def test_every_legend_entry_stands_for_a_visible_artist(report_figures):
     assert not bad, "\n".join(bad)
 
 
+def test_no_text_covers_the_data(report_figures):
+    bad = [f"{k}: {b}" for k, fig in report_figures.items() if (b := text_over_data(fig))]
+    assert not bad, "\n".join(bad)
+
+
+def test_fig6_marks_every_hop_it_draws(report_figures):
+    """L_a0 and t_s of each hop in its legend entry; hop 17 of configs/step_length.yaml had
+    neither line nor label (its plan turns without a hold: test_figures.py)."""
+    fig = next(f for k, f in report_figures.items() if k.startswith("step_length/fig6_"))
+    entries = [t.get_text() for t in fig.axes[0].get_legend().get_texts() if t.get_text().startswith("hop ")]
+    assert len(entries) == 3 and all("$t_s$ = " in e and "$L_{a0}$ = " in e for e in entries), entries
+    ts_lines = [ln for ln in fig.axes[0].get_lines() if ln.get_linestyle() == "-."
+                and np.ptp(np.asarray(ln.get_xdata(), float)) == 0]
+    assert len(ts_lines) == 3
+
+
 def test_the_checks_catch_what_they_guard():
     """A cut title, a dashed entry with no dashed line and one under its solid twin all fail."""
     from frankctl.report.canvas import agg_figure
@@ -225,6 +266,14 @@ def test_the_checks_catch_what_they_guard():
     fig.suptitle("a title far too long to fit across a three inch wide figure, cut on both sides")
     assert outside_canvas(fig)
     assert unseen_legend_entries(fig) == ["reference (dashed)", "plan (dotted)"]
+    box = agg_figure((3, 2))
+    bax = box.subplots()
+    bax.plot(np.linspace(0, 1, 50), np.full(50, 0.05))  # along the bottom, under the box
+    bax.set_ylim(0, 1)
+    bax.text(0.99, 0.03, "hop 32: L_a0 = 0.022 m\nlonger line of marks", transform=bax.transAxes,
+             ha="right", va="bottom", bbox=dict(fc="white"))
+    bax.text(0.02, 0.97, "clear of the data", transform=bax.transAxes, va="top", fontsize=6)
+    assert len(text_over_data(box)) == 1
     im_fig = agg_figure((3, 2))
     im_fig.subplots().imshow(np.full((2, 3), 15.0))
     assert constant_images(im_fig)

@@ -432,3 +432,17 @@ def test_current_use_without_saturation_is_one_panel(make_run):
     assert len(fig.axes) == 1
     assert any("no stance of 3 reaches the limit" in t.get_text() for t in fig.axes[0].texts)
     assert_no_empty_panel(fig)
+
+
+def test_policy_marks_a_hold_of_no_length_at_its_turning_point():
+    """The step-length planner's t_s often is the instant L_a0 is reached: the profile turns
+    without holding (hop 18 of configs/step_length.yaml), and Fig. 6 drew no t_s for it."""
+    t = np.linspace(0, 0.2, 201)
+    t_s, la0 = 0.05, 0.014
+    # down at 0.12 m/s to L_a0, straight back up at 0.5 m/s; rounded by a sampled corner
+    la = np.where(t < t_s, 0.02 - 0.12 * t, la0 + 0.5 * (t - t_s))
+    la = np.convolve(np.pad(la, 3, mode="edge"), np.ones(7) / 7, mode="valid")
+    marks = F.policy_marks(t, la)
+    assert marks is not None
+    assert marks[1] == pytest.approx(t_s, abs=6e-3)  # measured 2 ms off: the corner is rounded
+    assert marks[0] == pytest.approx(la0, abs=1e-3)  # measured 0.33 mm
