@@ -311,7 +311,9 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
             client.close()
         return
     n = workers or os.cpu_count() or 1
-    # Processes, one thread each: the simulator holds the GIL, so threads would not run in parallel.
+    # Processes, one thread each: the simulator releases the GIL only in its compiled tick loop and
+    # apex planners (most of an apex-height run, a fifth of a step-length run: benchmarks/gil_share.py),
+    # so threads would wait for each other on the rest.
     # Any free port for the scheduler's HTTP server (the dashboard, with bokeh): a fixed one
     # clashes when two sweeps, or a sweep and a notebook cluster, run side by side. Loopback
     # only, scheduler and dashboard: a sweep is nobody else's business.
