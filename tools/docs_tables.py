@@ -132,7 +132,12 @@ def paper() -> tuple[dict[str, str], dict[str, str]]:
     pid_no_d = _sim("paper/fig2_vertical.yaml", *tuning, "controller.baseline.Kp=100", "controller.baseline.Kd=0")
     # the improved configs' theta0 with eq. 6 (no model law, no adaptation): its forward speed
     eq6 = _sim("apex_height.yaml", "touchdown.kind=raibert", "adaptation.kind=none")
+    # the improved Fig. 2 baseline on the paper configs' commands: why replicate keeps its own
+    off = _sim("apex_height_baseline.yaml", *rep.PAPER_COMMANDS)
+    off_h = [s["h_apex"] for s in off.steps]
     inline = {
+        "paper.baseline_on_paper_commands": f"{off.summary['apex_error_pct_mean']:.0f}",
+        "paper.baseline_on_paper_apex": f"{min(off_h):.2f}–{max(off_h):.2f}",
         "paper.flight_paper": rep._range(rep.flight_s(P)),
         "paper.flight_improved": rep._range(rep.flight_s(I)),
         "paper.height_paper": rep._apex(P, True),

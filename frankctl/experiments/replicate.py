@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
+import yaml
 
 from frankctl.config.load import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
@@ -24,6 +25,22 @@ from frankctl.planning.step_length import GRID_SHAPE
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 VERTICAL = ["touchdown.theta0_deg=0", "touchdown.xdot_r=0", "initial.xdot=0"]
+
+
+def _paper_commands() -> tuple[str, ...]:
+    """The paper configs' apex commands (0.68-0.74 m, chosen for Fig. 3's 300-400 ms flights)
+    and start height, as overrides: the improved PFL runs fly the same task as the paper's, so
+    that an overlay or a table row compares the methods, not two command sequences (issue 26).
+    Not the improved Fig. 2 baseline: its feed-forward is linearised at h0 = 0.63 m and tuned on
+    0.60-0.66 m, and on these commands its apexes range over 0.68-0.96 m (43 % mean error;
+    docs/paper.md): a re-tuning, not a replication. Its report group flies its own commands,
+    with a PFL run on them (improved_fig2_pfl)."""
+    paper = yaml.safe_load((CONFIGS / "paper" / "fig4_fig5.yaml").read_text(encoding="utf-8"))
+    h = ", ".join(f"{v:g}" for v in paper["commands"]["h_apex"])
+    return (f"commands.h_apex=[{h}]", f"initial.y_apex={paper['initial']['y_apex']:g}")
+
+
+PAPER_COMMANDS = _paper_commands()
 REPLAN_DELAY_TICKS = 10  # 10 ms at 1 kHz: several times the measured touch-down re-plan time
 
 
@@ -45,10 +62,13 @@ RUNS = (
          note="reduced PFL as printed (m_s, g), eq. 5, printed eq. 7, flight planning"),
     Spec("paper_fig7", "paper/fig7.yaml", note="PFL (4)-(5), SLIP planner at take-off only"),
     Spec("improved_fig2_vertical", "apex_height_baseline.yaml", tuple(VERTICAL), "improved",
-         "PI + command feed-forward, vertical"),
-    Spec("improved_fig2_forward", "apex_height_baseline.yaml", (), "improved", "PI + command feed-forward"),
-    Spec("improved_fig4_fig5", "apex_height.yaml", (), "improved",
-         "full PFL, feed-forward, model-exact energy, touch-down re-plan"),
+         "PI + command feed-forward, vertical, on the 0.60-0.66 m commands it is tuned for"),
+    Spec("improved_fig2_forward", "apex_height_baseline.yaml", (), "improved",
+         "PI + command feed-forward, on the 0.60-0.66 m commands it is tuned for"),
+    Spec("improved_fig2_pfl", "apex_height.yaml", (), "improved",
+         "the improved PFL on the improved baseline's 0.60-0.66 m commands, for Fig. 2"),
+    Spec("improved_fig4_fig5", "apex_height.yaml", PAPER_COMMANDS, "improved",
+         "full PFL, feed-forward, model-exact energy, touch-down re-plan, the paper configs' commands"),
     Spec("improved_fig7", "step_length.yaml", (), "improved", "feed-forward, touch-down re-plan"),
     # What separates the two methods, one change at a time
     Spec("paper_fig4_fig5_symmetry", "paper/fig4_fig5.yaml", ("planner.energy=symmetry",), "paper",
@@ -62,9 +82,10 @@ RUNS = (
          "as paper_fig4_fig5, the printed formula's theta-dot term with the other sign (frankctl's reading)"),
     Spec("paper_fig4_fig5_reduced_boom", "paper/fig4_fig5.yaml", ("controller.variant=reduced",), "paper",
          "as paper_fig4_fig5, the reduced PFL with the boom's M_h, W_h (frankctl's) instead of m_s, g"),
-    Spec("improved_fig4_fig5_delayed", "apex_height.yaml", (f"planner.replan_delay_ticks={REPLAN_DELAY_TICKS}",),
+    Spec("improved_fig4_fig5_delayed", "apex_height.yaml",
+         (*PAPER_COMMANDS, f"planner.replan_delay_ticks={REPLAN_DELAY_TICKS}"),
          "improved", f"as improved_fig4_fig5, the touch-down re-plan applied {REPLAN_DELAY_TICKS} ticks late"),
-    Spec("improved_fig4_fig5_flight_only", "apex_height.yaml", ("planner.replan_at_touchdown=false",),
+    Spec("improved_fig4_fig5_flight_only", "apex_height.yaml", (*PAPER_COMMANDS, "planner.replan_at_touchdown=false"),
          "improved", "as improved_fig4_fig5, planning in flight only (no touch-down re-plan)"),
     Spec("paper_fig7_reduced", "paper/fig7.yaml", ("controller.variant=reduced_printed",), "paper",
          "as paper_fig7 with the reduced PFL of Sec. IV as printed"),
@@ -176,12 +197,17 @@ def table_rows(r: dict[str, RunResult]) -> list[Row]:
             f"reduced PFL as printed: {_step_err(r['paper_fig7_reduced'], False)}",
             f"take-off planning only: {_step_err(r['improved_fig7_flight_only'], False)}",
             "paper_fig7_reduced, improved_fig7_flight_only"),
-        Row("Fig. 2 baseline apex error, vertical [%]", "\"very sub-par\"", _apex(r["paper_fig2_vertical"]),
-            _apex(r["improved_fig2_vertical"]), "fig2_vertical"),
-        Row("Fig. 2 baseline apex error, forward [%]", "\"degrades further\" than vertical",
-            _apex(r["paper_fig2_forward"]), _apex(r["improved_fig2_forward"]), "fig2_forward"),
-        Row("Fig. 2 baseline / PFL apex error (forward)", "PFL \"a considerable improvement\"",
-            _ratio(r["paper_fig2_forward"], P), _ratio(r["improved_fig2_forward"], I), "fig2_forward, fig4_fig5"),
+        # the improved baseline on its own commands (PAPER_COMMANDS says why), against PFL on them
+        Row("Fig. 2 baseline apex error, vertical [%] (improved: on its 0.60–0.66 m commands)",
+            "\"very sub-par\"", _apex(r["paper_fig2_vertical"]), _apex(r["improved_fig2_vertical"]),
+            "fig2_vertical"),
+        Row("Fig. 2 baseline apex error, forward [%] (improved: on its 0.60–0.66 m commands)",
+            "\"degrades further\" than vertical", _apex(r["paper_fig2_forward"]),
+            _apex(r["improved_fig2_forward"]), "fig2_forward"),
+        Row("Fig. 2 baseline / PFL apex error (forward), each pair on one set of commands",
+            "PFL \"a considerable improvement\"", _ratio(r["paper_fig2_forward"], P),
+            _ratio(r["improved_fig2_forward"], r["improved_fig2_pfl"]),
+            "fig2_forward, fig4_fig5, improved_fig2_pfl"),
     ]
     return rows
 

@@ -49,7 +49,8 @@ and for Fig. 2 a PI with feed-forward from the commanded apex.</p>
 # (group, runs, figure keys to show on the page with the paper's description of the figure)
 GROUPS = (
     ("fig2_paper", ("paper_fig2_vertical", "paper_fig2_forward", "paper_fig4_fig5")),
-    ("fig2_improved", ("improved_fig2_vertical", "improved_fig2_forward", "improved_fig4_fig5")),
+    # on the improved baseline's own commands (frankctl/experiments/replicate.py PAPER_COMMANDS)
+    ("fig2_improved", ("improved_fig2_vertical", "improved_fig2_forward", "improved_fig2_pfl")),
     ("fig4_fig5", ("paper_fig4_fig5", "improved_fig4_fig5")),
     ("fig7", ("paper_fig7", "improved_fig7")),
 )
@@ -58,7 +59,9 @@ SHOWN = (
      "Paper: \"even in vertical hopping the performance leaves much to be desired, and … performance will "
      "degrade further if such a strategy is attempted during forward motion.\""),
     ("fig2_improved", "fig2_apex_error_comparison", "Fig. 2 — improved method: frankctl's tuned baseline against PFL",
-     "The same comparison with frankctl's PI + feed-forward baseline and the improved PFL."),
+     "The same comparison with frankctl's PI + feed-forward baseline and the improved PFL, both on the "
+     "0.60–0.66 m commands the baseline is tuned for (on the paper's 0.68–0.74 m its feed-forward "
+     "overshoots: docs/paper.md)."),
     ("fig4_fig5", "fig4_stance_tracking_paper_fig4_fig5", "Fig. 4 — stance tracking, paper method",
      "Paper: \"FRANK was successfully able to track all references during the stance phase\"; L, L̇, L̈ "
      "against their references, and L_a \"quite well behaved\"."),

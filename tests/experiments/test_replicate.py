@@ -119,3 +119,29 @@ def test_replicate_never_writes_over_a_directory(tmp_path):
     assert r.exit_code == 2
     assert "exists and is not empty" in " ".join(r.output.split())  # rich wraps at the runner's 80 columns
     assert (tmp_path / "x").read_text() == "precious"
+
+
+def test_runs_compared_fly_the_same_commands():
+    """Overlays and table rows compare methods on one task: the improved Fig. 4/5 runs were on
+    0.60-0.66 m while the paper's flew 0.68-0.74 m (issue 26). Each report group is one task,
+    and every improved PFL variant flies its paper run's commands."""
+    from frankctl.config.load import load_experiment
+    from frankctl.experiments.replicate import CONFIGS
+    from frankctl.report.replicate import GROUPS
+
+    def task(spec):
+        cfg = load_experiment(CONFIGS / spec.config, list(spec.overrides))[0]
+        return (cfg.kind, cfg.commands.h_apex, cfg.commands.step_length, cfg.commands.hold_hops,
+                cfg.initial.y_apex)
+
+    tasks = {s.name: task(s) for s in RUNS}
+    for group, names in GROUPS:
+        assert len({repr(tasks[n]) for n in names}) == 1, (group, names)
+    for s in RUNS:
+        if s.name.startswith(("improved_fig4_fig5", "improved_fig7")):
+            partner = "paper_fig4_fig5" if "fig4_fig5" in s.name else "paper_fig7"
+            assert tasks[s.name] == tasks[partner], (s.name, partner)
+    assert tasks["improved_fig4_fig5"][1][:3] == [0.70, 0.72, 0.69]
+    # the improved baseline on the commands it is tuned for, said in its note
+    assert tasks["improved_fig2_forward"][1][:3] == [0.62, 0.64, 0.61]
+    assert all("0.60-0.66" in s.note for s in RUNS if s.name.startswith("improved_fig2"))
