@@ -205,7 +205,7 @@ def _current_use_steps(run: LoadedRun) -> Figure:
         ax.set_ylabel("saturated stance ticks [%]")
         ax.set_ylim(bottom=0)
     axes[-1, 0].set_xlabel(HOP_AXIS)
-    fit_title(fig, f"Leg current per step (no trace currents): {run.label}")
+    fit_title(fig, f"Leg current per hop (no trace currents): {run.label}")
     return fig
 
 

@@ -87,7 +87,7 @@ def _hops_for(run: LoadedRun, hops: Sequence[int] | None) -> list[int]:
 
 
 def fig2_comparison(runs: Sequence[LoadedRun | Path | str]) -> Figure:
-    """Fig. 2: apex height and error per step of several runs (vertical / forward columns)."""
+    """Fig. 2: apex height and error per hop of several runs (vertical / forward columns)."""
     return apex_comparison([_as_run(r) for r in runs])
 
 
@@ -199,7 +199,7 @@ def make_figures(
                 lambda: stance_tracking_caption(run, chosen), run,
                 lambda: stance_tracking(run, chosen))
         attempt("fig5_apex_tracking", "Apex tracking (Fig. 5)",
-                "Commanded against achieved apex height and apex forward speed per step; the error "
+                "Commanded against achieved apex height and apex forward speed per hop; the error "
                 "is a percentage of the commanded clearance h_cmd − L0 − ground, its band mean ± "
                 "std; hatched, the paper's hardware result (its Fig. 5: 1.6 % ± 1.3 %), the "
                 "reference a run is judged against; grey hops had commands out of reach.", run,
@@ -213,7 +213,7 @@ def make_figures(
                 lambda: actuator_profile(run, chosen))
         attempt("fig7_step_lengths", "Step lengths (Fig. 7)",
                 "Commanded step length, the optimizer's prediction and the achieved step length, "
-                "and below the errors against the command in millimetres (the summary table's unit); grey steps were "
+                "and below the errors against the command in millimetres (the summary table's unit); grey hops were "
                 "infeasible commands; hop 1 has no previous foothold, so no step length. Hops are "
                 "counted from 1 (steps.csv from 0).", run,
                 lambda: step_lengths(run))

@@ -132,7 +132,7 @@ def apex_tracking(run: LoadedRun) -> Figure:
         err = st["apex_error_pct"]
         ax = axes[i, 0]
         i += 1
-        ax.bar(step, err, color=COLORS[0], width=0.6, label="per step", zorder=2)
+        ax.bar(step, err, color=COLORS[0], width=0.6, label="per hop", zorder=2)
         mean, std = mean_std(err)
         if math.isfinite(mean):
             ax.axhspan(max(mean - std, 0.0), mean + std, color=COLORS[1], alpha=0.25, zorder=0,
@@ -428,7 +428,7 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
         labels.append(f"below {LOG_FLOOR_PCT:g} %, drawn at the floor")
     # Below the axes: run names are long, and inside they would hide the data.
     fig.legend(handles, labels, loc="outside lower center", ncol=1 if ncol == 1 else 2)
-    fit_title(fig, f"Apex height and error per step, {comparison_title(usable)}"
+    fit_title(fig, f"Apex height and error per hop, {comparison_title(usable)}"
                    + (" (Fig. 2)" if is_fig2(usable) else ""))
     return fig
 
@@ -440,6 +440,6 @@ def apex_comparison_caption(runs: Sequence[LoadedRun]) -> str:
         " The paper's top panel, vertical hopping, needs a run with no forward speed "
         "(--set touchdown.xdot_r=0 --set initial.xdot=0, as make compare does); none is "
         "among these runs.")
-    return (f"Achieved apex height and apex error per step, {comparison_title(usable)}; errors on "
+    return (f"Achieved apex height and apex error per hop, {comparison_title(usable)}; errors on "
             f"a log axis (floor {LOG_FLOOR_PCT:g} %), the legend gives each run's mean ± std."
             + note)

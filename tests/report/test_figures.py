@@ -83,7 +83,7 @@ def assert_no_empty_panel(fig) -> None:
 def assert_units(fig) -> None:
     for ax in visible_axes(fig):
         for label in (ax.get_xlabel(), ax.get_ylabel()):
-            if label and label not in ("step", "points"):
+            if label and label not in ("hop", "points"):  # counts: no unit
                 assert re.search(r"\[.+\]", label, re.S), f"no unit in {label!r}"
 
 
