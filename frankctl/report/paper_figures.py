@@ -12,7 +12,7 @@ from matplotlib.lines import Line2D
 from .rundir import LoadedRun
 from .tables import mean_std
 from .canvas import COLORS, Skip, _ms, _new_figure, _preset, fit_title
-from .figure_data import _REF_STYLE, _list, hop_stances, _require, _stance_rows, _style_legend
+from .figure_data import HOP_AXIS, _REF_STYLE, _list, hop_stances, _require, _stance_rows, _style_legend
 
 
 # --- Fig. 4: stance tracking ----------------------------------------------------------------
@@ -132,7 +132,7 @@ def apex_tracking(run: LoadedRun) -> Figure:
         err = st["apex_error_pct"]
         ax = axes[i, 0]
         i += 1
-        ax.bar(step, err, color=COLORS[0], width=0.6, label="per step", zorder=2)
+        ax.bar(step, err, color=COLORS[0], width=0.6, label="per hop", zorder=2)
         mean, std = mean_std(err)
         if math.isfinite(mean):
             ax.axhspan(max(mean - std, 0.0), mean + std, color=COLORS[1], alpha=0.25, zorder=0,
@@ -151,7 +151,7 @@ def apex_tracking(run: LoadedRun) -> Figure:
         ax.plot(step, st["xdot_apex"], "s-", color=COLORS[2], ms=_ms(3), lw=1.0, label=r"achieved $\dot x$")
         ax.set_ylabel(r"$\dot x$ at apex [m/s]")
         ax.legend(**_above())
-    axes[-1, 0].set_xlabel("step")
+    axes[-1, 0].set_xlabel(HOP_AXIS)
     fit_title(fig, f"Apex tracking (Fig. 5): {run.label}")
     return fig
 
@@ -178,22 +178,30 @@ def policy_marks(t: np.ndarray, la_ref: np.ndarray) -> tuple[float, float] | Non
 
     L_lin moves to L_a0, holds, and from t_s moves towards a travel limit; the corners are
     rounded, so the hold is found as the last run of ticks where the profile does not move
-    that is followed by a move. None when the profile has no such hold (no thrust).
+    that is followed by a move. A plan whose hold has no length (t_s the instant L_a0 is
+    reached, as the step-length planner often chooses) has no such run: its L_a0 and t_s are
+    the turning point, where the profile's rate changes sign. None when the profile has
+    neither (no thrust, or one move).
     """
     ok = np.isfinite(la_ref)
     t, la = t[ok], la_ref[ok]
     if t.size < 3:
         return None
-    speed = np.abs(np.diff(la) / np.diff(t))
-    hold = speed < HOLD_SPEED_M_S
+    rate = np.diff(la) / np.diff(t)
+    hold = np.abs(rate) < HOLD_SPEED_M_S
     moving_after = np.flatnonzero(~hold)
-    if not hold.any() or moving_after.size == 0:
+    if moving_after.size == 0:
         return None
     last_hold = np.flatnonzero(hold & (np.arange(hold.size) < moving_after[-1]))
-    if last_hold.size == 0:
+    if last_hold.size:
+        end = last_hold[-1]
+        return float(la[end + 1]), float(t[end + 1])  # diff i spans samples i..i+1
+    # no hold: the last sign change of the rate between two moving ticks
+    turns = np.flatnonzero(np.sign(rate[:-1]) * np.sign(rate[1:]) < 0)
+    if turns.size == 0:
         return None
-    end = last_hold[-1]
-    return float(la[end + 1]), float(t[end + 1])  # diff i spans samples i..i+1
+    i = turns[-1] + 1  # the sample between the two opposite moves: the extreme of L_lin
+    return float(la[i]), float(t[i])
 
 
 def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
@@ -201,11 +209,11 @@ def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
     if not hops:
         raise Skip("no hops with stance ticks in trace.csv")
     has_plan = _any_finite(run.trace, "La_ref", np.concatenate([_stance_rows(run, h) for h in hops]))
-    fig, axes = _new_figure(1, size=(6.4, 3.4))
+    fig, axes = _new_figure(1, size=(6.4, 4.0))  # taller: the legend rows sit above the axes
     ax = axes[0, 0]
-    marks = []
+    marked = False
     for hop, rows, t, color in hop_stances(run, hops):
-        ax.plot(t, run.trace["La"][rows], color=color, lw=1.4, label=f"hop {hop + 1}")
+        label = f"hop {hop + 1}"
         if has_plan:
             la_ref = run.trace["La_ref"][rows]
             ax.plot(t, la_ref, color=color, lw=1.2, ls=":")
@@ -214,17 +222,21 @@ def actuator_profile(run: LoadedRun, hops: list[int]) -> Figure:
                 la0, ts = m
                 ax.plot([t[0], ts], [la0, la0], color=color, lw=0.8, ls="-.", alpha=0.8)
                 ax.axvline(ts, color=color, lw=0.8, ls="-.", alpha=0.8)
-                marks.append(f"hop {hop + 1}: $L_{{a0}}$ = {la0:.3f} m, $t_s$ = {ts:.3f} s")
+                label += f": $L_{{a0}}$ = {la0:.3f} m, $t_s$ = {ts:.3f} s"
+                marked = True
+            else:
+                # said, not left out: a hop without marks read as a drawing fault
+                label += ": one move, no $L_{a0}$ or $t_s$ to mark"
+        # each hop's marks in its legend entry, above the axes: a box inside the axes covered
+        # the last hop's curve
+        ax.plot(t, run.trace["La"][rows], color=color, lw=1.4, label=label)
     extra = [Line2D([], [], color="0.3", label=r"actual $L_a$ (" + truth(run) + ")")]
     if has_plan:
         extra.append(Line2D([], [], color="0.3", ls=":", label=r"planned $L_{lin}(t)$"))
-        if marks:
+        if marked:
             extra.append(Line2D([], [], color="0.3", ls="-.", lw=0.8,
                                 label=r"$L_{a0}$ and $t_s$ of the plan"))
-    _style_legend(ax, extra, loc="upper left", fontsize="small")
-    if marks:
-        ax.text(0.99, 0.03, "\n".join(marks), transform=ax.transAxes, ha="right", va="bottom",
-                fontsize="x-small", bbox=dict(fc="white", ec="0.8", alpha=0.85))
+    _style_legend(ax, extra, **_above(2), fontsize="small")  # hops in one column, styles in the other
     if not has_plan:
         ax.set_title(f"{run.controller_kind or 'this'} controller: no planned profile",
                      fontsize="small", loc="left")
@@ -280,22 +292,24 @@ def step_lengths(run: LoadedRun) -> Figure:
     ax.legend(**_above(4))
     if has_err:
         ax = axes[1, 0]
-        err_um = 1e6 * st["step_length_error"]
+        # mm, the unit of the summary table, summary.json's readers and the docs: one unit
+        # per quantity wherever a person reads it
+        err_mm = 1e3 * st["step_length_error"]
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.plot(step, err_um, "o-", color=COLORS[0], ms=_ms(3), lw=0.8, label="achieved − commanded")
+        ax.plot(step, err_mm, "o-", color=COLORS[0], ms=_ms(3), lw=0.8, label="achieved − commanded")
         if "step_length_pred" in st:
-            ax.plot(step, 1e6 * (st["step_length_pred"] - st["step_length_cmd"]), "x",
+            ax.plot(step, 1e3 * (st["step_length_pred"] - st["step_length_cmd"]), "x",
                     color=COLORS[1], ms=_ms(5), label="optimizer − commanded")
         ok = defined & ~infeasible
-        mean, std = mean_std(err_um[ok])
+        mean, std = mean_std(err_mm[ok])
         if math.isfinite(mean):
             ax.axhspan(mean - std, mean + std, color=COLORS[0], alpha=0.15, lw=0,
-                       label=f"mean ± std (feasible) = {mean:.0f} ± {std:.0f} µm")
-        ax.set_ylabel("step-length error [µm]")
+                       label=f"mean ± std (feasible) = {mean:.3f} ± {std:.3f} mm")
+        ax.set_ylabel("step-length error [mm]")
         # two columns: the mean ± std entry alone is a third of the figure's width, and three
         # in a row ran off the right edge
         ax.legend(**_above(2))
-    axes[-1, 0].set_xlabel("step")
+    axes[-1, 0].set_xlabel(HOP_AXIS)
     fit_title(fig, f"Step lengths (Fig. 7): {run.label}")
     return fig
 
@@ -339,6 +353,9 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
               and np.any(np.isfinite(r.steps["h_apex"]))]
     if len(usable) < 2:
         raise Skip("needs two or more runs with h_apex in steps.csv")
+    if not any("h_cmd" in r.steps and np.any(np.isfinite(r.steps["h_cmd"])) for r in usable):
+        # step-length runs: an apex height no one commanded is no tracking to compare
+        raise Skip("no apex commands in these runs (step-length runs: Fig. 7 shows each)")
     has_err = any("apex_error_pct" in r.steps for r in usable)
     # Paper Fig. 2: vertical hopping and forward motion side by side, when both are here.
     xdot = {r.name: _xdot_command(r) for r in usable}
@@ -400,7 +417,7 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
             axes[1, c].set_yscale("log")
             if c == 0:
                 axes[1, c].set_ylabel("apex error [% of\n$h_{cmd} - L_0 -$ ground], log")
-        axes[-1, c].set_xlabel("step")
+        axes[-1, c].set_xlabel(HOP_AXIS)
     if has_err:
         lo = min(a.get_ylim()[0] for a in axes[1, :])
         hi = max(a.get_ylim()[1] for a in axes[1, :])
@@ -411,7 +428,7 @@ def apex_comparison(runs: Sequence[LoadedRun]) -> Figure:
         labels.append(f"below {LOG_FLOOR_PCT:g} %, drawn at the floor")
     # Below the axes: run names are long, and inside they would hide the data.
     fig.legend(handles, labels, loc="outside lower center", ncol=1 if ncol == 1 else 2)
-    fit_title(fig, f"Apex height and error per step, {comparison_title(usable)}"
+    fit_title(fig, f"Apex height and error per hop, {comparison_title(usable)}"
                    + (" (Fig. 2)" if is_fig2(usable) else ""))
     return fig
 
@@ -423,6 +440,6 @@ def apex_comparison_caption(runs: Sequence[LoadedRun]) -> str:
         " The paper's top panel, vertical hopping, needs a run with no forward speed "
         "(--set touchdown.xdot_r=0 --set initial.xdot=0, as make compare does); none is "
         "among these runs.")
-    return (f"Achieved apex height and apex error per step, {comparison_title(usable)}; errors on "
+    return (f"Achieved apex height and apex error per hop, {comparison_title(usable)}; errors on "
             f"a log axis (floor {LOG_FLOOR_PCT:g} %), the legend gives each run's mean ± std."
             + note)

@@ -83,7 +83,7 @@ def assert_no_empty_panel(fig) -> None:
 def assert_units(fig) -> None:
     for ax in visible_axes(fig):
         for label in (ax.get_xlabel(), ax.get_ylabel()):
-            if label and label not in ("step", "points"):
+            if label and label not in ("hop", "points"):  # counts: no unit
                 assert re.search(r"\[.+\]", label, re.S), f"no unit in {label!r}"
 
 
@@ -173,19 +173,19 @@ def test_policy_marks_none_without_a_hold():
 # --- Fig. 7 ----------------------------------------------------------------------------------
 
 
-def test_fig7_step0_undefined_and_error_panel_in_micrometres(make_run):
+def test_fig7_step0_undefined_and_error_panel_in_mm_as_the_table(make_run):
     run = make_run("sl", kind="step_length", hops=7)
     steps = read(run / "steps.csv")
     fig = F.fig7_steps(run)
     top, err = fig.axes
-    assert err.get_ylabel() == "step-length error [µm]"
+    assert err.get_ylabel() == "step-length error [mm]"  # the summary table's unit (tables.COLUMNS)
     shaded = sorted({round((p.get_x() if hasattr(p, "get_x") else p.get_path().vertices[0, 0]) + 0.5)
                      for p in top.patches})
     infeasible = [int(s["step"]) for s in steps if s["feasible"] == 0 and not math.isnan(s["step_length"])]
     # conftest marks step 4 (0-based, steps.csv) infeasible: hop 5 as the figure counts
     assert infeasible == [4] and shaded == [5]
     achieved = next(l for l in err.get_lines() if l.get_label() == "achieved − commanded")
-    expected = [1e6 * s["step_length_error"] for s in steps]
+    expected = [1e3 * s["step_length_error"] for s in steps]
     got = np.asarray(achieved.get_ydata(), float)
     assert np.isnan(got[0]) and np.allclose(got[1:], expected[1:])
     cmd = next(l for l in top.get_lines() if "commanded" in l.get_label())
@@ -432,3 +432,17 @@ def test_current_use_without_saturation_is_one_panel(make_run):
     assert len(fig.axes) == 1
     assert any("no stance of 3 reaches the limit" in t.get_text() for t in fig.axes[0].texts)
     assert_no_empty_panel(fig)
+
+
+def test_policy_marks_a_hold_of_no_length_at_its_turning_point():
+    """The step-length planner's t_s often is the instant L_a0 is reached: the profile turns
+    without holding (hop 18 of configs/step_length.yaml), and Fig. 6 drew no t_s for it."""
+    t = np.linspace(0, 0.2, 201)
+    t_s, la0 = 0.05, 0.014
+    # down at 0.12 m/s to L_a0, straight back up at 0.5 m/s; rounded by a sampled corner
+    la = np.where(t < t_s, 0.02 - 0.12 * t, la0 + 0.5 * (t - t_s))
+    la = np.convolve(np.pad(la, 3, mode="edge"), np.ones(7) / 7, mode="valid")
+    marks = F.policy_marks(t, la)
+    assert marks is not None
+    assert marks[1] == pytest.approx(t_s, abs=6e-3)  # measured 2 ms off: the corner is rounded
+    assert marks[0] == pytest.approx(la0, abs=1e-3)  # measured 0.33 mm
