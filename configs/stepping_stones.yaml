@@ -18,8 +18,8 @@ touchdown: {theta0_deg: -3.0, K: 0.3, xdot_r: 0.4}
 planner: {replan_at_touchdown: true, terrain: sighted, horizon: 1}
 initial: {y_apex: 0.62, xdot: 0.4}
 commands:
-  foothold_step: 0.22
-  foothold_step_range: [0.15, 0.35]
+  foothold_step: 0.20
+  foothold_step_range: [0.12, 0.30]
 terrain:
   kind: random_stones
   n: 20

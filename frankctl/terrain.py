@@ -187,31 +187,55 @@ def stone_centres(seg: "np.ndarray", x_from: float = -math.inf) -> "np.ndarray":
     return np.column_stack((0.5 * (s[:, 0] + s[:, 1]), s[:, 2]))
 
 
+# the foothold rule's price of a step outside foothold_step_range, per m^2 of its distance to
+# the range, against 1 per m^2 of deviation from the nominal step: a step leaves the range only
+# where no sequence of stones keeps it in
+OUT_OF_RANGE_WEIGHT = 1.0e4
+
+
 def pick_stones(centres: "np.ndarray", step_m: float, x_from: float,
                 step_range: tuple[float, float] = (0.0, math.inf)) -> "np.ndarray":
-    """The foothold rule with a nominal step: from x_from, among the stones ahead whose centre is
-    step_range = (min, max) [m] away, the one nearest one nominal step ahead (none in the range:
-    the one nearest to the range), again and again to the last stone."""
+    """The foothold rule with a nominal step: the sequence of stones from x_from to the last
+    stone whose steps stay in step_range = (min, max) [m] and are nearest the nominal step
+    step_m in the sum of squared deviations (dynamic programming over the stones ahead).
+
+    So a stone is skipped only where the steps over it are nearer the nominal step than the
+    steps onto it (two steps shorter than step_m, or one shorter than min), and a step leaves
+    the range only where every sequence has one that does (the one nearest the range wins:
+    OUT_OF_RANGE_WEIGHT)."""
     import numpy as np
 
-    out, x = [], x_from
     lo, hi = step_range
-    while True:
-        ahead = centres[centres[:, 0] > x + 1e-9]
-        if not len(ahead):
-            break
-        d = ahead[:, 0] - x
-        outside = np.maximum(lo - d, 0.0) + np.maximum(d - hi, 0.0)
-        k = int(np.lexsort((np.abs(d - step_m), outside))[0])
-        out.append(ahead[k])
-        x = ahead[k, 0]
-    return np.array(out).reshape(-1, 2)
+    ahead = centres[centres[:, 0] > x_from + 1e-9]
+    n = len(ahead)
+    if not n:
+        return np.zeros((0, 2))
+    xs = np.concatenate(([x_from], ahead[:, 0]))
+    cost = np.full(n + 1, np.inf)
+    prev = np.full(n + 1, -1, dtype=int)
+    cost[0] = 0.0
+    for i in range(1, n + 1):
+        # predecessors up to two maximal steps back (further is never cheaper), and at least one
+        j = i - 1
+        while j >= 0 and (j == i - 1 or xs[i] - xs[j] <= 2.0 * hi):
+            d = xs[i] - xs[j]
+            out = max(lo - d, 0.0) + max(d - hi, 0.0)
+            c = cost[j] + (d - step_m) ** 2 + OUT_OF_RANGE_WEIGHT * out ** 2
+            if c < cost[i]:
+                cost[i], prev[i] = c, j
+            j -= 1
+    path, i = [], n
+    while i > 0:
+        path.append(i - 1)
+        i = prev[i]
+    return ahead[path[::-1]].reshape(-1, 2)
 
 
 def foothold_targets(cfg) -> "np.ndarray":
     """(x, ground height) of the foothold task's targets: foothold k + 1 is row k (foothold 0 is
     the release's landing). ``commands.footholds`` if given; else every stone's centre, or with
-    ``commands.foothold_step`` the stones :func:`pick_stones` picks from x = 0 (the release)."""
+    ``commands.foothold_step`` the stones :func:`pick_stones` picks from where the release lands
+    (:func:`release_landing_x`)."""
     import numpy as np
 
     seg = cfg.terrain.segments(cfg.robot.L0, cfg.seed)
@@ -221,5 +245,16 @@ def foothold_targets(cfg) -> "np.ndarray":
         return np.column_stack((xs, [height(seg, x) for x in xs]))
     centres = stone_centres(seg)
     if c.foothold_step:
-        return pick_stones(centres, c.foothold_step, 0.0, c.foothold_step_range)
+        return pick_stones(centres, c.foothold_step, release_landing_x(cfg), c.foothold_step_range)
     return centres
+
+
+def release_landing_x(cfg) -> float:
+    """Where the foot of the release (an apex at x = 0, cfg.initial) lands on flat ground at 0
+    [m]: a ballistic fall under g with the leg at touchdown.theta0_deg. The rule's first step
+    counts from here; the boom's effective gravity moves the true landing by about a mm, which
+    only the choice of the first stone sees."""
+    th = math.radians(cfg.touchdown.theta0_deg)
+    L0 = cfg.robot.L0
+    fall = max(cfg.initial.y_apex - L0 * math.cos(th), 0.0)
+    return cfg.initial.xdot * math.sqrt(2.0 * fall / cfg.robot.g) - L0 * math.sin(th)

@@ -127,9 +127,9 @@ class PlannerCfg(StrictModel):
         "(the flight's plan runs until then; 0 = at once)", ge=0, le=1000)
     La_speed: float | None = Field(None, description="actuator speed of the profile [m/s]; default robot.La_speed_max", gt=0)
     La_accel: float = Field(20.0, description="actuator acceleration rounding the profile's corners [m/s^2]", gt=0)
-    horizon: Literal[1, 2] = Field(1, description="foothold runs: 1 aims each apex speed at touchdown.xdot_r (the "
-                                   "paper's rule); 2 at the speed the step after next asks for (frankctl's, "
-                                   "experiments/foothold.py)")
+    horizon: Literal[1, 2, 3] = Field(1, description="foothold runs: 1 takes the level-set point whose apex speed "
+                                      "is nearest touchdown.xdot_r (the paper's rule); 2, 3 the one from which the "
+                                      "next 1, 2 steps stay reachable (frankctl's look-ahead, planning/lookahead.py)")
     terrain: Literal["sighted", "blind"] = Field(
         "sighted", description="foothold runs: sighted plans each flight down to the target's ground height; "
         "blind assumes the ground it stands on (the paper's planner)")
@@ -171,11 +171,12 @@ class CommandsCfg(StrictModel):
                                           "default the centre of every stone (experiments/foothold.py)",
                                           min_length=1, max_length=MAX_COMMANDS)
     foothold_step: float | None = Field(None, description="foothold runs without footholds: the nominal step [m] "
-                                        "of the rule that picks stones (experiments/foothold.py); none: every "
-                                        "stone", gt=0, le=MAX_LENGTH_M, allow_inf_nan=False)
+                                        "of the rule that picks stones (the sequence nearest it within "
+                                        "foothold_step_range, terrain.pick_stones); none: every stone", gt=0,
+                                        le=MAX_LENGTH_M, allow_inf_nan=False)
     foothold_step_range: tuple[float, float] = Field(
-        (0.15, 0.30), description="foothold runs with foothold_step: the rule picks among stones this far ahead "
-        "[m] (min, max); none there: the nearest to the range")
+        (0.15, 0.30), description="foothold runs with foothold_step: the steps the rule keeps to where the stones "
+        "allow [m] (min, max)")
     hold_hops: int = Field(1, description="hops each command is held for [hops]", gt=0, le=MAX_HOPS)
     hops: int | None = Field(None, description="number of hops; default: every command once [hops]", gt=0, le=MAX_HOPS)
 
