@@ -28,6 +28,7 @@ from .paper_figures import (HOLD_SPEED_M_S, LOG_FLOOR_PCT, VERTICAL_XDOT_M_S, ac
                             actuator_profile_caption, apex_comparison, apex_comparison_caption, apex_tracking,
                             comparison_title, is_fig2, policy_marks, stance_tracking, stance_tracking_caption,
                             step_lengths, truth)
+from .terrain_figures import terrain_caption, terrain_footholds
 
 # The figure API (frankctl.api.figures): every name this module had before the builders moved
 # into modules by purpose, so `figures.X` still reaches them.
@@ -42,7 +43,7 @@ __all__ = [
     "link_figure", "link_figure_for", "make_figures", "overlay_caption", "overlay_figure",
     "overlay_label", "phase_figure", "phase_portrait", "policy_marks", "safe_stem", "save_figure",
     "select_hops", "stance_hops", "stance_overlay", "stance_tracking", "stance_tracking_caption",
-    "step_lengths", "style", "truth"
+    "step_lengths", "style", "terrain_caption", "terrain_figure", "terrain_footholds", "truth"
 ]
 
 
@@ -107,6 +108,11 @@ def fig6_actuator(run: LoadedRun | Path | str, hops: Sequence[int] | None = None
 def fig7_steps(run: LoadedRun | Path | str) -> Figure:
     """Fig. 7: commanded, planned and achieved step lengths, and their errors [µm]."""
     return step_lengths(_as_run(run))
+
+
+def terrain_figure(run: LoadedRun | Path | str) -> Figure:
+    """A foothold run's terrain, planned and achieved footholds and hip path (terrain_figures.py)."""
+    return terrain_footholds(_as_run(run))
 
 
 def current_figure(run: LoadedRun | Path | str, hops: Sequence[int] | None = None) -> Figure:
@@ -211,6 +217,8 @@ def make_figures(
                 "infeasible commands; hop 1 has no previous foothold, so no step length. Hops are "
                 "counted from 1 (steps.csv from 0).", run,
                 lambda: step_lengths(run))
+        attempt("terrain_footholds", "Terrain and footholds", lambda: terrain_caption(run), run,
+                lambda: terrain_footholds(run))
         attempt("phase_portrait", "Phase portraits",
                 f"Leg length against its rate in stance (grey: all hops; colour: hops "
                 f"{_list(chosen)}, black dashed their references) and hip height against vertical "

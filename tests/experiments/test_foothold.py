@@ -70,3 +70,26 @@ def test_stairs(tmp_path, view, rise, max_error_m):
     s = json.loads((out / "summary.json").read_text())
     assert s["success"] == 1 and s["footholds_hit"] == 10
     assert max_error_m / 3 < s["foothold_abs_error_max"] < 3 * max_error_m
+
+
+def _course(tmp_path, seed, horizon, trace=False):
+    out = tmp_path / f"s{seed}_h{horizon}"
+    r = runner.invoke(app, ["simulate", str(CONFIGS / "stepping_stones.yaml"), "-q", "--out", str(out),
+                            "--seed", str(seed), "--set", f"planner.horizon={horizon}"]
+                      + ([] if trace else ["--no-trace"]))
+    assert r.exit_code == 0, r.output
+    return json.loads((out / "summary.json").read_text()), out
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed, mean_error_m", [(0, 0.84e-3), (10, 1.59e-3)])
+def test_the_look_ahead_crosses_seeded_courses_the_paper_s_rule_falls_on(tmp_path, seed, mean_error_m):
+    # docs/terrain.md (sh benchmarks/foothold_courses.sh): horizon 2 every foot on its stone,
+    # mean |error| 0.84 mm (seed 0) and 1.59 mm (seed 10); horizon 1 falls on both (seed 0 at hop 2:
+    # from the apex the paper's point leaves, the next 0.116 m step is out of reach)
+    s, _ = _course(tmp_path, seed, 2)
+    assert s["success"] == 1 and s["footholds_missed"] == 0 and s["footholds_hit"] >= 18
+    assert s["foothold_abs_error_mean"] < 3 * mean_error_m
+    if seed == 0:
+        s1, _ = _course(tmp_path, seed, 1)
+        assert s1["status"] == "fell" and s1["footholds_hit"] == 1
