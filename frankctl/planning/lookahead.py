@@ -43,8 +43,8 @@ from frankctl.planning.slip import SLIP_NODES, SLIP_ORDER, SLIP_T_SUB, WK_USER, 
 from frankctl.planning.step_length import (GRID_SHAPE, INVALID_COST, StepPlan, _policy_cost, _refine_core,
                                            _step_plan, _validate)
 
-LOOK_GRID = (8, 9)        # (L_a0, sigma) of the following stances' grids: their S range only
-N_CANDIDATES = 7          # level-set points scored per plan (plus the paper's point)
+LOOK_GRID = (6, 7)        # (L_a0, sigma) of the following stances' grids: their S range only
+N_CANDIDATES = 5          # level-set points scored per plan (plus the paper's point)
 N_NEXT = 4                # horizon 3: level-set points of the next grid followed one step further
 CLEARANCE_MIN_M = 0.04    # [m] apex foot clearance floor over the coming flight's ground
 MARGIN_ENOUGH_M = 0.02    # [m] a following step this far inside its reachable range is safe

@@ -64,12 +64,13 @@ def test_level_set_holds_the_paper_s_point(stance):
 def test_the_look_ahead_keeps_a_short_next_step_reachable(stance):
     # from the release (0.62 m, 0.4 m/s) a 0.20 m step, then 0.10 m. The paper's point (apex
     # speed nearest 0.4 m/s: 0.404 m/s at 0.688 m) leaves the 0.10 m step 4.1 cm below the next
-    # stance's shortest; the look-ahead takes the faster, lower apex (0.463 m/s at 0.592 m), from
-    # which it lies 5.1 cm inside (look.margin, measured)
+    # stance's shortest (on the 20 x 25 grid); the look-ahead takes the faster, lower apex (0.460
+    # m/s at 0.596 m), from which it lies 2.8 cm inside (look.margin on the 6 x 7 look-ahead grid,
+    # measured)
     cg, p, Xs, foot_x = stance
     ahead = [Foothold(foot_x + 0.20, 0.0, 0.0), Foothold(foot_x + 0.30, 0.0, 0.0)]
     plan, look = plan_step_lookahead(Xs, foot_x, 0.0, 0.20, cg.copy(), p, np.zeros(R_LEN), ahead, 2)
-    assert plan.feasible and 0.017 < look.margin < 0.15
+    assert plan.feasible and 0.009 < look.margin < 0.084
     assert plan.xd_apex > 0.44 and plan.y_apex < 0.62
     assert look.clearance >= 0.04  # lookahead.CLEARANCE_MIN_M
     # horizon 1's choice from the same state: the paper's point, the slow and high apex
