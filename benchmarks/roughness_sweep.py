@@ -94,17 +94,20 @@ def draw(path: Path, levels: list[float], rate: dict[str, list[float]], n_seeds:
     from frankctl.report.canvas import COLORS, agg_figure, style
 
     with style("screen"):
-        fig = agg_figure((6.4, 3.8))
+        fig = agg_figure((7.6, 3.8))
         ax = fig.subplots()
         for i, (m, r) in enumerate(rate.items()):
             view, h = m.split("_h")
-            ax.plot([100 * lv for lv in levels], r, "o-" if view == "sighted" else "s--",
+            # curves that coincide are drawn side by side: 0.4 % of L0 apart
+            shift = 0.4 * (i - (len(rate) - 1) / 2)
+            ax.plot([100 * lv + shift for lv in levels], r, "o-" if view == "sighted" else "s--",
                     color=COLORS[int(h) - 1], mfc="none" if view == "blind" else None,
                     label=f"{view}, horizon {h}" + (" (the paper's planner)" if m == "blind_h1" else ""))
         ax.set_xlabel("ground height spread: heights uniform in ± this [% of L0]")
         ax.set_ylabel(f"courses succeeded [% of {n_seeds}]")
         ax.set_ylim(-5, 105)
-        ax.legend(loc="lower left", frameon=False)
+        ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), frameon=False,
+                  title="(side by side where equal)", title_fontsize="small")
         ax.set_title("Rough ground (configs/rough_ground.yaml): every foot on its tread, no fall")
         fig.savefig(path, dpi=110)
 

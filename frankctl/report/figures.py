@@ -217,8 +217,9 @@ def make_figures(
                 "infeasible commands; hop 1 has no previous foothold, so no step length. Hops are "
                 "counted from 1 (steps.csv from 0).", run,
                 lambda: step_lengths(run))
-        attempt("terrain_footholds", "Terrain and footholds", lambda: terrain_caption(run), run,
-                lambda: terrain_footholds(run))
+        if isinstance(run.config.get("terrain"), dict):  # no terrain, nothing to show: no skip note
+            attempt("terrain_footholds", "Terrain and footholds", lambda: terrain_caption(run), run,
+                    lambda: terrain_footholds(run))
         attempt("phase_portrait", "Phase portraits",
                 f"Leg length against its rate in stance (grey: all hops; colour: hops "
                 f"{_list(chosen)}, black dashed their references) and hip height against vertical "

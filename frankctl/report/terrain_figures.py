@@ -44,8 +44,10 @@ def terrain_footholds(run: LoadedRun) -> Figure:
     # foothold 0 (the release's landing) has no target: it counts as on its ground
     on = (st["on_stone"] == 1) | ~defined if "on_stone" in st else np.ones(step.size, dtype=bool)
     tr = run.trace
-    hip = tr is not None and "x" in tr and "y" in tr and tr.n_rows > 0
-    xs = np.concatenate([x_t[defined], foot_x[np.isfinite(foot_x)]] + ([tr["x"]] if hip else []))
+    hip_x = hip_y = None
+    if tr is not None and "x" in tr and "y" in tr and tr.n_rows > 0:
+        hip_x, hip_y = tr["x"], tr["y"]
+    xs = np.concatenate([x_t[defined], foot_x[np.isfinite(foot_x)]] + ([hip_x] if hip_x is not None else []))
     if not xs.size:
         raise Skip("no foothold has landed yet")
     lo, hi = float(np.nanmin(xs)) - 0.15, float(np.nanmax(xs)) + 0.15
@@ -65,8 +67,8 @@ def terrain_footholds(run: LoadedRun) -> Figure:
                 label="terrain (gaps: no ground)" if first else None)
         ax.plot([a, b], [ya, yb], color="0.3", lw=1.0)
         first = False
-    if hip:
-        ax.plot(tr["x"], tr["y"], color=COLORS[2], lw=0.8, label="hip path (plant)")
+    if hip_x is not None:
+        ax.plot(hip_x, hip_y, color=COLORS[2], lw=0.8, label="hip path (plant)")
     ground_t = np.array([height(seg, x) if math.isfinite(x) else math.nan for x in x_t])
     ax.plot(x_t[defined], ground_t[defined], "v", color="k", ms=_ms(6), mfc="none", label="planned foothold")
     ok = np.isfinite(foot_x) & on
@@ -77,7 +79,8 @@ def terrain_footholds(run: LoadedRun) -> Figure:
     fell = run.summary.get("status") == "fell" if isinstance(run.summary, dict) else False
     reason = str(run.summary.get("reason", "")) if fell and isinstance(run.summary, dict) else ""
     ax.set_ylabel("height [m]")
-    ax.set_ylim(y_low, (float(np.nanmax(tr["y"])) if hip else float(np.nanmax(seg[:, 2:])) + 0.5) + 0.05)
+    ax.set_ylim(y_low, (float(np.nanmax(hip_y)) if hip_y is not None else float(np.nanmax(seg[:, 2:])) + 0.5)
+                + 0.05)
     ax.legend(**_above(5))
 
     ax = axes[1, 0]

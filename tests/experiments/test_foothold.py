@@ -93,3 +93,21 @@ def test_the_look_ahead_crosses_seeded_courses_the_paper_s_rule_falls_on(tmp_pat
     if seed == 0:
         s1, _ = _course(tmp_path, seed, 1)
         assert s1["status"] == "fell" and s1["footholds_hit"] == 1
+
+
+@pytest.mark.slow
+def test_on_rough_ground_sighting_it_is_what_keeps_the_robot_up(tmp_path):
+    # docs/terrain.md (benchmarks/roughness_sweep.py): seed 0 at +-15 % of L0, sighted horizon 2
+    # every foot on its tread; blind horizon 1 (the paper's planner) strikes a riser at hop 4
+    def run(view, horizon):
+        out = tmp_path / f"{view}_{horizon}"
+        r = runner.invoke(app, ["simulate", str(CONFIGS / "rough_ground.yaml"), "--no-trace", "-q", "--out", str(out),
+                                "--set", "terrain.height=0.15", "--set", f"planner.terrain={view}",
+                                "--set", f"planner.horizon={horizon}"])
+        assert r.exit_code == 0, r.output
+        return json.loads((out / "summary.json").read_text())
+
+    sighted = run("sighted", 2)
+    assert sighted["success"] == 1 and sighted["footholds_hit"] == 10
+    blind = run("blind", 1)
+    assert blind["status"] == "fell" and "side of a stone" in blind["reason"] and blind["footholds_hit"] == 3

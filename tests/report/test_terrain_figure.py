@@ -44,10 +44,12 @@ def test_the_figure_draws_the_run_s_terrain_footholds_and_hip_path(run_dir):
     assert "[mm]" in bottom.get_ylabel() and "[m]" in top.get_ylabel()
 
 
-def test_the_report_has_the_terrain_figure_and_other_runs_skip_it(run_dir, tmp_path, make_run):
+def test_the_report_has_the_terrain_figure_and_other_runs_say_nothing_of_it(run_dir, tmp_path, make_run):
     report = make_report([run_dir], tmp_path / "rep", animate=False)
-    keys = [f.key for f in report.figures]
-    assert "terrain_footholds" in keys
-    other = load_run(make_run())  # an apex-height run: no foothold columns, no terrain
+    assert "terrain_footholds" in [f.key for f in report.figures]
+    other = make_run()  # an apex-height run: no foothold columns, no terrain
     with pytest.raises(Skip):
-        terrain_footholds(other)
+        terrain_footholds(load_run(other))
+    plain = make_report([other], tmp_path / "rep2", animate=False)
+    assert "terrain_footholds" not in [f.key for f in plain.figures]
+    assert not any("Terrain" in s for s in plain.skipped + plain.warnings)
