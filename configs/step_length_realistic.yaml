@@ -1,7 +1,8 @@
 # configs/step_length.yaml (Fig. 7) on the robot of configs/apex_height_realistic.yaml: encoder
 # noise and quantisation, a plant several percent off the controller's model, uneven ground
 # (+-2 cm) and a one-tick contact delay. frankctl's improvements on: Kalman-gain estimator and
-# hop-by-hop adaptation of the step-length target (docs/robustness.md).
+# hop-by-hop adaptation of the step-length target (docs/robustness.md), and
+# the 100 ms error-feedback ramp for a compliant ground (docs/mujoco.md).
 kind: step_length
 seed: 1
 robot: frank.yaml               # the controller's model (Table I)
@@ -13,6 +14,9 @@ controller:
   poles: {omega_n: 40.0, zeta: 1.0, p3: 100.0, p4: 100.0}
   t_blend_s: 0.1
   La_flight: 0.02
+  feedback_ramp_s: 0.1          # frankctl's (docs/mujoco.md, rule 3): 100 ms, not the 60 ms default: step
+                                # runs touch down with the leg closing at 1.7-2.4 m/s (apex runs 1.2-1.5), the
+                                # foot's transient error is about 1 mm per m/s, and 60 ms saturated 13-19 ms in
 touchdown: {kind: raibert, theta0_deg: -3.0, K: 0.3, xdot_r: 0.4}
 planner: {replan_at_touchdown: true}
 adaptation: {kind: rls}
