@@ -4,7 +4,7 @@
 # measured touch-down, a 0.1 s reference start blend, theta0 = -4.2 deg (spec); and for an
 # imperfect robot (docs/robustness.md) the model-based touch-down law for the commanded speed,
 # RLS adaptation of the planner's targets, and the Kalman-gain estimator (the default); and for a
-# compliant ground (docs/mujoco.md) the settled-foot re-plan.
+# compliant ground (docs/mujoco.md) the settled-foot re-plan and the touch-down speed in the RLS fit.
 # Fig. 5 of the paper in simulation: apex-height tracking during forward hopping at 0.42 m/s.
 # configs/apex_height_baseline.yaml is this file with the Fig. 2 baseline controller.
 kind: apex_height
@@ -23,6 +23,8 @@ touchdown:
   xdot_r: 0.42
 adaptation:
   kind: rls                     # learn the hop map's bias (docs/robustness.md); 'none' = the paper
+  touchdown_speed: true         # frankctl's: the fit also on the touch-down's leg speed, which the apex miss
+                                # follows on a compliant ground (docs/mujoco.md); false = the target alone
 planner:
   energy: model_exact           # frankctl's; symmetry: frankctl's derivation from eq. 7's assumptions;
                                 # paper_eq7: the paper's printed formula

@@ -6,6 +6,9 @@ name: sweep_gains
 base: apex_height.yaml
 set:
   - "plant.scale={k: 1.05, m_s: 0.95}"
+  # made before adaptation.touchdown_speed (docs/mujoco.md); pinned off so the committed points stay
+  # what this spec runs, until the sweep is re-run with it
+  - adaptation.touchdown_speed=false
 grid:
   controller.poles.omega_n: [25.0, 40.0, 60.0]
   controller.poles.zeta: [0.7, 1.0, 1.4]

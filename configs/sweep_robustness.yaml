@@ -1,5 +1,5 @@
 # How robust is apex-height control to model error, sensor noise and rough ground? frankctl's
-# method as shipped in apex_height.yaml (model-based touch-down law, Kalman-gain estimator, RLS
+# method as shipped in apex_height.yaml but for adaptation.touchdown_speed (model-based touch-down law, Kalman-gain estimator, RLS
 # adaptation); configs/sweep_robustness_before.yaml is the same sweep with all three off.
 # 80 Monte Carlo samples x 3 ground profiles = 240 points of 12 hops each (a few minutes on 2
 # cores). Each sample draws every variable once; the same 80 draws meet every ground profile,
@@ -8,6 +8,9 @@ name: sweep_robustness
 base: apex_height.yaml
 set:
   - commands.hops=12
+  # made before adaptation.touchdown_speed (docs/mujoco.md); pinned off so the committed points stay
+  # what this spec runs, until the sweep is re-run with it
+  - adaptation.touchdown_speed=false
 grounds:
   flat: {kind: flat}
   rough_5mm: {kind: random, std: 0.005, max_abs: 0.01}

@@ -9,7 +9,7 @@ the contact-transient rules (issue 22). Every figure is graded by the plant's tr
 "before" is today's rules switched off: the first contact is the touch-down, every contact loss
 a take-off, full PFL feedback from touch-down, no settled-foot re-plan
 (estimator.touchdown_rate=0, estimator.takeoff_tol_m=0.1, controller.feedback_ramp_s=0,
-planner.replan_settled_s=0).
+planner.replan_settled_s=0, adaptation.touchdown_speed=false).
 """
 from __future__ import annotations
 
@@ -28,6 +28,7 @@ from frankctl.experiments.simulate import run_simulation  # noqa: E402
 
 CONFIGS = ("apex_height.yaml", "step_length.yaml", "step_length_realistic.yaml")
 BEFORE = ["estimator.touchdown_rate=0", "estimator.takeoff_tol_m=0.1", "controller.feedback_ramp_s=0",
+          "adaptation.touchdown_speed=false",
           "planner.replan_settled_s=0"]
 DOC = ROOT / "docs" / "mujoco.md"
 BEGIN, END = "<!-- mujoco-table:begin -->", "<!-- mujoco-table:end -->"

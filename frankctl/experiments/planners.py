@@ -114,18 +114,21 @@ class ApexHeightPlanner:
         if new_apex:
             self.apex_t = est[lay.E_APEX_T]
         if prev is not None and new_apex and not _clamped(prev):
-            self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"])
+            self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"],
+                              prev.get("ld_td", math.nan))
             self.adapt.record("xdot", self.cfg.xdot_cmd(hop - 1), est[lay.E_APEX_XD], prev["xdot_plan"])
         if not self.cfg.planner.replan_at_touchdown:
             est[lay.E_TTD] = est[lay.E_T]
             return {}
-        h_plan = self.adapt.target("h", self.cfg.h_cmd(hop))
+        # the leg's speed at this touch-down (adaptation.touchdown_speed fits the apex on it)
+        ld_td = est[lay.E_LD]
+        h_plan = self.adapt.target("h", self.cfg.h_cmd(hop), ld_td)
         # what the settled-foot re-plan needs of the touch-down plan (the reference keeps its start)
         Xs = pack(est, STANCE)
         self.td = (Xs, est[lay.E_FOOTX], h_plan)
         ctrl.dLa, status, ctrl.slope = plan_at_touchdown(est, ctrl.ref, ctrl.cg, ctrl.p, h_plan, ctrl.dLa,
                                                          ctrl.slope)
-        return dict(status_td=int(status), h_plan=h_plan)
+        return dict(status_td=int(status), h_plan=h_plan, ld_td=ld_td)
 
     def plan_settled(self, ctrl, hop: int, plan: dict) -> dict:
         """The thrust re-solved from the same touch-down state, on the foot height measured once the
@@ -276,5 +279,6 @@ def make_planner(cfg) -> HopPlanner:
     channels = {"h": frac * clearance}
     if a.speed:
         channels["xdot"] = frac * max(abs(v) for v in (cfg.commands.xdot or [cfg.touchdown.xdot_r]))
-    return ApexHeightPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, channels),
+    return ApexHeightPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, channels,
+                                             ("h",) if a.touchdown_speed else ()),
                              TOUCHDOWN_LAWS[cfg.touchdown_law]())

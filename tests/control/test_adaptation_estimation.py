@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
 
-from frankctl.control.adaptation import Adaptation, IntegralChannel, RLSChannel
+from frankctl.control.adaptation import Adaptation, IntegralChannel, RLSChannel, RLSTouchdownChannel
 from frankctl.estimation import kalman_gains
 
 
@@ -49,6 +49,32 @@ def test_channels_learn_an_affine_hop_map(channel):
     tol = 5e-3 if isinstance(channel, IntegralChannel) else 1e-5
     assert max(errs[-10:]) < tol
     assert errs[0] > 0.03  # the map really was off
+
+
+def test_touchdown_speed_channel_learns_a_map_that_follows_the_landing():
+    # a robot whose apex also follows the leg's touch-down speed z, by -1 mm per m/s (the size
+    # measured on the MuJoCo plant); z scatters by 0.15 m/s from hop to hop, as there
+    rng = np.random.default_rng(1)
+    rls, rls3 = RLSChannel(forgetting=0.9, max_correction=0.1), RLSTouchdownChannel(forgetting=0.9, max_correction=0.1)
+    errs = {"rls": [], "rls3": []}
+    for c, z in zip(rng.uniform(0.60, 0.66, 60), rng.normal(-1.34, 0.15, 60)):
+        for name, ch in (("rls", rls), ("rls3", rls3)):
+            t = ch.target(c) if name == "rls" else ch.target(c, z)
+            achieved = _hop_map(t) - 1e-3 * z
+            ch.record(c, achieved, t) if name == "rls" else ch.record(c, achieved, t, z)
+            errs[name].append(abs(achieved - c))
+    # measured over the last 20 hops: the two-parameter fit keeps 0.12 mm (mean) of the landing's
+    # scatter, this one 1.0e-6 m at most
+    assert np.mean(errs["rls"][-20:]) > 4e-5
+    assert max(errs["rls3"][-20:]) < 3e-6
+    assert rls3.theta[2] == pytest.approx(-1e-3, rel=1e-3)
+
+
+def test_touchdown_speed_channel_without_a_landing_uses_the_last_one():
+    ch = RLSTouchdownChannel(forgetting=0.9, max_correction=0.1, theta=np.array([0.0, 1.0, -1e-3]))
+    ch.target(0.62, -1.2)   # the origins: z = -1.2 m/s is no correction
+    assert ch.target(0.63, -1.4) == pytest.approx(0.63 - 2e-4)
+    assert ch.target(0.63) == pytest.approx(0.63 - 2e-4)  # a flight plan, before its touch-down
 
 
 def test_corrections_are_clipped():
