@@ -73,8 +73,12 @@ def mjcf_xml(p: RobotParams, contact: ContactSpec = ContactSpec(), timestep_s: f
     <geom contype="0" conaffinity="0"/>
   </default>
   <worldbody>
-    <geom name="floor" type="plane" size="5 5 0.1" pos="0 0 {f(ground_y)}" contype="1" conaffinity="1" priority="1"
-          friction="{f(contact.mu)} 0.005 0.0001" solref="{f(tc)} {f(zeta)}" solimp="{SOLIMP[0]} {SOLIMP[1]} {SOLIMP[2]}"/>
+    <!-- a mocap body, so that a run can move the floor to each foothold's height: MuJoCo places a
+         static world geom once, and a later change of its geom_pos does not move it -->
+    <body name="ground" mocap="true" pos="0 0 {f(ground_y)}">
+      <geom name="floor" type="plane" size="5 5 0.1" contype="1" conaffinity="1" priority="1"
+            friction="{f(contact.mu)} 0.005 0.0001" solref="{f(tc)} {f(zeta)}" solimp="{SOLIMP[0]} {SOLIMP[1]} {SOLIMP[2]}"/>
+    </body>
     <body name="boom" pos="0 0 {f(p.y_pivot)}">
       <joint name="yaw" type="hinge" axis="0 0 1"/>
       <joint name="pitch" type="hinge" axis="0 -1 0"/>

@@ -67,6 +67,7 @@ class MujocoPlant:
         self.va = {n: int(m.jnt_dofadr[i]) for n, i in jid.items()}
         self.foot = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "foot")
         self.floor = mj.mj_name2id(m, mj.mjtObj.mjOBJ_GEOM, "floor")
+        self.ground_mocap = int(m.body_mocapid[mj.mj_name2id(m, mj.mjtObj.mjOBJ_BODY, "ground")])
         # a first-order current loop: u' = (u_cmd - u) * 2 pi f, exact over each MuJoCo step
         self.lag = (math.exp(-2 * math.pi * current_bandwidth_hz * timestep_s)
                     if current_bandwidth_hz else 0.0)
@@ -80,7 +81,9 @@ class MujocoPlant:
         """Put the robot at a planar flight state Xf = (x, y, theta, La, xd, yd, thetad, Lad),
         leg on its stop, x and y read as the boom encoders would give them."""
         mj, d, p = self.mj, self.data, self.p
+        ground_y = float(d.mocap_pos[self.ground_mocap, 2])
         mj.mj_resetData(self.model, d)
+        d.mocap_pos[self.ground_mocap, 2] = ground_y  # a reset puts the floor back at the MJCF's height
         x, y, th, La, xd, yd, thd, Lad = (float(v) for v in Xf)
         s = (y - p.y_pivot) / p.L_B
         if not -1.0 < s < 1.0:
@@ -101,7 +104,8 @@ class MujocoPlant:
         mj.mj_forward(self.model, d)
 
     def set_ground(self, y: float) -> None:
-        self.model.geom_pos[self.floor, 2] = y
+        """The floor at height y [m] (its mocap body: a static geom's geom_pos is read only once)."""
+        self.data.mocap_pos[self.ground_mocap, 2] = y
 
     @property
     def t(self) -> float:

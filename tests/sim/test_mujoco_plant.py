@@ -98,6 +98,26 @@ def test_free_fall_meets_the_floor_when_gravity_says():
     assert abs(td_fk - t_expected_ms) <= 1.5
 
 
+@pytest.mark.parametrize("ground_y", [0.02, -0.02])
+def test_a_raised_or_lowered_floor_is_met_when_gravity_says(ground_y):
+    """The floor moved to a foothold's height (rough ground, ground.kind: random) is where the foot
+    lands: before the floor was a mocap body, MuJoCo kept a static geom where the MJCF put it and
+    every hop landed at 0. Reference as above, with the fall h - ground_y."""
+    p = load_params(FRANK)
+    mj_plant = MujocoPlant(p, ContactSpec(1e6, 1500.0, 0.8), 1e-3, 1e-4)
+    mj_plant.set_ground(ground_y)
+    mj_plant.set_flight_state(np.array([0.0, 0.62, 0.0, LA0, 0.0, 0.0, 0.0, 0.0]))
+    td = None
+    for k in range(400):
+        sm = mj_plant.state()
+        mj_plant.step(_sea_hold(p, sm[2], sm[9]), 0.0)  # the SEA held as in _drop
+        if mj_plant.contact()[0] > 0.0:
+            td = k
+            break
+    g_eff = (p.W_h + p.m_l * p.g) / (p.M_h + p.m_l)
+    assert abs(td - 1e3 * math.sqrt(2 * (0.62 - p.L0 - ground_y) / g_eff)) <= 1.5
+
+
 def test_mujoco_and_frankctl_agree_on_a_drop_and_bounce_on_stiff_ground():
     """Measured (K = 1e6 N/m, B = 1500 N s/m): first rebound apex 0.5938 m (MuJoCo) against
     0.5964 m (frankctl), 2.7 mm apart; the apexes 1 tick apart. Bounds 8 mm and 3 ticks."""
@@ -143,8 +163,9 @@ def _mj_run(config: str, hops: int, *extra: str):
 
 
 def test_apex_height_on_mujoco_within_three_times_measured():
-    """Measured (8 hops, defaults): apex error hops 3+ 0.33 % (0.46 % without the settled-foot
-    re-plan), forward speed 0.417-0.426 m/s."""
+    """Measured (8 hops, defaults): apex error hops 3+ 0.079 % (0.33 % before
+    adaptation.touchdown_speed, 0.46 % also without the settled-foot re-plan), forward speed
+    0.413-0.426 m/s."""
     res = _mj_run("apex_height.yaml", 8)
     assert res.summary["status"] == "completed"
     err = np.array([s["apex_error_pct"] for s in res.steps])
@@ -156,9 +177,9 @@ def test_apex_height_on_mujoco_within_three_times_measured():
 
 
 def test_step_length_on_mujoco_holds_with_the_touchdown_rules():
-    """Measured (10 hops): mean |S - S_ref| 0.94 mm; with the first contact taken as the
-    touch-down, any contact loss as a take-off and no feedback ramp (before them) 75 mm and a
-    fall after 4 hops."""
+    """Measured (10 hops): mean |S - S_ref| 1.25 mm (0.94 mm with the 60 ms feedback ramp); with
+    the first contact taken as the touch-down, any contact loss as a take-off and no feedback ramp
+    (before them) 75 mm and a fall after 4 hops."""
     res = _mj_run("step_length.yaml", 10)
     e = np.array([s["step_length_error"] for s in res.steps], dtype=float)
     assert res.summary["status"] == "completed" and len(res.steps) == 10
@@ -168,7 +189,7 @@ def test_step_length_on_mujoco_holds_with_the_touchdown_rules():
 def test_geometric_boom_shortens_the_step_length_error_on_mujoco():
     """docs/mujoco.md's boom table: the controller's geometric boom (its flight, take-off and
     step-length planner's flight on the sphere) against MuJoCo's rod. Measured (step_length.yaml,
-    10 hops): mean |S - S_ref| 0.79 mm geometric, 0.94 mm effective (33 hops: 0.71, 0.91 mm).
+    10 hops, its 100 ms feedback ramp): mean |S - S_ref| 0.73 mm geometric, 1.25 mm effective.
     Bounds: 3x, 2.4 mm, and below the effective model's (the table's claim)."""
     res = {m: _mj_run("step_length.yaml", 10, f"robot.boom_model={m}") for m in ("effective", "geometric")}
     e = {m: np.nanmean(np.abs([s["step_length_error"] for s in r.steps])) for m, r in res.items()}
@@ -247,3 +268,29 @@ def test_settled_foot_height_is_where_the_foot_leaves(monkeypatch):
     assert np.mean(e_td) > 0.4e-3          # the transient is there to correct (1.10 mm measured)
     assert np.mean(e_settled) < 0.5e-3     # 0.16 mm measured
     assert np.mean(e_settled) < 0.4 * np.mean(e_td)
+
+
+def test_step_length_feedback_ramp_covers_the_faster_touchdown():
+    """step_length.yaml's 100 ms ramp against the 60 ms default: its touch-downs close the leg at
+    1.7-2.4 m/s (apex runs 1.2-1.5), and with 60 ms the current saturated 13-19 ms into stance
+    as the foot bounced. Measured (8 hops): saturated share of stance 0.79 % with 100 ms, 2.64 %
+    with 60 ms."""
+    ramp = _mj_run("step_length.yaml", 8)
+    short = _mj_run("step_length.yaml", 8, "controller.feedback_ramp_s=0.06")
+    assert ramp.summary["status"] == "completed"
+    assert ramp.summary["sat_share"] < 0.024
+    assert ramp.summary["sat_share"] < 0.5 * short.summary["sat_share"]
+
+
+@pytest.mark.slow
+def test_touchdown_speed_in_the_fit_takes_the_apex_error_under_the_target():
+    """adaptation.touchdown_speed (apex_height.yaml's default) against the fit on the target alone.
+    Measured (32 hops): apex error hops 3+ 0.093 % with it, 0.208 % without; the issue's target is
+    0.15 %."""
+    res = {v: _mj_run("apex_height.yaml", 32, f"adaptation.touchdown_speed={v}") for v in ("true", "false")}
+    e = {v: np.mean([s["apex_error_pct"] for s in r.steps[3:]]) for v, r in res.items()}
+    assert all(r.summary["status"] == "completed" for r in res.values())
+    assert e["true"] < 0.15
+    assert e["true"] < 0.6 * e["false"]
+    xd = np.array([s["xdot_apex"] for s in res["true"].steps])[3:]
+    assert np.all(np.abs(xd - 0.42) < 0.42 * 0.03)
