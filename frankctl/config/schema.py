@@ -153,7 +153,8 @@ class AdaptationCfg(StrictModel):
                                       "clearance (apex) or value (speed, step length) [%]", gt=0, le=100)
     speed: bool = Field(True, description="also correct the apex-speed target (apex-height runs)")
     touchdown_speed: bool = Field(
-        False, description="frankctl's, apex-height runs with rls: fit the apex height as affine in the target and "
+        False, description="frankctl's, apex-height runs with rls (like speed, no effect elsewhere): fit the apex "
+        "height as affine in the target and "
         "in the leg's speed at the touch-down the plan is made at, so a hop's target answers its own landing (on a "
         "compliant ground the apex miss follows that speed, docs/mujoco.md); false = the target alone")
 
@@ -480,9 +481,6 @@ class ExperimentConfig(StrictModel):
         if self.adaptation.kind != "none" and self.controller.kind == "baseline":
             raise KeyedError("adaptation.kind", self.adaptation.kind,
                               "the baseline has its own integral action; adaptation is for the PFL planners")
-        if self.adaptation.touchdown_speed and self.kind != "apex_height":
-            raise KeyedError("adaptation.touchdown_speed", True, "is a term of the apex-height runs' rls fit "
-                              "(kind: apex_height; with adaptation.kind other than rls it does nothing)")
         if self.kind == "foothold" and self.terrain is None:
             raise KeyedError("terrain", None, "a foothold experiment needs a terrain: section")
         if self.kind == "foothold" and self.controller.kind != "pfl":

@@ -188,8 +188,3 @@ def test_a_missing_config_gets_a_did_you_mean():
     r = invoke("simulate", str(CONFIGS / "zzzz_nothing.yaml"), "-q")
     assert "did you mean" not in r.output
 
-
-def test_touchdown_speed_term_outside_apex_height_runs_is_refused():
-    step = CONFIGS / "step_length.yaml"
-    one_error_line(invoke("simulate", step, "--set", "adaptation.touchdown_speed=true", "-q"),
-                   "adaptation.touchdown_speed", "apex-height")

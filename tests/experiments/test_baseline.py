@@ -22,7 +22,8 @@ def test_baseline_config_matches_pfl_config_but_for_the_controller():
     differing = {k for k in a.keys() | b.keys() if a.get(k) != b.get(k)}
     # the baseline has no stance model for the model-based touch-down law or the adaptation, and
     # no planned thrust for the settled-foot re-plan to re-solve
-    assert differing == {"controller.kind", "touchdown.kind", "adaptation.kind", "planner.replan_settled_s"}
+    assert differing == {"controller.kind", "touchdown.kind", "adaptation.kind", "adaptation.touchdown_speed",
+                         "planner.replan_settled_s"}
 
 
 def test_baseline_hops_but_tracks_step_to_step_commands_far_worse_than_pfl():

@@ -294,3 +294,22 @@ def test_touchdown_speed_in_the_fit_takes_the_apex_error_under_the_target():
     assert e["true"] < 0.6 * e["false"]
     xd = np.array([s["xdot_apex"] for s in res["true"].steps])[3:]
     assert np.all(np.abs(xd - 0.42) < 0.42 * 0.03)
+
+
+@pytest.mark.slow
+def test_most_of_the_realistic_step_error_is_the_configs_not_the_plants():
+    """docs/mujoco.md, "What is still open": step_length_realistic.yaml's noise, mismatch and rough
+    ground cost most of its step error on either engine. Measured (33 hops, seeds 0 and 1): mean
+    |S - S_ref| 4.51, 3.62 mm on frankctl's plant, 5.95, 4.48 mm on MuJoCo (ratio 0.78)."""
+    err = {}
+    for engine in ("frankctl", "mujoco"):
+        e = []
+        for seed in (0, 1):
+            cfg, _ = load_experiment(ROOT / "configs" / "step_length_realistic.yaml",
+                                     [f"plant.engine={engine}", f"seed={seed}"])
+            res = run_simulation(cfg, write=False, keep_trace=False)
+            assert res.summary["status"] != "fell"
+            e.append(res.summary["step_length_abs_error_mean"])
+        err[engine] = np.mean(e)
+    assert err["frankctl"] > 0.6 * err["mujoco"]
+    assert err["mujoco"] < 3 * 5.2e-3
