@@ -295,8 +295,8 @@ MUTANTS: list[Mutant] = [
       [(SWEEPRUN, "for point, res in zip(points, rows):", "for point, res in zip(points, rows[::-1]):")],
       ["tests/sweep/test_run.py"]),
     M("adapt_wrong_hop", "adaptation pairs an apex with the next hop's command",
-      [(PLANNERS, 'self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"])',
-        'self.adapt.record("h", self.cfg.h_cmd(hop), est[lay.E_APEX_Y], prev["h_plan"])')], [ROBUST]),
+      [(PLANNERS, 'self.adapt.record("h", self.cfg.h_cmd(hop - 1), est[lay.E_APEX_Y], prev["h_plan"],',
+        'self.adapt.record("h", self.cfg.h_cmd(hop), est[lay.E_APEX_Y], prev["h_plan"],')], [ROBUST]),
     # --- report figures (issue 13): what a reader of the figures would be misled by -----------
     M("fig6_first_hold", "Fig. 6 marks t_s at the first hold of L_lin instead of the one before the thrust",
       [(PAPER_FIGS, "    end = last_hold[-1]\n", "    end = last_hold[0]\n")], [FIGS_TEST]),
@@ -424,6 +424,10 @@ MUTANTS: list[Mutant] = [
     M("settled_replan_on_touchdown_reading", "the settled re-plan plans on the touch-down's foot height again",
       [(PLANNERS, "        foot_y = est[lay.E_FOOTY_SETTLED]\n", "        foot_y = est[lay.E_FOOTY]\n")],
       ["tests/control/test_settled_replan.py"]),
+    M("touchdown_speed_term_unused", "the touch-down speed fit learns c but the target ignores it",
+      [(ADAPT, "        t = self.origin + (command - self.origin - a - c * self._z(z)) / b\n",
+        "        t = self.origin + (command - self.origin - a - 0.0 * c * self._z(z)) / b\n")],
+      ["tests/control/test_adaptation_estimation.py"]),
 ]
 
 
