@@ -39,7 +39,9 @@ def run(settle_s: float, hops: int = 32) -> dict:
     planners.ApexHeightPlanner.plan_touchdown, planners.ApexHeightPlanner.plan_settled = td, st
     try:
         cfg, _ = load_experiment(ROOT / "configs" / "apex_height.yaml",
-                                 ["plant.engine=mujoco", f"commands.hops={hops}", f"planner.replan_settled_s={settle_s}"])
+                                 ["plant.engine=mujoco", f"commands.hops={hops}", f"planner.replan_settled_s={settle_s}",
+                                  # rule 4 alone: rule 5 (tools/mujoco_touchdown_speed.py) learns on top of it
+                                  "adaptation.touchdown_speed=false"])
         res = run_simulation(cfg, write=False, keep_trace=True)
     finally:
         planners.ApexHeightPlanner.plan_touchdown, planners.ApexHeightPlanner.plan_settled = td_orig, st_orig

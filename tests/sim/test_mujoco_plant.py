@@ -210,9 +210,9 @@ def test_feedback_ramp_cuts_saturation_on_compliant_ground():
 def test_a_lightly_damped_ground_is_what_costs_precision():
     """docs/robustness.md's physics sweep: the ground's damping decides most. Measured (12 hops)
     before the settled-foot re-plan: apex error hops 3+ 0.58 % and 3.9 % of stance saturated at
-    100 N s/m, 0.32 % and 1.0 % at 400 N s/m; with it (apex_height.yaml's default) the apex errors
-    are 0.30 % and 0.25 %: the re-plan takes most of the soft ground's apex cost, not its
-    saturation."""
+    100 N s/m, 0.32 % and 1.0 % at 400 N s/m; with it the apex errors were 0.30 % and 0.25 %: the
+    re-plan takes most of the soft ground's apex cost, not its saturation. With apex_height.yaml's
+    defaults now (the re-plan and adaptation.touchdown_speed): 0.24 % and 4.1 %, 0.16 % and 1.0 %."""
     soft = _mj_run("apex_height.yaml", 12, "ground.damping_Ns_per_m=100")
     firm = _mj_run("apex_height.yaml", 12, "ground.damping_Ns_per_m=400")
     e = {k: np.mean([s["apex_error_pct"] for s in r.steps[3:]]) for k, r in (("soft", soft), ("firm", firm))}
@@ -241,7 +241,7 @@ def test_run_hardware_drives_the_mujoco_plant_through_emulate_in_lockstep():
 def test_settled_foot_height_is_where_the_foot_leaves(monkeypatch):
     """The settled-foot re-plan's premise (planner.replan_settled_s, docs/mujoco.md): the foot
     height read at the touch-down is mid-transient, the one averaged 15-30 ms later is where the
-    foot leaves the ground. Measured (6 hops, apex_height.yaml): |read - at take-off| 1.10 mm at
+    foot leaves the ground. Measured (6 hops, apex_height.yaml): |read - at take-off| 1.13 mm at
     the touch-down, 0.16 mm settled."""
     from frankctl import layout as lay
     from frankctl.experiments import planners
@@ -265,7 +265,7 @@ def test_settled_foot_height_is_where_the_foot_leaves(monkeypatch):
         y_to = tr["y"][j] - tr["L"][j] * np.cos(tr["theta"][j])
         e_td.append(abs(y_td - y_to))
         e_settled.append(abs(y_settled - y_to))
-    assert np.mean(e_td) > 0.4e-3          # the transient is there to correct (1.10 mm measured)
+    assert np.mean(e_td) > 0.4e-3          # the transient is there to correct (1.13 mm measured)
     assert np.mean(e_settled) < 0.5e-3     # 0.16 mm measured
     assert np.mean(e_settled) < 0.4 * np.mean(e_td)
 
