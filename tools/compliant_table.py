@@ -35,6 +35,10 @@ PLANTS = {"rigid": ("frankctl, rigid", []),
           "compliant_2e5": ("frankctl, compliant (K = 2e5)", ["ground.contact=compliant", "ground.stiffness_N_per_m=2e5"]),
           "compliant_5e5": ("frankctl, compliant (K = 5e5)", ["ground.contact=compliant", "ground.stiffness_N_per_m=5e5"]),
           "mujoco": ("MuJoCo", ["plant.engine=mujoco"])}
+# The table compares with the MuJoCo residual of rules 1-4 (docs/mujoco.md): it runs with the
+# settings that residual was measured with, before rule 5 learnt it away and rule 3's ramp grew
+# to 100 ms for the step configs
+PINNED = ["adaptation.touchdown_speed=false", "controller.feedback_ramp_s=0.06"]
 DOC = ROOT / "docs" / "mujoco.md"
 BEGIN, END = "<!-- compliant-table:begin -->", "<!-- compliant-table:end -->"
 
@@ -50,7 +54,7 @@ def table(hops: int | None = None, plants: tuple[str, ...] = tuple(PLANTS)) -> s
             for rules, rsets in (("before", BEFORE), ("after", [])):
                 print(f"  {config} {name} {rules} ...", file=sys.stderr, flush=True)
                 t0 = time.perf_counter()
-                m = simulate_row(config, sets + rsets + extra)
+                m = simulate_row(config, PINNED + sets + rsets + extra)
                 wall = time.perf_counter() - t0
                 lines.append(f"| `{config}` | {name} | {rules} | " + " | ".join(_fmt(m)) + f" | {wall:.1f} |")
                 print("   " + lines[-1], file=sys.stderr, flush=True)

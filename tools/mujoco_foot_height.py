@@ -42,7 +42,11 @@ def run(settle_s: float, hops: int = 32, plant: list[str] | None = None) -> dict
     try:
         cfg, _ = load_experiment(ROOT / "configs" / "apex_height.yaml",
                                  (plant or ["plant.engine=mujoco"]) + [f"commands.hops={hops}",
-                                                                       f"planner.replan_settled_s={settle_s}"])
+                                                                       f"planner.replan_settled_s={settle_s}",
+                                                                       # rule 4 alone: rule 5
+                                                                       # (tools/mujoco_touchdown_speed.py)
+                                                                       # learns on top of it
+                                                                       "adaptation.touchdown_speed=false"])
         res = run_simulation(cfg, write=False, keep_trace=True)
     finally:
         planners.ApexHeightPlanner.plan_touchdown, planners.ApexHeightPlanner.plan_settled = td_orig, st_orig

@@ -187,3 +187,4 @@ def test_a_missing_config_gets_a_did_you_mean():
                    str(CONFIGS / "apex_height.yaml"))
     r = invoke("simulate", str(CONFIGS / "zzzz_nothing.yaml"), "-q")
     assert "did you mean" not in r.output
+

@@ -219,13 +219,19 @@ def test_agrees_with_mujoco_on_a_passive_drop_and_bounce():
 BEFORE = ["estimator.touchdown_rate=0", "estimator.takeoff_tol_m=0.1", "controller.feedback_ramp_s=0",
           "planner.replan_settled_s=0"]
 MUJOCO_LIKE = ["ground.contact=compliant", "ground.stiffness_N_per_m=1e5"]
+# the settings of MuJoCo's rules-1-4 residual these figures are compared with (tools/compliant_table.py)
+PINNED = ["adaptation.touchdown_speed=false", "controller.feedback_ramp_s=0.06"]
+
+
+def test_the_pinned_settings_are_the_tables():
+    assert f"PINNED = {PINNED!r}".replace("'", '"') in (ROOT / "tools" / "compliant_table.py").read_text()
 
 
 def _run_config(config, *sets):
     from frankctl.config.load import load_experiment
     from frankctl.experiments.simulate import run_simulation
 
-    cfg, _ = load_experiment(ROOT / "configs" / config, list(sets))
+    cfg, _ = load_experiment(ROOT / "configs" / config, PINNED + list(sets))
     res = run_simulation(cfg, write=False, keep_trace=False)
     return cfg, res
 
