@@ -242,7 +242,9 @@ def emulate(
     from frankctl.config.load import load_experiment
     from frankctl.hardware.cdevice import DEVICE_KINDS, FirmwareBuildError, load_library
     from frankctl.hardware.device import DeviceConfig
-    from frankctl.hardware.emulator import CLOCKS, FINE_SCALING, FaultSpecError, run_emulator
+    from frankctl.hardware.emulated_plant import FINE_SCALING
+    from frankctl.hardware.emulator import CLOCKS, run_emulator
+    from frankctl.hardware.emulator_faults import FaultSpecError
     from frankctl.hardware.protocol import PROTOCOL_MAJOR, PROTOCOL_MINOR, EncoderScaling
 
     with user_errors():

@@ -122,7 +122,7 @@ def run_stage(stage: Stage, on_function: Callable[[str, int, float], None] | Non
     with CompileCounter(on_function) as counter:
         if stage.hardware:
             from frankctl.experiments.hardware import warm_host
-            from frankctl.hardware.emulator import warm_plant
+            from frankctl.hardware.emulated_plant import warm_plant
 
             warm_host(cfg)
             warm_plant(cfg)

@@ -31,418 +31,35 @@ until the first COMMAND applied while armed, like an operator holding it until t
 session (HELLO) after that re-stages it with the config's seed, so repeated runs against one
 emulator repeat.
 
-Faults (``--fault``, repeatable; times are seconds of run time, i.e. since the robot was
-released): ``drop:P`` / ``corrupt:P`` / ``garbage:P`` share of device->host frames lost /
-with one byte changed / preceded by random bytes; ``forge:P`` share with one payload byte
-changed under a recomputed, valid CRC (what CRC-16 lets through once in 65536 random
-corruptions: only the host's plausibility checks stand between it and the controller); ``drop-rx:P`` / ``corrupt-rx:P`` the same for
-what the host sends; ``delay:MS`` every outgoing frame late by MS ms; ``stall:T,DUR`` the
-firmware stops communicating for DUR s (its safety tick, the watchdog, keeps running);
-``disconnect:T`` the cable is pulled (the link closes for good, the device keeps running);
-``reset:T`` the device reboots.
+Faults (``--fault``) are parsed in :mod:`frankctl.hardware.emulator_faults`; the plant under the
+device is :mod:`frankctl.hardware.emulated_plant`; the links are :mod:`frankctl.hardware.transports`.
 """
 from __future__ import annotations
 
-import errno
 import gc
 import json
-import math
-import os
 import select
-import socket
 import sys
 import threading
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from frankctl.config.schema import ExperimentConfig
-from frankctl.layout import M_CONTACT, M_L, M_LA, M_LEN, M_TH, M_X, M_Y
-from frankctl.build import initial_flight_state
-from frankctl.build import make_sim_robot
-from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.sim import plant as pl
 
 from .cdevice import make_device
-from .device import DeviceConfig, FaultConfig, RawSample
-from .pty import open_raw_pty
-from .protocol import ChannelScale, EncoderScaling, amps_to_mA, fault_names, si_to_counts
+from .device import DeviceConfig, FaultConfig
+from .emulated_plant import FINE_SCALING, make_plant, warm_plant
+from .emulator_faults import EmulatorFaults, FaultSpecError
+from .protocol import EncoderScaling, fault_names
+from .transports import PtyTransport, TcpTransport
 
-# 1e8 counts per metre / radian: 10 nm and 10 nrad steps keep the wire's quantisation far below
-# the simulator's own sensor model, and i32 still spans +-21 m of hip travel.
-FINE_SCALING = EncoderScaling(*(ChannelScale(1e8) for _ in range(5)))
 CLOCKS = ("realtime", "lockstep")
 DEFAULT_WALL_WATCHDOG_MS = 1000  # lockstep: wall time without a COMMAND that trips WATCHDOG
-
-
-class FaultSpecError(ValueError):
-    pass
-
-
-# The host gives up on a device silent for link.no_answer_s (0.25 s by default): a frame delayed
-# past a second tests nothing a shorter one does not.
-MAX_FAULT_DELAY_MS = 1000.0
-
-
-@dataclass
-class EmulatorFaults:
-    """Parsed ``--fault`` options: per-frame rates for the device, scheduled events for us."""
-
-    rates: FaultConfig = field(default_factory=FaultConfig)
-    stall: list[tuple[float, float]] = field(default_factory=list)  # (run time s, duration s)
-    disconnect_at: float | None = None
-    reset_at: list[float] = field(default_factory=list)
-
-    @classmethod
-    def parse(cls, specs: list[str] | tuple[str, ...], seed: int = 0) -> "EmulatorFaults":
-        out = cls(rates=FaultConfig(seed=seed))
-        rate_fields = {"drop": "drop_tx", "corrupt": "corrupt_tx", "forge": "forge_tx", "garbage": "garbage_tx",
-                       "drop-rx": "drop_rx", "corrupt-rx": "corrupt_rx"}
-        for spec in specs:
-            kind, _, arg = spec.partition(":")
-            kind = kind.strip().lower()
-            try:
-                vals = [float(v) for v in arg.split(",")] if arg.strip() else []
-            except ValueError:
-                raise FaultSpecError(f"--fault {spec!r}: arguments must be numbers") from None
-            if any(not math.isfinite(v) or v < 0 for v in vals):
-                raise FaultSpecError(f"--fault {spec!r}: arguments must be finite and >= 0")
-
-            def need(n: int) -> None:
-                if len(vals) != n:
-                    raise FaultSpecError(f"--fault {spec!r}: '{kind}' takes {n} argument(s)")
-
-            if kind in rate_fields:
-                need(1)
-                if vals[0] > 1:
-                    raise FaultSpecError(f"--fault {spec!r}: a rate is a share in [0, 1]")
-                setattr(out.rates, rate_fields[kind], vals[0])
-            elif kind == "delay":
-                need(1)
-                if vals[0] > MAX_FAULT_DELAY_MS:
-                    raise FaultSpecError(f"--fault {spec!r}: a delay is at most {MAX_FAULT_DELAY_MS:g} ms (the "
-                                         "host gives up on a device silent for link.no_answer_s, 0.25 s by default)")
-                out.rates.delay_tx_us = int(round(vals[0] * 1000))
-            elif kind == "stall":
-                need(2)
-                out.stall.append((vals[0], vals[1]))
-            elif kind == "disconnect":
-                need(1)
-                out.disconnect_at = vals[0]
-            elif kind == "reset":
-                need(1)
-                out.reset_at.append(vals[0])
-            else:
-                raise FaultSpecError(
-                    f"--fault {spec!r}: unknown fault '{kind}' (drop, corrupt, forge, garbage, drop-rx, corrupt-rx, "
-                    "delay, stall, disconnect, reset)")
-        return out
-
-
-class _NoiseSchedule:
-    """Sensor-noise rows in the order SimRobot uses them.
-
-    SimRobot draws a fresh (chunk x channels) block of standard normals at every ``advance``
-    call and uses row r for the r-th tick of that call. A call ends at a contact change (after
-    the sample; the next call's row 0 commands without sampling), after the tick that passes an
-    apex following a take-off, or when the block is used up. The emulator knows all three from
-    the plant and the samples, so it can replay the same rows: that is what makes a noisy
-    lockstep run match ``simulate``. If SimRobot changes how it draws noise, this must follow
-    (the lockstep equivalence test fails loudly if it does not).
-    """
-
-    def __init__(self, rng: np.random.Generator, chunk: int, noisy: bool):
-        self.rng, self.chunk, self.noisy = rng, chunk, noisy
-        self.block: np.ndarray | None = None
-        self.row = 0
-        self._zero = np.zeros(pl.N_CH)
-
-    def _new_block(self, row: int) -> None:
-        self.block = self.rng.standard_normal((self.chunk, pl.N_CH)) if self.noisy else None
-        self.row = row
-
-    def sample_row(self) -> np.ndarray:
-        if self.block is None and self.noisy:
-            self._new_block(self.row)
-        return self.block[self.row] if self.noisy else self._zero
-
-    def contact_changed(self) -> None:
-        self._new_block(0)
-
-    def stepped(self, hop_ended: bool) -> None:
-        self.row += 1
-        if hop_ended or self.row >= self.chunk:
-            self.block = None
-            self.row = 0
-
-
-class SimPlant:
-    """The simulator as the device firmware's ``Plant``: encoders, contact switch, motor currents."""
-
-    def __init__(self, cfg: ExperimentConfig, scaling: EncoderScaling = FINE_SCALING):
-        self.cfg = cfg
-        self.scaling = scaling
-        self.u = (0.0, 0.0)
-        self.max_abs_u = 0.0
-        self.restages = 0
-        self.stage()
-        self.restages = 0
-
-    def stage(self) -> None:
-        """Put the robot at the config's initial state, held, with fresh seeded noise and ground."""
-        self.robot = robot = make_sim_robot(self.cfg)
-        robot.reset(initial_flight_state(self.cfg))
-        noisy = bool(np.any(robot.sc[pl.SC_NOISE:pl.SC_NOISE + 5] > 0))
-        self.noise = _NoiseSchedule(robot.rng, robot.trace.shape[0], noisy)
-        self.meas = np.zeros(M_LEN)
-        self.hop = 0
-        self.released = False
-        self.fallen = pl.FALL_NONE
-        self.steps = 0
-        self._contact = 0.0  # what the host's estimator believes before its first sample: flight
-        self._counts = None
-        self._contact_flag = False
-        self.restages += 1
-
-    @property
-    def t(self) -> float:
-        """Run time: plant seconds since release."""
-        return self.robot.t
-
-    def release(self) -> None:
-        self.released = True
-
-    def read_raw(self) -> RawSample:
-        # Sampling twice at one instant (a session tick, an arm tick) must read the same thing
-        # and must not consume a noise row or a delay-ring slot the simulator would not.
-        if self._counts is None:
-            self._sample(self.noise.sample_row())
-            m = self.meas
-            if m[M_CONTACT] != self._contact:
-                self._contact = m[M_CONTACT]
-                self.noise.contact_changed()
-            self._counts = si_to_counts(self.scaling, m[M_L], m[M_LA], m[M_TH], m[M_X], m[M_Y])
-            self._contact_flag = m[M_CONTACT] > 0.5
-        return RawSample(self._counts, amps_to_mA(self.u[0]), amps_to_mA(self.u[1]), self._contact_flag, 0)
-
-    def _sample(self, noise_row: np.ndarray) -> None:
-        """One sensor sample of the plant into self.meas (the simulator's sensor model)."""
-        r = self.robot
-        pl.sample_sensors(r.ps, r.sc, r.ring, noise_row, r.p, self.meas)
-
-    def apply_current(self, u_leg_A: float, u_hip_A: float) -> None:
-        self.u = (u_leg_A, u_hip_A)
-        self.max_abs_u = max(self.max_abs_u, abs(u_leg_A), abs(u_hip_A))
-
-    def step(self) -> None:
-        """One control period under the held currents, as SimRobot's tick loop does it."""
-        if not self.released or self.fallen:
-            return  # held by the operator, or lying on the floor
-        fall, hop_ended = self._advance()
-        self.steps += 1
-        self._counts = None
-        if fall != pl.FALL_NONE:
-            self.fallen = fall
-            return
-        if hop_ended:
-            self._record_hop()
-            self.hop += 1
-            self.robot.new_hop(self.hop)  # the next foothold's ground height, as in the simulator
-        self.noise.stepped(hop_ended)
-
-    def _advance(self) -> tuple[int, bool]:
-        """The plant one period on under self.u: (fall code, whether the hop's apex was passed)."""
-        r = self.robot
-        ps, p = r.ps, r.p
-        u_leg, u_hip = self.u
-        if int(ps[pl.PS_PHASE]) == STANCE:
-            _, grf_n = stance_grf(ps[pl.PS_XS:pl.PS_XS + 6], u_leg, u_hip, p)
-            ps[pl.PS_NEG_GRF] = ps[pl.PS_NEG_GRF] + 1 if grf_n < 0.0 else 0.0
-        apex = pl.integrate_tick(ps, u_leg, u_hip, r.sg, p, r.hs)
-        return pl.fall_check(ps, r.sg, p), apex == 1 and r.hs[pl.HS_T_TO] == r.hs[pl.HS_T_TO]
-
-    def _record_hop(self) -> None:
-        """Called with the hop's record complete, before the next hop resets it."""
-
-
-class MujocoSimPlant(SimPlant):
-    """The MuJoCo plant (plant.engine: mujoco) as the device firmware's ``Plant``: the same
-    staging, noise schedule and hop counting as :class:`SimPlant`, stepped by MuJoCo."""
-
-    def _sample(self, noise_row: np.ndarray) -> None:
-        self.robot.sample(noise_row, self.meas)
-
-    def _advance(self) -> tuple[int, bool]:
-        r = self.robot
-        u_leg, u_hip = self.u
-        prev = r._state
-        r.plant.step(u_leg, u_hip)
-        r._state = r.plant.state()
-        apex = r.hop.after_step(r.plant.t, 0.0, float("nan"), u_leg, prev, r._state)
-        return r.hop.fall(r.plant.t, r._state), apex == 1
-
-    def _record_hop(self) -> None:
-        # the plant's truth of each hop, for grading a run by what the robot did rather than by
-        # the host's estimate (tools/mujoco_table.py)
-        r = self.robot
-        self.truth_hops.append({"step": self.hop, "h_apex": r.hs[pl.HS_Y_APEX], "xdot_apex": r.hs[pl.HS_XD_APEX],
-                                "foot_x": r.hs[pl.HS_FOOT_X], "ground_y": r.hs[pl.HS_GROUND_Y],
-                                **r.step_extras()})
-
-    def stage(self) -> None:
-        super().stage()
-        self.truth_hops: list[dict] = []
-
-
-def make_plant(cfg: ExperimentConfig, scaling: EncoderScaling = FINE_SCALING) -> SimPlant:
-    """The emulated robot of cfg's plant engine."""
-    return MujocoSimPlant(cfg, scaling) if cfg.plant.engine == "mujoco" else SimPlant(cfg, scaling)
-
-
-def warm_plant(cfg: ExperimentConfig) -> None:
-    """Compile (or load from numba's cache) every plant call, before the device starts ticking:
-    a first call that compiles for seconds would stall the firmware loop and trip its watchdog."""
-    sp = make_plant(cfg)
-    sp.release()
-    for _ in range(3):
-        sp.read_raw()
-        sp.step()
-    xs = np.zeros(6)
-    xs[1] = cfg.robot.L0
-    stance_grf(xs, 0.0, 0.0, cfg.robot.to_array())
-
-
-# ---------------------------------------------------------------------------------------------
-# Transports: bytes in and out, never blocking the tick.
-
-
-class _PtyTransport:
-    def __init__(self):
-        self.master, self.slave, self.path = open_raw_pty()
-        os.set_blocking(self.master, False)
-        self.open = True
-        self.tx_overflow = 0
-
-    @property
-    def url(self) -> str:
-        return self.path
-
-    def rlist(self) -> list:
-        return [self.master] if self.open else []
-
-    def read(self, ready: list) -> bytes:
-        if not self.open or self.master not in ready:
-            return b""
-        try:
-            return os.read(self.master, 65536)
-        except BlockingIOError:
-            return b""
-        except OSError as e:
-            if e.errno == errno.EIO:
-                return b""
-            raise
-
-    def write(self, data: bytes) -> None:
-        if not (data and self.open):
-            return
-        try:
-            os.write(self.master, data)  # a partial write tears a frame, as an overrun UART would
-        except BlockingIOError:
-            self.tx_overflow += 1  # nobody reading: drop, never delay the tick
-        except OSError:
-            self.tx_overflow += 1
-
-    def pull_cable(self) -> None:
-        # Closing the master hangs up the slave: the host's next read fails like a pulled cable.
-        if self.open:
-            self.open = False
-            os.close(self.master)
-            os.close(self.slave)
-
-    def close(self) -> None:
-        self.pull_cable()
-
-
-class _TcpTransport:
-    """One host at a time on 127.0.0.1; the device keeps ticking with nobody connected."""
-
-    def __init__(self, port: int):
-        self.server = socket.create_server(("127.0.0.1", port))
-        self.server.setblocking(False)
-        self.port = self.server.getsockname()[1]
-        self.conn: socket.socket | None = None
-        self.open = True
-        self.tx_overflow = 0
-        self.connections = 0
-
-    @property
-    def url(self) -> str:
-        return f"socket://127.0.0.1:{self.port}"
-
-    def rlist(self) -> list:
-        if not self.open:
-            return []
-        return [self.server] + ([self.conn] if self.conn is not None else [])
-
-    def _drop_conn(self) -> None:
-        if self.conn is not None:
-            try:
-                self.conn.close()
-            finally:
-                self.conn = None
-
-    def read(self, ready: list) -> bytes:
-        if not self.open:
-            return b""
-        if self.server in ready:
-            try:
-                c, _ = self.server.accept()
-            except BlockingIOError:
-                c = None
-            if c is not None:
-                if self.conn is not None:
-                    c.close()  # a second host would fight the first for the robot
-                else:
-                    c.setblocking(False)
-                    c.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)  # 43-byte frames must not wait
-                    self.conn = c
-                    self.connections += 1
-        if self.conn is not None and self.conn in ready:
-            try:
-                data = self.conn.recv(65536)
-            except BlockingIOError:
-                return b""
-            except OSError:
-                data = b""
-            if not data:
-                self._drop_conn()
-            return data
-        return b""
-
-    def write(self, data: bytes) -> None:
-        if not (data and self.conn is not None):
-            return
-        try:
-            self.conn.send(data)
-        except BlockingIOError:
-            self.tx_overflow += 1
-        except OSError:
-            self._drop_conn()
-
-    def pull_cable(self) -> None:
-        self._drop_conn()
-        if self.open:
-            self.open = False
-            self.server.close()
-
-    def close(self) -> None:
-        self.pull_cable()
-
-
-# ---------------------------------------------------------------------------------------------
 
 
 class Emulator:
@@ -475,7 +92,7 @@ class Emulator:
         # python: DeviceProtocol; c: the reference firmware (firmware/) through its POSIX port
         self.device_kind = device_kind
         self.dev = make_device(device_kind, self.plant, self.device_config, self.faults.rates, now_us=0)
-        self.transport = _TcpTransport(tcp_port) if tcp_port is not None else _PtyTransport()
+        self.transport = TcpTransport(tcp_port) if tcp_port is not None else PtyTransport()
         self.lock = threading.Lock()
         self.log = log or (lambda msg: None)
         self.tick_us = 1_000_000 // self.device_config.tick_rate_hz
@@ -538,8 +155,12 @@ class Emulator:
                     wake = min(wake, self.dev.next_output_us)
                 timeout = max(0.0, (wake - self.now_us()) / 1e6)
             rl = self.transport.rlist()
+            ready: list = []
             try:
-                ready = select.select(rl, [], [], timeout)[0] if rl else (time.sleep(timeout) or [])
+                if rl:
+                    ready = select.select(rl, [], [], timeout)[0]
+                else:
+                    time.sleep(timeout)  # nobody connected: the device still ticks on time
             except (OSError, ValueError):
                 ready = []
             data = self.transport.read(ready)

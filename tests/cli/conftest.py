@@ -22,7 +22,8 @@ def emulator():
     """A lockstep emulator in this process, on a pty another process can open."""
     from frankctl.config.load import load_experiment
     from frankctl.experiments.hardware import warm_host
-    from frankctl.hardware.emulator import Emulator, warm_plant
+    from frankctl.hardware.emulated_plant import warm_plant
+    from frankctl.hardware.emulator import Emulator
 
     cfg, _ = load_experiment(APEX, ["commands.hops=1"])
     warm_host(cfg)

@@ -189,7 +189,7 @@ def hw_config(*overrides: str, name: str = "apex_height.yaml"):
 def compiled():
     """Compile host loop and plant once in this process, before any subprocess needs the cache."""
     from frankctl.experiments.hardware import warm_host
-    from frankctl.hardware.emulator import warm_plant
+    from frankctl.hardware.emulated_plant import warm_plant
 
     cfg = hw_config("commands.hops=1")
     warm_host(cfg)
@@ -201,7 +201,8 @@ def compiled():
 def emulator(compiled, device_kind):
     """In-process emulator factory: ``emulator(cfg, clock=..., faults=[...], **Emulator kwargs)``,
     with the Python device and with the C firmware (``device_kind``)."""
-    from frankctl.hardware.emulator import Emulator, EmulatorFaults
+    from frankctl.hardware.emulator import Emulator
+    from frankctl.hardware.emulator_faults import EmulatorFaults
 
     made = []
 

@@ -10,7 +10,8 @@ import pytest
 
 from frankctl.config.load import load_experiment
 from frankctl.experiments.hardware import HardwareOptions, run_hardware
-from frankctl.hardware.emulator import EmulatorFaults, FaultSpecError, SimPlant
+from frankctl.hardware.emulated_plant import SimPlant
+from frankctl.hardware.emulator_faults import EmulatorFaults, FaultSpecError
 from frankctl.hardware.link import HostLink
 from frankctl.hardware.protocol import AckStatus
 from frankctl.sim import plant as pl

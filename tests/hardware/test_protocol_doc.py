@@ -9,7 +9,8 @@ import math
 
 import pytest
 
-from frankctl.hardware.emulator import Emulator, SimPlant
+from frankctl.hardware.emulated_plant import SimPlant
+from frankctl.hardware.emulator import Emulator
 from frankctl.hardware.protocol import (Ack, Arm, ClearFault, Command, FrameDecoder, Hello, Ident, Telemetry,
                                         counts_to_si, encode_frame)
 from frankctl.model.hybrid import STANCE
