@@ -23,11 +23,14 @@ demo: $(STAMP)
 	$(VENV)/bin/frankctl compile --only apex_height
 	$(VENV)/bin/frankctl simulate configs/apex_height.yaml --report
 
+# two workers (pytest-xdist): the suite is CPU-bound in single-threaded processes, so on the
+# 2-core machine it is the one setting that halves its wall time; each test file runs whole on
+# one worker (--dist loadfile), so a file's fixtures are built once
 test: setup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadfile
 
 test-fast: setup
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -n 2 --dist loadfile -m "not slow"
 
 # ruff (pyflakes + pycodestyle's error classes), mypy over every module outside its baseline
 # list and the import-layer contract, all configured in pyproject.toml (docs/testing.md, "Lint
