@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
-from frankctl.hardware.emulator import Emulator, SimPlant
+from frankctl.hardware.emulated_plant import SimPlant
+from frankctl.hardware.emulator import Emulator
 from frankctl.hardware.protocol import (Ack, Arm, ClearFault, Command, FrameDecoder, Hello, Ident, Telemetry,
                                         counts_to_si, encode_frame)
 from frankctl.model.hybrid import STANCE
