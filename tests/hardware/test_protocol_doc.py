@@ -159,7 +159,7 @@ def test_doc_numbers_are_the_codes_defaults():
 def _mujoco_drop(threshold_n: float, monkeypatch) -> tuple[list[float], list[bool]]:
     """The MuJoCo emulator's robot released at zero current, 300 ticks: the foot's normal force
     after each tick and whether that tick's sample shows CONTACT, the switch at ``threshold_n``."""
-    from frankctl.hardware.emulator import MujocoSimPlant
+    from frankctl.hardware.emulated_plant import MujocoSimPlant
     from frankctl.sim import mujoco_plant
 
     monkeypatch.setattr(mujoco_plant, "CONTACT_THRESHOLD_N", threshold_n)
