@@ -14,6 +14,7 @@ from frankctl.hardware.emulated_plant import SimPlant
 from frankctl.hardware.emulator_faults import EmulatorFaults, FaultSpecError
 from frankctl.hardware.link import HostLink
 from frankctl.hardware.protocol import AckStatus
+from frankctl.hardware.safety import SafetyLimits
 from frankctl.sim import plant as pl
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -68,8 +69,12 @@ def test_tcp_transport_on_loopback(emulator, tmp_path):
 def test_a_new_session_restages_the_robot(emulator, tmp_path):
     cfg = cfg_of("commands.hops=1")
     em = emulator(cfg, clock="lockstep")
-    first = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, out=tmp_path / "a"))
-    again = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, out=tmp_path / "b"))
+    # lockstep injects no loss, so a slow answer is the loaded machine's scheduling: the default
+    # resend after 50 ms would send a COMMAND twice, one tick too many (tests/hardware/test_hw_run.py, patient)
+    patient = dict(robot_options={"resend_after_s": 10.0, "no_answer_s": 60.0},
+                   limits=SafetyLimits.from_params(cfg.robot, max_missed_deadlines=10**9))
+    first = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, out=tmp_path / "a", **patient))
+    again = run_hardware(cfg, cfg.link.with_port(em.url), HardwareOptions(assume_yes=True, out=tmp_path / "b", **patient))
     assert first.status == again.status == "completed"
     # the same hop again; not to the last bit: on a loaded machine a tick may play the command
     # horizon's entry (the host's own prediction, equal to ~1e-14 m) instead of the fresh command
