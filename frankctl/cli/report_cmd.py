@@ -226,6 +226,22 @@ def report_command(
         # Text, not markup: "[ms]" would otherwise be read as a style tag and vanish.
         table.add_row(Text(name), *(Text(cell(r)) for r in result.rows))
     Console().print(table)
-    for warning in result.warnings:
+    for warning in result.warnings + _ended_without_a_word(run_dirs):
         typer.echo(f"warning: {warning}", err=True)
     typer.echo(f"report: {result.html}")
+
+
+def _ended_without_a_word(run_dirs: list[Path]) -> list[str]:
+    """A run whose status.json still says running but whose writer is gone (killed hard) is
+    reported on as "running" by the tables: the warning says what `frankctl status` would."""
+    from frankctl.cli.status_cmd import run_state
+
+    out = []
+    for d in run_dirs:
+        try:
+            state, line = run_state(d)
+        except ValueError:
+            continue  # the report said what it could not read
+        if state == "ended_without_a_word":
+            out.append(f"{d}: {line}")
+    return out

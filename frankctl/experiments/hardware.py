@@ -46,7 +46,7 @@ from frankctl.model.hybrid import STANCE, stance_grf
 from frankctl.runs import COMPLETED_STATUSES
 from frankctl.runs.rundir import RunWriter, clean_json, release_claim
 from frankctl.runs.signals import StartupInterrupted, Stop, stop_signals
-from frankctl.runs.writers import open_new
+from frankctl.runs.writers import naming, open_new
 from frankctl.userfiles import UserFileError
 from frankctl.sim.plant import N_TRACE, TRACE_COLUMNS
 
@@ -61,14 +61,25 @@ class LineFile:
     """A CSV file of preformatted lines (the raw link logs), flushed by its owner's schedule."""
 
     def __init__(self, path: Path, columns):
+        self.path = path
         self.fh = open_new(path, text=True)
         self.fh.write(",".join(columns) + "\n")
         self.fh.flush()
 
-    def close(self) -> None:
-        if not self.fh.closed:
+    def write(self, text: str) -> None:
+        with naming(self.path):
+            self.fh.write(text)
+
+    def flush(self) -> None:
+        with naming(self.path):
             self.fh.flush()
-            self.fh.close()
+
+    def close(self) -> None:
+        # close() flushes and releases the file even when that flush fails (a full disk); a
+        # separate flush() first would leave it open on the error
+        if not self.fh.closed:
+            with naming(self.path):
+                self.fh.close()
 
 
 class HardwareRecorder:
@@ -89,6 +100,9 @@ class HardwareRecorder:
         self._trace: list[np.ndarray] = []
         self._oldest: float | None = None
         self._last_flush = self.t0
+        # the first failed write into the run directory (a full disk): the run ends "error",
+        # and what it then still holds in memory is not written (it could not be)
+        self.write_error: OSError | None = None
         if run is not None:
             self._steps = run.stream("steps.csv", step_columns(cfg))
             self._files = {"telemetry": LineFile(run.path / "telemetry.csv", TELEMETRY_COLUMNS),
@@ -108,8 +122,9 @@ class HardwareRecorder:
 
     def step(self, row: dict) -> None:
         self.steps_rows.append(row)
-        if self._steps is not None:
-            self._steps.write_row(row)  # one per hop, flushed at once
+        if self._steps is not None and self.write_error is None:
+            with self._writing():
+                self._steps.write_row(row)  # one per hop, flushed at once
 
     # -- Recorder ----------------------------------------------------------------------------
 
@@ -125,24 +140,50 @@ class HardwareRecorder:
             self._mark()
 
     def idle(self, until_s: float) -> None:
-        if self._oldest is None:
+        if self._oldest is None or self.write_error is not None:
             return
-        now = time.perf_counter()
-        force = now - self._oldest > self.max_age_s
-        while (force or now < until_s) and self._write_some(16):
+        with self._writing():
             now = time.perf_counter()
-        if now - self._last_flush > self.flush_every_s:
-            self._flush()
+            force = now - self._oldest > self.max_age_s
+            while (force or now < until_s) and self._write_some(16):
+                now = time.perf_counter()
+            if now - self._last_flush > self.flush_every_s:
+                self._flush()
 
     def flush_all(self) -> None:
-        while self._write_some(10_000):
-            pass
-        self._flush()
+        if self.write_error is not None:
+            return
+        with self._writing():
+            while self._write_some(10_000):
+                pass
+            self._flush()
 
     def close(self) -> None:
-        self.flush_all()
+        """Write what is pending and close the files, each even when another fails; raises the
+        first failed write (also one the loop already raised: the run's status must say it)."""
+        first: OSError | None = None
+        try:
+            self.flush_all()
+        except OSError as exc:
+            first = exc
         for f in self._files.values():
-            f.close()
+            try:
+                f.close()
+            except OSError as exc:
+                first = first or exc
+                self.write_error = self.write_error or exc
+        if self.write_error is not None:
+            raise self.write_error
+        if first is not None:
+            raise first
+
+    @contextlib.contextmanager
+    def _writing(self):
+        try:
+            yield
+        except OSError as exc:
+            self.write_error = exc
+            raise
 
     # -- internals ---------------------------------------------------------------------------
 
@@ -158,13 +199,13 @@ class HardwareRecorder:
         t0 = self.t0
         if self._tel:
             part, self._tel = self._tel[:n], self._tel[n:]
-            self._files["telemetry"].fh.write("".join(
+            self._files["telemetry"].write("".join(
                 f"{1e3 * (rx - t0):.4f},{seq},{t.t_us},{t.L},{t.La},{t.theta},{t.x},{t.y},{t.i_leg_mA},"
                 f"{t.i_hip_mA},{t.flags},{t.faults},{t.cmd_seq},{t.rx_errors},{int(used)},{late}\n"
                 for rx, seq, t, used, late in part))
         if self._cmd:
             part, self._cmd = self._cmd[:n], self._cmd[n:]
-            self._files["commands"].fh.write("".join(
+            self._files["commands"].write("".join(
                 f"{1e3 * (tx - t0):.4f},{seq},{c.answers_seq},{c.u_leg_mA},{c.u_hip_mA},{c.flags},"
                 f"{ul!r},{uh!r},{1e3 * lat:.4f},{kind}\n"
                 for tx, seq, c, ul, uh, lat, kind in part))
@@ -175,14 +216,14 @@ class HardwareRecorder:
                 self._trace[0] = rest
             else:
                 self._trace.pop(0)
-            self._files["trace"].fh.write("".join(_TRACE_FMT % tuple(r) for r in head.tolist()))
+            self._files["trace"].write("".join(_TRACE_FMT % tuple(r) for r in head.tolist()))
         if not (self._tel or self._cmd or self._trace):
             self._oldest = None
         return True
 
     def _flush(self) -> None:
         for f in self._files.values():
-            f.fh.flush()
+            f.flush()
         self._last_flush = time.perf_counter()
 
 
@@ -403,7 +444,16 @@ def run_hardware(cfg: ExperimentConfig, link_cfg: LinkCfg, options: HardwareOpti
     except BaseException:
         link.close()  # no session yet: closes the port
         raise
-    rec = HardwareRecorder(run, cfg, trace)
+    try:
+        rec = HardwareRecorder(run, cfg, trace)
+    except BaseException as exc:
+        link.close()  # no session yet: closes the port
+        if run is not None:
+            with shielded():
+                run.write_status("error", f"the run's files could not be created: {exc}", 0)
+                with contextlib.suppress(OSError):
+                    run.close()
+        raise
     sched, restore_sched = realtime_scheduling(rt_priority)
     hw_meta = {"port": port, "baud": baud, "dry_run": dry_run, "host_u_max_A": host_u_max, "scheduling": sched,
                "host_horizon": horizon,
@@ -467,8 +517,11 @@ def run_hardware(cfg: ExperimentConfig, link_cfg: LinkCfg, options: HardwareOpti
                  else "before arming (connecting to the device); nothing was armed")
         status, reason, end = "interrupted", f"interrupted by {stop.what} {where}", "interrupted"
     except Exception as e:  # noqa: BLE001 - any failure must still end in zero current and a status
-        status, reason, end = "error", f"{type(e).__name__}: {e}", "exception"
-        traceback.print_exc()  # a bug: the status says what, stderr says where
+        if e is rec.write_error:  # a full disk, not a bug: said in one line once the device is safe
+            status, reason, end = "error", _write_failed(e), "write_failed"
+        else:
+            status, reason, end = "error", f"{type(e).__name__}: {e}", "exception"
+            traceback.print_exc()  # a bug: the status says what, stderr says where
     finally:
         with shielded():
             if link is not None:
@@ -476,6 +529,11 @@ def run_hardware(cfg: ExperimentConfig, link_cfg: LinkCfg, options: HardwareOpti
             if gc_was_enabled:
                 gc.enable()
             restore_sched()
+            try:
+                rec.close()  # the logs' last rows: on a full disk this is where the failure shows
+            except OSError as exc:
+                if end != "write_failed":
+                    status, reason, end = "error", _write_failed(exc, status, reason), "write_failed"
             wall = time.perf_counter() - wall0
             if res is None:
                 res = LoopResult(steps=list(rec.steps_rows), status=status, reason=reason,
@@ -496,12 +554,30 @@ def run_hardware(cfg: ExperimentConfig, link_cfg: LinkCfg, options: HardwareOpti
             if advice:  # status.json's reason keeps what to try, as before; the terminal shows it as lines
                 reason += advice_suffix(advice)
                 summary["reason"] = reason
-            rec.close()
             if run is not None:
-                run.write_json("summary.json", clean_json(summary))
+                try:
+                    run.write_json("summary.json", clean_json(summary))
+                except OSError as exc:
+                    rec.write_error = rec.write_error or exc
+                    if end != "write_failed":
+                        status, reason, end = ("error", _write_failed(exc, status, reason) + "; no summary.json",
+                                               "write_failed")
+                # on a full disk status.json is rewritten in place, over its reserve (RunWriter)
                 run.write_status(status, reason, len(rec.steps_rows))
-                run.close()
+                try:
+                    run.close()
+                except OSError as exc:
+                    rec.write_error = rec.write_error or exc
+    if rec.write_error is not None:  # as simulate: status.json says "error", the command one line, exit 2
+        raise rec.write_error
     return HardwareRunResult(cfg, list(rec.steps_rows), summary, run.path if run else None, status, reason)
+
+
+def _write_failed(exc: OSError, status: str = "", reason: str = "") -> str:
+    """status.json's reason when the run directory could not be written, and how the run had
+    ended before that (``status``, ``reason``), if it had."""
+    ended = f" (the run had ended {status}{': ' + reason if reason else ''})" if status else ""
+    return f"writing the run directory failed: {exc}{ended}"
 
 
 def close_and_log(link: HostLink, rec) -> bool:

@@ -2,6 +2,7 @@
 CSV writers that stream steps.csv and trace.csv, flushed as they go (docs/run-format.md)."""
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import threading
@@ -42,6 +43,18 @@ def fmt(v: Any) -> str:
     return f(v) if f is not None else _fmt_any(v)
 
 
+@contextlib.contextmanager
+def naming(path: Path):
+    """An OSError raised inside names ``path``: a failed write() or flush() has no file name,
+    and "No space left on device" alone does not say which file of which run."""
+    try:
+        yield
+    except OSError as exc:
+        if exc.filename is None:
+            exc.filename = str(path)
+        raise
+
+
 class CsvStream:
     """A CSV file written row by row (or block by block) and flushed, with a fixed header.
 
@@ -57,8 +70,9 @@ class CsvStream:
         self._formatters: dict[int, Any] = {}
 
     def write_row(self, row: dict) -> None:
-        self._fh.write((",".join(fmt(row.get(c, float("nan"))) for c in self.columns) + "\n").encode())
-        self._fh.flush()
+        with naming(self.path):
+            self._fh.write((",".join(fmt(row.get(c, float("nan"))) for c in self.columns) + "\n").encode())
+            self._fh.flush()
 
     def write_array(self, rows: np.ndarray, fmt: str = "%.9g") -> None:
         """Rows as np.savetxt(fmt, delimiter=",") writes them, byte for byte; ``%.Pg`` formats
@@ -66,6 +80,10 @@ class CsvStream:
         (tests/runs/test_trace_formats.py, tests/runs/test_gformat.py)."""
         if not len(rows):
             return
+        with naming(self.path):
+            self._write_array(rows, fmt)
+
+    def _write_array(self, rows: np.ndarray, fmt: str) -> None:
         from frankctl.gformat import BlockFormatter, parse_g
 
         prec = parse_g(fmt)
@@ -84,7 +102,8 @@ class CsvStream:
 
     def close(self) -> None:
         if not self._fh.closed:
-            self._fh.close()
+            with naming(self.path):
+                self._fh.close()
 
 
 class BackgroundCsvStream:
@@ -202,6 +221,8 @@ class BackgroundCsvStream:
                         self._pending_since = t_snap
                     self._cond.notify_all()
         except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+            if isinstance(exc, OSError) and exc.filename is None:
+                exc.filename = str(self.path)
             with self._cond:
                 self._error = exc
                 self._cond.notify_all()

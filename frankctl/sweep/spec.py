@@ -17,11 +17,12 @@ import re
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal, Union
+from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import (BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, field_validator,
+                      model_validator)
 
 from frankctl.userfiles import parse_yaml, read_text
 from frankctl.config.load import apply_override, format_validation_error, load_experiment, parse_override, validate
@@ -56,6 +57,11 @@ class _Strict(BaseModel):
 class UniformDraw(_Strict):
     uniform: tuple[float, float] = Field(description="[low, high)")
 
+    @field_validator("uniform", mode="before")
+    @classmethod
+    def _pair(cls, v):
+        return _two(v)
+
     @field_validator("uniform")
     @classmethod
     def _ordered(cls, v):
@@ -77,6 +83,13 @@ class NormalArgs(_Strict):
 class NormalDraw(_Strict):
     normal: NormalArgs
 
+    @field_validator("normal", mode="before")
+    @classmethod
+    def _mapping(cls, v):
+        if not isinstance(v, (dict, NormalArgs)):
+            raise ValueError("needs a mapping {mean, std} (optionally min, max), not a list")
+        return v
+
     def sample(self, rng: np.random.Generator, n: int) -> list[float]:
         a = self.normal
         x = rng.normal(a.mean, a.std, n)
@@ -86,6 +99,11 @@ class NormalDraw(_Strict):
 
 class IntegersDraw(_Strict):
     integers: tuple[int, int] = Field(description="[low, high): e.g. a seed per sample")
+
+    @field_validator("integers", mode="before")
+    @classmethod
+    def _pair(cls, v):
+        return _two(v)
 
     @field_validator("integers")
     @classmethod
@@ -105,7 +123,32 @@ class ChoiceDraw(_Strict):
         return [copy.deepcopy(self.choice[i]) for i in rng.integers(0, len(self.choice), n)]
 
 
-Draw = Union[UniformDraw, NormalDraw, IntegersDraw, ChoiceDraw]
+def _two(v: Any) -> Any:
+    """[low, high] as written; a list of another length is said as such, not as pydantic's
+    "uniform.1: required key is missing"."""
+    if isinstance(v, (list, tuple)) and len(v) != 2:
+        raise ValueError(f"needs two numbers [low, high], got {len(v)}")
+    return v
+
+
+_DRAW_KINDS = {"uniform": "UniformDraw", "normal": "NormalDraw", "integers": "IntegersDraw", "choice": "ChoiceDraw"}
+
+
+def _draw_kind(v: Any) -> str | None:
+    """The draw the user meant, from the one key it has: its errors alone are reported, not
+    every member's of the union ("uniform: required key is missing" under a normal draw)."""
+    if isinstance(v, BaseModel):
+        return type(v).__name__
+    kinds = [_DRAW_KINDS[k] for k in _DRAW_KINDS if isinstance(v, dict) and k in v]
+    return kinds[0] if len(kinds) == 1 else None
+
+
+# Tags are the class names: format_validation_error drops such loc parts (they are no keys).
+Draw = Annotated[Union[Annotated[UniformDraw, Tag("UniformDraw")], Annotated[NormalDraw, Tag("NormalDraw")],
+                       Annotated[IntegersDraw, Tag("IntegersDraw")], Annotated[ChoiceDraw, Tag("ChoiceDraw")]],
+                 Discriminator(_draw_kind, custom_error_type="draw_kind",
+                               custom_error_message="a draw is one mapping of uniform: [low, high], "
+                                                    "normal: {mean, std}, integers: [low, high] or choice: [values]")]
 
 
 class Perturb(_Strict):
@@ -393,7 +436,8 @@ def _describe(point: Point) -> str:
 def validate_points(base_data: dict, points: list[Point]) -> list[ExperimentConfig]:
     """Every point through the experiment schema (and the plant it implies); all problems at once."""
     configs: list[ExperimentConfig] = []
-    seen: dict[str, list[Point]] = {}
+    seen: dict[Any, list[Point]] = {}
+    first_line: dict[Any, str] = {}
     # Overrides are recorded as text (run dirs, docs); each distinct non-number is read back once.
     checked: set[str] = set()
     for point in points:
@@ -419,15 +463,22 @@ def validate_points(base_data: dict, points: list[Point]) -> list[ExperimentConf
                 m = re.match(r"^(\S+) = .*: unknown key(; did you mean '[^']*'\?)?$", line)
                 if m:
                     line = f"{m.group(1)}: unknown key (not in the experiment schema){m.group(2) or ''}"
-                seen.setdefault(line, []).append(point)
+                # Drawn values break one rule with a different value each: one problem, its first value shown.
+                v = re.match(r"^(\S+) = .+?: (.+)$", line)
+                first_line.setdefault(v.groups() if v else line, line)
+                seen.setdefault(v.groups() if v else line, []).append(point)
     if seen:
-        problems = []
-        for line, pts in list(seen.items())[:MAX_PROBLEMS]:
-            where = _describe(pts[0]) if len(pts) == 1 else f"{len(pts)} of {len(points)} points, first {_describe(pts[0])}"
-            problems.append(f"{line}  [{where}]")
-        if len(seen) > MAX_PROBLEMS:
-            problems.append(f"... and {len(seen) - MAX_PROBLEMS} more distinct problems")
-        raise ConfigError(problems)
+        # One line (docs/limits.md), as every bad input: the first problem with its points,
+        # then the keys of the others.
+        (what, pts), *rest = seen.items()
+        where = _describe(pts[0]) if len(pts) == 1 else f"{len(pts)} of {len(points)} points, first {_describe(pts[0])}"
+        line = f"{first_line[what]}  [{where}]"
+        if rest:
+            keys = list(dict.fromkeys(k[0] if isinstance(k, tuple) else k.split(" ")[0].rstrip(":")
+                                      for k, _ in rest))
+            shown = ", ".join(keys[:MAX_PROBLEMS]) + (", ..." if len(keys) > MAX_PROBLEMS else "")
+            line += f" (and {len(rest)} more distinct problem{'s' if len(rest) > 1 else ''}: {shown})"
+        raise ConfigError([line])
     return configs
 
 

@@ -622,3 +622,33 @@ def test_several_problems_are_one_line_with_a_count(scratch):
     r = runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", out) + [
         "--set", "robot.k=-1", "--set", "robot.m_s=-1", "--set", "controller.zeta_x=1"])
     check_clean_error(r, "(and 2 more problems)", cwd, out)
+
+
+@pytest.mark.parametrize("draw, needle", [
+    ("{uniform: [1]}", "random.draws.robot.k.uniform = [1]: needs two numbers [low, high], got 1"),
+    ("{normal: {mean: 0, std: -1}}", "random.draws.robot.k.normal.std = -1: Input should be greater than or equal to 0"),
+    ("{normal: [0, -1]}", "random.draws.robot.k.normal = [0, -1]: needs a mapping {mean, std}"),
+    ("{uniform: [.nan, 1]}", "random.draws.robot.k.uniform = [nan, 1]: need finite low <= high"),
+    ("{uniform: [1, 0]}", "random.draws.robot.k.uniform = [1, 0]: need finite low <= high"),
+    ("{choice: []}", "random.draws.robot.k.choice = []: List should have at least 1 item"),
+    ("{integers: [5, 1]}", "random.draws.robot.k.integers = [5, 1]: need low < high"),
+    ("{bogus: 1}", "random.draws.robot.k = {'bogus': 1}: a draw is one mapping of uniform"),
+    ("{uniform: [0, 1], choice: [1]}", "random.draws.robot.k = {'uniform': [0, 1], 'choice': [1]}: a draw is one"),
+])
+def test_a_bad_draw_is_one_line_about_the_draw_written(scratch, draw, needle):
+    # issue 28: each of these printed 7-8 lines of every union member's complaint, four of them
+    # starting with the uniform member's ("uniform: required key is missing") whatever was written
+    cwd, files, out = scratch
+    p = _write(files / "s.yaml", f"name: s\nbase: {CONFIGS / 'apex_height.yaml'}\nrandom:\n  samples: 2\n"
+                                 f"  draws:\n    robot.k: {draw}\n")
+    check_clean_error(runner.invoke(app, ["sweep", str(p), "--dry-run"]), needle, cwd, None)
+
+
+def test_drawn_points_breaking_one_rule_are_one_line(scratch):
+    # every drawn k is out of bounds, each with its own value: one problem, its first point named
+    cwd, files, out = scratch
+    p = _write(files / "s.yaml", f"name: s\nbase: {CONFIGS / 'apex_height.yaml'}\nrandom:\n  samples: 5\n"
+                                 "  draws:\n    robot.k: {uniform: [1, 2]}\n")
+    r = runner.invoke(app, ["sweep", str(p), "--dry-run"])
+    check_clean_error(r, "robot.k = 1.", cwd, None)
+    assert "outside the allowed range" in r.stderr and "[5 of 5 points, first point 0 (robot.k=1." in r.stderr

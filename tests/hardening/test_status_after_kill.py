@@ -43,6 +43,11 @@ def test_a_run_killed_with_sigkill_ended_without_a_word(tmp_path):
     res = CliRunner().invoke(app, ["status", str(out)])
     assert res.exit_code == 1, res.output
     assert "ended without a word" in res.output and f"pid {proc.pid}" in res.output
+    # the report's table can only say "running": a warning says what status does
+    res = CliRunner().invoke(app, ["report", str(out), "--no-animation", "--out", str(tmp_path / "rep")])
+    assert res.exit_code == 0, res.output
+    assert any(ln.startswith(f"warning: {out}: ended without a word") and f"pid {proc.pid}" in ln
+               for ln in res.stderr.splitlines()), res.stderr
 
 
 def test_status_of_a_finished_run_and_of_a_non_run(tmp_path):
