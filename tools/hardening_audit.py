@@ -298,8 +298,10 @@ def cases(tmp: Path, groups: tuple[str, ...] = GROUPS):
         yield outcome("emulate --fault delay --clock lockstep", p, entries(d))
         yield kill9(scratch("kill9"))
         yield kill9_report(tmp / "kill9")
-        # eight moments across the start-up (imports, config, compile check, claiming --out)
-        for i, delay in enumerate((0.2, 0.5, 0.9, 1.4, 2.0, 2.8, 3.8, 5.0)):
+        # eight moments across the start-up (imports, config, compile check, claiming --out, the
+        # first hops); not before 0.25 s: the interpreter's own start-up (site, the editable
+        # install's path hook, ~0.1 s here) is CPython's, before any frankctl code runs
+        for i, delay in enumerate((0.25, 0.5, 0.9, 1.4, 2.0, 2.8, 3.8, 5.0)):
             yield sigint_startup(scratch(f"sigint{i}"), delay)
 
 
@@ -384,16 +386,19 @@ def sigint_startup(d: Path, delay_s: float) -> Outcome:
     env = dict(os.environ, COLUMNS="200", NO_COLOR="1")
     # SIGINT back to its default in the child: a shell's background job (nohup ... &) ignores it,
     # and Python then never installs its handler, which is not what a terminal user has.
-    proc = subprocess.Popen(FRANKCTL + ["simulate", str(CFG), "--out", "run", "-q"], cwd=d, env=env,
+    # a run far longer than the start-up: a late SIGINT lands in the run, never after its end
+    proc = subprocess.Popen(FRANKCTL + ["simulate", str(CFG), "--out", "run", "-q", "--no-trace",
+                                        "--set", "commands.hops=100000"], cwd=d, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(delay_s)
     os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=120)
-    said = "interrupted" in err
+    said = "interrupted" in err + out  # start-up: a line on stderr; in the run: the table's status
     return Outcome(f"SIGINT {delay_s:g} s into start-up", proc.returncode, error_lines(err),
                    "Traceback" in err or "KeyboardInterrupt" in err, "" if said else "says nothing", expect_rc=130,
-                   command=f"frankctl simulate configs/apex_height.yaml --out run -q, SIGINT after {delay_s:g} s",
+                   command=f"frankctl simulate configs/apex_height.yaml --out run -q --no-trace --set "
+                           f"commands.hops=100000, SIGINT after {delay_s:g} s",
                    first_line=first_error_line(err))
 
 

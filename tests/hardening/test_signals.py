@@ -103,3 +103,44 @@ def test_ctrl_c_while_starting_says_so_and_exits_130(tmp_path, marker):
     assert lines and "interrupted" in lines[-1], err
     if not out.exists():
         assert "nothing was" in lines[-1] or "no run directory" in lines[-1], err
+    assert len(lines) == 1, err  # one line, never the command's and the entry's both
+
+
+def test_ctrl_c_in_the_run_through_the_console_entry_is_the_run_s_word_only(tmp_path):
+    # Through the console script's entry a Ctrl-C in the middle of a run ended it as interrupted
+    # and then had the entry add "interrupted during start-up ...; nothing was run or written",
+    # which was false: the entry speaks only for an interrupt no command handled.
+    out = tmp_path / "run"
+    cmd = [sys.executable, "-c", "from frankctl.cli.entry import run; run()", "simulate",
+           "configs/apex_height.yaml", "-q", "--no-trace", "--set", "commands.hops=100000", "--out", str(out)]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+                            env=dict(os.environ, COLUMNS="200"))  # the table's status cell on one line
+    _wait_rows(out / "steps.csv", 3, proc)
+    os.killpg(proc.pid, signal.SIGINT)
+    stdout, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "nothing was run" not in err and "Traceback" not in err, err
+    assert json.loads((out / "status.json").read_text())["status"] == "interrupted"
+    assert "interrupted by Ctrl-C (SIGINT) during hop" in stdout, stdout
+
+
+def test_the_entry_s_sigint_handler_is_held_back_like_the_default_one():
+    # interrupts_deferred holds back Python's default SIGINT handler; under the console script
+    # SIGINT's handler is the entry's, and was not held back: a Ctrl-C could cut a hop's
+    # bookkeeping in half
+    from frankctl.cli import entry
+    from frankctl.runs.signals import interrupts_deferred
+
+    prev = signal.signal(signal.SIGINT, entry._on_sigint)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with interrupts_deferred():
+                os.kill(os.getpid(), signal.SIGINT)
+                time.sleep(0.01)  # the handler runs between bytecodes; it must only take note here
+                reached_the_end = True
+        assert reached_the_end
+    finally:
+        signal.signal(signal.SIGINT, prev)
+        entry._seen.clear()
+
