@@ -393,7 +393,13 @@ def sigint_startup(d: Path, delay_s: float) -> Outcome:
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(delay_s)
     os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=120)
+    try:
+        out, err = proc.communicate(timeout=120)
+    except subprocess.TimeoutExpired:  # the interrupt was lost: not clean, and not left running
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        return Outcome(f"SIGINT {delay_s:g} s into start-up", None, error_lines(err), False,
+                       "still running 120 s after the SIGINT", expect_rc=130, first_line=first_error_line(err))
     said = "interrupted" in err + out  # start-up: a line on stderr; in the run: the table's status
     return Outcome(f"SIGINT {delay_s:g} s into start-up", proc.returncode, error_lines(err),
                    "Traceback" in err or "KeyboardInterrupt" in err, "" if said else "says nothing", expect_rc=130,

@@ -53,16 +53,18 @@ def _work_began(ki: KeyboardInterrupt) -> bool:
 
 
 def run() -> None:
-    # Only when SIGINT is not ignored (a shell's background job ignores it; keep that).
-    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
-        signal.signal(signal.SIGINT, _on_sigint)
+    # One try for all of it: an interrupt between installing the handler, the import and the
+    # call would otherwise fall between two blocks and print a traceback.
     try:
+        # Only when SIGINT is not ignored (a shell's background job ignores it; keep that).
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+            signal.signal(signal.SIGINT, _on_sigint)
         from frankctl.cli.main import app
-    except KeyboardInterrupt:
+
+        app()
+    except KeyboardInterrupt:  # before app() took over: Typer turns any later one into exit 130
         sys.stderr.write("frankctl: interrupted while starting; nothing was run or written\n")
         raise SystemExit(130) from None
-    try:
-        app()
     except SystemExit as e:
         # A Ctrl-C no command handled (one while the command was still importing what it needs,
         # or in a command without handling of its own): Typer ends it with exit 130 and an

@@ -134,7 +134,10 @@ def warm_up(cfg: ExperimentConfig, on_compile: Callable[[], None] | None = None)
     if on_compile is not None and compile_cache_cold():
         on_compile()
     short = cfg.model_copy(update={"commands": cfg.commands.model_copy(update={"hops": 1})})
-    run_hops(short, make_sim_robot(short), NullSink())
+    if run_hops(short, make_sim_robot(short), NullSink()).status == "interrupted":
+        # run_hops ends a run on Ctrl-C; this one is no run, the Ctrl-C was the command's (it
+        # was lost, and the real run went on for all its hops)
+        raise KeyboardInterrupt
     _WARM = True
 
 

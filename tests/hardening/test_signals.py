@@ -144,3 +144,21 @@ def test_the_entry_s_sigint_handler_is_held_back_like_the_default_one():
         signal.signal(signal.SIGINT, prev)
         entry._seen.clear()
 
+
+
+def test_a_ctrl_c_in_the_warm_up_hop_stops_the_command(monkeypatch):
+    # warm_up compiles by running one hop through run_hops, which ends a run on Ctrl-C: the
+    # interrupt was taken for that hop's, and the real run then went on for all its hops (the
+    # audit's SIGINT that was "still running 120 s after")
+    from frankctl.config.load import load_experiment
+    from frankctl.experiments import simulate as S
+    from frankctl.experiments.loop import LoopResult
+
+    cfg, _ = load_experiment(ROOT / "configs" / "apex_height.yaml", ["commands.hops=1"])
+    monkeypatch.setattr(S, "_WARM", False)
+    monkeypatch.setattr(S, "make_sim_robot", lambda c: None)
+    monkeypatch.setattr(S, "run_hops", lambda *a, **k: LoopResult(steps=[], status="interrupted",
+                                                                  reason="interrupted by the user during hop 0"))
+    with pytest.raises(KeyboardInterrupt):
+        S.warm_up(cfg)
+    assert S._WARM is False
