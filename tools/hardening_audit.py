@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -282,7 +283,9 @@ def cases(tmp: Path, groups: tuple[str, ...] = GROUPS):
         p = run(["report", str(sim2), "--no-animation", "--out", str(d / "rep")], d)
         warned = "bogus_col" in p.stderr
         yield Outcome("report over trace.csv with unknown columns", p.returncode, 0, "Traceback" in p.stderr,
-                      "" if warned else "no warning", expect_rc=0, note="warns, names the column" if warned else "")
+                      "" if warned else "no warning", expect_rc=0, note="warns, names the column" if warned else "",
+                      command=shown_command(p.args),
+                      first_line=next((ln for ln in p.stderr.splitlines() if "bogus_col" in ln), ""))
         d = scratch("zero_steps")
         sim3 = d / "sim"
         run(["simulate", str(CFG), "--out", str(sim3), "-q", "--set", "commands.hops=2"], d)
@@ -361,6 +364,7 @@ def kill9_report(d: Path) -> Outcome:
     o = outcome("report after kill -9 of simulate", p, "" if said else "no warning", expect_rc=0,
                 note="warns: ended without a word" if said else "")
     o.err_lines = 0  # the warning is the point here
+    o.first_line = next((ln for ln in p.stderr.splitlines() if "ended without a word" in ln), "")
     return o
 
 
@@ -378,7 +382,7 @@ def kill9(d: Path) -> Outcome:
     said = "ended without a word" in p.stdout + p.stderr
     return Outcome("status after kill -9 of simulate", p.returncode, 0, "Traceback" in p.stderr,
                    "" if said else "says running", expect_rc=1, note="ended without a word" if said else "",
-                   command="frankctl status run (after kill -9)", first_line=p.stdout.strip().splitlines()[0][:90]
+                   command="frankctl status run (after kill -9)", first_line=p.stdout.strip().splitlines()[0]
                    if p.stdout.strip() else "")
 
 
@@ -401,11 +405,12 @@ def sigint_startup(d: Path, delay_s: float) -> Outcome:
         return Outcome(f"SIGINT {delay_s:g} s into start-up", None, error_lines(err), False,
                        "still running 120 s after the SIGINT", expect_rc=130, first_line=first_error_line(err))
     said = "interrupted" in err + out  # start-up: a line on stderr; in the run: the table's status
+    hop = re.search(r"interrupted by Ctrl-C \(SIGINT\) during hop \d+", out)
     return Outcome(f"SIGINT {delay_s:g} s into start-up", proc.returncode, error_lines(err),
                    "Traceback" in err or "KeyboardInterrupt" in err, "" if said else "says nothing", expect_rc=130,
                    command=f"frankctl simulate configs/apex_height.yaml --out run -q --no-trace --set "
                            f"commands.hops=100000, SIGINT after {delay_s:g} s",
-                   first_line=first_error_line(err))
+                   first_line=first_error_line(err), note=f"in the run; its table: {hop.group(0)}" if hop else "")
 
 
 def main() -> int:

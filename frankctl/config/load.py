@@ -8,6 +8,7 @@ it. Unknown keys are rejected everywhere. Errors carry the dotted key, the value
 from __future__ import annotations
 
 import copy
+import re
 from pathlib import Path
 from typing import Any, Callable
 
@@ -197,6 +198,9 @@ def format_validation_error(exc: ValidationError, data: dict, model: type[BaseMo
             continue
         if rule.startswith("Value error, "):
             rule = rule[len("Value error, "):]
+        if not err["loc"] and re.match(r"^[\w.]+ = ", rule):  # a whole-file rule that names its own key
+            lines.append(rule)
+            continue
         shown = "{...}" if isinstance(value, dict) and len(repr(value)) > 80 else shorten(value)
         lines.append(f"{key} = {shown}: {rule}")
     text = []

@@ -652,3 +652,13 @@ def test_drawn_points_breaking_one_rule_are_one_line(scratch):
     r = runner.invoke(app, ["sweep", str(p), "--dry-run"])
     check_clean_error(r, "robot.k = 1.", cwd, None)
     assert "outside the allowed range" in r.stderr and "[5 of 5 points, first point 0 (robot.k=1." in r.stderr
+
+
+def test_a_whole_file_rule_names_its_key_not_the_top_level(scratch):
+    # issue 28's chirp case said "(top level) = {...}: episodes.0.sea_chirp.amplitude_A = 1e+300: ...":
+    # a rule checked on the whole file that names its own key is printed as that key's
+    cwd, files, out = scratch
+    r = runner.invoke(app, c_sysid_excite(CONFIGS / "sysid_excite.yaml", out)
+                      + ["--set", "episodes.0.sea_chirp.amplitude_A=1e300"])
+    check_clean_error(r, "config error: episodes.0.sea_chirp.amplitude_A = 1e+300: a chirp", cwd, out)
+    assert "(top level)" not in r.stderr
