@@ -66,7 +66,7 @@ def compile_command(
         results = compile_all(jobs, on_stage=on_stage, on_function=on_function, stages=stages)
     except KeyboardInterrupt:
         error_line("compile interrupted; what finished is cached, `frankctl compile` again resumes")
-        raise typer.Exit(130)
+        raise typer.Exit(130) from None
     finally:
         if status is not None:
             status.stop()

@@ -24,14 +24,15 @@ _on_sigint.frankctl_stop = True  # type: ignore[attr-defined]
 
 def _unhandled_interrupt(exc: BaseException) -> KeyboardInterrupt | None:
     """The KeyboardInterrupt behind a SystemExit if no command handled it: Typer turns one that
-    reaches it into exit 130 (its Exit raised *from* the interrupt), while a command that said
-    where it stopped raised its own exit ``from None`` or after the run returned."""
+    reaches it into exit 130, its Exit raised *from* the interrupt (``__cause__``); a command
+    that said where it stopped raised its own exit after the run returned, ``from None``, or
+    while handling the interrupt (``__context__`` only), and is not spoken over."""
     seen: set[int] = set()
     e: BaseException | None = exc
     while e is not None and id(e) not in seen:
         seen.add(id(e))
-        if isinstance(e, KeyboardInterrupt):
-            return e
+        if isinstance(e.__cause__, KeyboardInterrupt):
+            return e.__cause__
         e = e.__cause__ if e.__cause__ is not None else (None if e.__suppress_context__ else e.__context__)
     return None
 

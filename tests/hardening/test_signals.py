@@ -162,3 +162,27 @@ def test_a_ctrl_c_in_the_warm_up_hop_stops_the_command(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         S.warm_up(cfg)
     assert S._WARM is False
+
+
+def _exit_as_typer_does(handled_by_the_command: bool) -> SystemExit:
+    import click
+
+    try:
+        try:
+            try:
+                raise KeyboardInterrupt
+            except KeyboardInterrupt as ki:
+                if handled_by_the_command:  # `frankctl compile`'s handler: says its line, exits 130
+                    raise click.exceptions.Exit(130)  # noqa: B904 - the case under test
+                raise click.exceptions.Exit(130) from ki  # typer's core, for one nobody handled
+        except click.exceptions.Exit:
+            raise SystemExit(130)  # noqa: B904 - typer's sys.exit inside its except
+    except SystemExit as e:
+        return e
+
+
+def test_the_entry_speaks_only_for_an_interrupt_typer_had_to_end():
+    from frankctl.cli.entry import _unhandled_interrupt
+
+    assert isinstance(_unhandled_interrupt(_exit_as_typer_does(False)), KeyboardInterrupt)
+    assert _unhandled_interrupt(_exit_as_typer_does(True)) is None
