@@ -103,7 +103,10 @@ def test_run_hardware_on_a_full_disk_ends_error_in_one_line(emulator, small_disk
     out = (small_disk or tmp_path) / "run"
     r = CliRunner().invoke(app, ["run-hardware", str(CONFIGS / "apex_height.yaml"), "--port", emulator.url, "--yes",
                                  "--out", str(out), "--set", "commands.hops=30"])
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("connected to FRANK")]
+    # progress lines aside (connected to ..., hop N: apex ...: how far it got before the disk
+    # filled depends on when the buffered logs are written), one error line
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and not ln.startswith("connected to FRANK")
+             and not (ln.startswith("hop ") and ": apex " in ln)]
     assert r.exit_code == 2 and len(lines) == 1, r.output
     assert "No space left" in lines[0] and str(out) in lines[0], lines  # names the file that failed
     assert "Traceback" not in r.output
