@@ -475,7 +475,23 @@ def k_bool_for_int(tmp, base):
     return _write(tmp / "boolseed.yaml", yaml.safe_dump(data)), "seed"
 
 
-ISSUE28_KINDS = [k_fifo, k_duplicate_key, k_bool_for_int]
+def k_duplicate_kind(tmp, base):
+    # was reported as "commands.step_length = None ..." (the second kind's schema), not as the duplicate
+    other = "step_length" if _base(base)["kind"] != "step_length" else "apex_height"
+    return _write(tmp / "dupkind.yaml", yaml.safe_dump(_base(base)) + f"kind: {other}\n"), "'kind': duplicate key"
+
+
+def k_bool_count_in_file(tmp, base):
+    # `commands.hops: true` ran 1 hop; the excitation config's count of the same kind is rate_hz
+    data = _base(base)
+    if "commands" in data:
+        data["commands"]["hops"] = True
+        return _write(tmp / "boolhops.yaml", yaml.safe_dump(data)), "commands.hops = True: true is a boolean"
+    data["rate_hz"] = True
+    return _write(tmp / "boolrate.yaml", yaml.safe_dump(data)), "rate_hz = True: true is a boolean"
+
+
+ISSUE28_KINDS = [k_fifo, k_duplicate_key, k_bool_for_int, k_duplicate_kind, k_bool_count_in_file]
 
 
 @pytest.mark.parametrize("kind", ISSUE28_KINDS, ids=lambda k: k.__name__[2:])
