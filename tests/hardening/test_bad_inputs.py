@@ -475,7 +475,23 @@ def k_bool_for_int(tmp, base):
     return _write(tmp / "boolseed.yaml", yaml.safe_dump(data)), "seed"
 
 
-ISSUE28_KINDS = [k_fifo, k_duplicate_key, k_bool_for_int]
+def k_duplicate_kind(tmp, base):
+    # was reported as "commands.step_length = None ..." (the second kind's schema), not as the duplicate
+    other = "step_length" if _base(base)["kind"] != "step_length" else "apex_height"
+    return _write(tmp / "dupkind.yaml", yaml.safe_dump(_base(base)) + f"kind: {other}\n"), "'kind': duplicate key"
+
+
+def k_bool_count_in_file(tmp, base):
+    # `commands.hops: true` ran 1 hop; the excitation config's count of the same kind is rate_hz
+    data = _base(base)
+    if "commands" in data:
+        data["commands"]["hops"] = True
+        return _write(tmp / "boolhops.yaml", yaml.safe_dump(data)), "commands.hops = True: true is a boolean"
+    data["rate_hz"] = True
+    return _write(tmp / "boolrate.yaml", yaml.safe_dump(data)), "rate_hz = True: true is a boolean"
+
+
+ISSUE28_KINDS = [k_fifo, k_duplicate_key, k_bool_for_int, k_duplicate_kind, k_bool_count_in_file]
 
 
 @pytest.mark.parametrize("kind", ISSUE28_KINDS, ids=lambda k: k.__name__[2:])
@@ -622,3 +638,43 @@ def test_several_problems_are_one_line_with_a_count(scratch):
     r = runner.invoke(app, c_simulate(CONFIGS / "apex_height.yaml", out) + [
         "--set", "robot.k=-1", "--set", "robot.m_s=-1", "--set", "controller.zeta_x=1"])
     check_clean_error(r, "(and 2 more problems)", cwd, out)
+
+
+@pytest.mark.parametrize("draw, needle", [
+    ("{uniform: [1]}", "random.draws.robot.k.uniform = [1]: needs two numbers [low, high], got 1"),
+    ("{normal: {mean: 0, std: -1}}", "random.draws.robot.k.normal.std = -1: Input should be greater than or equal to 0"),
+    ("{normal: [0, -1]}", "random.draws.robot.k.normal = [0, -1]: needs a mapping {mean, std}"),
+    ("{uniform: [.nan, 1]}", "random.draws.robot.k.uniform = [nan, 1]: need finite low <= high"),
+    ("{uniform: [1, 0]}", "random.draws.robot.k.uniform = [1, 0]: need finite low <= high"),
+    ("{choice: []}", "random.draws.robot.k.choice = []: List should have at least 1 item"),
+    ("{integers: [5, 1]}", "random.draws.robot.k.integers = [5, 1]: need low < high"),
+    ("{bogus: 1}", "random.draws.robot.k = {'bogus': 1}: a draw is one mapping of uniform"),
+    ("{uniform: [0, 1], choice: [1]}", "random.draws.robot.k = {'uniform': [0, 1], 'choice': [1]}: a draw is one"),
+])
+def test_a_bad_draw_is_one_line_about_the_draw_written(scratch, draw, needle):
+    # issue 28: each of these printed 7-8 lines of every union member's complaint, four of them
+    # starting with the uniform member's ("uniform: required key is missing") whatever was written
+    cwd, files, out = scratch
+    p = _write(files / "s.yaml", f"name: s\nbase: {CONFIGS / 'apex_height.yaml'}\nrandom:\n  samples: 2\n"
+                                 f"  draws:\n    robot.k: {draw}\n")
+    check_clean_error(runner.invoke(app, ["sweep", str(p), "--dry-run"]), needle, cwd, None)
+
+
+def test_drawn_points_breaking_one_rule_are_one_line(scratch):
+    # every drawn k is out of bounds, each with its own value: one problem, its first point named
+    cwd, files, out = scratch
+    p = _write(files / "s.yaml", f"name: s\nbase: {CONFIGS / 'apex_height.yaml'}\nrandom:\n  samples: 5\n"
+                                 "  draws:\n    robot.k: {uniform: [1, 2]}\n")
+    r = runner.invoke(app, ["sweep", str(p), "--dry-run"])
+    check_clean_error(r, "robot.k = 1.", cwd, None)
+    assert "outside the allowed range" in r.stderr and "[5 of 5 points, first point 0 (robot.k=1." in r.stderr
+
+
+def test_a_whole_file_rule_names_its_key_not_the_top_level(scratch):
+    # issue 28's chirp case said "(top level) = {...}: episodes.0.sea_chirp.amplitude_A = 1e+300: ...":
+    # a rule checked on the whole file that names its own key is printed as that key's
+    cwd, files, out = scratch
+    r = runner.invoke(app, c_sysid_excite(CONFIGS / "sysid_excite.yaml", out)
+                      + ["--set", "episodes.0.sea_chirp.amplitude_A=1e300"])
+    check_clean_error(r, "config error: episodes.0.sea_chirp.amplitude_A = 1e+300: a chirp", cwd, out)
+    assert "(top level)" not in r.stderr
