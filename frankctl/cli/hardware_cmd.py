@@ -85,8 +85,7 @@ def _confirm(prompt: str) -> bool:
     from frankctl.hardware.robot import RunAborted
 
     if not sys.stdin.isatty():
-        err.print("[bold red]not armed:[/] arming needs a confirmation on a terminal; pass --yes to skip it",
-                  highlight=False)
+        error_line("arming needs a confirmation on a terminal; pass --yes to skip it", prefix="not armed")
         return False
     err.print(escape(f"{prompt} [y/N]: "), end="", highlight=False, soft_wrap=True)
     line = sys.stdin.readline()
@@ -145,7 +144,7 @@ def run_hardware(
             raise typer.Exit(2)
         port = cfg.link.port
         if max_missed < 1:
-            err.print("[bold red]error:[/] --max-missed must be at least 1", highlight=False)
+            error_line("--max-missed must be at least 1")
             raise typer.Exit(2)
 
         def on_connect(meta: dict) -> None:
@@ -251,35 +250,33 @@ def emulate(
         cfg, _ = load_experiment(config, set_, seed)
         warn_implausible(cfg)
         if clock not in CLOCKS:
-            err.print(f"[bold red]error:[/] --clock must be one of {', '.join(CLOCKS)}", highlight=False)
+            error_line(f"--clock must be one of {', '.join(CLOCKS)}")
             raise typer.Exit(2)
         if device_kind not in DEVICE_KINDS:
-            err.print(f"[bold red]error:[/] --device {device_kind!r}: must be one of {', '.join(DEVICE_KINDS)}",
-                      highlight=False)
+            error_line(f"--device {device_kind!r}: must be one of {', '.join(DEVICE_KINDS)}")
             raise typer.Exit(2)
         if device_kind == "c":
             try:
                 load_library(log=lambda m: err.print(m, highlight=False))
             except FirmwareBuildError as e:
-                err.print(f"[bold red]error:[/] --device c: {e}", highlight=False)
+                error_line(f"--device c: {e}")
                 raise typer.Exit(2)
         if scaling not in ("fine", "default"):
-            err.print("[bold red]error:[/] --scaling must be fine or default", highlight=False)
+            error_line("--scaling must be fine or default")
             raise typer.Exit(2)
         try:
             fw = tuple(int(x) for x in firmware.split("."))
             assert len(fw) == 3 and all(0 <= x < 256 for x in fw)
         except (ValueError, AssertionError):
-            err.print(f"[bold red]error:[/] --firmware {firmware!r}: expected MAJOR.MINOR.PATCH", highlight=False)
+            error_line(f"--firmware {firmware!r}: expected MAJOR.MINOR.PATCH")
             raise typer.Exit(2)
         if stats is not None and (stats.is_dir() or not stats.parent.is_dir()):
-            err.print(f"[bold red]error:[/] --stats {stats}: must be a file in an existing directory", highlight=False)
+            error_line(f"--stats {stats}: must be a file in an existing directory")
             raise typer.Exit(2)
         if u_max is not None and not 0 < u_max <= cfg.robot.u_max:
             # The device's clamp stands for the robot's drivers: a clamp above the robot's own
             # limit would let the emulated device pass currents the robot cannot (docs/limits.md).
-            err.print(f"[bold red]error:[/] --u-max {u_max:g}: must be in (0, robot.u_max = {cfg.robot.u_max:g}] A",
-                      highlight=False)
+            error_line(f"--u-max {u_max:g}: must be in (0, robot.u_max = {cfg.robot.u_max:g}] A")
             raise typer.Exit(2)
         umax = min(u_max if u_max is not None else cfg.robot.u_max, 32.767)
         try:
@@ -289,7 +286,7 @@ def emulate(
                                   protocol_minor=PROTOCOL_MINOR if protocol_minor is None else protocol_minor,
                                   horizon_max=horizon_max)
         except ValueError as e:
-            err.print(f"[bold red]error:[/] {e}", highlight=False)
+            error_line(str(e))
             raise typer.Exit(2)
 
         def announce(url: str) -> None:
@@ -322,10 +319,10 @@ def emulate(
                                   wall_watchdog_ms=lockstep_watchdog_ms, device_kind=device_kind,
                                   on_serving=on_serving)
         except FaultSpecError as e:
-            err.print(f"[bold red]error:[/] {e}", highlight=False, soft_wrap=True)
+            error_line(str(e))
             raise typer.Exit(2)
         except OSError as e:
-            err.print(f"[bold red]error:[/] {e}", highlight=False)
+            error_line(str(e))
             raise typer.Exit(2)
         finally:
             if view is not None:

@@ -123,11 +123,10 @@ def sweep_command(
 
     with user_errors():
         if scheduler and workers:
-            err_console.print("[bold red]error:[/] --workers sizes the local cluster; it has no effect "
-                              "with --scheduler", highlight=False)
+            error_line("--workers sizes the local cluster; it has no effect with --scheduler")
             raise typer.Exit(2)
         if retry_failed and not resume:
-            err_console.print("[bold red]error:[/] --retry-failed needs --resume", highlight=False)
+            error_line("--retry-failed needs --resume")
             raise typer.Exit(2)
         plan = load_sweep(sweep, with_robot(set_, robot))
         sweep_dir = out if out is not None else default_out(plan)
@@ -175,7 +174,7 @@ def sweep_command(
                                     retry_failed=retry_failed, run_dirs=run_dirs, on_start=on_start,
                                     on_point=on_point)
             except SchedulerError as exc:
-                err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+                error_line(str(exc))
                 raise typer.Exit(2) from None
             except KeyboardInterrupt:
                 err_console.print(f"interrupted: finished points are in {sweep_dir / 'points.csv'}; "
