@@ -69,6 +69,7 @@ class LinkLog(HardwareRecorder):
         self._files = {} if run is None else {"telemetry": LineFile(run.path / "telemetry.csv", TELEMETRY_COLUMNS),
                                               "commands": LineFile(run.path / "commands.csv", COMMAND_COLUMNS)}
         self._write_trace = False
+        self.write_error: OSError | None = None  # HardwareRecorder's: the first failed write (a full disk)
 
 
 @dataclass
