@@ -111,7 +111,7 @@ class RunDirSink:
 
 _WARM = False
 
-COMPILE_NOTE = "compiling the simulator (once per install, about a minute)"
+COMPILE_NOTE = "compiling the simulator (once per install, a few minutes)"
 
 
 def compile_cache_cold() -> bool:

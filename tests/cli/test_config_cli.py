@@ -161,7 +161,7 @@ def test_a_cold_compile_cache_is_announced_once(monkeypatch, tmp_path):
     monkeypatch.setattr(sim, "_WARM", False)
     r = invoke("simulate", APEX, "--set", "commands.hops=1", "--out", tmp_path / "run", "-q", "--no-trace")
     assert r.exit_code == 0, r.output
-    assert r.output.count("compiling the simulator (once per install, about a minute)") == 1
+    assert r.output.count(sim.COMPILE_NOTE) == 1
     # a warm cache (the one this process uses) says nothing
     monkeypatch.undo()
     import os
