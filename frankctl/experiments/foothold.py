@@ -113,10 +113,7 @@ class FootholdPlanner(StepLengthPlanner):
     def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
         est = ctrl.est
         est[lay.E_TTD] = est[lay.E_T]
-        foot_prev, self.foot_x_est = self.foot_x_est, est[lay.E_FOOTX]
-        prev, self.prev_plan = self.prev_plan, plan
-        if prev is not None and prev.get("sl_plan") is not None and prev["sl_plan"].feasible:
-            self.adapt.record("S", prev.get("S_cmd", math.nan), self.foot_x_est - foot_prev, prev["S_plan"])
+        self._learn_last_step(est, hop, plan)
         if not self.cfg.planner.replan_at_touchdown:
             return {}
         S_cmd = self._aim(ctrl, hop, est[lay.E_FOOTX], est[lay.E_FOOTY])
@@ -124,6 +121,10 @@ class FootholdPlanner(StepLengthPlanner):
         self.sl_plan = self._plan_ahead(ctrl, hop, pack(est, STANCE), est[lay.E_FOOTX], est[lay.E_FOOTY], S_plan,
                                         self.sl_plan)
         return dict(sl_plan=self.sl_plan, S_cmd=S_cmd, S_plan=S_plan, **self._look_columns(ctrl))
+
+    def _step_cmd(self, prev: dict, hop: int) -> float:
+        """The step [m] the previous stance's foothold asked for (recorded with its plan)."""
+        return prev.get("S_cmd", math.nan)
 
     def _look_columns(self, ctrl) -> dict:
         """steps.csv's xdot_plan: horizon 1 aims at xdot_r; the look-ahead at its chosen apex speed."""

@@ -180,12 +180,7 @@ class StepLengthPlanner:
     def plan_touchdown(self, ctrl, hop: int, plan: dict) -> dict:
         est = ctrl.est
         est[lay.E_TTD] = est[lay.E_T]
-        # The step into this foothold, as the controller estimated the two footholds, is what
-        # the previous stance's plan achieved: learn from it before re-planning the next one.
-        foot_prev, self.foot_x_est = self.foot_x_est, est[lay.E_FOOTX]
-        prev, self.prev_plan = self.prev_plan, plan
-        if prev is not None and prev.get("sl_plan") is not None and prev["sl_plan"].feasible:
-            self.adapt.record("S", self.cfg.step_length_cmd(hop), self.foot_x_est - foot_prev, prev["S_plan"])
+        self._learn_last_step(est, hop, plan)
         if not self.cfg.planner.replan_at_touchdown:
             return {}
         S_plan = self.adapt.target("S", self.cfg.step_length_cmd(hop + 1))
@@ -194,6 +189,18 @@ class StepLengthPlanner:
 
     def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
         pass
+
+    def _learn_last_step(self, est, hop: int, plan: dict) -> None:
+        """The step into this foothold, as the controller estimated the two footholds, is what
+        the previous stance's plan achieved: learn from it before re-planning the next one."""
+        foot_prev, self.foot_x_est = self.foot_x_est, est[lay.E_FOOTX]
+        prev, self.prev_plan = self.prev_plan, plan
+        if prev is not None and prev.get("sl_plan") is not None and prev["sl_plan"].feasible:
+            self.adapt.record("S", self._step_cmd(prev, hop), self.foot_x_est - foot_prev, prev["S_plan"])
+
+    def _step_cmd(self, prev: dict, hop: int) -> float:
+        """The step [m] the previous stance was commanded (kind: step_length: the config's list)."""
+        return self.cfg.step_length_cmd(hop)
 
     def _plan(self, ctrl, Xs, foot_x, foot_y, S_ref, warm):
         _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], ctrl.cg, ctrl.p)
