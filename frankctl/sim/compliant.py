@@ -106,6 +106,36 @@ def foot_height(X, p):
     return X[1] - X[3] * math.cos(X[2])
 
 
+GUARD_FOOT, GUARD_STOP = 0, 1  # _locate's events: the foot meets the ground; the leg reaches its stop
+
+
+@njit(cache=True, inline="always")
+def _guard(X, which, p, gp):
+    """The event's function of X, zero at the event: the foot's height over the ground, or L - L0 [m]."""
+    return foot_height(X, p) - gp[GP_Y] if which == GUARD_FOOT else X[3] - p[P_L0]
+
+
+@njit(cache=True)
+def _locate(X, locked, u_leg, u_hip, anchor, touch, h, g0, g1, which, p, gp, k1, k2, k3, k4, tmp, Xn):
+    """Regula falsi on the step length for the event inside a step of h [s] whose guard goes from
+    g0 to g1: returns the length [s] to the event and leaves the state there in Xn."""
+    a, b, ga, gb = 0.0, h, g0, g1
+    m = h
+    for _ in range(40):
+        m = a - ga * (b - a) / (gb - ga)
+        if not (a < m < b):
+            m = 0.5 * (a + b)
+        rk4(X, locked, u_leg, u_hip, anchor, touch, m, p, gp, k1, k2, k3, k4, tmp, Xn)
+        gm = _guard(Xn, which, p, gp)
+        if gm == 0.0 or b - a < 1e-12:
+            break
+        if (gm > 0.0) == (ga > 0.0):
+            a, ga = m, gm
+        else:
+            b, gb = m, gm
+    return m
+
+
 @njit(cache=True)
 def leaves_stop(X, u_leg, u_hip, anchor, touch, p, gp):
     """True when the leg on its stop would compress: the free model's L'' there is negative."""
@@ -142,39 +172,17 @@ def compliant_tick(cs, u_leg, u_hip, dt, n_sub, p, gp):
             g1 = foot_height(Xn, p) - gp[GP_Y]
             if g0 > 0.0 and g1 <= 0.0:
                 # the foot strikes inside the step: the damping's force starts there at B*delta',
-                # a jump RK4 must not step across (regula falsi on the step length)
-                a, b, ga, gb = 0.0, h, g0, g1
-                for _ in range(40):
-                    m = a - ga * (b - a) / (gb - ga)
-                    if not (a < m < b):
-                        m = 0.5 * (a + b)
-                    rk4(X, locked, u_leg, u_hip, cs[CS_ANCHOR], cs[CS_TOUCH], m, p, gp, k1, k2, k3, k4, tmp, Xn)
-                    gm = foot_height(Xn, p) - gp[GP_Y]
-                    if gm == 0.0 or b - a < 1e-12:
-                        break
-                    if (gm > 0.0) == (ga > 0.0):
-                        a, ga = m, gm
-                    else:
-                        b, gb = m, gm
+                # a jump RK4 must not step across
+                m = _locate(X, locked, u_leg, u_hip, cs[CS_ANCHOR], cs[CS_TOUCH], h, g0, g1, GUARD_FOOT, p, gp,
+                            k1, k2, k3, k4, tmp, Xn)
                 touchdown = True
         if touchdown:
             fx, _, _, _ = ce.contact_foot(Xn[0], Xn[1], Xn[2], Xn[3], Xn[5], Xn[6], Xn[7], Xn[8], p)
             cs[CS_ANCHOR], cs[CS_TOUCH] = fx, 1.0
         elif locked == 0.0 and Xn[3] >= L0 and Xn[8] > 0.0:
-            # the leg reaches its stop inside the step: regula falsi on the step length
-            a, b, ga, gb = 0.0, h, X[3] - L0, Xn[3] - L0
-            for _ in range(40):
-                m = a - ga * (b - a) / (gb - ga)
-                if not (a < m < b):
-                    m = 0.5 * (a + b)
-                rk4(X, locked, u_leg, u_hip, cs[CS_ANCHOR], cs[CS_TOUCH], m, p, gp, k1, k2, k3, k4, tmp, Xn)
-                gm = Xn[3] - L0
-                if gm == 0.0 or b - a < 1e-12:
-                    break
-                if (gm > 0.0) == (ga > 0.0):
-                    a, ga = m, gm
-                else:
-                    b, gb = m, gm
+            # the leg reaches its stop inside the step
+            m = _locate(X, locked, u_leg, u_hip, cs[CS_ANCHOR], cs[CS_TOUCH], h, X[3] - L0, Xn[3] - L0, GUARD_STOP,
+                        p, gp, k1, k2, k3, k4, tmp, Xn)
             cs[CS_LD_STOP] = Xn[8]
             xd, yd = ce.contact_stop(Xn[2], Xn[5], Xn[6], Xn[8], p)
             Xn[3], Xn[5], Xn[6], Xn[8] = L0, xd, yd, 0.0
