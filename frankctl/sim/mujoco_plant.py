@@ -91,7 +91,8 @@ class MujocoPlant:
         pitch = math.asin(s)
         d.qpos[self.qa["yaw"]] = x / p.L_B
         d.qpos[self.qa["pitch"]] = pitch
-        d.qpos[self.qa["hip_perp"]] = -pitch  # the lateral servo's set-point: leg vertical across the motion
+        d.qpos[self.qa["hip_perp"]] = pitch  # the lateral servo's set-point: leg vertical across the motion
+        # (sim/mjcf.py: pitch turns about -y, hip_perp about +y, so +pitch cancels the boom's tilt)
         d.qpos[self.qa["hip"]] = th
         d.qpos[self.qa["leg"]] = 0.0
         d.qpos[self.qa["sea"]] = La
@@ -172,8 +173,8 @@ class MujocoPlant:
         if self.in_contact:
             d.ctrl[2] = 0.0
         else:
-            d.ctrl[2] = (-PERP_KP_NM_PER_RAD * (d.qpos[qa["pitch"]] + d.qpos[qa["hip_perp"]])
-                         - PERP_KD_NMS_PER_RAD * (d.qvel[va["pitch"]] + d.qvel[va["hip_perp"]]))
+            d.ctrl[2] = (-PERP_KP_NM_PER_RAD * (d.qpos[qa["hip_perp"]] - d.qpos[qa["pitch"]])
+                         - PERP_KD_NMS_PER_RAD * (d.qvel[va["hip_perp"]] - d.qvel[va["pitch"]]))
         if self.lag == 0.0:
             d.ctrl[0], d.ctrl[1] = u_leg, u_hip
             mj.mj_step(m, d, self.n_sub)

@@ -235,12 +235,23 @@ def test_theta_and_the_foot_when_the_boom_pitches(plane):
             doc_number(r"second order in β: ([0-9.]+) mm"), abs=0.005)
 
 
-@pytest.mark.xfail(strict=True, reason="KNOWN BUG of the MuJoCo plant (docs/protocol.md §5, θ): "
-                   "sim/mujoco_plant.py stages and servos hip_perp to -pitch, which in sim/mjcf.py's axes "
-                   "(pitch about -y, hip_perp about +y) tilts the leg by 2ψ instead of none")
 def test_the_mujoco_plants_lateral_servo_holds_the_leg_plane_vertical():
     """§5: the MuJoCo plant's lateral joint holds the leg's plane vertical in flight, as FRANK's
-    does, so at touch-down the host's foot expression holds. Its staged state is the servo's
-    set-point; today the foot sits L0·cos θ·sin 2ψ = 61 mm to the side and 3.5 mm high."""
+    does, so at touch-down the host's foot expression holds: staged at its set-point, and held
+    there while the boom pitches in flight. (With the set-point's sign wrong, as it once was, the
+    foot sat L0·cos θ·sin 2ψ = 61 mm to the side and 3.5 mm high.)"""
     _, _, hip, tip, _ = _pitched_leg(None)
     assert tip[0] - hip[0] == pytest.approx(0.0, abs=1e-6)
+    # in flight the servo follows the pitch: 40 ms of free fall from the pitched pose
+    from frankctl.sim.mjcf import ContactSpec
+    from frankctl.sim.mujoco_plant import MujocoPlant
+    rp = hw_config("commands.hops=1").robot
+    plant = MujocoPlant(rp, ContactSpec(), 1e-3)
+    plant.set_flight_state(np.array([0.0, rp.y_pivot + 0.12, -0.1, 0.02, 0.3, 0.4, 0.0, 0.0]))
+    worst = 0.0
+    for _ in range(40):
+        plant.contact()
+        plant.step(0.0, 0.0)
+        q = plant.data.qpos
+        worst = max(worst, abs(q[plant.qa["hip_perp"]] - q[plant.qa["pitch"]]))
+    assert worst < 2e-3  # rad; the wrong sign gives about 2ψ = 0.11 rad
