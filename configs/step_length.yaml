@@ -1,9 +1,10 @@
 # frankctl's improved method for Fig. 7; the paper's method as printed: configs/paper/fig7.yaml.
 # Improvements enabled here: the L''''_ref feed-forward in v_L, re-planning at the measured
 # touch-down, a 0.1 s reference start blend, the 100 ms error-feedback ramp
-# for a compliant ground (docs/mujoco.md), RLS adaptation of the step-length target
-# (docs/robustness.md: on the MuJoCo plant it takes the mean step error from 1.8 to 1.0 mm,
-# docs/mujoco.md; on frankctl's own plant it changes nothing measurable).
+# for a compliant ground (docs/mujoco.md), RLS adaptation of the step-length target, fitted also
+# on the touch-down's leg speed (adaptation.touchdown_speed, rule 5 of docs/mujoco.md: on the
+# MuJoCo plant it takes the mean step error from 1.62 to 0.84 mm; on frankctl's own plant it
+# changes nothing measurable).
 # Fig. 7 of the paper in simulation: step-length control with the closed-form SLIP planner
 # (Sec. V) on the full plant (SEA, friction, unsprung leg, boom). Touch-down angles by eq. 6
 # with theta0 = -3 deg and xdot_r = 0.4 m/s; the step-length reference changes every 3 hops and
@@ -22,7 +23,7 @@ controller:
                                 # foot's transient error is about 1 mm per m/s, and 60 ms saturated 13-19 ms in
 touchdown: {theta0_deg: -3.0, K: 0.3, xdot_r: 0.4}
 planner: {replan_at_touchdown: true}
-adaptation: {kind: rls}
+adaptation: {kind: rls, touchdown_speed: true}
 initial: {y_apex: 0.62, xdot: 0.4}
 commands:
   hold_hops: 3

@@ -153,10 +153,10 @@ class AdaptationCfg(StrictModel):
                                       "clearance (apex) or value (speed, step length) [%]", gt=0, le=100)
     speed: bool = Field(True, description="also correct the apex-speed target (apex-height runs)")
     touchdown_speed: bool = Field(
-        False, description="frankctl's, apex-height runs with rls (like speed, no effect elsewhere): fit the apex "
-        "height as affine in the target and "
-        "in the leg's speed at the touch-down the plan is made at, so a hop's target answers its own landing (on a "
-        "compliant ground the apex miss follows that speed, docs/mujoco.md); false = the target alone")
+        False, description="frankctl's, apex-height and step-length runs with rls (no effect elsewhere): fit the "
+        "apex height (the step length) as affine in the target and in the leg's speed at the touch-down the plan "
+        "is made at, so a hop's target answers its own landing (on a compliant ground the apex and step misses "
+        "follow that speed, docs/mujoco.md); false = the target alone")
 
 
 class CommandsCfg(StrictModel):

@@ -102,7 +102,9 @@ class RLSTouchdownChannel:
     On a compliant ground the touch-down transient is not in the model, and what it costs a hop
     grows with the landing: on the MuJoCo plant the apex miss h_apex - h_plan (apex_height.yaml,
     hops 3+ of 32) correlates -0.76 with the leg's touch-down speed, and a fit on it and the target
-    leaves 0.085 mm of its 0.18 mm scatter (docs/mujoco.md). A plan made at the touch-down knows z,
+    leaves 0.085 mm of its 0.18 mm scatter (docs/mujoco.md). The step length's miss does the same
+    (step_length.yaml: the step's shortfall against its plan correlates 0.93 with the foot's sink in
+    the stance that made it, a measure of that landing). A plan made at the touch-down knows z,
     so its target answers its own landing; one made in flight (the touch-down angle) uses the last.
     """
     forgetting: float

@@ -183,9 +183,10 @@ class StepLengthPlanner:
         self._learn_last_step(est, hop, plan)
         if not self.cfg.planner.replan_at_touchdown:
             return {}
-        S_plan = self.adapt.target("S", self.cfg.step_length_cmd(hop + 1))
+        ld_td = est[lay.E_LD]  # the leg's speed at this touch-down (adaptation.touchdown_speed fits the step on it)
+        S_plan = self.adapt.target("S", self.cfg.step_length_cmd(hop + 1), ld_td)
         self.sl_plan = self._plan(ctrl, pack(est, STANCE), est[lay.E_FOOTX], est[lay.E_FOOTY], S_plan, self.sl_plan)
-        return dict(sl_plan=self.sl_plan, S_plan=S_plan)
+        return dict(sl_plan=self.sl_plan, S_plan=S_plan, ld_td=ld_td)
 
     def on_apex(self, ctrl, hop: int, row: dict, plan: dict) -> None:
         pass
@@ -195,8 +196,9 @@ class StepLengthPlanner:
         the previous stance's plan achieved: learn from it before re-planning the next one."""
         foot_prev, self.foot_x_est = self.foot_x_est, est[lay.E_FOOTX]
         prev, self.prev_plan = self.prev_plan, plan
+        achieved = self.foot_x_est - foot_prev
         if prev is not None and prev.get("sl_plan") is not None and prev["sl_plan"].feasible:
-            self.adapt.record("S", self._step_cmd(prev, hop), self.foot_x_est - foot_prev, prev["S_plan"])
+            self.adapt.record("S", self._step_cmd(prev, hop), achieved, prev["S_plan"], prev.get("ld_td", math.nan))
 
     def _step_cmd(self, prev: dict, hop: int) -> float:
         """The step [m] the previous stance was commanded (kind: step_length: the config's list)."""
@@ -281,7 +283,8 @@ def make_planner(cfg) -> HopPlanner:
         return FootholdPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, {"S": frac * 0.3}))
     if cfg.kind == "step_length":
         S_max = max(cfg.commands.step_length)
-        return StepLengthPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, {"S": frac * S_max}))
+        return StepLengthPlanner(cfg, Adaptation(a.kind, a.gain, a.forgetting, {"S": frac * S_max},
+                                                 ("S",) if a.touchdown_speed else ()))
     clearance = max(h - cfg.robot.L0 for h in cfg.commands.h_apex)
     channels = {"h": frac * clearance}
     if a.speed:

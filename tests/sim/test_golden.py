@@ -7,8 +7,8 @@ equations, tests/sim/test_reference_agreement.py's scipy integration, the closed
 tests/planning); a mutant only this file kills is a regression kill, not a physics one.
 
 The golden files come from tests/data/golden/make_golden.py, rerun whenever a change is meant to
-move results (last: issue 22 item 4, apex_height.yaml's adaptation.touchdown_speed and step_length.yaml's
-100 ms feedback ramp; before that issue 23, the estimator's own noise model and start from a measured state,
+move results (last: issue 22 item 4, step_length.yaml's adaptation.touchdown_speed; before it apex_height.yaml's
+adaptation.touchdown_speed and step_length.yaml's 100 ms feedback ramp; before that issue 23, the estimator's own noise model and start from a measured state,
 the baseline learning from the estimate; the commit says before and after). Wall-time columns are left out; every other value must agree to 1e-9 relative
 (absolute 1e-12 near zero), which compiled code reordering a sum would still meet, while any
 change to a planner's decisions or the plant's integration moves them far more.

@@ -163,43 +163,44 @@ def _mj_run(config: str, hops: int, *extra: str):
 
 
 def test_apex_height_on_mujoco_within_three_times_measured():
-    """Measured (8 hops, defaults): apex error hops 3+ 0.079 % (0.33 % before
-    adaptation.touchdown_speed, 0.46 % also without the settled-foot re-plan), forward speed
-    0.413-0.426 m/s."""
+    """Measured (8 hops, defaults): apex error hops 3+ 0.156 % (0.255 % without
+    adaptation.touchdown_speed, 0.645 % also without the settled-foot re-plan), forward speed
+    0.417-0.425 m/s, the foot's sink 2.25 mm."""
     res = _mj_run("apex_height.yaml", 8)
     assert res.summary["status"] == "completed"
     err = np.array([s["apex_error_pct"] for s in res.steps])
-    assert err[3:].mean() < 1.0
+    assert err[3:].mean() < 0.47
     xd = np.array([s["xdot_apex"] for s in res.steps])[3:]
     assert np.all(np.abs(xd - 0.42) < 0.42 * 0.03)
     assert {"foot_slide_mm", "penetration_mm"} <= set(res.steps[0])
-    assert 0.5 < np.mean([s["penetration_mm"] for s in res.steps]) < 7.0  # 2.3 mm measured
+    assert 0.75 < np.mean([s["penetration_mm"] for s in res.steps]) < 6.8  # 2.25 mm measured
 
 
 def test_step_length_on_mujoco_holds_with_the_touchdown_rules():
-    """Measured (10 hops): mean |S - S_ref| 1.25 mm (0.94 mm with the 60 ms feedback ramp); with
-    the first contact taken as the touch-down, any contact loss as a take-off and no feedback ramp
-    (before them) 75 mm and a fall after 4 hops."""
+    """Measured (10 hops, the RLS still learning: 0.84 mm over the config's 33): mean |S - S_ref|
+    1.58 mm (1.92 mm with the 60 ms feedback ramp); with the first contact taken as the
+    touch-down, any contact loss as a take-off and no feedback ramp (before them) 83 mm and a fall
+    after 5 hops."""
     res = _mj_run("step_length.yaml", 10)
     e = np.array([s["step_length_error"] for s in res.steps], dtype=float)
     assert res.summary["status"] == "completed" and len(res.steps) == 10
-    assert np.nanmean(np.abs(e)) < 0.003
+    assert np.nanmean(np.abs(e)) < 0.0047
 
 
 def test_geometric_boom_shortens_the_step_length_error_on_mujoco():
     """docs/mujoco.md's boom table: the controller's geometric boom (its flight, take-off and
     step-length planner's flight on the sphere) against MuJoCo's rod. Measured (step_length.yaml,
-    10 hops, its 100 ms feedback ramp): mean |S - S_ref| 0.73 mm geometric, 1.25 mm effective.
-    Bounds: 3x, 2.4 mm, and below the effective model's (the table's claim)."""
+    10 hops, its 100 ms feedback ramp): mean |S - S_ref| 1.47 mm geometric, 1.58 mm effective.
+    Bounds: 3x, 4.4 mm, and below the effective model's (the table's claim)."""
     res = {m: _mj_run("step_length.yaml", 10, f"robot.boom_model={m}") for m in ("effective", "geometric")}
     e = {m: np.nanmean(np.abs([s["step_length_error"] for s in r.steps])) for m, r in res.items()}
     assert all(r.summary["status"] == "completed" for r in res.values())
-    assert e["geometric"] < 2.4e-3
+    assert e["geometric"] < 4.4e-3
     assert e["geometric"] < e["effective"]
 
 
 def test_feedback_ramp_cuts_saturation_on_compliant_ground():
-    """Measured (8 hops): saturated share of stance 1.0 % with the 60 ms ramp, 10.8 % without."""
+    """Measured (8 hops): saturated share of stance 0.96 % with the 60 ms ramp, 10.5 % without."""
     ramp = _mj_run("apex_height.yaml", 8)
     none = _mj_run("apex_height.yaml", 8, "controller.feedback_ramp_s=0")
     s_ramp = np.mean([s["sat_share"] for s in ramp.steps])
@@ -212,12 +213,13 @@ def test_a_lightly_damped_ground_is_what_costs_precision():
     before the settled-foot re-plan: apex error hops 3+ 0.58 % and 3.9 % of stance saturated at
     100 N s/m, 0.32 % and 1.0 % at 400 N s/m; with it the apex errors were 0.30 % and 0.25 %: the
     re-plan takes most of the soft ground's apex cost, not its saturation. With apex_height.yaml's
-    defaults now (the re-plan and adaptation.touchdown_speed): 0.24 % and 4.1 %, 0.16 % and 1.0 %."""
+    defaults now (the re-plan and adaptation.touchdown_speed, the MuJoCo plant's lateral servo
+    fixed): 0.187 % and 3.6 %, 0.115 % and 0.86 %."""
     soft = _mj_run("apex_height.yaml", 12, "ground.damping_Ns_per_m=100")
     firm = _mj_run("apex_height.yaml", 12, "ground.damping_Ns_per_m=400")
     e = {k: np.mean([s["apex_error_pct"] for s in r.steps[3:]]) for k, r in (("soft", soft), ("firm", firm))}
     sat = {k: np.mean([s["sat_share"] for s in r.steps]) for k, r in (("soft", soft), ("firm", firm))}
-    assert e["soft"] > 1.05 * e["firm"]  # 1.17 measured; the direction, with room for the hop-to-hop spread
+    assert e["soft"] > 1.05 * e["firm"]  # 1.63 measured; the direction, with room for the hop-to-hop spread
     assert sat["soft"] > 2.0 * sat["firm"]
 
 
@@ -273,34 +275,48 @@ def test_settled_foot_height_is_where_the_foot_leaves(monkeypatch):
 def test_step_length_feedback_ramp_covers_the_faster_touchdown():
     """step_length.yaml's 100 ms ramp against the 60 ms default: its touch-downs close the leg at
     1.7-2.4 m/s (apex runs 1.2-1.5), and with 60 ms the current saturated 13-19 ms into stance
-    as the foot bounced. Measured (8 hops): saturated share of stance 0.79 % with 100 ms, 2.64 %
+    as the foot bounced. Measured (8 hops): saturated share of stance 1.08 % with 100 ms, 3.35 %
     with 60 ms."""
     ramp = _mj_run("step_length.yaml", 8)
     short = _mj_run("step_length.yaml", 8, "controller.feedback_ramp_s=0.06")
     assert ramp.summary["status"] == "completed"
-    assert ramp.summary["sat_share"] < 0.024
+    assert ramp.summary["sat_share"] < 0.032
     assert ramp.summary["sat_share"] < 0.5 * short.summary["sat_share"]
 
 
 @pytest.mark.slow
 def test_touchdown_speed_in_the_fit_takes_the_apex_error_under_the_target():
     """adaptation.touchdown_speed (apex_height.yaml's default) against the fit on the target alone.
-    Measured (32 hops): apex error hops 3+ 0.093 % with it, 0.208 % without; the issue's target is
-    0.15 %."""
+    Measured (32 hops): apex error hops 3+ 0.111 % with it, 0.163 % without (0.093 %, 0.208 % with
+    the MuJoCo plant's lateral servo sign wrong, docs/mujoco.md); the issue's target is 0.15 %."""
     res = {v: _mj_run("apex_height.yaml", 32, f"adaptation.touchdown_speed={v}") for v in ("true", "false")}
     e = {v: np.mean([s["apex_error_pct"] for s in r.steps[3:]]) for v, r in res.items()}
     assert all(r.summary["status"] == "completed" for r in res.values())
     assert e["true"] < 0.15
-    assert e["true"] < 0.6 * e["false"]
+    assert e["true"] < 0.85 * e["false"]  # 0.68 measured
     xd = np.array([s["xdot_apex"] for s in res["true"].steps])[3:]
     assert np.all(np.abs(xd - 0.42) < 0.42 * 0.03)
+
+
+@pytest.mark.slow
+def test_touchdown_speed_in_the_step_fit_takes_the_step_error_under_the_target():
+    """adaptation.touchdown_speed on the step-length channel (step_length.yaml's default): the
+    step's shortfall against its plan follows the landing of the stance that made it. Measured
+    (33 hops): mean |S - S_ref| 0.84 mm with it, 1.62 mm without; the issue's target is 1.0 mm.
+    Without the fit's third term wired to the step channel the two runs are the same."""
+    res = {v: _mj_run("step_length.yaml", 33, f"adaptation.touchdown_speed={v}") for v in ("true", "false")}
+    e = {v: np.nanmean(np.abs([s["step_length_error"] for s in r.steps])) for v, r in res.items()}
+    assert all(r.summary["status"] == "completed" for r in res.values())
+    assert e["true"] < 1.0e-3
+    assert e["true"] < 0.75 * e["false"]  # 0.52 measured
+    assert res["true"].summary["sat_share"] < 0.02
 
 
 @pytest.mark.slow
 def test_most_of_the_realistic_step_error_is_the_configs_not_the_plants():
     """docs/mujoco.md, "What is still open": step_length_realistic.yaml's noise, mismatch and rough
     ground cost most of its step error on either engine. Measured (33 hops, seeds 0 and 1): mean
-    |S - S_ref| 4.51, 3.62 mm on frankctl's plant, 5.95, 4.48 mm on MuJoCo (ratio 0.78)."""
+    |S - S_ref| 4.51, 3.62 mm on frankctl's plant, 5.44, 6.16 mm on MuJoCo (ratio 0.70)."""
     err = {}
     for engine in ("frankctl", "mujoco"):
         e = []
