@@ -1,5 +1,5 @@
 # Physics frankctl's model does not have (docs/robustness.md, "On the MuJoCo plant"): apex-height
-# control as shipped in apex_height.yaml but for adaptation.touchdown_speed, on the MuJoCo plant (plant.engine: mujoco, docs/mujoco.md),
+# control as shipped in apex_height.yaml, on the MuJoCo plant (plant.engine: mujoco, docs/mujoco.md),
 # over ground contact stiffness and damping, ground friction 0.4-1.0, the boom's pivot height
 # +-0.1 m, the boom's mass +-30 % and a current loop of finite bandwidth. The controller's model
 # stays Table I's throughout: only the plant changes. 40 samples of 12 hops (about two minutes).
@@ -8,9 +8,6 @@ base: apex_height.yaml
 set:
   - commands.hops=12
   - plant.engine=mujoco
-  # made before adaptation.touchdown_speed (docs/mujoco.md); pinned off so the committed points stay
-  # what this spec runs, until the sweep is re-run with it
-  - adaptation.touchdown_speed=false
 random:
   samples: 40
   seed: 22

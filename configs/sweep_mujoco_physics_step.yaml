@@ -1,4 +1,4 @@
-# Step-length control as shipped in step_length.yaml but for the feedback ramp (60 ms), on the MuJoCo plant, over the same physics
+# Step-length control as shipped in step_length.yaml, on the MuJoCo plant, over the same physics
 # as configs/sweep_mujoco_physics.yaml (ground contact stiffness and damping, friction 0.4-1.0,
 # pivot height +-0.1 m, boom mass +-30 %, a current loop of finite bandwidth); docs/robustness.md.
 name: sweep_mujoco_physics_step
@@ -6,9 +6,6 @@ base: step_length.yaml
 set:
   - commands.hops=13
   - plant.engine=mujoco
-  # made before the step configs' 100 ms feedback ramp (docs/mujoco.md); pinned at the 60 ms it ran
-  # with so the committed points stay what this spec runs, until the sweep is re-run with it
-  - controller.feedback_ramp_s=0.06
 random:
   samples: 40
   seed: 22

@@ -115,6 +115,9 @@ SPEC = "frankctl/sweep/spec.py"
 UNCERT = "frankctl/sysid/uncertainty.py"
 PROTOCOL = "frankctl/hardware/protocol.py"
 RUNDIR = "frankctl/report/rundir.py"
+COMPLIANT = "frankctl/sim/compliant.py"
+LOOKAHEAD = "frankctl/planning/lookahead.py"
+TERRAIN = "frankctl/terrain.py"
 METRICS_TEST = "tests/experiments/test_step_metrics.py"
 TRUTH_TEST = "tests/experiments/test_no_plant_truth.py"
 
@@ -433,6 +436,30 @@ MUTANTS: list[Mutant] = [
       [(ADAPT, "        t = self.origin + (command - self.origin - a - c * self._z(z)) / b\n",
         "        t = self.origin + (command - self.origin - a - 0.0 * c * self._z(z)) / b\n")],
       ["tests/control/test_adaptation_estimation.py"]),
+    M("step_touchdown_speed_unwired", "step-length runs build their step channel without the touch-down speed term",
+      [(PLANNERS, '                                                 ("S",) if a.touchdown_speed else ()))\n',
+        '                                                 ()))\n')],
+      ["tests/experiments/test_step_length.py::test_the_step_fit_on_the_touchdown_speed_is_wired"]),
+    M("step_touchdown_speed_not_passed", "the step channel learns without the leg speed of the plan's touch-down",
+      [(PLANNERS, 'prev["S_plan"], prev.get("ld_td", math.nan))\n', 'prev["S_plan"], math.nan)\n')],
+      ["tests/experiments/test_step_length.py::test_the_step_fit_on_the_touchdown_speed_is_wired"]),
+    M("compliant_friction_unclipped", "the compliant ground's tangential force is not clipped to mu*F_n: the foot never slips",
+      [(COMPLIANT, "    if ft > lim:\n        ft = lim\n    elif ft < -lim:\n        ft = -lim\n", "")],
+      ["tests/sim/test_compliant_ground.py"]),
+    M("compliant_ground_pulls", "the compliant ground's damping may pull the foot down (no F_n >= 0 clip)",
+      [(COMPLIANT, "    if fn <= 0.0:\n        return 0.0, 0.0\n    a = anchor", "    a = anchor")],
+      ["tests/sim/test_compliant_ground.py"]),
+    M("lookahead_ignores_next_step", "the look-ahead scores every candidate as safe: horizon 2 is the paper's rule",
+      [(LOOKAHEAD, "    m1 = _margin(grid, S1)\n", "    m1 = math.inf\n")],
+      ["tests/terrain/test_lookahead.py"]),
+    M("pick_stones_out_of_range_free", "the foothold rule no longer weighs a step outside the step range",
+      [(TERRAIN, "            c = cost[j] + (d - step_m) ** 2 + OUT_OF_RANGE_WEIGHT * out ** 2\n",
+        "            c = cost[j] + (d - step_m) ** 2\n")],
+      ["tests/terrain/test_lookahead.py"]),
+    M("pick_stones_one_step_back", "the foothold rule only looks one stone back: it can never skip a stone",
+      [(TERRAIN, "        while j >= 0 and (j == i - 1 or xs[i] - xs[j] <= 2.0 * hi):\n",
+        "        while j >= 0 and j == i - 1:\n")],
+      ["tests/terrain/test_lookahead.py"]),
 ]
 
 

@@ -20,9 +20,10 @@ def test_fig7_scenario_lands_feasible_steps_within_3x_of_measured(tmp_path):
     assert len(feas) >= 0.9 * (len(res.steps) - 1)
     err = np.array([s["step_length"] - s["step_length_cmd"] for s in feas])
     np.testing.assert_allclose(err, [s["step_length_error"] for s in feas])
-    # measured 0.041 mm (`frankctl simulate configs/step_length.yaml` prints it; docs/paper.md's
-    # table, `make docs-tables`; this comment said 0.056 mm before issue 23 item 13 re-measured it)
-    assert np.mean(np.abs(err)) < 1.2e-4, np.mean(np.abs(err))
+    # measured 0.049 mm (`frankctl simulate configs/step_length.yaml` prints it; docs/paper.md's
+    # table, `make docs-tables`; 0.040 mm before adaptation.touchdown_speed was on in the config,
+    # 0.056 mm before issue 23 item 13 re-measured it)
+    assert np.mean(np.abs(err)) < 1.5e-4, np.mean(np.abs(err))
     # the planner's own prediction meets its target (the command, adapted by the RLS step
     # channel) wherever it was reachable: measured 1.0 um at most (this test); README says
     # "within 3 um", which this bound pins
@@ -43,3 +44,27 @@ def test_infeasible_command_is_marked_not_raised():
     assert res.summary["clamped_commands"] == sum(s["feasible"] == 0 for s in res.steps)
     assert far and all(s["feasible"] == 0 and s["infeasible_dist"] > 0.05 for s in far)
     assert all(s["step_length_pred"] < 0.4 for s in far)  # it took the nearest reachable step instead
+
+
+def test_the_step_fit_on_the_touchdown_speed_is_wired(monkeypatch):
+    """step_length.yaml's adaptation.touchdown_speed: the step channel is the three-term fit and
+    every step it learns from comes with the leg's speed at the touch-down its plan was made at
+    (a compressing leg, negative). Guards the wiring the MuJoCo figure rests on (docs/mujoco.md):
+    a channel built without it, or the speed not passed, learns on the target alone."""
+    import math
+
+    from frankctl.control import adaptation
+
+    seen = []
+    orig = adaptation.RLSTouchdownChannel.record
+
+    def spy(self, command, achieved, target, z=math.nan):
+        seen.append(z)
+        return orig(self, command, achieved, target, z)
+
+    monkeypatch.setattr(adaptation.RLSTouchdownChannel, "record", spy)
+    cfg = load("step_length.yaml", "commands.hops=6")
+    assert cfg.adaptation.touchdown_speed
+    run_simulation(cfg, write=False, keep_trace=False)
+    assert len(seen) >= 3
+    assert all(math.isfinite(z) and -3.0 < z < -0.5 for z in seen), seen

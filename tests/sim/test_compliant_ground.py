@@ -170,12 +170,13 @@ def test_contact_compliant_refuses_what_it_does_not_simulate(other):
 def test_agrees_with_mujoco_on_a_passive_drop_and_bounce():
     """tests/sim/test_mujoco_plant.py's drop (0.62 m at rest, SEA held, 600 ticks of 1 ms) on the
     default ground (K = 5e4 N/m, B = 200 N s/m, mu = 0.8) against MuJoCo's own contact solver.
-    Measured: first rebound apexes 0.59617 m (MuJoCo) and 0.59610 m, 0.07 mm and 4 ticks apart;
-    touch-down 1 tick apart, contact 267 and 270 ticks (the foot rings on the ground before the
-    leg lifts it); hip heights at most 4.8 mm apart. The peak penetration differs: 2.18 mm in
+    Measured: first rebound apexes 0.59670 m (MuJoCo) and 0.59610 m, 0.61 mm and 6 ticks apart;
+    touch-down 1 tick apart, contact 269 and 270 ticks (the foot rings on the ground before the
+    leg lifts it); hip heights at most 7.2 mm apart. The peak penetration differs: 2.16 mm in
     MuJoCo, 4.86 mm here, MuJoCo's impedance making its ground stiffer than K (docs/mujoco.md,
-    "The contact mapping"). Bounds 3x: 0.25 mm, 12 ticks, 3 ticks, 9 ticks, 15 mm; the
-    penetration ratio between 1.5 and 3.5."""
+    "The contact mapping"). Bounds 3x: 1.8 mm, 18 ticks, 3 ticks, 3 ticks, 22 mm; the
+    penetration ratio between 1.5 and 3.5. (With the MuJoCo plant's lateral servo sign wrong, its
+    leg tilted by 2 psi, the apexes were 0.07 mm apart: a coincidence of the tilt's shorter drop.)"""
     pytest.importorskip("mujoco")
     from frankctl.sim.mjcf import ContactSpec
     from frankctl.sim.mujoco_plant import MujocoPlant
@@ -205,11 +206,11 @@ def test_agrees_with_mujoco_on_a_passive_drop_and_bounce():
     (a_mj, i_mj), (a_fk, i_fk) = first_apex(ya), first_apex(yb)
     c_mj, c_fk = np.array(fn["mj"]) > 0, np.array(fn["fk"]) > 0
     assert a_mj > 0.55 and a_fk > 0.55  # both bounced
-    assert abs(a_mj - a_fk) < 2.5e-4
-    assert abs(i_mj - i_fk) <= 12
+    assert abs(a_mj - a_fk) < 1.8e-3
+    assert abs(i_mj - i_fk) <= 18
     assert abs(int(np.argmax(c_mj)) - int(np.argmax(c_fk))) <= 3
-    assert abs(int(c_mj.sum()) - int(c_fk.sum())) <= 9
-    assert np.max(np.abs(ya - yb)) < 0.015
+    assert abs(int(c_mj.sum()) - int(c_fk.sum())) <= 3
+    assert np.max(np.abs(ya - yb)) < 0.022
     assert 1.5 < max(pen["fk"]) / max(pen["mj"]) < 3.5
 
 
@@ -293,9 +294,11 @@ def test_step_length_on_the_compliant_ground_with_and_without_the_rules():
 
 def test_a_stiffer_linear_ground_follows_mujocos_default_drop():
     """`python tools/compliant_drop_fit.py`: on that drop MuJoCo's default ground (K = 5e4 N/m in
-    its mapping) behaves like frankctl's linear ground at K = 1e5 N/m: hip heights 0.51 mm RMS
-    apart (max 1.04 mm) against 2.49 mm at K = 5e4, though MuJoCo's foot sinks 0.27 mm under the
-    stance load at 300 ms and this one 1.43 mm. Bounds: RMS below 1.5 mm and below half of K = 5e4's."""
+    its mapping) behaves like frankctl's linear ground at K = 2e5 N/m: hip heights 0.54 mm RMS
+    apart (max 1.18 mm) against 3.65 mm at K = 5e4, though MuJoCo's foot sinks 0.27 mm under the
+    stance load at 300 ms and this one 0.69 mm. Bounds: RMS below 1.6 mm (3x) and below a quarter
+    of K = 5e4's (0.15 measured). (With the MuJoCo plant's lateral servo sign wrong, K = 1e5 fitted
+    best: its tilted leg made the ground look softer.)"""
     pytest.importorskip("mujoco")
     from frankctl.sim.mjcf import ContactSpec
     from frankctl.sim.mujoco_plant import MujocoPlant
@@ -303,7 +306,7 @@ def test_a_stiffer_linear_ground_follows_mujocos_default_drop():
     p = load_params(FRANK)
     Xf = np.array([0.0, 0.62, 0.0, LA0, 0.0, 0.0, 0.0, 0.0])
     plants = {"mj": MujocoPlant(p, ContactSpec(5e4, 200.0, 0.8), 1e-3, 1e-4),
-              "5e4": CompliantPlant(p, 5e4, 200.0, 0.8, 1e-3, 2), "1e5": CompliantPlant(p, 1e5, 200.0, 0.8, 1e-3, 3)}
+              "5e4": CompliantPlant(p, 5e4, 200.0, 0.8, 1e-3, 2), "2e5": CompliantPlant(p, 2e5, 200.0, 0.8, 1e-3, 4)}
     y = {k: [] for k in plants}
     for k, plant in plants.items():
         plant.set_flight_state(Xf)
@@ -312,9 +315,9 @@ def test_a_stiffer_linear_ground_follows_mujocos_default_drop():
             plant.step(_sea_hold(p, s[2], s[9]), 0.0)
             plant.contact()  # MujocoPlant's lateral servo goes limp on the contact it last saw
             y[k].append(plant.state()[4])
-    rms = {k: math.sqrt(np.mean((np.array(y[k]) - np.array(y["mj"])) ** 2)) for k in ("5e4", "1e5")}
-    assert rms["1e5"] < 1.5e-3
-    assert rms["1e5"] < 0.5 * rms["5e4"]
+    rms = {k: math.sqrt(np.mean((np.array(y[k]) - np.array(y["mj"])) ** 2)) for k in ("5e4", "2e5")}
+    assert rms["2e5"] < 1.6e-3
+    assert rms["2e5"] < 0.25 * rms["5e4"]
 
 
 @pytest.mark.slow
