@@ -131,7 +131,11 @@ def test_geometric_plant_costs_the_effective_planners_step_precision():
     """docs/mujoco.md's boom table on frankctl's own plant: the geometric plant under PFL and stance
     planners that keep M_h, W_h. Measured (step_length.yaml, 10 hops): mean |S - S_ref| 0.20 mm
     geometric (0.41 mm before the step-length planner's flight was integrated on the sphere),
-    0.07 mm effective. Bounds: 3x, 0.6 mm, and geometric above twice the effective (measured 2.8x)."""
+    0.07 mm effective. Bounds: 3x, 0.6 mm, and geometric above twice the effective (measured 2.8x).
+    Pinned to the fit on the target alone: with step_length.yaml's adaptation.touchdown_speed the
+    learnt third term takes the geometric plant's cost out too (0.084 against 0.085 mm over these
+    10 hops; 0.06 against 0.05 mm over 33, docs/mujoco.md's boom table), which says nothing of
+    the models."""
     from pathlib import Path
 
     from frankctl.config.load import load_experiment
@@ -140,7 +144,8 @@ def test_geometric_plant_costs_the_effective_planners_step_precision():
     cfg_path = Path(__file__).resolve().parents[2] / "configs" / "step_length.yaml"
     err = {}
     for model in ("effective", "geometric"):
-        cfg, _ = load_experiment(cfg_path, ["commands.hops=10", f"robot.boom_model={model}"])
+        cfg, _ = load_experiment(cfg_path, ["commands.hops=10", f"robot.boom_model={model}",
+                                            "adaptation.touchdown_speed=false"])
         res = run_simulation(cfg, write=False, keep_trace=False)
         assert res.summary["status"] == "completed"
         err[model] = float(np.nanmean(np.abs([s["step_length_error"] for s in res.steps])))
