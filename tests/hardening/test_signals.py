@@ -26,7 +26,9 @@ def _start(args: list[str]) -> subprocess.Popen:
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
-def _wait_rows(path: Path, n: int, proc: subprocess.Popen, deadline_s: float = 180.0) -> None:
+def _wait_rows(path: Path, n: int, proc: subprocess.Popen, deadline_s: float = 900.0) -> None:
+    # a hang guard, not a timing assertion: on a loaded 2-core machine the first batch (worker
+    # start-up, the numba cache loaded twice) took longer than the 180 s this once allowed
     t_end = time.monotonic() + deadline_s
     while time.monotonic() < t_end:
         if path.exists() and len(path.read_text().splitlines()) > n:
@@ -44,7 +46,7 @@ def test_sigterm_ends_simulate_as_interrupted_with_summary(tmp_path):
                    "--out", str(out)])
     _wait_rows(out / "steps.csv", 3, proc)
     proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=600)
     status = json.loads((out / "status.json").read_text())
     assert status["status"] == "interrupted", (status, err)
     summary = json.loads((out / "summary.json").read_text())
@@ -64,7 +66,7 @@ def test_sweep_interrupted_keeps_points_and_prints_no_tracebacks(tmp_path, sig):
     proc = _start(["sweep", str(spec), "-w", "2", "-q", "--out", str(out)])
     _wait_rows(out / "points.csv", 1, proc)
     os.killpg(proc.pid, sig)  # the terminal's Ctrl-C reaches the whole group, workers included
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     assert "run again with --resume" in err
@@ -96,7 +98,7 @@ def test_ctrl_c_while_starting_says_so_and_exits_130(tmp_path, marker):
     while not _mapped(proc.pid, marker) and proc.poll() is None and time.monotonic() < t_end:
         time.sleep(0.005)
     os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
     lines = [ln for ln in err.splitlines() if ln.strip()]
@@ -118,7 +120,7 @@ def test_ctrl_c_in_the_run_through_the_console_entry_is_the_run_s_word_only(tmp_
                             env=dict(os.environ, COLUMNS="200"))  # the table's status cell on one line
     _wait_rows(out / "steps.csv", 3, proc)
     os.killpg(proc.pid, signal.SIGINT)
-    stdout, err = proc.communicate(timeout=120)
+    stdout, err = proc.communicate(timeout=600)
     assert proc.returncode == 130, err
     assert "nothing was run" not in err and "Traceback" not in err, err
     assert json.loads((out / "status.json").read_text())["status"] == "interrupted"
