@@ -217,7 +217,10 @@ def _flight_geometric(Xf, foot_y, theta_next, cg, p):
     on the boom's sphere the yaw's momentum M_h*cos(psi)^2*xd is what is kept and the foot sits
     L0*sin(theta)/cos(psi) ahead: from the same take-off, 1.36 mm further at FRANK's step length
     (docs/mujoco.md). No closed form here, so robot.boom_model: geometric integrates it."""
-    Xtd, t, ok = predict_flight(Xf, theta_next, cg[CG_LA_FLIGHT], foot_y, STOP_TOUCHDOWN, 2.5e-3, 3.0, cg, p)
+    # the landing's ground as flight_backsolve's: the take-off foothold's plus the planned change
+    # (CG_LAND_DY, the foothold task's sighted planner; 0 elsewhere)
+    Xtd, t, ok = predict_flight(Xf, theta_next, cg[CG_LA_FLIGHT], foot_y + cg[CG_LAND_DY], STOP_TOUCHDOWN,
+                                2.5e-3, 3.0, cg, p)
     return Xtd[0] - foot_offset_x(Xtd[2], p[P_L0], Xtd[1], p), t, ok
 
 

@@ -258,6 +258,10 @@ def _plan(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, grid, order
             x = res.x
     ok = evaluate_policy(Xs_td, foot_x, foot_y, lo + x[0] * span, x[1], cg, p, order, t_sub, n_nodes,
                          scratch, wk, row)
+    if not ok:
+        if warm is None:
+            raise RuntimeError("the refined step-length policy does not take off")
+        return None
     miss = abs(row[RG_S] - S_ref)
     if warm is not None and warm.feasible and miss > S_TOL:
         return None
@@ -514,8 +518,9 @@ def _refine_core(x0, f0, du, ds, Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_t
                               scratch, wk, row, counter)
         if fm <= f0:
             x = xm
-    evaluate_policy(Xs_td, foot_x, foot_y, lo + x[0] * span, x[1], cg, p, order, t_sub, n_nodes,
-                    scratch, wk, row)
+    if not evaluate_policy(Xs_td, foot_x, foot_y, lo + x[0] * span, x[1], cg, p, order, t_sub, n_nodes,
+                           scratch, wk, row):
+        return False  # a policy that no longer takes off is no plan (cold: _plan_compiled raises)
     miss = abs(row[RG_S] - S_ref)
     if warm_feasible and miss > S_TOL:
         return False
@@ -558,6 +563,11 @@ def _plan_compiled(Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, gr
     t1 = time.perf_counter()
     if not _refine_core(x0, f0, du, ds, Xs_td, foot_x, foot_y, S_ref, cg, p, ref, Ldd_td, Lddd_td, lo, span,
                         order, t_sub, n_nodes, scratch, wk, row, counter, warm is not None and warm.feasible):
+        if warm is None:
+            # (cold, the only False is a policy that does not take off) the refinement starts at a
+            # grid point that takes off and keeps only lower costs, so this is a bug, not a robot
+            # state: say so rather than plan on a stale row
+            raise RuntimeError("the refined step-length policy does not take off")
         return None
     t2 = time.perf_counter()
     return _step_plan(row, S_ref, S_min, S_max, abs(row[RG_S] - S_ref), 1e3 * (t1 - t0), 1e3 * (t2 - t1),

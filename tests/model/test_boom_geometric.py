@@ -179,3 +179,30 @@ def test_closed_form_flight_misses_the_sphere_by_a_millimetre():
         miss[model] = Xtd[0] - foot_offset_x(Xtd[2], cfg.robot.L0, Xtd[1], p) - x_closed
     assert abs(miss["effective"]) < 2e-7
     assert 1.364e-3 / 3 < miss["geometric"] < 3 * 1.364e-3
+
+
+def test_geometric_flight_lands_on_the_planned_foothold_height():
+    """The step planner's flight with the boom as it is (reachable._flight_geometric) lands on
+    the ground the foothold task plans for, the take-off foothold's plus cg[CG_LAND_DY], as the
+    closed form does: from the take-off above, a foothold 2 cm higher shortens the step by
+    4.490 mm on the geometric path and 4.498 mm in the closed form (measured; bound 3x the 7.4 um
+    between them). While the geometric path ignored CG_LAND_DY it moved by nothing."""
+    from pathlib import Path
+
+    from frankctl.build import controller_array
+    from frankctl.config.load import load_experiment
+    from frankctl.layout import CG_LAND_DY
+    from frankctl.planning.reachable import _flight_geometric, flight_backsolve
+
+    cfg, _ = load_experiment(Path(__file__).resolve().parents[2] / "configs" / "step_length.yaml",
+                             ["robot.boom_model=geometric"])
+    cg, p = controller_array(cfg), cfg.robot.to_array()
+    th = 0.069
+    Xf = np.array([0.0, 0.543 * math.cos(th), th, 0.02, 0.40, 1.90, -0.8, 0.0])
+    x = {}
+    for dy in (0.0, 0.02):
+        cg[CG_LAND_DY] = dy
+        x[dy] = (_flight_geometric(Xf, 0.0, -0.058, cg, p)[0], flight_backsolve(Xf, dy, -0.058, cg, p)[0])
+    d_geo, d_closed = x[0.02][0] - x[0.0][0], x[0.02][1] - x[0.0][1]
+    assert d_closed < -3e-3  # a higher landing ends the flight sooner: a shorter step (-4.50 mm measured)
+    assert abs(d_geo - d_closed) < 2.5e-5, (d_geo, d_closed)  # 7.4 um measured
