@@ -48,6 +48,10 @@ from frankctl.config.load import load_experiment
 from frankctl.experiments.loop import NullSink, run_hops
 from frankctl.experiments.simulate import RunDirSink, warm_up
 from frankctl.runs.rundir import RunWriter
+try:
+    from frankctl.build import make_sim_robot
+except ImportError:  # a baseline from before frankctl/build.py
+    from frankctl.experiments.simulate import make_sim_robot
 cfg, _ = load_experiment("configs/apex_height.yaml", ["commands.hops=%(hops)d"])
 warm_up(cfg)
 arrow = "trace_format" in inspect.signature(RunDirSink).parameters
