@@ -4,7 +4,8 @@ Every ``import frankctl.X`` / ``from frankctl.X import`` in the package, at modu
 a function, is read from the source (ast), so a back-import anywhere fails here, named by file
 and line. The layers, bottom to top:
 
-0. foundations: params, layout, userfiles, gformat, the package itself
+0. foundations: params, layout (and layout_spec, the tables its constants are generated from),
+   userfiles, gformat, the package itself
 1. the model: model (the generated equations and hybrid maps)
 2. estimation
 3. control (the compiled controller, its references and gains)
@@ -26,7 +27,7 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "frankctl"
 
 LAYER = {
-    "__init__": 0, "params": 0, "layout": 0, "userfiles": 0, "gformat": 0, "terrain": 0,
+    "__init__": 0, "params": 0, "layout": 0, "layout_spec": 0, "userfiles": 0, "gformat": 0, "terrain": 0,
     "model": 1, "estimation": 2, "control": 3, "planning": 4, "sim": 5,
     "config": 6, "plausibility": 6, "limits": 6, "runs": 6, "traceio": 6, "build": 7, "hardware": 8, "sysid": 8,
     "experiments": 9, "sweep": 9, "report": 10, "cli": 11, "api": 11,

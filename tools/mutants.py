@@ -286,7 +286,7 @@ MUTANTS: list[Mutant] = [
       [(ADAPT, "        if trace > P_PRIOR_TRACE:\n", "        if False:\n")],
       ["tests/control", ROBUST]),
     M("grid_hold_for_other_thrust", "the grid reuses the stance held at one thrust start for another t_s",
-      [(SLIP, "        if hold[HS_TS] != ts:\n", "        if hold[HS_TS] != hold[HS_TS]:\n")],
+      [(SLIP, "        if hold[HOLD_TS] != ts:\n", "        if hold[HOLD_TS] != hold[HOLD_TS]:\n")],
       ["tests/planning/test_slip.py", "tests/planning/test_reachable.py"]),
     M("grid_prefix_past_takeoff", "a policy taking off before its held state starts its leg angle from it",
       [(SLIP, "    if tau >= t0:\n        th, thd = slip_theta_from(ref, j0,",

@@ -45,7 +45,7 @@ import numpy as np
 
 from frankctl.config.schema import ExperimentConfig
 from frankctl.control.controller import controller_command, controller_estimate
-from frankctl.layout import (C_LAREF, C_LDD, C_LDDD, C_LDDDREF, C_LDDREF, C_LDREF, C_LEN, C_LREF,
+from frankctl.layout import (C_LEN, C_LREF,
                                      C_SAT, C_UHIP, C_ULEG, E_L, E_LA, E_LAD, E_LD, E_LEN, E_PHASE, E_T,
                                      E_TH, E_THD, E_UHIP, E_ULEG, E_X, E_XD, E_Y, E_YD, E_FOOTX, E_FOOTY,
                                      M_CONTACT, M_L, M_LA, M_LEN, M_T, M_TH, M_X, M_Y)
@@ -59,6 +59,8 @@ from frankctl.sim import plant as pl
 from .link import ArmRefused, HostLink, LinkDisconnected, LinkError, LinkTimeout, TelemetrySample, UnsafeCommand
 from .safety import SafetyLimits, SafetyMonitor
 from .protocol import Command, Fault
+
+_trace_row = pl.trace_row.py_func  # a row a tick, in Python: no compiled call's argument boxing
 
 U32 = 1 << 32
 
@@ -243,16 +245,9 @@ class HardwareRobot:
                 stance = int(est[E_PHASE]) == STANCE
                 if stance:
                     grf_t, grf_n = stance_grf(pack(est, STANCE), u_leg, u_hip, p)
-                tr = tr_buf[rows]
-                tr[0], tr[1], tr[2] = est[E_T], step + 1 if apex else step, est[E_PHASE]
-                tr[3], tr[4], tr[5], tr[6], tr[7] = est[E_X], est[E_Y], est[E_TH], est[E_L], est[E_LA]
-                tr[8], tr[9], tr[10], tr[11], tr[12] = est[E_XD], est[E_YD], est[E_THD], est[E_LD], est[E_LAD]
-                tr[13], tr[14] = u_leg, u_hip
-                tr[15], tr[16], tr[17], tr[18] = cout[C_LREF], cout[C_LDREF], cout[C_LDDREF], cout[C_LDDDREF]
-                tr[19], tr[20], tr[21] = cout[C_LAREF], cout[C_LDD], cout[C_LDDD]
-                tr[22], tr[23] = grf_n, grf_t
-                m = self.meas
-                tr[24], tr[25], tr[26], tr[27], tr[28], tr[29] = m[M_TH], m[M_L], m[M_LA], m[M_X], m[M_Y], m[M_CONTACT]
+                _trace_row(tr_buf[rows], est[E_T], step + 1 if apex else step, est[E_PHASE], est[E_X], est[E_Y],
+                           est[E_TH], est[E_L], est[E_LA], est[E_XD], est[E_YD], est[E_THD], est[E_LD], est[E_LAD],
+                           u_leg, u_hip, grf_n, grf_t, cout, self.meas)
                 rows += 1
                 if stance:
                     hs[pl.HS_U_PEAK] = max(hs[pl.HS_U_PEAK], abs(u_leg))

@@ -27,6 +27,7 @@ from frankctl.sim.robot import reset_hop_record
 # the lateral leg servo (theta_perp, paper Fig. 1): holds the leg vertical across the motion in
 # flight (about 20 rad/s with the leg's 0.055 kg m^2), limp in stance so the foot need not slide
 PERP_KP_NM_PER_RAD, PERP_KD_NMS_PER_RAD = 20.0, 2.1
+_trace_row = pl.trace_row.py_func  # a row a tick, in Python: no compiled call's argument boxing
 CONTACT_THRESHOLD_N = 5.0  # the foot switch closes above this normal force (docs/protocol.md §5)
 # the plant's own stance: from the first contact until the foot leaves with the leg back on its
 # stop; a foot that loses the ground for a moment while the leg is compressed is still in stance
@@ -347,14 +348,8 @@ class MujocoRobot:
             self._resume = 0
             controller_command(est, ref, cg, p, cout)
             u_leg, u_hip = cout[lay.C_ULEG], cout[lay.C_UHIP]
-            tr = self.trace[row]
-            tr[0], tr[1], tr[2] = t, step, hop.phase
-            tr[3:13] = (x, y, th, L, La, xd, yd, thd, Ld, Lad)
-            tr[13], tr[14] = u_leg, u_hip
-            tr[15:22] = cout[lay.C_LREF], cout[lay.C_LDREF], cout[lay.C_LDDREF], cout[lay.C_LDDDREF], \
-                cout[lay.C_LAREF], cout[lay.C_LDD], cout[lay.C_LDDD]
-            tr[22], tr[23] = hop.grf_n, hop.grf_t
-            tr[24:30] = meas[lay.M_TH], meas[lay.M_L], meas[lay.M_LA], meas[lay.M_X], meas[lay.M_Y], meas[lay.M_CONTACT]
+            _trace_row(self.trace[row], t, step, hop.phase, x, y, th, L, La, xd, yd, thd, Ld, Lad, u_leg, u_hip,
+                       hop.grf_n, hop.grf_t, cout, meas)
             row += 1
             plant.step(u_leg, u_hip)
             new = plant.state()

@@ -14,7 +14,7 @@ from frankctl.params import P_J_l, P_L0, P_M_h, P_W_h, P_b3, P_c_main, P_d_l, P_
 from frankctl.planning.reachable import (RG_LA0, RG_LA_LIMIT, RG_LD_TO, RG_OK, RG_TAU_TO, RG_TH_TO, RG_THD_TO,
                                          RG_TS)
 from frankctl.control.reference import MAX_SEG, R_NSEG, new_ref, ref_closed_form, ref_La, ref_push_segment
-from frankctl.planning.slip import (HS_LEN, HS_TS, SLIP_NODES, SLIP_T_SUB, STANCE_NO_TAKEOFF, STANCE_OK, _coeffs,
+from frankctl.planning.slip import (HOLD_LEN, HOLD_TS, SLIP_NODES, SLIP_T_SUB, STANCE_NO_TAKEOFF, STANCE_OK, _coeffs,
                                     _series, _series_low, integrate_template, new_prefix, new_workspace,
                                     slip_prefix, slip_profile, slip_stance, slip_stance_prefixed, template_rhs)
 from tests.planning.conftest import Scenario
@@ -193,13 +193,13 @@ def test_stance_from_a_prefix_and_a_held_hold_is_slip_stance_bit_for_bit(fig7):
     Xs, cg, p = fig7.Xs, fig7.cg, fig7.p
     v, a = cg[CG_LA_SPEED], cg[CG_LA_ACCEL]
     wk = new_workspace()
-    pre, hold = new_prefix(), np.full(HS_LEN, np.nan)
+    pre, hold = new_prefix(), np.full(HOLD_LEN, np.nan)
     statuses = set()
     for L_a0 in (Xs[2], 0.012, 0.03, 0.05):
         for tau_max in (0.4, 0.08):
             slip_prefix(pre, Xs[1], Xs[4], Xs[2], Xs[0], Xs[3], L_a0, v, a, tau_max, 2, SLIP_T_SUB, SLIP_NODES, p,
                         wk)
-            hold[HS_TS] = np.nan
+            hold[HOLD_TS] = np.nan
             # each t_s twice, the drop after the raise: the second uses what the first held
             for t_s in (0.0, 0.05, 0.12, 0.12, 0.18, 0.3, 0.05):
                 for La_top in (0.12, 0.0):
