@@ -334,8 +334,9 @@ def trace_row(tr, t, step, phase, x, y, th, L, La, xd, yd, thd, Ld, Lad, u_leg, 
     tr[TR_x], tr[TR_y], tr[TR_theta], tr[TR_L], tr[TR_La] = x, y, th, L, La
     tr[TR_xd], tr[TR_yd], tr[TR_thetad], tr[TR_Ld], tr[TR_Lad] = xd, yd, thd, Ld, Lad
     tr[TR_u_leg], tr[TR_u_hip] = u_leg, u_hip
-    tr[TR_L_ref], tr[TR_Ld_ref] = cout[C_LREF], cout[C_LDREF]
-    tr[TR_Ldd_ref], tr[TR_Lddd_ref] = cout[C_LDDREF], cout[C_LDDDREF]
+    # one assignment of the four (as before the slots had names): LLVM then stores them as one 32-byte move
+    tr[TR_L_ref], tr[TR_Ld_ref], tr[TR_Ldd_ref], tr[TR_Lddd_ref] = (cout[C_LREF], cout[C_LDREF], cout[C_LDDREF],
+                                                                     cout[C_LDDDREF])
     tr[TR_La_ref], tr[TR_Ldd], tr[TR_Lddd] = cout[C_LAREF], cout[C_LDD], cout[C_LDDD]
     tr[TR_grf_n], tr[TR_grf_t] = grf_n, grf_t
     tr[TR_m_theta], tr[TR_m_L], tr[TR_m_La] = meas[M_TH], meas[M_L], meas[M_LA]
