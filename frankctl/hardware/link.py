@@ -495,6 +495,9 @@ class HostLink:
                 pass
 
     def _wait_and_pump(self, timeout_s: float) -> None:
+        # callers pass what is left of a deadline, which a loaded host can overrun between their
+        # check and this call: select() refuses a negative timeout, and that is no disconnect
+        timeout_s = max(0.0, timeout_s)
         if self._fd is not None:
             try:
                 select.select([self._fd], [], [], timeout_s)

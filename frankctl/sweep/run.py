@@ -323,8 +323,11 @@ def dask_client(scheduler: str | None = None, workers: int | None = None) -> Ite
     # every worker.
     prev_int = signal.signal(signal.SIGINT, signal.SIG_IGN) if _main_thread() else None
     try:
+        # silence_logs: the workers' own loggers (their processes, out of reach of the levels set
+        # below): on a Ctrl-C under load a worker's heartbeat can still run after the scheduler
+        # closed and printed a CommClosedError traceback (tests/hardening/test_signals.py)
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0")
+                               dashboard_address="127.0.0.1:0", silence_logs=logging.CRITICAL)
     finally:
         if prev_int is not None:
             signal.signal(signal.SIGINT, prev_int)
