@@ -128,3 +128,19 @@ def test_step_rows_fill_exactly_their_columns(config, extra):
     assert set(row) == set(columns)
     assert tuple(row)[:len(loop.STEP_COLUMNS)] == loop.STEP_COLUMNS
     assert loop.step_columns(cfg) == columns
+
+
+def test_every_plan_status_is_named_and_documented():
+    """steps.csv's plan_status values are planning.apex's PLAN_* names (a bare 3 was once set by
+    two planners and named nowhere), and docs/run-format.md says what each means."""
+    import re
+
+    from frankctl.planning import apex
+
+    names = {k: v for k, v in vars(apex).items() if k.startswith("PLAN_")}
+    assert sorted(names.values()) == list(range(len(names)))
+    row = next(line for line in (ROOT / "docs" / "run-format.md").read_text().splitlines()
+               if line.startswith("| `plan_status`"))
+    documented = {int(n) for n in re.findall(r"(\d) (?:ok|the)", row)}
+    assert documented == set(names.values())
+    assert "touch-down" in row.split("3 ", 1)[1]

@@ -27,6 +27,7 @@ import numpy as np
 from frankctl import layout as lay
 from frankctl.estimation import pack
 from frankctl.experiments.planners import StepLengthPlanner
+from frankctl.planning.apex import PLAN_NO_TOUCHDOWN, PLAN_OK
 from frankctl.model.hybrid import FLIGHT, STANCE
 from frankctl.control.pfl import pfl_terms
 from frankctl.control.reference import R_LEN
@@ -100,7 +101,7 @@ class FootholdPlanner(StepLengthPlanner):
             ground = self.target(hop)[1]
         th, Xs, foot_x, _, ok = touchdown_prediction(pack(est, FLIGHT), ground, ctrl.cg, ctrl.p)
         est[lay.E_THTD_CMD] = th
-        info = dict(theta_td_cmd=th, status_to=0 if ok else 3, xdot_plan=ctrl.cg[lay.CG_XDOT_R])
+        info = dict(theta_td_cmd=th, status_to=PLAN_OK if ok else PLAN_NO_TOUCHDOWN, xdot_plan=ctrl.cg[lay.CG_XDOT_R])
         if ok:
             S_cmd = self._aim(ctrl, hop, foot_x, ground)
             S_plan = self.adapt.target("S", S_cmd)

@@ -17,7 +17,7 @@ from frankctl.control.pfl import pfl_terms
 from frankctl.control.touchdown import theta_td_raibert
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE
-from frankctl.planning.apex import PLAN_CLAMPED, plan_apex
+from frankctl.planning.apex import PLAN_CLAMPED, PLAN_NO_TOUCHDOWN, PLAN_OK, plan_apex
 from frankctl.control.reference import R_LEN
 from frankctl.planning.hop import plan_at_takeoff_speed, plan_at_touchdown, plan_for_theta
 from frankctl.planning.step_length import plan_step_length, touchdown_prediction
@@ -171,7 +171,7 @@ class StepLengthPlanner:
         S_plan = self.adapt.target("S", self.cfg.step_length_cmd(hop + 1))
         th, Xs, foot_x, _, ok = touchdown_prediction(pack(est, FLIGHT), est[lay.E_FOOTY], ctrl.cg, ctrl.p)
         est[lay.E_THTD_CMD] = th
-        info = dict(theta_td_cmd=th, status_to=0 if ok else 3, S_plan=S_plan, xdot_plan=self.cfg.touchdown.xdot_r)
+        info = dict(theta_td_cmd=th, status_to=PLAN_OK if ok else PLAN_NO_TOUCHDOWN, S_plan=S_plan, xdot_plan=self.cfg.touchdown.xdot_r)
         if ok:
             self.sl_plan = self._plan(ctrl, Xs, foot_x, est[lay.E_FOOTY], S_plan, None)
             info.update(sl_plan=self.sl_plan, grid_ms=self.sl_plan.grid_ms, refine_ms=self.sl_plan.refine_ms)

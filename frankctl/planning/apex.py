@@ -38,7 +38,9 @@ from frankctl.control.reference import (R_LD_TO, R_TAU_TO, move_duration, ref_ad
                                          ref_closed_form, ref_eval, ref_find_takeoff, ref_init,
                                          ref_La, ref_set_blend, ref_start)
 
-PLAN_OK, PLAN_CLAMPED, PLAN_NO_TAKEOFF = 0, 1, 2
+# steps.csv's plan_status (docs/run-format.md): 3 is the flight's, set by the callers that
+# predict the flight to the touch-down (planning/hop.py, the step planners)
+PLAN_OK, PLAN_CLAMPED, PLAN_NO_TAKEOFF, PLAN_NO_TOUCHDOWN = 0, 1, 2, 3
 THRUST_DURATION_MAX = 0.15  # [s] the ramp must fit inside a stance
 LA_SPRING_MARGIN = 2e-3  # [m] main-spring compression kept at take-off
 

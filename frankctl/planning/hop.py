@@ -14,7 +14,7 @@ from frankctl.layout import CG_LA_FLIGHT, CG_TH_MAX, CG_TH_MIN, E_FOOTX, E_FOOTY
 from frankctl.control.pfl import pfl_terms
 from frankctl.estimation import pack
 from frankctl.model.hybrid import FLIGHT, STANCE, touchdown_map
-from frankctl.planning.apex import plan_apex, plan_apex_speed, predicted_apex_state
+from frankctl.planning.apex import PLAN_NO_TOUCHDOWN, plan_apex, plan_apex_speed, predicted_apex_state
 from frankctl.planning.flight import STOP_TOUCHDOWN, predict_flight
 from frankctl.control.reference import R_TAU_TO
 
@@ -33,7 +33,7 @@ def plan_for_theta(est, ref, cg, p, th_td, h_cmd, dLa_guess, slope_guess, want_s
     ground_guess = est[E_FOOTY]
     Xf_td, t_fl, ok = predict_flight(Xf, th_td, cg[CG_LA_FLIGHT], ground_guess, STOP_TOUCHDOWN, 2.5e-3, 3.0, cg, p)
     if not ok:
-        return dLa_guess, 3, slope_guess, t_fl, np.nan
+        return dLa_guess, PLAN_NO_TOUCHDOWN, slope_guess, t_fl, np.nan
     Xs = np.empty(6)
     foot_x = touchdown_map(Xf_td, p, Xs)
     _, _, Ldd, Lddd = pfl_terms(Xs[0], Xs[1], Xs[2], Xs[3], Xs[4], Xs[5], cg, p)

@@ -559,13 +559,17 @@ def test_late_host_is_covered_by_the_horizon(emulator, tmp_path, monkeypatch):
     monkeypatch.setattr(HostLink, "send_command", slow_send)
     res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg, 5), horizon=25)
     sm, st = res.summary, em.stats()
-    # A busy machine can still stall the host for longer than the whole horizon (30 ms here);
-    # only then may the run end on missed deadlines. Every hop ran on a late link (most ticks
+    # A busy machine can still leave the host further behind than the whole horizon (25 ticks):
+    # one stall longer than it, or, every command here being 1.5 ms late, a lag that builds up
+    # over shorter gaps (seen at load 3 with the longest gap 7.9 ms); only then, the horizon
+    # exhausted and the device holding its last entry (what `horizon_held_ticks` counts), may the
+    # run end on missed deadlines (limit 5 in a row). Every hop ran on a late link (most ticks
     # missed, covered): that is not a plain "completed" (issue 26), it is the degraded status.
     assert (res.status == "completed_degraded" and "of deadlines missed" in res.reason) or (
-        sm["end"] == "missed_deadlines" and sm["max_command_gap_ms"] > 25), res.reason
-    assert sm["missed_deadlines"] > 20 and sm["horizon_ticks_played"] > 20
+        sm["end"] == "missed_deadlines" and sm["horizon_held_ticks"] >= 5), res.reason
     assert sm["horizon_ticks_played"] + sm["horizon_held_ticks"] == sm["missed_deadlines"]
+    if sm["end"] != "missed_deadlines":  # (cut short by the machine, a run may end before 20)
+        assert sm["missed_deadlines"] > 20 and sm["horizon_ticks_played"] > 20
     assert sm["horizon_max_run"] >= 1 and sm["horizon"] == 25
     # The device's own count of ticks played from a horizon: every tick the host counted as played
     # was, and the rest are ticks whose TELEMETRY the host never logged (the last ones, while it
