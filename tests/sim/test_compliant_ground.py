@@ -43,6 +43,22 @@ def _run(plant, p, ticks, hold=True):
     return rows
 
 
+def test_the_tangential_force_is_coulombs_at_the_limit():
+    """The ground's tangential spring-damper is clipped to mu*F_n (Coulomb) either way, and below
+    the limit it is the spring-damper's own force: a foot 1 mm deep (F_n = K*1e-3 = 50 N at rest)
+    pulled 1 cm from its anchor (K*0.01 = 500 N) gets mu*F_n = 40 N; 0.5 mm from it, 25 N."""
+    from frankctl.sim.compliant import ground_force
+
+    K, B, mu = 5e4, 200.0, 0.8
+    gp = np.array([K, B, mu, 0.0])  # (K, B, mu, the ground's height)
+    ft, fn = ground_force(0.01, -1e-3, 0.0, 0.0, 0.0, 1.0, gp)
+    assert fn == pytest.approx(50.0) and ft == pytest.approx(-mu * fn)
+    ft, fn = ground_force(-0.01, -1e-3, 0.0, 0.0, 0.0, 1.0, gp)
+    assert ft == pytest.approx(mu * fn)
+    ft, _ = ground_force(5e-4, -1e-3, 0.0, 0.0, 0.0, 1.0, gp)
+    assert ft == pytest.approx(-25.0)
+
+
 def test_energy_is_kept_on_a_lossless_ground_while_the_foot_is_down():
     """No damping anywhere, mu = 100 (the foot sticks), leg at 0.1 rad moving at 0.3 m/s: from
     release through the touch-down until the foot first leaves the ground, E - E0 - W_SEA stays

@@ -31,6 +31,10 @@ def test_the_rule_takes_short_steps_rather_than_one_beyond_the_range():
     c = np.array([[0.13, 0.0], [0.20, 0.0], [0.40, 0.0], [0.52, 0.0]])
     x = pick_stones(c, 0.20, 0.0, (0.12, 0.30))[:, 0]
     assert np.all(np.diff(np.r_[0.0, x]) <= 0.30 + 1e-12) and x[-1] == pytest.approx(0.52)
+    # nearest the nominal 0.28 m in squared deviation alone is 0.28 then 0.31 (0.0009 m^2), a step
+    # 1 cm beyond the range; in range, the rule takes 0.28, 0.15, 0.16 (0.0313 m^2) instead
+    c = np.array([[0.28, 0.0], [0.43, 0.0], [0.59, 0.0]])
+    assert pick_stones(c, 0.28, 0.0, (0.15, 0.30))[:, 0].tolist() == pytest.approx([0.28, 0.43, 0.59])
 
 
 @pytest.fixture(scope="module")
