@@ -325,7 +325,9 @@ class HardwareRobot:
         link = self.link
         while True:
             now = time.perf_counter()
-            dead_at = self._last_rx + self.no_answer_s
+            # silent for no_answer_s, and for resend_after_s since the last command sent: a host
+            # descheduled past the guard (a loaded machine) asks again before it gives up
+            dead_at = max(self._last_rx + self.no_answer_s, self._last_tx + self.resend_after_s)
             resend_at = (self._last_tx + self.resend_after_s
                          if allow_resend and self._last_cmd is not None and self._resends_in_row < self.max_resends
                          else math.inf)
@@ -335,7 +337,7 @@ class HardwareRobot:
                 self._resends_in_row = 0
                 return samples
             now = time.perf_counter()
-            if now >= dead_at:
+            if now >= dead_at and now < resend_at:  # (dead_at >= resend_at while resends are left)
                 raise RunAborted("no_answer", f"no telemetry from the device for {1e3 * (now - self._last_rx):.0f} ms")
             if now >= resend_at:
                 u_leg, u_hip, s, horizon = self._last_cmd

@@ -577,3 +577,30 @@ def test_late_host_is_covered_by_the_horizon(emulator, tmp_path, monkeypatch):
     dev = st["device"]
     unseen = dev["ticks"] - sm["device_ticks"]
     assert 0 <= dev["horizon_ticks"] - sm["horizon_ticks_played"] <= unseen, (dev, sm["device_ticks"])
+
+
+def test_a_host_descheduled_past_the_no_answer_guard_asks_again_before_giving_up(emulator, tmp_path, monkeypatch):
+    """Lockstep, where time moves only with commands: a host that was not running for longer than
+    its no-answer guard (0.25 s; a loaded machine, seen at load 7 as "no telemetry from the device
+    for 1019 ms") wakes past the guard with the device's answer to a lost command still owed. It
+    resends before it gives up, and the run completes. A device that stays silent still ends the
+    run (test_device_that_stops_answering_ends_the_run)."""
+    from frankctl.hardware.link import HostLink
+
+    cfg = hw_config("commands.hops=1")
+    em = emulator(cfg, clock="lockstep", faults=["drop:0.02"], device=DeviceConfig(watchdog_ms=5))
+    stalls = []
+    orig = HostLink.poll_telemetry_all
+
+    def starved(self, timeout_s):
+        out = orig(self, timeout_s)
+        if not out and not stalls:  # the first wait that finds nothing: a lost frame
+            stalls.append(timeout_s)
+            time.sleep(0.6)  # the host descheduled past the guard, nothing read meanwhile
+        return out
+
+    monkeypatch.setattr(HostLink, "poll_telemetry_all", starved)
+    res = hw(cfg, em.url, tmp_path / "run", limits=relaxed(cfg))
+    assert stalls, "no frame was lost: the stall was never exercised"
+    assert res.status == "completed", res.reason
+    assert res.summary["resends"] > 0
