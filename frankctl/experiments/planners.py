@@ -196,9 +196,9 @@ class StepLengthPlanner:
         the previous stance's plan achieved: learn from it before re-planning the next one."""
         foot_prev, self.foot_x_est = self.foot_x_est, est[lay.E_FOOTX]
         prev, self.prev_plan = self.prev_plan, plan
-        achieved = self.foot_x_est - foot_prev
         if prev is not None and prev.get("sl_plan") is not None and prev["sl_plan"].feasible:
-            self.adapt.record("S", self._step_cmd(prev, hop), achieved, prev["S_plan"], prev.get("ld_td", math.nan))
+            self.adapt.record("S", self._step_cmd(prev, hop), self.foot_x_est - foot_prev,
+                              prev["S_plan"], prev.get("ld_td", math.nan))
 
     def _step_cmd(self, prev: dict, hop: int) -> float:
         """The step [m] the previous stance was commanded (kind: step_length: the config's list)."""
